@@ -1,0 +1,159 @@
+"""The controller abstraction shared by every inverse-kinematics law.
+
+A law maps the reference, the measured task state and the controller's own kinematics to a
+joint command. Acceleration-level laws (``order = 2``) return ``qddot``; velocity-level laws
+(``order = 1``) return ``qdot``. Each law only forms a *task-space* command; this base class
+inverts it with the shared :class:`~aik_pin.controllers.linalg.DampedInverse` and adds a
+null-space posture term for redundant tasks:
+
+- order 2: ``qddot = J^# (a - Jdot qdot) + N (-K_n (q - q_rest) - D_n qdot)``
+- order 1: ``qdot = J^# u + N (-K_n (q - q_rest))``
+
+``J^#`` is ``J^-1`` for square tasks away from singularities, so the laws are exactly the
+paper's there.
+"""
+
+from __future__ import annotations
+
+import math
+from abc import ABC, abstractmethod
+from typing import Any, ClassVar
+
+import numpy as np
+
+from ..errors import InvalidGain, InvalidInput
+from .gains import check_gain, gain_vector
+from .linalg import DampedInverse
+
+
+class Controller(ABC):
+    """Base class of the laws. Subclasses set ``law``, ``order`` and ``state_names``.
+
+    Args:
+        damping: Damped inverse used for ``J``; the default damps only near singularities.
+        posture_gain: Null-space stiffness ``K_n`` [1/s^2] (order 2) or [1/s] (order 1).
+    """
+
+    law: ClassVar[str] = ""
+    order: ClassVar[int] = 2
+    state_names: ClassVar[tuple[str, ...]] = ()
+
+    def __init__(self, *, damping: DampedInverse | None = None, posture_gain: float = 10.0):
+        if not math.isfinite(posture_gain) or posture_gain < 0.0:
+            raise InvalidGain(f"posture_gain must be >= 0 and finite, got {posture_gain!r}")
+        self.damping = damping if damping is not None else DampedInverse()
+        self.posture_gain = float(posture_gain)
+        self.dim = 0
+        self.states: dict[str, np.ndarray] = {}
+        self._raw_gains: dict[str, Any] = {}
+        self.gains: dict[str, np.ndarray] = {}
+        self._q_rest: np.ndarray | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def _set_gains(self, zero_ok: tuple[str, ...] = (), **gains: Any) -> None:
+        for name, value in gains.items():
+            check_gain(value, name, allow_zero=name in zero_ok)
+        self._raw_gains = dict(gains)
+        self._zero_ok = zero_ok
+
+    def bind(self, dim: int, q_rest: np.ndarray | None = None) -> None:
+        """Fix the task dimension, validate gain shapes and reset the states.
+
+        Raises:
+            InvalidGain: A gain vector does not have ``dim`` entries.
+        """
+        self.dim = int(dim)
+        self.gains = {
+            name: gain_vector(value, self.dim, name, allow_zero=name in self._zero_ok)
+            for name, value in self._raw_gains.items()
+        }
+        self._q_rest = None if q_rest is None else np.array(q_rest, dtype=float)
+        self.reset()
+
+    def reset(self, **initial: np.ndarray) -> None:
+        """Zero every internal state, or set those given by name (shape (m,) each)."""
+        if self.dim == 0:
+            raise InvalidInput("bind(dim) the controller to a task before reset()")
+        unknown = set(initial) - set(self.state_names)
+        if unknown:
+            raise InvalidInput(
+                f"unknown controller state {sorted(unknown)}; {self.law} has {self.state_names}"
+            )
+        self.states = {}
+        for name in self.state_names:
+            value = np.zeros(self.dim) if name not in initial else np.array(initial[name], float)
+            if value.shape != (self.dim,) or not np.all(np.isfinite(value)):
+                raise InvalidInput(f"expected finite state {name} of shape ({self.dim},)")
+            self.states[name] = value
+
+    def options(self) -> dict[str, Any]:
+        """Law name, gains and options, JSON-serialisable (recorded in results)."""
+        return {
+            "law": self.law,
+            "gains": {k: np.asarray(v, dtype=float).tolist() for k, v in self._raw_gains.items()},
+            "damping": {
+                "threshold": self.damping.threshold,
+                "max_damping": self.damping.max_damping,
+            },
+            "posture_gain": self.posture_gain,
+            **self._extra_options(),
+        }
+
+    def _extra_options(self) -> dict[str, Any]:
+        return {}
+
+    # ------------------------------------------------------------------ the law
+    @abstractmethod
+    def task_command(
+        self, e: np.ndarray, edot: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
+    ) -> np.ndarray:
+        """Task-space command: acceleration ``a`` (order 2) or velocity ``u`` (order 1).
+
+        Args:
+            e: Task error ``x_d - x_e``, shape (m,).
+            edot: Task velocity error ``xdot_d - xdot_e``, shape (m,).
+            xdot_d: Desired task velocity, shape (m,).
+            xddot_d: Desired task acceleration, shape (m,).
+        """
+
+    def advance(self, e: np.ndarray, edot: np.ndarray, dt: float) -> None:
+        """Integrate the internal states over one step ``dt`` [s] (explicit Euler).
+
+        Uses the rates of the last :meth:`task_command`, so the states and the plant are
+        integrated with the same step.
+        """
+
+    def command(
+        self,
+        e: np.ndarray,
+        edot: np.ndarray,
+        xdot_d: np.ndarray,
+        xddot_d: np.ndarray,
+        jac: np.ndarray,
+        drift: np.ndarray,
+        q_offset: np.ndarray | None = None,
+        qdot: np.ndarray | None = None,
+    ) -> tuple[np.ndarray, float]:
+        """Joint command from the errors and the controller's kinematics.
+
+        Args:
+            e: Task error, shape (m,).
+            edot: Task velocity error, shape (m,).
+            xdot_d: Desired task velocity, shape (m,).
+            xddot_d: Desired task acceleration, shape (m,).
+            jac: Controller's task Jacobian ``J``, shape (m, nv).
+            drift: Controller's ``Jdot qdot``, shape (m,) (unused by order-1 laws).
+            q_offset: ``q (-) q_rest`` for the null-space posture term, shape (nv,).
+            qdot: Joint velocity, shape (nv,), for the posture damping.
+
+        Returns:
+            ``qddot`` (order 2) or ``qdot`` (order 1), shape (nv,), and the damping used.
+        """
+        u = self.task_command(e, edot, xdot_d, xddot_d)
+        posture = None
+        if q_offset is not None and jac.shape[0] < jac.shape[1]:
+            posture = -self.posture_gain * q_offset
+            if self.order == 2 and qdot is not None:
+                posture = posture - 2.0 * math.sqrt(self.posture_gain) * qdot
+        rhs = u - drift if self.order == 2 else u
+        return self.damping.solve(jac, rhs, posture)

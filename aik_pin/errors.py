@@ -1,0 +1,44 @@
+"""Exceptions raised by aik_pin.
+
+Every error that bad input can cause derives from :class:`AikPinError` and also from the
+builtin exception it means, so ``except ValueError`` keeps working for callers who do not
+know aik_pin.
+"""
+
+from __future__ import annotations
+
+
+class AikPinError(Exception):
+    """Base class of every error aik_pin raises on purpose."""
+
+
+class InvalidGain(AikPinError, ValueError):
+    """A gain is not positive, not finite, or of the wrong shape."""
+
+
+class InvalidInput(AikPinError, ValueError):
+    """An argument has the wrong shape, type or value (q0, dt, duration, ...)."""
+
+
+class InvalidURDF(AikPinError, ValueError):
+    """A URDF is missing, not XML, or not a serial chain to the requested frame."""
+
+
+class UnknownName(AikPinError, LookupError):
+    """A frame, robot, law, task or uncertainty kind that does not exist."""
+
+
+class InvalidExperiment(AikPinError, ValueError):
+    """An experiment (TOML) file has unknown keys, wrong types or missing tables."""
+
+
+class ResultFileError(AikPinError, ValueError):
+    """A saved result is truncated, foreign, or cannot be written."""
+
+
+def names_list(names: list[str] | tuple[str, ...], limit: int = 40) -> str:
+    """Return ``names`` as a comma-separated list, cut after ``limit`` entries."""
+    shown = ", ".join(names[:limit])
+    if len(names) > limit:
+        shown += f", ... ({len(names) - limit} more)"
+    return shown

@@ -1,0 +1,53 @@
+"""Tracking-quality metrics of a run (paper eq. 46 and a chattering index)."""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Metrics with one value per task axis.
+AXIS_METRICS = ("ISE", "IAE", "ITAE", "max_abs", "RMS")
+
+
+def _integral(t: np.ndarray, values: np.ndarray) -> np.ndarray:
+    """Trapezoidal integral over time of each column of ``values`` (shape (N, m))."""
+    if t.size < 2:
+        return np.zeros(values.shape[1])
+    dt = np.diff(t)[:, None]
+    return np.sum(0.5 * (values[1:] + values[:-1]) * dt, axis=0)
+
+
+def tracking_metrics(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> dict[str, np.ndarray]:
+    r"""Metrics of one run.
+
+    - ``ISE = \int e^2 dt``, ``IAE = \int |e| dt``, ``ITAE = \int t |e| dt`` per task axis
+      (eq. 46), by the trapezoidal rule over the recorded samples [unit^2 s, unit s, unit s^2];
+    - ``max_abs``: largest ``|e|`` per axis; ``RMS``: ``sqrt(ISE / T)`` per axis;
+    - ``chattering``: total variation of ``qddot`` per second,
+      ``sum_k ||qddot_{k+1} - qddot_k|| / T`` [rad/s^3], one value. A continuous command gives
+      a value that converges as ``dt`` shrinks; a switching term that flips every step gives
+      one that grows like ``1/dt``.
+
+    Args:
+        t: Sample times [s], shape (N,).
+        error: Task error ``x_d - x_e``, shape (N, m).
+        qddot: Joint accelerations, shape (N, nv).
+
+    Returns:
+        A dict of float arrays: axis metrics of shape (m,), ``chattering`` of shape ().
+    """
+    t = np.asarray(t, dtype=float)
+    abs_e = np.abs(error)
+    span = float(t[-1] - t[0]) if t.size > 1 else 0.0
+    ise = _integral(t, error**2)
+    out = {
+        "ISE": ise,
+        "IAE": _integral(t, abs_e),
+        "ITAE": _integral(t, (t - t[0])[:, None] * abs_e),
+        "max_abs": abs_e.max(axis=0) if t.size else np.zeros(error.shape[1]),
+        "RMS": np.sqrt(ise / span) if span > 0 else np.zeros(error.shape[1]),
+    }
+    jumps = np.linalg.norm(np.diff(qddot, axis=0), axis=1) if t.size > 1 else np.zeros(1)
+    out["chattering"] = np.array(float(jumps.sum()) / span if span > 0 else 0.0)
+    for arr in out.values():
+        arr.setflags(write=False)
+    return out

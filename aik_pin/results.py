@@ -1,0 +1,219 @@
+"""``TrackingResult``: the read-only record of one tracking run, and its files.
+
+A result is saved as two files side by side: ``NAME.npz`` with the arrays and
+``NAME.json`` with everything else (law, gains, uncertainty, metrics, messages). Both are
+written to a temporary file first and renamed, so an interrupted save never leaves a
+half-written file.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import tempfile
+import zipfile
+from collections.abc import Mapping
+from dataclasses import dataclass, field, fields
+from pathlib import Path
+from types import MappingProxyType
+from typing import Any
+
+import numpy as np
+
+from .errors import ResultFileError
+
+FORMAT = "aik_pin.result/1"
+
+#: Array fields, each with time along axis 0.
+ARRAY_FIELDS = (
+    "t",
+    "q",
+    "qdot",
+    "qddot",
+    "x",
+    "x_d",
+    "xdot",
+    "xdot_d",
+    "error",
+    "damping",
+    "unreachable",
+)
+
+
+def _frozen(arr: np.ndarray) -> np.ndarray:
+    out = np.array(arr, copy=True)
+    out.setflags(write=False)
+    return out
+
+
+@dataclass(frozen=True)
+class TrackingResult:
+    """What one ``track()`` run produced. Every array is read-only.
+
+    Attributes:
+        t: Sample times [s], shape (N,).
+        q: Joint positions, shape (N, nq). ``qdot``, ``qddot``: shape (N, nv).
+        x, x_d: Measured and desired task coordinates, shape (N, m).
+        xdot, xdot_d: Measured and desired task velocities, shape (N, m).
+        error: Task error ``x_d (-) x`` (log map for orientations), shape (N, m).
+        damping: Damping ``lambda`` of the inverse at each step (0: exact), shape (N,).
+        unreachable: True where the desired position lies beyond the arm's reach, shape (N,).
+        states: Controller states by name (``s``, ``integral``, ``zeta_hat``), shape (N, m).
+        axes, units: Name and unit of each task coordinate.
+        joint_names: Moving joints, in chain order.
+        law: Law name (``tik``, ``sosmik``, ``csosm-aik``, ``clik``).
+        options: Gains and options of the controller (JSON-ready).
+        uncertainty: Records of the applied uncertainty, enough to re-run it.
+        integrator: Name of the fixed-step integrator.
+        dt: Step [s].
+        success: False when the run stopped early on divergence.
+        message: Why the run stopped, or ``"ok"``.
+        metrics: ``ISE``, ``IAE``, ``ITAE``, ``max_abs``, ``RMS`` (one value per axis) and
+            ``chattering`` (see :mod:`aik_pin.metrics`).
+        arm: Arm name; ``frame``, ``task``: end-effector frame and task name.
+        label: Free label (the experiment's controller label).
+    """
+
+    t: np.ndarray
+    q: np.ndarray
+    qdot: np.ndarray
+    qddot: np.ndarray
+    x: np.ndarray
+    x_d: np.ndarray
+    xdot: np.ndarray
+    xdot_d: np.ndarray
+    error: np.ndarray
+    damping: np.ndarray
+    unreachable: np.ndarray
+    states: Mapping[str, np.ndarray]
+    axes: tuple[str, ...]
+    units: tuple[str, ...]
+    joint_names: tuple[str, ...]
+    law: str
+    options: Mapping[str, Any]
+    uncertainty: tuple[Mapping[str, Any], ...]
+    integrator: str
+    dt: float
+    success: bool
+    message: str
+    metrics: Mapping[str, np.ndarray]
+    arm: str = ""
+    frame: str = ""
+    task: str = ""
+    label: str = ""
+    warnings: tuple[str, ...] = field(default_factory=tuple)
+
+    def __post_init__(self) -> None:
+        for name in ARRAY_FIELDS:
+            object.__setattr__(self, name, _frozen(getattr(self, name)))
+        object.__setattr__(
+            self, "states", MappingProxyType({k: _frozen(v) for k, v in self.states.items()})
+        )
+        object.__setattr__(
+            self, "metrics", MappingProxyType({k: _frozen(v) for k, v in self.metrics.items()})
+        )
+        object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+
+    @property
+    def steps(self) -> int:
+        """Number of recorded samples N."""
+        return int(self.t.size)
+
+    def summary(self) -> dict[str, Any]:
+        """JSON-ready summary: law, axes, success and metrics."""
+        return {
+            "law": self.law,
+            "label": self.label or self.law,
+            "axes": list(self.axes),
+            "success": self.success,
+            "message": self.message,
+            "metrics": {k: np.asarray(v).tolist() for k, v in self.metrics.items()},
+        }
+
+    # ------------------------------------------------------------------ files
+    def save(self, path: str | os.PathLike[str]) -> tuple[Path, Path]:
+        """Write ``PATH.npz`` and ``PATH.json`` atomically; returns both paths."""
+        base = Path(path)
+        if base.suffix in (".npz", ".json"):
+            base = base.with_suffix("")
+        arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
+        arrays.update({f"state.{k}": v for k, v in self.states.items()})
+        meta = {f.name: getattr(self, f.name) for f in fields(self)}
+        for name in (*ARRAY_FIELDS, "states"):
+            meta.pop(name)
+        meta = _jsonable(meta)
+        meta["format"] = FORMAT
+        meta["state_names"] = list(self.states)
+        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
+        _atomic_write(npz_path, lambda fh: np.savez_compressed(fh, **arrays))
+        text = json.dumps(meta, indent=1, allow_nan=False)
+        _atomic_write(json_path, lambda fh: fh.write(text.encode()))
+        return npz_path, json_path
+
+    @classmethod
+    def load(cls, path: str | os.PathLike[str]) -> TrackingResult:
+        """Read a result written by :meth:`save` (give either file or the common stem).
+
+        Raises:
+            ResultFileError: A file is missing, truncated or not an aik_pin result.
+        """
+        base = Path(path)
+        if base.suffix in (".npz", ".json"):
+            base = base.with_suffix("")
+        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
+        try:
+            meta = json.loads(json_path.read_text())
+        except FileNotFoundError:
+            raise ResultFileError(f"result sidecar {json_path} not found") from None
+        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
+            raise ResultFileError(f"{json_path} is not valid JSON: {exc}") from None
+        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+            raise ResultFileError(f"{json_path} is not an aik_pin result (format {FORMAT})")
+        try:
+            with np.load(npz_path, allow_pickle=False) as npz:
+                arrays = {k: npz[k] for k in npz.files}
+        except FileNotFoundError:
+            raise ResultFileError(f"result arrays {npz_path} not found") from None
+        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
+            raise ResultFileError(f"{npz_path} is truncated or not an npz file: {exc}") from None
+        missing = [n for n in ARRAY_FIELDS if n not in arrays]
+        if missing:
+            raise ResultFileError(f"{npz_path} lacks arrays {missing}")
+        try:
+            states = {k: arrays[f"state.{k}"] for k in meta.pop("state_names")}
+            meta.pop("format")
+            kwargs = {n: arrays[n] for n in ARRAY_FIELDS}
+            for key in ("axes", "units", "joint_names", "warnings"):
+                meta[key] = tuple(meta.get(key, ()))
+            meta["uncertainty"] = tuple(meta.get("uncertainty", ()))
+            meta["metrics"] = {k: np.asarray(v, dtype=float) for k, v in meta["metrics"].items()}
+            return cls(states=states, **kwargs, **meta)
+        except (KeyError, TypeError, ValueError) as exc:
+            raise ResultFileError(f"{json_path} is incomplete or malformed: {exc!r}") from None
+
+
+def _jsonable(value: Any) -> Any:
+    if isinstance(value, Mapping):
+        return {str(k): _jsonable(v) for k, v in value.items()}
+    if isinstance(value, (list, tuple)):
+        return [_jsonable(v) for v in value]
+    if isinstance(value, np.ndarray):
+        return value.tolist()
+    if isinstance(value, np.generic):
+        return value.item()
+    return value
+
+
+def _atomic_write(path: Path, write: Any) -> None:
+    """Write through a temporary file in the same folder, then rename over ``path``."""
+    path.parent.mkdir(parents=True, exist_ok=True)
+    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    try:
+        with os.fdopen(fd, "wb") as fh:
+            write(fh)
+            fh.flush()
+            os.fsync(fh.fileno())
+        os.replace(tmp, path)
+    except BaseException:
+        Path(tmp).unlink(missing_ok=True)
+        raise

@@ -1,0 +1,234 @@
+"""Arms: any URDF (`load_arm`), the paper's generated arms, and example-robot-data's.
+
+``load_arm`` keeps only the chain that moves the end-effector frame: joints that do not
+support the frame (a gripper's fingers, a second arm) are locked at their neutral position
+with ``pin.buildReducedModel``, so the task Jacobian has no zero columns. Joints must be
+1-DoF (revolute, continuous or prismatic); a floating base or a spherical joint is refused.
+"""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from collections.abc import Callable, Sequence
+from pathlib import Path
+
+import numpy as np
+import pinocchio as pin
+
+from . import urdfgen
+from .arm import Arm
+from .errors import InvalidURDF, UnknownName, names_list
+from .tasks import Task, get_task
+
+#: Default end-effector frame of example-robot-data arms.
+EXAMPLE_FRAMES = {
+    "ur3": "tool0",
+    "ur5": "tool0",
+    "ur10": "tool0",
+    "ur3_limited": "tool0",
+    "ur5_limited": "tool0",
+    "ur10_limited": "tool0",
+    "panda": "panda_hand_tcp",
+    "panda_collision": "panda_hand_tcp",
+}
+
+
+def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
+    """Return ``(xml_text, path_or_None)`` and check that the text is XML with a robot."""
+    text: str
+    path: str | None = None
+    if isinstance(urdf, os.PathLike) or not str(urdf).lstrip().startswith("<"):
+        path = os.fspath(urdf)
+        if not os.path.isfile(path):
+            raise InvalidURDF(f"URDF file {path!r} not found")
+        try:
+            text = Path(path).read_text(encoding="utf-8")
+        except (OSError, UnicodeDecodeError) as exc:
+            raise InvalidURDF(f"cannot read URDF {path!r}: {exc}") from None
+    else:
+        text = str(urdf)
+    try:
+        root = ET.fromstring(text)
+    except ET.ParseError as exc:
+        raise InvalidURDF(f"URDF {path or '<xml string>'} is not well-formed XML: {exc}") from None
+    if root.tag != "robot":
+        raise InvalidURDF(f"expected a <robot> root element, got <{root.tag}>")
+    return text, path
+
+
+def _geometry(
+    model: pin.Model, text: str, path: str | None, kind: pin.GeometryType, dirs: list[str]
+) -> pin.GeometryModel | None:
+    try:
+        if path is not None:
+            return pin.buildGeomFromUrdf(model, path, kind, package_dirs=dirs)
+        return pin.buildGeomFromUrdfString(model, text, kind, package_dirs=dirs)
+    except (ValueError, RuntimeError, OSError):
+        return None  # meshes that cannot be found: the arm still works without a viewer
+
+
+def _reduce_to_chain(
+    model: pin.Model, frame_id: int, geoms: list[pin.GeometryModel | None]
+) -> tuple[pin.Model, list[pin.GeometryModel | None]]:
+    """Lock every joint that does not move ``frame_id``."""
+    chain = set(model.supports[model.frames[frame_id].parentJoint])
+    locked = [j for j in range(1, model.njoints) if j not in chain]
+    if not locked:
+        return model, geoms
+    q_ref = pin.neutral(model)
+    present = [g for g in geoms if g is not None]
+    if present:
+        reduced, reduced_geoms = pin.buildReducedModel(model, present, locked, q_ref)
+        it = iter(reduced_geoms)
+        return reduced, [None if g is None else next(it) for g in geoms]
+    return pin.buildReducedModel(model, locked, q_ref), geoms
+
+
+def arm_from_model(
+    model: pin.Model,
+    frame: str | None,
+    task: str | Task,
+    *,
+    name: str,
+    visual_model: pin.GeometryModel | None = None,
+    collision_model: pin.GeometryModel | None = None,
+    source: str = "",
+) -> Arm:
+    """Wrap a Pinocchio model into an :class:`Arm`, keeping only the chain to ``frame``.
+
+    ``frame=None`` picks the last frame of the model (for most URDFs, the tool).
+    """
+    if model.nv == 0:
+        raise InvalidURDF(f"{source or name}: the model has no moving joint")
+    frames = [f.name for f in model.frames]
+    if frame is None:
+        frame = frames[-1]
+    if not model.existFrame(frame):
+        raise UnknownName(f"frame {frame!r} not in model; frames: {names_list(frames)}")
+    model, (visual_model, collision_model) = _reduce_to_chain(
+        model, int(model.getFrameId(frame)), [visual_model, collision_model]
+    )
+    if model.nv == 0:
+        raise InvalidURDF(f"{source or name}: no moving joint between the root and {frame!r}")
+    return Arm(
+        model=model,
+        frame=frame,
+        task=get_task(task),
+        name=name,
+        visual_model=visual_model,
+        collision_model=collision_model,
+        source=source,
+    )
+
+
+def load_arm(
+    urdf: str | os.PathLike[str],
+    frame: str | None = None,
+    task: str | Task = "position",
+    *,
+    name: str | None = None,
+    package_dirs: Sequence[str] = (),
+) -> Arm:
+    """Load a serial arm from a URDF file path or an XML string.
+
+    Args:
+        urdf: Path to a ``.urdf`` file, or the URDF text itself.
+        frame: End-effector frame (a link or joint name); ``None`` picks the last frame.
+        task: ``"planar"``, ``"planar-position"``, ``"position"`` or ``"pose"``.
+        name: Arm name; the URDF's robot name by default.
+        package_dirs: Folders in which ``package://`` mesh paths are resolved.
+
+    Raises:
+        InvalidURDF: Missing file, not XML, not a chain of 1-DoF joints, no moving joint.
+        UnknownName: Unknown frame or task.
+    """
+    text, path = _read_urdf(urdf)
+    try:
+        model = pin.buildModelFromXML(text)
+    except (ValueError, RuntimeError) as exc:
+        raise InvalidURDF(f"Pinocchio cannot build {path or 'the URDF string'}: {exc}") from None
+    dirs = list(package_dirs) + ([str(Path(path).parent)] if path else [])
+    visual = _geometry(model, text, path, pin.GeometryType.VISUAL, dirs)
+    collision = _geometry(model, text, path, pin.GeometryType.COLLISION, dirs)
+    return arm_from_model(
+        model,
+        frame,
+        task,
+        name=name or model.name or "arm",
+        visual_model=visual,
+        collision_model=collision,
+        source=path or "<xml>",
+    )
+
+
+# ----------------------------------------------------------------------- the paper's arms
+def three_link(lengths: Sequence[float] = (0.5, 0.5, 0.5)) -> Arm:
+    """Planar three-link arm of section 4.1 (eq. 41); task ``(x, y, phi)``, frame ``ee``."""
+    return load_arm(urdfgen.three_link_urdf(lengths), "ee", "planar", name="three-link")
+
+
+def anthropomorphic(a2: float = 5.0, a3: float = 5.0) -> Arm:
+    """Anthropomorphic 3-DOF arm of section 4.2 (eq. 47); task ``(x, y, z)``, frame ``ee``.
+
+    The paper gives no link lengths; 5 m each is aik_pin's documented choice (see
+    ``docs/REPRODUCTION.md``: it keeps eq. (49)'s circle inside the workspace).
+    """
+    return load_arm(urdfgen.anthropomorphic_urdf(a2, a3), "ee", "position", name="anthropomorphic")
+
+
+def two_link(l1: float = 1.2, l2: float = 1.3) -> Arm:
+    """Planar two-link arm of section 4.3; task ``(x, y)``, frame ``ee``."""
+    return load_arm(urdfgen.two_link_urdf(l1, l2), "ee", "planar-position", name="two-link")
+
+
+BUILTINS: dict[str, Callable[[], Arm]] = {
+    "three-link": three_link,
+    "anthropomorphic": anthropomorphic,
+    "two-link": two_link,
+}
+
+
+def builtin(name: str) -> Arm:
+    """A built-in arm by name (see :data:`BUILTINS`)."""
+    try:
+        factory = BUILTINS[name]
+    except (KeyError, TypeError):
+        raise UnknownName(
+            f"unknown builtin arm {name!r}; expected one of: {names_list(list(BUILTINS))}"
+        ) from None
+    return factory()
+
+
+def example(name: str, frame: str | None = None, task: str | Task = "position") -> Arm:
+    """An arm from example-robot-data, e.g. ``example("ur5")`` (frame ``tool0``).
+
+    Raises:
+        UnknownName: ``name`` is not one of example-robot-data's robots, or the frame is
+            not in its model.
+    """
+    import example_robot_data as erd
+
+    available = sorted(erd.robots_loader.ROBOTS)
+    if name not in available:
+        raise UnknownName(f"unknown example robot {name!r}; available: {names_list(available)}")
+    robot = erd.load(name)
+    return arm_from_model(
+        robot.model,
+        frame if frame is not None else EXAMPLE_FRAMES.get(name),
+        task,
+        name=name,
+        visual_model=robot.visual_model,
+        collision_model=robot.collision_model,
+        source=f"example-robot-data:{name}",
+    )
+
+
+def random_configurations(arm: Arm, count: int, seed: int = 0) -> np.ndarray:
+    """Seeded random configurations within joint limits (or +-pi), shape (count, nq)."""
+    rng = np.random.default_rng(seed)
+    out = np.empty((count, arm.nq))
+    for i in range(count):
+        v = rng.uniform(-np.pi, np.pi, arm.nv)
+        out[i] = arm.integrate(arm.neutral(), v)
+    return out

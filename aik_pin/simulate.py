@@ -1,0 +1,234 @@
+"""``track()``: run one inverse-kinematics law on an arm along a trajectory.
+
+The loop (see ``DESIGN.md``): the plant is the true arm; the controller sees the plant's
+measured task pose and velocity, and its own Jacobian from its *copy* of the arm, which the
+uncertainty may perturb. The plant is a kinematic double integrator on the joints,
+integrated at a fixed step by semi-implicit Euler::
+
+    qdot[k+1] = qdot[k] + dt * qddot[k]
+    q[k+1]    = q[k] (+) dt * qdot[k+1]        (pin.integrate)
+
+Controller states (surface, integral, adaptive estimate) are integrated by explicit Euler
+with the same step. A velocity-level law sets ``qdot[k+1]`` to its command directly.
+"""
+
+from __future__ import annotations
+
+import math
+import warnings
+from collections.abc import Sequence
+
+import numpy as np
+
+from .arm import Arm
+from .controllers.base import Controller
+from .errors import InvalidInput
+from .metrics import tracking_metrics
+from .results import TrackingResult
+from .trajectories import Trajectory
+from .uncertainty import Uncertainty, bind_all
+
+INTEGRATOR = "semi-implicit-euler"
+
+
+def _positive(value: float, name: str) -> float:
+    try:
+        val = float(value)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"expected {name} to be a number, got {value!r}") from None
+    if not math.isfinite(val) or val <= 0.0:
+        raise InvalidInput(f"expected {name} > 0 and finite, got {value!r}")
+    return val
+
+
+def time_grid(duration: float, dt: float) -> np.ndarray:
+    """Sample times ``0, dt, ..., duration`` [s]; ``duration`` is rounded to whole steps."""
+    steps = int(round(duration / dt))
+    if steps < 1:
+        raise InvalidInput(f"duration {duration} s is shorter than one step dt = {dt} s")
+    return np.arange(steps + 1) * dt
+
+
+def sample_trajectory(trajectory: Trajectory, t: np.ndarray, dim: int) -> tuple[np.ndarray, ...]:
+    """Sample a trajectory on a time grid and check its shape and values."""
+    if getattr(trajectory, "dim", None) != dim:
+        raise InvalidInput(
+            f"expected a trajectory of dimension {dim} for this task, "
+            f"got {getattr(trajectory, 'dim', None)}"
+        )
+    samples = trajectory.sample(t)
+    for name, arr in zip(("x_d", "xdot_d", "xddot_d"), samples, strict=True):
+        if np.shape(arr) != (t.size, dim):
+            raise InvalidInput(
+                f"trajectory {name} has shape {np.shape(arr)}, expected {(t.size, dim)}"
+            )
+        if not np.all(np.isfinite(arr)):
+            raise InvalidInput(f"trajectory {name} is not finite")
+    return tuple(np.ascontiguousarray(a, dtype=float) for a in samples)
+
+
+def unreachable_mask(arm: Arm, x_d: np.ndarray) -> np.ndarray:
+    """True where the desired position lies beyond the arm's reach from its first joint."""
+    rows = [i for i, r in enumerate(arm.task.rows) if r < 3]
+    base = np.asarray(arm.model.jointPlacements[1].translation)[[arm.task.rows[i] for i in rows]]
+    dist = np.linalg.norm(x_d[:, rows] - base, axis=1)
+    return dist > arm.reach() + 1e-9
+
+
+def track(
+    arm: Arm,
+    trajectory: Trajectory,
+    controller: Controller,
+    *,
+    q0: Sequence[float] | np.ndarray,
+    duration: float,
+    dt: float,
+    qdot0: Sequence[float] | np.ndarray | None = None,
+    uncertainty: Sequence[Uncertainty] | Uncertainty | None = None,
+    initial_states: dict[str, np.ndarray] | None = None,
+    q_rest: Sequence[float] | np.ndarray | None = None,
+    max_error: float = 1e3,
+    max_joint_speed: float = 1e3,
+    label: str = "",
+) -> TrackingResult:
+    """Track ``trajectory`` with ``controller`` on ``arm``.
+
+    Args:
+        arm: The true arm (plant). Neither it nor its model is modified.
+        trajectory: Desired task trajectory; its ``dim`` must equal the task's.
+        controller: An unbound or bound law; it is bound to the task and reset here.
+        q0: Initial joint positions, shape (nq,).
+        duration: Length of the run [s].
+        dt: Fixed step [s].
+        qdot0: Initial joint velocities, shape (nv,); zero by default.
+        uncertainty: Perturbations of the controller's model copy or of the plant.
+        initial_states: Initial controller states by name; zero otherwise.
+        q_rest: Rest posture for the null-space term of redundant tasks; ``q0`` by default.
+        max_error: The run stops (``success=False``) when ``|e|`` exceeds this.
+        max_joint_speed: The run stops when ``|qdot|`` exceeds this [rad/s or m/s].
+        label: Label stored in the result.
+
+    Returns:
+        The :class:`TrackingResult`; on divergence it holds the samples up to the stop.
+    """
+    dt = _positive(dt, "dt")
+    duration = _positive(duration, "duration")
+    max_error = _positive(max_error, "max_error")
+    max_joint_speed = _positive(max_joint_speed, "max_joint_speed")
+    if not isinstance(controller, Controller):
+        raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
+    q = arm.check_configuration(q0, "q0").copy()
+    v = np.zeros(arm.nv) if qdot0 is None else np.asarray(qdot0, dtype=float).copy()
+    if v.shape != (arm.nv,) or not np.all(np.isfinite(v)):
+        raise InvalidInput(f"expected finite qdot0 of shape ({arm.nv},), got {v.shape}")
+    rest = q.copy() if q_rest is None else arm.check_configuration(q_rest, "q_rest")
+
+    task, m = arm.task, arm.task.dim
+    t = time_grid(duration, dt)
+    x_d, xdot_d, xddot_d = sample_trajectory(trajectory, t, m)
+    controller.bind(m, rest)
+    controller.reset(**(initial_states or {}))
+
+    plant, model_copy = arm.copy(), arm.copy()
+    bound = bind_all(uncertainty, plant=plant, controller=model_copy)
+    unreachable = unreachable_mask(plant, x_d)
+    notes: list[str] = []
+    if unreachable.any():
+        first = float(t[np.argmax(unreachable)])
+        notes.append(
+            f"{int(unreachable.sum())} of {t.size} desired samples lie beyond the arm's reach "
+            f"({plant.reach():.3g} m), the first at t = {first:.4g} s"
+        )
+        warnings.warn(notes[-1], RuntimeWarning, stacklevel=2)
+
+    n = t.size
+    out_q, out_v = np.empty((n, arm.nq)), np.empty((n, arm.nv))
+    out_qdd, out_x, out_xd = np.empty((n, arm.nv)), np.empty((n, m)), np.empty((n, m))
+    out_e, out_lam = np.empty((n, m)), np.empty(n)
+    out_states = {name: np.empty((n, m)) for name in controller.state_names}
+    phi_row = task.axes.index("phi") if "phi" in task.axes else None
+    phi_prev = float(x_d[0, phi_row]) if phi_row is not None else None
+
+    success, message, k_end = True, "ok", n
+    for k in range(n):
+        tk = float(t[k])
+        for b in bound:
+            b.update(tk)
+        x, xdot = plant.task_state(q, v, phi_prev)
+        for b in bound:
+            xdot = b.plant_velocity(q, xdot)
+        if phi_row is not None:
+            phi_prev = float(x[phi_row])
+        e = task.error(x_d[k], x)
+        edot = xdot_d[k] - xdot
+        out_q[k], out_v[k], out_x[k], out_xd[k], out_e[k] = q, v, x, xdot, e
+        for name, value in controller.states.items():
+            out_states[name][k] = value
+
+        jac, drift = model_copy.jacobian_and_drift(q, v)
+        for b in bound:
+            jac, drift = b.jacobian(q, v, jac, drift)
+        q_offset = model_copy.difference(rest, q) if jac.shape[0] < jac.shape[1] else None
+        cmd, lam = controller.command(e, edot, xdot_d[k], xddot_d[k], jac, drift, q_offset, v)
+        out_lam[k] = lam
+        if controller.order == 2:
+            out_qdd[k] = cmd
+            v_next = v + dt * cmd
+        else:
+            out_qdd[k] = (cmd - v) / dt
+            v_next = cmd
+
+        reason = _divergence(e, v_next, max_error, max_joint_speed)
+        if reason:
+            success, message, k_end = False, f"diverged at t = {tk:.6g} s: {reason}", k + 1
+            out_qdd[k] = np.where(np.isfinite(out_qdd[k]), out_qdd[k], 0.0)
+            break
+        if k + 1 < n:
+            controller.advance(e, edot, dt)
+            v = v_next
+            q = plant.integrate(q, dt * v)
+
+    sl = slice(0, k_end)
+    return TrackingResult(
+        t=t[sl],
+        q=out_q[sl],
+        qdot=out_v[sl],
+        qddot=out_qdd[sl],
+        x=out_x[sl],
+        x_d=x_d[sl],
+        xdot=out_xd[sl],
+        xdot_d=xdot_d[sl],
+        error=out_e[sl],
+        damping=out_lam[sl],
+        unreachable=unreachable[sl],
+        states={k: v[sl] for k, v in out_states.items()},
+        axes=task.axes,
+        units=task.units,
+        joint_names=arm.joint_names,
+        law=controller.law,
+        options=controller.options(),
+        uncertainty=tuple(b.record for b in bound),
+        integrator=INTEGRATOR,
+        dt=dt,
+        success=success,
+        message=message,
+        metrics=tracking_metrics(t[sl], out_e[sl], out_qdd[sl]),
+        arm=arm.name,
+        frame=arm.frame,
+        task=task.name,
+        label=label or controller.law,
+        warnings=tuple(notes),
+    )
+
+
+def _divergence(e: np.ndarray, v_next: np.ndarray, max_error: float, max_speed: float) -> str:
+    """Why the run must stop, or ``""``."""
+    if not np.all(np.isfinite(v_next)):
+        return "non-finite joint command"
+    err = float(np.max(np.abs(e)))
+    if err > max_error:
+        return f"task error {err:.3g} exceeds max_error {max_error:g}"
+    speed = float(np.max(np.abs(v_next)))
+    if speed > max_speed:
+        return f"joint speed {speed:.3g} exceeds max_joint_speed {max_speed:g}"
+    return ""

@@ -1,0 +1,235 @@
+"""Desired task-space trajectories with analytic derivatives.
+
+A trajectory is anything with a ``dim`` and a vectorised ``sample(t)`` that returns the
+desired pose, velocity and acceleration ``(x_d, xdot_d, xddot_d)``, each of shape (N, m) for
+N sample times. ``track()`` samples the whole time grid once, before the loop.
+
+Circles live in any plane: ``p(t) = c + r (cos(w t + phase) u + sin(w t + phase) v)`` with
+orthonormal ``u, v`` and ``w = 2 pi / period``.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Protocol, runtime_checkable
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import InvalidInput, UnknownName, names_list
+
+Samples = tuple[np.ndarray, np.ndarray, np.ndarray]
+
+
+@runtime_checkable
+class Trajectory(Protocol):
+    """Desired task trajectory ``t -> (x_d, xdot_d, xddot_d)``."""
+
+    @property
+    def dim(self) -> int:
+        """Task dimension m."""
+        ...
+
+    def sample(self, t: np.ndarray) -> Samples:
+        """Desired pose, velocity, acceleration at times ``t`` [s]; each shape (N, dim)."""
+        ...
+
+
+def evaluate(trajectory: Trajectory, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Evaluate a trajectory at one time [s]; each returned array has shape (dim,)."""
+    x, xd, xdd = trajectory.sample(np.array([float(t)]))
+    return x[0], xd[0], xdd[0]
+
+
+def _as_vector(value: object, what: str, size: int | None = None) -> np.ndarray:
+    arr = np.asarray(value, dtype=float).reshape(-1)
+    if size is not None and arr.shape != (size,):
+        raise InvalidInput(f"expected {what} of shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"{what} must be finite, got {arr.tolist()}")
+    return arr
+
+
+def _positive(value: float, what: str) -> float:
+    val = float(value)
+    if not math.isfinite(val) or val <= 0.0:
+        raise InvalidInput(f"expected {what} > 0 and finite, got {value!r}")
+    return val
+
+
+@dataclass(frozen=True)
+class Circle:
+    """Circle in a plane of 2-D or 3-D space.
+
+    Attributes:
+        center: Centre, shape (2,) or (3,) [m].
+        radius: Radius [m].
+        period: Time for one turn [s].
+        u: First in-plane unit vector (the point at phase 0 is ``c + r u``).
+        v: Second in-plane unit vector, orthogonal to ``u``; sets the direction of travel.
+        phase: Angle at t = 0 [rad].
+    """
+
+    center: tuple[float, ...]
+    radius: float
+    period: float
+    u: tuple[float, ...] = (1.0, 0.0)
+    v: tuple[float, ...] = (0.0, 1.0)
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        c = _as_vector(self.center, "circle center")
+        if c.size not in (2, 3):
+            raise InvalidInput(f"expected a circle center of 2 or 3 coordinates, got {c.size}")
+        u = _as_vector(self.u, "circle u", c.size)
+        v = _as_vector(self.v, "circle v", c.size)
+        if abs(np.linalg.norm(u) - 1) > 1e-9 or abs(np.linalg.norm(v) - 1) > 1e-9:
+            raise InvalidInput(f"circle u and v must be unit vectors, got |u|={np.linalg.norm(u)}")
+        if abs(float(u @ v)) > 1e-9:
+            raise InvalidInput(f"circle u and v must be orthogonal, got u.v={float(u @ v)}")
+        _positive(self.radius, "circle radius")
+        _positive(self.period, "circle period")
+        _as_vector(self.phase, "circle phase", 1)
+        object.__setattr__(self, "center", tuple(c.tolist()))
+        object.__setattr__(self, "u", tuple(u.tolist()))
+        object.__setattr__(self, "v", tuple(v.tolist()))
+
+    @property
+    def dim(self) -> int:
+        return len(self.center)
+
+    def sample(self, t: np.ndarray) -> Samples:
+        w = 2.0 * math.pi / self.period
+        theta = w * np.asarray(t, dtype=float).reshape(-1, 1) + self.phase
+        cos, sin = np.cos(theta), np.sin(theta)
+        c, u, v = np.array(self.center), np.array(self.u), np.array(self.v)
+        x = c + self.radius * (cos * u + sin * v)
+        xd = self.radius * w * (-sin * u + cos * v)
+        xdd = -(w * w) * (x - c)
+        return x, xd, xdd
+
+
+@dataclass(frozen=True)
+class Sinusoid:
+    """Scalar profile ``offset + amplitude sin(2 pi frequency t + phase)``.
+
+    Attributes:
+        amplitude: Amplitude (task units, e.g. [rad]).
+        frequency: Frequency [Hz].
+        offset: Constant offset.
+        phase: Phase at t = 0 [rad].
+    """
+
+    amplitude: float = 0.0
+    frequency: float = 0.0
+    offset: float = 0.0
+    phase: float = 0.0
+
+    def __post_init__(self) -> None:
+        _as_vector([self.amplitude, self.frequency, self.offset, self.phase], "sinusoid", 4)
+
+    dim = 1
+
+    def sample(self, t: np.ndarray) -> Samples:
+        w = 2.0 * math.pi * self.frequency
+        theta = w * np.asarray(t, dtype=float).reshape(-1, 1) + self.phase
+        x = self.offset + self.amplitude * np.sin(theta)
+        xd = self.amplitude * w * np.cos(theta)
+        xdd = -(w * w) * (x - self.offset)
+        return x, xd, xdd
+
+
+@dataclass(frozen=True)
+class Stacked:
+    """Several trajectories side by side, e.g. a planar circle and an angle profile."""
+
+    parts: tuple[Trajectory, ...]
+
+    @property
+    def dim(self) -> int:
+        return sum(p.dim for p in self.parts)
+
+    def sample(self, t: np.ndarray) -> Samples:
+        pieces = [p.sample(t) for p in self.parts]
+        return tuple(np.hstack([s[k] for s in pieces]) for k in range(3))  # type: ignore[return-value]
+
+
+@dataclass(frozen=True)
+class PoseTrajectory:
+    """Position trajectory plus an orientation turning about a fixed world axis.
+
+    ``R_d(t) = exp3(axis * angle(t)) R0``. The orientation coordinates of the samples are the
+    rotation vector ``log3(R_d)``; their velocity and acceleration entries are the world
+    angular velocity and acceleration [rad/s, rad/s^2] (see :mod:`aik_pin.tasks`).
+    """
+
+    position: Trajectory
+    rotation0: tuple[tuple[float, ...], ...] = ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0), (0.0, 0.0, 1.0))
+    axis: tuple[float, float, float] = (0.0, 0.0, 1.0)
+    angle: Sinusoid = Sinusoid()
+
+    def __post_init__(self) -> None:
+        if self.position.dim != 3:
+            raise InvalidInput(f"expected a 3-D position trajectory, got dim {self.position.dim}")
+        rot = np.asarray(self.rotation0, dtype=float)
+        if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-8):
+            raise InvalidInput("rotation0 must be a 3x3 rotation matrix")
+        axis = _as_vector(self.axis, "rotation axis", 3)
+        if np.linalg.norm(axis) < 1e-12:
+            raise InvalidInput("rotation axis must be non-zero")
+        object.__setattr__(self, "axis", tuple((axis / np.linalg.norm(axis)).tolist()))
+
+    dim = 6
+
+    def sample(self, t: np.ndarray) -> Samples:
+        p, pd, pdd = self.position.sample(t)
+        a, ad, add = self.angle.sample(t)
+        axis, rot0 = np.array(self.axis), np.asarray(self.rotation0, dtype=float)
+        rvec = np.array([pin.log3(pin.exp3(axis * ai) @ rot0) for ai in a[:, 0]])
+        return np.hstack([p, rvec]), np.hstack([pd, ad * axis]), np.hstack([pdd, add * axis])
+
+
+# ----------------------------------------------------------------------- paper presets
+def paper_three_link() -> Stacked:
+    """Eqs. (43)-(44): ``x = 0.25 (1 - cos pi t)``, ``y = 0.25 (2 + sin pi t)``,
+    ``phi = sin(pi t / 24)``. A 0.25 m circle about (0.25, 0.5), period 2 s, from (0, 0.5).
+    """
+    circle = Circle(center=(0.25, 0.5), radius=0.25, period=2.0, u=(-1.0, 0.0), v=(0.0, 1.0))
+    return Stacked((circle, Sinusoid(amplitude=1.0, frequency=1.0 / 48.0)))
+
+
+def paper_anthropomorphic() -> Circle:
+    """Eq. (49): a 0.25 m circle about (6.2621, 3.8342, 4.2041) m with an 8 s period."""
+    s = math.sqrt(2.0 / 3.0)
+    sin_coeff = np.array([0.25 * s, -0.125 * s, -0.125 * s]) / 0.25
+    cos_coeff = np.array([0.0, -0.125 * math.sqrt(2.0), 0.125 * math.sqrt(2.0)]) / 0.25
+    return Circle(
+        center=(6.2621, 3.8342, 4.2041),
+        radius=0.25,
+        period=8.0,
+        u=tuple(cos_coeff.tolist()),
+        v=tuple(sin_coeff.tolist()),
+    )
+
+
+def paper_two_link() -> Circle:
+    """Eq. (51): ``x = 1 + 0.6 cos(pi t / 5)``, ``y = 1 + 0.6 sin(pi t / 5)``."""
+    return Circle(center=(1.0, 1.0), radius=0.6, period=10.0)
+
+
+PRESETS = {
+    "paper-three-link": paper_three_link,
+    "paper-anthropomorphic": paper_anthropomorphic,
+    "paper-two-link": paper_two_link,
+}
+
+
+def preset(name: str) -> Trajectory:
+    """A paper trajectory by name (see :data:`PRESETS`)."""
+    try:
+        return PRESETS[name]()  # type: ignore[return-value]
+    except KeyError:
+        raise UnknownName(
+            f"unknown trajectory preset {name!r}; expected one of: {names_list(list(PRESETS))}"
+        ) from None

@@ -1,0 +1,31 @@
+"""Uncertainty injection: perturb the controller's model copy or the plant, over time.
+
+See :mod:`aik_pin.uncertainty.base` for the mechanism and the list of kinds.
+"""
+
+from .base import TARGETS, Bound, Uncertainty, bind_all
+from .jacobian import JacobianOffset
+from .model_edits import JointOffsets, LinkLengths, LinkScale, RandomPlacements, link_lengths
+from .offsets import BUILTIN_OFFSETS, expression_offset, paper_eq45, paper_eq50
+from .parse import KINDS, from_table
+from .time_varying import SinusoidLinks
+
+__all__ = [
+    "BUILTIN_OFFSETS",
+    "KINDS",
+    "TARGETS",
+    "Bound",
+    "JacobianOffset",
+    "JointOffsets",
+    "LinkLengths",
+    "LinkScale",
+    "RandomPlacements",
+    "SinusoidLinks",
+    "Uncertainty",
+    "bind_all",
+    "expression_offset",
+    "from_table",
+    "link_lengths",
+    "paper_eq45",
+    "paper_eq50",
+]

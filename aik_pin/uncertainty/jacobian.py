@@ -1,0 +1,107 @@
+"""``jacobian-offset``: the controller's Jacobian becomes ``J + scale * Delta J(q)``."""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from ..arm import Arm
+from ..errors import InvalidInput
+from .base import Bound, Uncertainty
+from .offsets import (
+    BUILTIN_OFFSETS,
+    OffsetWithRate,
+    builtin_offset,
+    expression_offset,
+    with_finite_difference_rate,
+)
+
+
+@dataclass
+class JacobianOffset(Uncertainty):
+    """Additive offset on the controller's task Jacobian, switched on at ``at``.
+
+    Give exactly one of ``builtin`` (``"paper-eq45"``, ``"paper-eq50"``), ``expr`` (a matrix
+    expression in ``q``) or ``function`` (a Python callable ``q -> Delta J`` of shape
+    (m, nv)). The drift gains ``scale * dDelta J/dt qdot``: analytic for the built-ins, a
+    central difference along ``qdot`` otherwise.
+
+    Attributes:
+        scale: Multiplies the offset (0 gives the nominal model).
+    """
+
+    builtin: str = ""
+    expr: str = ""
+    function: Callable[[np.ndarray], np.ndarray] | None = None
+    scale: float = 1.0
+
+    def __post_init__(self) -> None:
+        super().__post_init__()
+        self.kind = "jacobian-offset"
+        given = [bool(self.builtin), bool(self.expr), self.function is not None]
+        if sum(given) != 1:
+            raise InvalidInput(
+                "jacobian-offset needs exactly one of builtin, expr or function; "
+                f"built-ins: {', '.join(BUILTIN_OFFSETS)}"
+            )
+        if self.target != "controller":
+            raise InvalidInput(
+                "jacobian-offset acts on the controller's Jacobian only (target = 'controller'); "
+                "the plant is a physical arm, perturb it with link-lengths, sinusoid or random"
+            )
+        if not isinstance(self.scale, (int, float)) or not np.isfinite(self.scale):
+            raise InvalidInput(f"expected a finite scale, got {self.scale!r}")
+        if self.builtin:
+            builtin_offset(self.builtin)
+        if self.expr:
+            expression_offset(self.expr)
+
+    def _keys(self) -> dict[str, Any]:
+        keys: dict[str, Any] = {"scale": self.scale}
+        if self.builtin:
+            keys["builtin"] = self.builtin
+        elif self.expr:
+            keys["expr"] = self.expr
+        else:
+            keys["function"] = getattr(self.function, "__qualname__", repr(self.function))
+        return keys
+
+    def bind(self, arm: Arm) -> Bound:
+        if self.builtin:
+            offset = builtin_offset(self.builtin)
+        else:
+            fn = expression_offset(self.expr) if self.expr else self.function
+            if fn is None:
+                raise InvalidInput("jacobian-offset has no offset to apply")
+            offset = with_finite_difference_rate(fn, arm.integrate)
+        probe, _ = offset(arm.neutral(), np.zeros(arm.nv))
+        expected = (arm.task.dim, arm.nv)
+        if np.shape(probe) != expected:
+            raise InvalidInput(
+                f"Jacobian offset has shape {np.shape(probe)}, but the arm's task Jacobian has "
+                f"shape {expected}"
+            )
+        return _OffsetBound(self.record(), offset, self.scale, self.at)
+
+
+class _OffsetBound(Bound):
+    def __init__(self, record: dict[str, Any], offset: OffsetWithRate, scale: float, at: float):
+        super().__init__(record)
+        self._offset, self._scale, self._at = offset, float(scale), at
+        self._on = False
+
+    def update(self, t: float) -> None:
+        self._on = t >= self._at
+
+    def jacobian(
+        self, q: np.ndarray, v: np.ndarray, jac: np.ndarray, drift: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        if not self._on or self._scale == 0.0:
+            return jac, drift
+        dj, rate = self._offset(q, v)
+        if not (np.all(np.isfinite(dj)) and np.all(np.isfinite(rate))):
+            raise InvalidInput(f"Jacobian offset is not finite at q = {q.tolist()}")
+        return jac + self._scale * dj, drift + self._scale * rate
