@@ -1,0 +1,159 @@
+"""Matplotlib figures of finished results (the paper's Figs. 6-13, 15-19, 22-31, 37-39).
+
+Plotting reads :class:`~aik_pin.results.TrackingResult` objects only; nothing here runs a
+simulation. Every figure has labelled axes with units, a legend, one colour per controller,
+and a dashed vertical line at the uncertainty onset.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+from pathlib import Path
+
+import matplotlib
+
+matplotlib.use("Agg")
+import matplotlib.pyplot as plt  # noqa: E402
+import numpy as np  # noqa: E402
+from matplotlib.figure import Figure  # noqa: E402
+
+from .results import TrackingResult  # noqa: E402
+
+#: Colour of each law, shared by the figures and the viewer.
+LAW_COLOURS = {
+    "tik": "#1f77b4",
+    "sosmik": "#d62728",
+    "csosm-aik": "#2ca02c",
+    "clik": "#9467bd",
+}
+_EXTRA = ["#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
+
+
+def colours(results: Sequence[TrackingResult]) -> list[str]:
+    """One colour per result: the law's colour, or a distinct extra one for repeats."""
+    out, used, extra = [], set(), iter(_EXTRA)
+    for r in results:
+        colour = LAW_COLOURS.get(r.law, "")
+        if not colour or colour in used:
+            colour = next(extra, "#000000")
+        used.add(colour)
+        out.append(colour)
+    return out
+
+
+def onset_times(results: Sequence[TrackingResult]) -> list[float]:
+    """Start times [s] of the uncertainties applied in any of the results (t > 0 only)."""
+    times = {float(u.get("at", 0.0)) for r in results for u in r.uncertainty}
+    return sorted(t for t in times if t > 0.0)
+
+
+def _mark_onsets(ax: plt.Axes, onsets: Sequence[float]) -> None:
+    for i, t0 in enumerate(onsets):
+        ax.axvline(t0, color="0.35", ls="--", lw=0.9, label="uncertainty onset" if i == 0 else None)
+
+
+def _label(r: TrackingResult) -> str:
+    return r.label or r.law
+
+
+def time_series(
+    results: Sequence[TrackingResult], what: str, title: str, *, axes_names: Sequence[str] = ()
+) -> Figure:
+    """One subplot per coordinate of ``what`` (``"q"``, ``"error"``, ``"x"``), all laws overlaid.
+
+    For ``"x"`` the desired trajectory is drawn in black.
+    """
+    first = results[0]
+    data0 = getattr(first, what)
+    n = data0.shape[1]
+    if what == "q":
+        names = [f"$q_{i + 1}$" for i in range(n)]
+        units = ["rad"] * n
+    else:
+        names = list(axes_names or first.axes)
+        units = list(first.units)
+    fig, axs = plt.subplots(n, 1, figsize=(7.0, 1.9 * n + 0.6), sharex=True, squeeze=False)
+    onsets = onset_times(results)
+    for i, ax in enumerate(axs[:, 0]):
+        if what == "x":
+            ax.plot(first.t, first.x_d[:, i], color="k", lw=1.2, ls=":", label="desired")
+        for r, colour in zip(results, colours(results), strict=True):
+            ax.plot(r.t, getattr(r, what)[:, i], color=colour, lw=1.1, label=_label(r))
+        _mark_onsets(ax, onsets)
+        prefix = "error " if what == "error" else ""
+        ax.set_ylabel(f"{prefix}{names[i]} [{units[i]}]")
+        ax.grid(alpha=0.3)
+    axs[-1, 0].set_xlabel("time [s]")
+    axs[0, 0].legend(loc="best", fontsize=8, ncol=2)
+    axs[0, 0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def path_figure(results: Sequence[TrackingResult], title: str) -> Figure:
+    """End-effector path against the desired circle (x-y plane; 3-D for spatial tasks)."""
+    first = results[0]
+    spatial = first.task in ("position", "pose")
+    fig = plt.figure(figsize=(5.6, 5.2))
+    ax = fig.add_subplot(projection="3d") if spatial else fig.add_subplot()
+    coords = (0, 1, 2) if spatial else (0, 1)
+    ax.plot(*(first.x_d[:, c] for c in coords), color="k", ls=":", lw=1.4, label="desired")
+    for r, colour in zip(results, colours(results), strict=True):
+        ax.plot(*(r.x[:, c] for c in coords), color=colour, lw=1.1, label=_label(r))
+        for t0 in onset_times([r]):
+            k = int(np.searchsorted(r.t, t0))
+            if k < r.t.size:
+                ax.plot(*(r.x[k : k + 1, c] for c in coords), "o", color=colour, ms=5, mfc="none")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    if spatial:
+        ax.set_zlabel("z [m]")
+    else:
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.grid(alpha=0.3)
+    ax.set_title(title + ("\n(circles: uncertainty onset)" if onset_times(results) else ""))
+    ax.legend(loc="best", fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def sweep_figure(
+    sweeps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]], metric_label: str
+) -> Figure:
+    """Robustness sweeps: ``{sweep title: {law: (sizes, metric)}}``, one panel per sweep."""
+    fig, axs = plt.subplots(1, len(sweeps), figsize=(5.2 * len(sweeps), 4.0), squeeze=False)
+    for ax, (title, curves) in zip(axs[0], sweeps.items(), strict=True):
+        for law, (sizes, values) in curves.items():
+            ax.semilogy(sizes, values, "o-", color=LAW_COLOURS.get(law, "k"), label=law, ms=4)
+        ax.set_title(title)
+        ax.set_xlabel(title.split(":")[-1].strip())
+        ax.set_ylabel(metric_label)
+        ax.grid(alpha=0.3, which="both")
+        ax.legend(fontsize=8)
+    fig.tight_layout()
+    return fig
+
+
+def save(fig: Figure, path: str | Path) -> Path:
+    """Write a figure as PNG (150 dpi) and close it."""
+    out = Path(path)
+    out.parent.mkdir(parents=True, exist_ok=True)
+    fig.savefig(out, dpi=150)
+    plt.close(fig)
+    return out
+
+
+def experiment_figures(
+    results: Sequence[TrackingResult], stem: str, directory: str | Path, title: str
+) -> list[Path]:
+    """The standard set for one experiment: joints, errors, task positions, path."""
+    directory = Path(directory)
+    return [
+        save(time_series(results, "q", f"{title}: joint positions"), directory / f"{stem}_q.png"),
+        save(
+            time_series(results, "error", f"{title}: tracking error"),
+            directory / f"{stem}_error.png",
+        ),
+        save(time_series(results, "x", f"{title}: task coordinates"), directory / f"{stem}_x.png"),
+        save(path_figure(results, f"{title}: end-effector path"), directory / f"{stem}_path.png"),
+    ]
