@@ -107,7 +107,7 @@ def path_figure(results: Sequence[TrackingResult], title: str) -> Figure:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     if spatial:
-        ax.set_zlabel("z [m]")
+        ax.set_zlabel("z [m]")  # type: ignore[union-attr]
     else:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
