@@ -4,8 +4,9 @@ See :mod:`aik_pin.uncertainty.base` for the mechanism and the list of kinds.
 """
 
 from .base import TARGETS, Bound, Uncertainty, bind_all
+from .geometry import link_lengths, link_slots
 from .jacobian import JacobianOffset
-from .model_edits import JointOffsets, LinkLengths, LinkScale, RandomPlacements, link_lengths
+from .model_edits import JointOffsets, LinkLengths, LinkScale, RandomPlacements
 from .offsets import BUILTIN_OFFSETS, expression_offset, paper_eq45, paper_eq50
 from .parse import KINDS, from_table
 from .time_varying import SinusoidLinks
@@ -26,6 +27,7 @@ __all__ = [
     "expression_offset",
     "from_table",
     "link_lengths",
+    "link_slots",
     "paper_eq45",
     "paper_eq50",
 ]

@@ -3,8 +3,9 @@
 Each :class:`Uncertainty` is a description; :meth:`Uncertainty.bind` attaches it to one arm
 (the plant's or the controller's private copy) and returns a :class:`Bound` object that
 ``track()`` calls every step. Model edits are made in place on that arm's own
-``pin.Model``: nominal and perturbed joint placements are computed once, and a step
-schedule only writes them when it switches, so no model is allocated during a run.
+``pin.Model`` (see :mod:`aik_pin.uncertainty.geometry`): a step schedule writes the
+placements only when it switches, a sinusoid rewrites a few translations per step, and no
+model is allocated during a run.
 
 Kinds (the ``kind`` key of an ``[[uncertainty]]`` table):
 
@@ -13,16 +14,18 @@ Kinds (the ``kind`` key of an ``[[uncertainty]]`` table):
 - ``link-scale``: one factor for every link, or one per link.
 - ``joint-offsets``: constant joint offsets [rad or m], an encoder calibration error.
 - ``random``: seeded Gaussian noise on every joint placement and on the end-effector frame.
-- ``sinusoid``: link lengths ``base + amplitude sin(2 pi frequency t)`` (section 4.3).
-- ``jacobian-offset``: ``J + Delta J(q)`` in the controller (see :mod:`.jacobian_offsets`).
+- ``sinusoid``: link lengths ``base + amplitude sin(2 pi frequency t + phase)`` (section 4.3).
+- ``jacobian-offset``: ``J + Delta J(q)`` in the controller (see :mod:`.offsets`).
 
 Every kind takes ``at`` (a step from ``t >= at`` [s], default 0) and ``target``
-(``"controller"`` or ``"plant"``).
+(``"controller"`` or ``"plant"``). Several geometric edits of one arm compose in the order
+they were bound, each acting on the placements the earlier ones left.
 """
 
 from __future__ import annotations
 
 import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -35,9 +38,43 @@ from ..errors import InvalidInput
 TARGETS = ("controller", "plant")
 
 
+def real_number(value: Any, what: str) -> float:
+    """``value`` as a finite float; bools and non-numbers raise :class:`InvalidInput`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InvalidInput(f"expected {what} to be a number, got {value!r}")
+    val = float(value)
+    if not math.isfinite(val):
+        raise InvalidInput(f"expected a finite {what}, got {value!r}")
+    return val
+
+
+def float_vector(value: Any, what: str) -> np.ndarray:
+    """``value`` (a number or a flat sequence of numbers) as a finite 1-D float array."""
+    items = [value] if isinstance(value, numbers.Number) else value
+    if isinstance(items, (str, bytes)) or not isinstance(items, (Sequence, np.ndarray)):
+        raise InvalidInput(f"expected {what} as a number or a list of numbers, got {value!r}")
+    if isinstance(items, np.ndarray) and items.ndim > 1:
+        raise InvalidInput(f"expected {what} as a flat list of numbers, got shape {items.shape}")
+    return np.array([real_number(x, what) for x in items], dtype=float)
+
+
+def per_link(value: np.ndarray, count: int, what: str, *, broadcast: bool) -> np.ndarray:
+    """``value`` with one entry per link (or per joint); a single entry may broadcast."""
+    if broadcast and value.size == 1:
+        return np.full(count, float(value[0]))
+    if value.shape != (count,):
+        spread = "1 (for all) or " if broadcast else ""
+        raise InvalidInput(f"expected {what} with {spread}{count} values, got {value.size}")
+    return value
+
+
 @dataclass
 class Bound:
-    """An uncertainty attached to one arm; ``track()`` calls these every step."""
+    """An uncertainty attached to one arm; ``track()`` calls these every step.
+
+    Attributes:
+        record: The ``[[uncertainty]]`` table that recreates the description.
+    """
 
     record: dict[str, Any]
 
@@ -57,22 +94,24 @@ class Bound:
 
 @dataclass
 class Uncertainty:
-    """Base description: the target arm and the step time.
+    """Base description: the target arm and the step time (keyword-only arguments).
 
     Attributes:
         target: ``"controller"`` (the controller's model copy) or ``"plant"`` (the true arm).
         at: The perturbation applies from ``t >= at`` [s].
     """
 
-    target: str = "controller"
-    at: float = 0.0
+    target: str = field(default="controller", kw_only=True)
+    at: float = field(default=0.0, kw_only=True)
     kind: str = field(init=False, default="")
 
     def __post_init__(self) -> None:
-        if self.target not in TARGETS:
-            raise InvalidInput(f"unknown target {self.target!r}; expected controller or plant")
-        if not isinstance(self.at, (int, float)) or not math.isfinite(self.at) or self.at < 0:
-            raise InvalidInput(f"expected at >= 0 [s] and finite, got {self.at!r}")
+        if not isinstance(self.target, str) or self.target not in TARGETS:
+            raise InvalidInput(f"expected target 'controller' or 'plant', got {self.target!r}")
+        at = real_number(self.at, "at [s]")
+        if at < 0.0:
+            raise InvalidInput(f"expected at >= 0 [s], got {self.at!r}")
+        self.at = at
 
     def record(self) -> dict[str, Any]:
         """The ``[[uncertainty]]`` table that recreates this perturbation."""
@@ -88,6 +127,7 @@ class Uncertainty:
         return t >= self.at
 
     def bind(self, arm: Arm) -> Bound:
+        """Attach this description to ``arm`` (edited in place from then on)."""
         raise NotImplementedError
 
 

@@ -10,7 +10,7 @@ import numpy as np
 
 from ..arm import Arm
 from ..errors import InvalidInput
-from .base import Bound, Uncertainty
+from .base import Bound, Uncertainty, real_number
 from .offsets import (
     BUILTIN_OFFSETS,
     OffsetWithRate,
@@ -41,6 +41,12 @@ class JacobianOffset(Uncertainty):
     def __post_init__(self) -> None:
         super().__post_init__()
         self.kind = "jacobian-offset"
+        if not isinstance(self.builtin, str) or not isinstance(self.expr, str):
+            raise InvalidInput(
+                f"expected builtin and expr as strings, got {self.builtin!r} and {self.expr!r}"
+            )
+        if self.function is not None and not callable(self.function):
+            raise InvalidInput(f"expected function to be callable, got {self.function!r}")
         given = [bool(self.builtin), bool(self.expr), self.function is not None]
         if sum(given) != 1:
             raise InvalidInput(
@@ -49,11 +55,11 @@ class JacobianOffset(Uncertainty):
             )
         if self.target != "controller":
             raise InvalidInput(
-                "jacobian-offset acts on the controller's Jacobian only (target = 'controller'); "
-                "the plant is a physical arm, perturb it with link-lengths, sinusoid or random"
+                f"expected target 'controller' for jacobian-offset, got {self.target!r}: it acts "
+                "on the controller's Jacobian only; perturb the plant (a physical arm) with "
+                "link-lengths, link-scale, sinusoid or random"
             )
-        if not isinstance(self.scale, (int, float)) or not np.isfinite(self.scale):
-            raise InvalidInput(f"expected a finite scale, got {self.scale!r}")
+        self.scale = real_number(self.scale, "scale")
         if self.builtin:
             builtin_offset(self.builtin)
         if self.expr:

@@ -2,7 +2,7 @@
 
 from __future__ import annotations
 
-import math
+import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass
 from typing import Any
@@ -12,157 +12,162 @@ import pinocchio as pin
 
 from ..arm import Arm
 from ..errors import InvalidInput
-from .base import Bound, Uncertainty
+from .base import Bound, Uncertainty, float_vector, per_link, real_number
+from .geometry import PlacementEdit, Slot, link_lengths, link_slots
+
+#: Below this length [m] a link has no direction, so it cannot be given a length.
+ZERO_LENGTH = 1e-12
 
 
-def link_placements(arm: Arm) -> list[Any]:
-    """The placements that carry each moving link, in chain order.
+class _LengthEdit(PlacementEdit):
+    """Scale each link's translation to a length, keeping its direction and rotation."""
 
-    Link i (0-based) is carried by the placement of joint i+2 in joint i+1's frame, and the
-    last link by the end-effector frame's placement in its parent joint's frame. Each entry
-    is the live ``pin.SE3`` inside ``arm.model``.
-    """
-    model = arm.model
-    out = [model.jointPlacements[j] for j in range(2, model.njoints)]
-    out.append(model.frames[arm.frame_id].placement)
-    return out
+    def __init__(self, record: dict[str, Any], arm: Arm, lengths: np.ndarray, at: float):
+        super().__init__(record, arm, link_slots(arm), at)
+        for i, slot in enumerate(self.slots):
+            norm = float(np.linalg.norm(self.geometry.nominal[slot].translation))
+            if norm < ZERO_LENGTH and lengths[i] > ZERO_LENGTH:
+                self.geometry.edits.remove(self)
+                raise InvalidInput(
+                    f"link {i + 1} has zero length, so its direction is undefined; expected "
+                    f"length 0 for it, got {lengths[i]:g} m (use 'random' to move it)"
+                )
+        self.lengths = lengths
 
-
-def link_lengths(arm: Arm) -> np.ndarray:
-    """Length of each moving link [m], shape (njoints - 1,)."""
-    return np.array([float(np.linalg.norm(p.translation)) for p in link_placements(arm)])
-
-
-def _lengths(values: Any, count: int, what: str) -> np.ndarray:
-    arr = np.asarray(values, dtype=float).reshape(-1)
-    if arr.size == 1:
-        arr = np.full(count, float(arr[0]))
-    if arr.shape != (count,) or not np.all(np.isfinite(arr)):
-        raise InvalidInput(
-            f"expected {what} with {count} finite values (one per link), got {values!r}"
-        )
-    return arr
-
-
-class _PlacementEdit(Bound):
-    """Switch live placements of a model between nominal and perturbed values on a step."""
-
-    def __init__(
-        self, record: dict[str, Any], live: list[Any], perturbed: list[pin.SE3], at: float
-    ):
-        super().__init__(record)
-        self._live = live
-        self._nominal = [pin.SE3(p) for p in live]
-        self._perturbed = perturbed
-        self._at, self._on = at, False
-
-    def update(self, t: float) -> None:
-        on = t >= self._at
-        if on == self._on:
-            return
-        self._on = on
-        values = self._perturbed if on else self._nominal
-        for live, value in zip(self._live, values, strict=True):
-            live.rotation, live.translation = value.rotation, value.translation
-
-
-def _with_lengths(arm: Arm, lengths: np.ndarray) -> list[pin.SE3]:
-    out = []
-    for i, p in enumerate(link_placements(arm)):
-        norm = float(np.linalg.norm(p.translation))
-        if norm < 1e-12 and abs(lengths[i]) > 1e-12:
-            raise InvalidInput(
-                f"link {i + 1} has zero length, so its direction is undefined; "
-                "give it length 0 or use a 'random' perturbation"
-            )
-        scale = lengths[i] / norm if norm >= 1e-12 else 0.0
-        out.append(pin.SE3(p.rotation, p.translation * scale))
-    return out
+    def apply(self, values: dict[Slot, pin.SE3]) -> None:
+        for slot, length in zip(self.slots, self.lengths, strict=True):
+            value = values[slot]
+            norm = float(np.linalg.norm(value.translation))
+            scale = length / norm if norm >= ZERO_LENGTH else 0.0
+            values[slot] = pin.SE3(value.rotation, value.translation * scale)
 
 
 @dataclass
 class LinkLengths(Uncertainty):
-    """Set each moving link's length [m], in chain order."""
+    """Set each moving link's length [m], in chain order (see :func:`.geometry.link_slots`).
 
-    lengths: Sequence[float] = ()
+    Attributes:
+        lengths: One length per link [m], or a single number for every link.
+    """
+
+    lengths: float | Sequence[float] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.kind = "link-lengths"
-        arr = np.asarray(self.lengths, dtype=float).reshape(-1)
-        if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr < 0):
+        arr = float_vector(self.lengths, "lengths [m]")
+        if arr.size == 0 or np.any(arr < 0):
             raise InvalidInput(f"expected lengths >= 0 [m], got {self.lengths!r}")
-        self.lengths = arr.tolist()
+        broadcast = isinstance(self.lengths, numbers.Number)
+        self.lengths = float(arr[0]) if broadcast else arr.tolist()
 
     def _keys(self) -> dict[str, Any]:
-        return {"lengths": list(self.lengths)}
+        lengths = self.lengths
+        return {"lengths": lengths if isinstance(lengths, float) else list(lengths)}
 
     def bind(self, arm: Arm) -> Bound:
-        n = len(link_placements(arm))
-        lengths = _lengths(self.lengths, n, "lengths")
-        return _PlacementEdit(
-            self.record(), link_placements(arm), _with_lengths(arm, lengths), self.at
+        n = len(link_slots(arm))
+        arr = float_vector(self.lengths, "lengths [m]")
+        lengths = per_link(
+            arr, n, "lengths [m]", broadcast=isinstance(self.lengths, numbers.Number)
         )
+        return _LengthEdit(self.record(), arm, lengths, self.at)
 
 
 @dataclass
 class LinkScale(Uncertainty):
-    """Scale every link by one factor, or each by its own."""
+    """Scale every link's length by one factor, or each by its own.
+
+    Attributes:
+        factor: A factor > 0 for every link, or one per link.
+    """
 
     factor: float | Sequence[float] = 1.0
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.kind = "link-scale"
-        arr = np.asarray(self.factor, dtype=float).reshape(-1)
-        if arr.size == 0 or not np.all(np.isfinite(arr)) or np.any(arr <= 0):
+        arr = float_vector(self.factor, "factor")
+        if arr.size == 0 or np.any(arr <= 0):
             raise InvalidInput(f"expected factor > 0, got {self.factor!r}")
+        self.factor = float(arr[0]) if isinstance(self.factor, numbers.Number) else arr.tolist()
 
     def _keys(self) -> dict[str, Any]:
-        return {"factor": np.asarray(self.factor, dtype=float).tolist()}
+        factor = self.factor
+        return {"factor": factor if isinstance(factor, float) else list(factor)}
 
     def bind(self, arm: Arm) -> Bound:
-        n = len(link_placements(arm))
-        lengths = link_lengths(arm) * _lengths(self.factor, n, "factor")
-        return _PlacementEdit(
-            self.record(), link_placements(arm), _with_lengths(arm, lengths), self.at
-        )
+        n = len(link_slots(arm))
+        factor = per_link(float_vector(self.factor, "factor"), n, "factor", broadcast=True)
+        return _LengthEdit(self.record(), arm, link_lengths(arm) * factor, self.at)
+
+
+class _RightMultiply(PlacementEdit):
+    """``placement <- placement * delta`` for each slot."""
+
+    def __init__(
+        self, record: dict[str, Any], arm: Arm, slots: list[Slot], deltas: list[pin.SE3], at: float
+    ):
+        super().__init__(record, arm, slots, at)
+        self.deltas = deltas
+
+    def apply(self, values: dict[Slot, pin.SE3]) -> None:
+        for slot, delta in zip(self.slots, self.deltas, strict=True):
+            values[slot] = values[slot] * delta
 
 
 @dataclass
 class JointOffsets(Uncertainty):
-    """Constant joint offsets ``q_model = q + offset`` [rad or m], one per joint."""
+    """Constant joint offsets: the model at ``q`` is the nominal one at ``q (+) offsets``.
+
+    Works for revolute, continuous and prismatic joints, whose motions about (along) one
+    axis commute, by right-multiplying each joint placement by the joint's own motion at
+    the offset.
+
+    Attributes:
+        offsets: One offset per degree of freedom [rad or m], shape (nv,).
+    """
 
     offsets: Sequence[float] = ()
 
     def __post_init__(self) -> None:
         super().__post_init__()
         self.kind = "joint-offsets"
-        arr = np.asarray(self.offsets, dtype=float).reshape(-1)
-        if arr.size == 0 or not np.all(np.isfinite(arr)):
-            raise InvalidInput(f"expected finite offsets, got {self.offsets!r}")
+        if isinstance(self.offsets, numbers.Number):
+            raise InvalidInput(f"expected offsets as a list, one per joint, got {self.offsets!r}")
+        arr = float_vector(self.offsets, "offsets")
+        if arr.size == 0:
+            raise InvalidInput("expected at least one joint offset, got none")
         self.offsets = arr.tolist()
 
     def _keys(self) -> dict[str, Any]:
         return {"offsets": list(self.offsets)}
 
     def bind(self, arm: Arm) -> Bound:
-        offsets = _lengths(self.offsets, arm.nv, "offsets")
+        offsets = per_link(
+            np.asarray(self.offsets, dtype=float),
+            arm.nv,
+            "offsets (one per joint)",
+            broadcast=False,
+        )
         model = arm.model
-        live = [model.jointPlacements[j] for j in range(1, model.njoints)]
         q_off = arm.integrate(arm.neutral(), offsets)
-        perturbed = []
-        for j, placement in zip(range(1, model.njoints), live, strict=True):
-            joint = model.joints[j]
-            jdata = joint.createData()
-            joint.calc(jdata, q_off)
-            perturbed.append(pin.SE3(placement) * jdata.M)
-        return _PlacementEdit(self.record(), live, perturbed, self.at)
+        slots: list[Slot] = [("joint", j) for j in range(1, model.njoints)]
+        deltas = []
+        for _, j in slots:
+            jdata = model.joints[j].createData()
+            model.joints[j].calc(jdata, q_off)
+            deltas.append(pin.SE3(jdata.M))
+        return _RightMultiply(self.record(), arm, slots, deltas, self.at)
 
 
 @dataclass
 class RandomPlacements(Uncertainty):
     """Seeded Gaussian noise on every joint placement and on the end-effector frame.
+
+    Each placement ``M`` becomes ``M * exp(dr, dp)``: a rotation ``exp3(dr)`` and a
+    translation ``dp`` in its own frame, all components drawn from ``N(0, std^2)``, slot
+    by slot (joints in order, then the frame; rotation before translation).
 
     Attributes:
         std_translation: Standard deviation of each translation component [m].
@@ -178,11 +183,13 @@ class RandomPlacements(Uncertainty):
         super().__post_init__()
         self.kind = "random"
         for name in ("std_translation", "std_rotation"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value) or value < 0:
-                raise InvalidInput(f"expected {name} >= 0 and finite, got {value!r}")
-        if not isinstance(self.seed, int) or isinstance(self.seed, bool):
+            value = real_number(getattr(self, name), name)
+            if value < 0:
+                raise InvalidInput(f"expected {name} >= 0, got {value!r}")
+            setattr(self, name, value)
+        if isinstance(self.seed, bool) or not isinstance(self.seed, numbers.Integral):
             raise InvalidInput(f"expected an integer seed, got {self.seed!r}")
+        self.seed = int(self.seed)
 
     def _keys(self) -> dict[str, Any]:
         return {
@@ -193,12 +200,11 @@ class RandomPlacements(Uncertainty):
 
     def bind(self, arm: Arm) -> Bound:
         rng = np.random.default_rng(self.seed)
-        model = arm.model
-        live = [model.jointPlacements[j] for j in range(1, model.njoints)]
-        live.append(model.frames[arm.frame_id].placement)
-        perturbed = []
-        for placement in live:
+        slots: list[Slot] = [("joint", j) for j in range(1, arm.model.njoints)]
+        slots.append(("frame", arm.frame_id))
+        deltas = []
+        for _ in slots:
             d_rot = pin.exp3(rng.normal(0.0, self.std_rotation, 3))
             d_trans = rng.normal(0.0, self.std_translation, 3)
-            perturbed.append(pin.SE3(placement) * pin.SE3(d_rot, d_trans))
-        return _PlacementEdit(self.record(), live, perturbed, self.at)
+            deltas.append(pin.SE3(d_rot, d_trans))
+        return _RightMultiply(self.record(), arm, slots, deltas, self.at)

@@ -135,6 +135,55 @@ _ALLOWED_NODES = (
 )
 
 
+def _checked_tree(expr: str) -> ast.Expression:
+    """Parse ``expr`` and refuse anything but numbers, ``q[i]``, arithmetic and the functions.
+
+    Integer constants outside ``q[...]`` become floats, so ``9**9**9`` overflows at once
+    instead of building a huge integer.
+    """
+    try:
+        tree = ast.parse(expr, mode="eval")
+    except SyntaxError as exc:
+        raise InvalidInput(f"Jacobian offset expression is not valid: {exc.msg}") from None
+    except (RecursionError, MemoryError, ValueError) as exc:
+        raise InvalidInput(f"Jacobian offset expression cannot be parsed: {exc}") from None
+    indices = set()
+    for node in ast.walk(tree):
+        if not isinstance(node, _ALLOWED_NODES):
+            raise InvalidInput(
+                f"Jacobian offset expression may not contain {type(node).__name__}: {expr!r}"
+            )
+        if isinstance(node, ast.Name) and node.id not in (*_ALLOWED_FUNCS, "q", "pi"):
+            raise InvalidInput(
+                f"unknown name {node.id!r} in Jacobian offset expression; expected q, pi or "
+                f"one of {', '.join(_ALLOWED_FUNCS)}"
+            )
+        if isinstance(node, ast.Call) and not (
+            isinstance(node.func, ast.Name) and node.func.id in _ALLOWED_FUNCS
+        ):
+            raise InvalidInput(f"only {', '.join(_ALLOWED_FUNCS)} may be called in {expr!r}")
+        if isinstance(node, ast.Constant) and (
+            isinstance(node.value, bool) or not isinstance(node.value, (int, float))
+        ):
+            raise InvalidInput(
+                f"expected only numbers as constants in {expr!r}, got {node.value!r}"
+            )
+        if isinstance(node, ast.Subscript):
+            index = node.slice
+            if not (
+                isinstance(node.value, ast.Name)
+                and node.value.id == "q"
+                and isinstance(index, ast.Constant)
+                and type(index.value) is int
+            ):
+                raise InvalidInput(f"expected subscripts of the form q[i] in {expr!r}")
+            indices.add(id(index))
+    for node in ast.walk(tree):
+        if isinstance(node, ast.Constant) and type(node.value) is int and id(node) not in indices:
+            node.value = float(node.value)
+    return tree
+
+
 def expression_offset(expr: str) -> OffsetFn:
     """Compile a matrix expression in ``q`` into a callable ``q -> Delta J``.
 
@@ -143,22 +192,7 @@ def expression_offset(expr: str) -> OffsetFn:
     """
     if not isinstance(expr, str) or not expr.strip():
         raise InvalidInput(f"expected a non-empty expression string, got {expr!r}")
-    try:
-        tree = ast.parse(expr, mode="eval")
-    except SyntaxError as exc:
-        raise InvalidInput(f"Jacobian offset expression is not valid: {exc.msg}") from None
-    for node in ast.walk(tree):
-        if not isinstance(node, _ALLOWED_NODES):
-            raise InvalidInput(
-                f"Jacobian offset expression may not contain {type(node).__name__}: {expr!r}"
-            )
-        if isinstance(node, ast.Name) and node.id not in (*_ALLOWED_FUNCS, "q", "pi"):
-            raise InvalidInput(f"unknown name {node.id!r} in Jacobian offset expression")
-        if isinstance(node, ast.Call) and not (
-            isinstance(node.func, ast.Name) and node.func.id in _ALLOWED_FUNCS
-        ):
-            raise InvalidInput(f"only {', '.join(_ALLOWED_FUNCS)} may be called in {expr!r}")
-    code = compile(tree, "<jacobian-offset>", "eval")
+    code = compile(_checked_tree(expr), "<jacobian-offset>", "eval")
 
     def offset(q: np.ndarray) -> np.ndarray:
         names = {"q": [float(x) for x in q], "pi": math.pi, **_ALLOWED_FUNCS}

@@ -5,7 +5,7 @@ from __future__ import annotations
 from collections.abc import Mapping
 from typing import Any
 
-from ..errors import InvalidExperiment, InvalidInput
+from ..errors import InvalidExperiment, InvalidInput, UnknownName
 from .base import Uncertainty
 from .jacobian import JacobianOffset
 from .model_edits import JointOffsets, LinkLengths, LinkScale, RandomPlacements
@@ -68,5 +68,5 @@ def from_table(table: Mapping[str, Any], where: str = "[[uncertainty]]") -> Unce
             kwargs[key] = value
     try:
         return cls(**kwargs)
-    except InvalidInput as exc:
+    except (InvalidInput, UnknownName) as exc:
         raise InvalidExperiment(f"{where}: {exc}") from None

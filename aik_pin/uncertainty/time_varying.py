@@ -8,16 +8,21 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ..arm import Arm
 from ..errors import InvalidInput
-from .base import Bound, Uncertainty
-from .model_edits import _lengths, link_lengths, link_placements
+from .base import Bound, Uncertainty, float_vector, per_link, real_number
+from .geometry import PlacementEdit, Slot, link_lengths, link_slots, slot_parent
+from .model_edits import ZERO_LENGTH
 
 
 @dataclass
 class SinusoidLinks(Uncertainty):
     """Sinusoidal link lengths, as in the paper's section 4.3.
+
+    From ``t >= at`` link i has length ``base_i + amplitude_i sin(2 pi frequency t + phase)``
+    [m] along its nominal direction; before ``at`` the arm is nominal.
 
     Attributes:
         base: Mean length of each link [m]; the arm's own lengths when empty.
@@ -34,19 +39,22 @@ class SinusoidLinks(Uncertainty):
     def __post_init__(self) -> None:
         super().__post_init__()
         self.kind = "sinusoid"
-        for name in ("frequency", "phase"):
-            value = getattr(self, name)
-            if not isinstance(value, (int, float)) or not math.isfinite(value):
-                raise InvalidInput(f"expected a finite {name}, got {value!r}")
-        for name in ("base", "amplitude"):
-            arr = np.asarray(getattr(self, name), dtype=float)
-            if not np.all(np.isfinite(arr)):
-                raise InvalidInput(f"expected finite {name}, got {getattr(self, name)!r}")
+        self.frequency = real_number(self.frequency, "frequency [Hz]")
+        self.phase = real_number(self.phase, "phase [rad]")
+        base = float_vector(self.base, "base [m]")
+        if np.any(base < 0):
+            raise InvalidInput(f"expected base lengths >= 0 [m], got {self.base!r}")
+        self.base = base.tolist()
+        amp = float_vector(self.amplitude, "amplitude [m]")
+        if amp.size == 0:
+            raise InvalidInput("expected an amplitude [m], got an empty list")
+        self.amplitude = float(amp[0]) if np.ndim(self.amplitude) == 0 else amp.tolist()
 
     def _keys(self) -> dict[str, Any]:
+        amp = self.amplitude
         return {
-            "base": np.asarray(self.base, dtype=float).tolist(),
-            "amplitude": np.asarray(self.amplitude, dtype=float).tolist(),
+            "base": list(self.base),
+            "amplitude": amp if isinstance(amp, float) else list(amp),
             "frequency": self.frequency,
             "phase": self.phase,
         }
@@ -54,16 +62,24 @@ class SinusoidLinks(Uncertainty):
     def bind(self, arm: Arm) -> Bound:
         nominal = link_lengths(arm)
         n = nominal.size
-        base = nominal if np.size(self.base) == 0 else _lengths(self.base, n, "base")
-        amp = _lengths(self.amplitude, n, "amplitude")
+        base_given = np.asarray(self.base, dtype=float)
+        base = nominal if base_given.size == 0 else per_link(base_given, n, "base", broadcast=False)
+        amp = per_link(float_vector(self.amplitude, "amplitude"), n, "amplitude", broadcast=True)
         if np.any(base - np.abs(amp) < 0):
-            raise InvalidInput("sinusoid makes a link length negative: need base >= |amplitude|")
-        if np.any((nominal < 1e-12) & ((base > 1e-12) | (np.abs(amp) > 1e-12))):
-            raise InvalidInput("sinusoid on a zero-length link: its direction is undefined")
-        return _SinusoidBound(self.record(), arm, self, base, amp)
+            raise InvalidInput(
+                f"expected base >= |amplitude| so no link length turns negative, got base "
+                f"{base.tolist()} and amplitude {amp.tolist()}"
+            )
+        zero = (nominal < ZERO_LENGTH) & ((base > ZERO_LENGTH) | (np.abs(amp) > ZERO_LENGTH))
+        if np.any(zero):
+            raise InvalidInput(
+                f"link {int(np.argmax(zero)) + 1} has zero length, so its direction is "
+                "undefined; expected base 0 and amplitude 0 for it"
+            )
+        return _SinusoidEdit(self.record(), arm, self, base, amp)
 
 
-class _SinusoidBound(Bound):
+class _SinusoidEdit(PlacementEdit):
     """Rewrites the link translations every step; adds their rate to the plant velocity."""
 
     def __init__(
@@ -74,47 +90,56 @@ class _SinusoidBound(Bound):
         base: np.ndarray,
         amp: np.ndarray,
     ):
-        super().__init__(record)
-        self._arm = arm
-        self._live = link_placements(arm)
-        norms = np.array([np.linalg.norm(p.translation) for p in self._live])
-        self._unit = [
-            p.translation / n if n > 1e-12 else np.zeros(3)
-            for p, n in zip(self._live, norms, strict=True)
-        ]
-        self._nominal = norms
+        super().__init__(record, arm, link_slots(arm), spec.at)
+        self._plant = spec.target == "plant"
         self._base, self._amp = base, amp
         self._omega = 2.0 * math.pi * spec.frequency
-        self._phase, self._at = spec.phase, spec.at
-        self._rate = np.zeros(len(self._live))
-        # the parent joint of each link: joints 1..n-1 carry links 0..n-2, the frame's parent
-        # joint carries the last link
-        model = arm.model
-        frame_parent = int(model.frames[arm.frame_id].parentJoint)
-        self._parents = [*range(1, model.njoints - 1), frame_parent]
-        self._rows = [r for r in arm.task.rows if r < 3]
+        self._phase = spec.phase
+        self._lengths = base.copy()
+        self._rate = np.zeros(base.size)
+        # direction of each link in its parent joint's frame (from the placements that the
+        # earlier edits leave; set in apply)
+        self._unit = [np.zeros(3) for _ in self.slots]
+        self._parents = [slot_parent(arm, s) for s in self.slots]
+        self._rows = [(i, r) for i, r in enumerate(arm.task.rows) if r < 3]
+        self._live = [self.geometry.live[s] for s in self.slots]
+
+    def apply(self, values: dict[Slot, pin.SE3]) -> None:
+        for i, slot in enumerate(self.slots):
+            value = values[slot]
+            norm = float(np.linalg.norm(value.translation))
+            self._unit[i] = value.translation / norm if norm >= ZERO_LENGTH else np.zeros(3)
+            values[slot] = pin.SE3(value.rotation, self._unit[i] * self._lengths[i])
 
     def update(self, t: float) -> None:
-        if t < self._at:
-            lengths, self._rate = self._nominal, np.zeros_like(self._rate)
-        else:
+        on = t >= self.at
+        if on:
             theta = self._omega * t + self._phase
-            lengths = self._base + self._amp * math.sin(theta)
-            self._rate = self._amp * self._omega * math.cos(theta)
-        for live, unit, length in zip(self._live, self._unit, lengths, strict=True):
-            live.translation = unit * length
+            self._lengths = self._base + self._amp * math.sin(theta)
+            self._rate = self._amp * (self._omega * math.cos(theta))
+        else:
+            self._rate = np.zeros_like(self._rate)
+        if on != self.on or (on and not self.geometry.last_active(self)):
+            self.on = on
+            self.geometry.refresh()
+        elif on:  # the usual case: only the link translations move
+            for live, unit, length in zip(self._live, self._unit, self._lengths, strict=True):
+                live.translation = unit * length
 
     def plant_velocity(self, q: np.ndarray, xdot: np.ndarray) -> np.ndarray:
         """Add ``sum_i R_parent(i) u_i ldot_i``, the end-effector velocity from growing links.
 
-        Uses the placements of the last kinematics pass on this arm (``task_state``).
+        Only for ``target = "plant"``: a time-varying plant moves the measured end effector,
+        a time-varying controller model does not. Uses the joint placements of the last
+        kinematics pass on this arm (``track()`` calls ``task_state(q, v)`` just before).
         """
-        if not np.any(self._rate):
+        if not self._plant or not np.any(self._rate):
             return xdot
-        data = self._arm.data
+        oMi = self.arm.data.oMi
         extra = np.zeros(3)
         for parent, unit, rate in zip(self._parents, self._unit, self._rate, strict=True):
-            extra += data.oMi[parent].rotation @ (unit * rate)
-        out = xdot.copy()
-        out[: len(self._rows)] += extra[self._rows]
+            extra += oMi[parent].rotation @ (unit * rate)
+        out = np.array(xdot, dtype=float)
+        for i, r in self._rows:
+            out[i] += extra[r]
         return out
