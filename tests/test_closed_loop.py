@@ -23,6 +23,7 @@ implement, identified numerically on a 1-D "point mass" (``J = 1``, ``drift = 0`
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
@@ -32,7 +33,7 @@ from aik_pin import CSOSMAIK, SOSMIK, TIK, Arm, Controller, track
 from aik_pin import trajectories as tr
 
 #: Table 1 (three-link) and Table 3 (anthropomorphic) gains (K1 = 150 for CSOSM-AIK in both).
-TABLES = {
+TABLES: dict[str, dict[str, dict[str, Any]]] = {
     "table1": {
         "tik": {"Kp": 450.0, "Kd": 450.0},
         "sosmik": {"Kp": 450.0, "Kd": 250.0, "Ki": 300.0, "K1": 150.0},
@@ -131,7 +132,7 @@ def test_surface_mode_structure():
 
 
 # ----------------------------------------------------------------------- against the code
-def identify(controller: Controller, names: tuple[str, ...]) -> np.ndarray:
+def identify(controller: Controller, names: tuple[str | None, ...]) -> np.ndarray:
     """Linear map of a law bound to dim 1 on a point mass: x'' = qddot, J = 1, drift = 0.
 
     The state is (w, e, edot, s[, zeta_hat]) with ``names`` the controller state of each
@@ -163,7 +164,7 @@ def identify(controller: Controller, names: tuple[str, ...]) -> np.ndarray:
     return a
 
 
-SLIDING_NAMES = ("integral", None, None, "s")
+SLIDING_NAMES: tuple[str | None, ...] = ("integral", None, None, "s")
 
 
 def test_tik_matrix_matches_code():
