@@ -65,16 +65,16 @@ class SinusoidLinks(Uncertainty):
         base_given = np.asarray(self.base, dtype=float)
         base = nominal if base_given.size == 0 else per_link(base_given, n, "base", broadcast=False)
         amp = per_link(float_vector(self.amplitude, "amplitude"), n, "amplitude", broadcast=True)
-        if np.any(base - np.abs(amp) < 0):
-            raise InvalidInput(
-                f"expected base >= |amplitude| so no link length turns negative, got base "
-                f"{base.tolist()} and amplitude {amp.tolist()}"
-            )
         zero = (nominal < ZERO_LENGTH) & ((base > ZERO_LENGTH) | (np.abs(amp) > ZERO_LENGTH))
         if np.any(zero):
             raise InvalidInput(
                 f"link {int(np.argmax(zero)) + 1} has zero length, so its direction is "
                 "undefined; expected base 0 and amplitude 0 for it"
+            )
+        if np.any(base - np.abs(amp) < 0):
+            raise InvalidInput(
+                f"expected base >= |amplitude| so no link length turns negative, got base "
+                f"{base.tolist()} and amplitude {amp.tolist()}"
             )
         return _SinusoidEdit(self.record(), arm, self, base, amp)
 
