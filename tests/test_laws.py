@@ -1,0 +1,254 @@
+"""Properties every law must keep (TIK, SOSMIK, CSOSM-AIK, CLIK), and chattering.
+
+- Zero error with an exact model gives exactly the feed-forward command, compared with an
+  independent ``np.linalg.solve``.
+- The nominal tracking error converges on the three-link circle.
+- No NaN or inf, including trajectories through the stretched (singular) three-link arm,
+  and the damping is on wherever the arm is singular.
+- SOSMIK's sign term chatters (index ~ 1/dt), CSOSM-AIK's continuous term does not.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from conftest import THREE_LINK_Q0
+
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Arm, Controller, DampedInverse, track
+from aik_pin import trajectories as tr
+
+LawFactory = Callable[..., Controller]
+
+#: Table 1 gains (CSOSM-AIK K1 = 150 as in Table 3); CLIK K = 20 1/s.
+PAPER: dict[str, LawFactory] = {
+    "tik": lambda **kw: TIK(450.0, 450.0, **kw),
+    "sosmik": lambda **kw: SOSMIK(450.0, 250.0, 300.0, 150.0, 600.0, **kw),
+    "csosm-aik": lambda **kw: CSOSMAIK(450.0, 200.0, 400.0, 150.0, **kw),
+    "clik": lambda **kw: CLIK(20.0, **kw),
+}
+#: Gains with fast nominal poles: TIK (s + 20)^2; for the sliding laws the surface
+#: polynomial Kd s^2 + Kp s + Ki = 400 (s + 20)^2, with the K1, Kr of the brief's Table 3.
+FAST: dict[str, LawFactory] = {
+    "tik": lambda **kw: TIK(400.0, 40.0, **kw),
+    "sosmik": lambda **kw: SOSMIK(16000.0, 400.0, 160000.0, 150.0, 50.0, **kw),
+    "csosm-aik": lambda **kw: CSOSMAIK(16000.0, 400.0, 160000.0, 150.0, **kw),
+    "clik": lambda **kw: CLIK(20.0, **kw),
+}
+LAWS = sorted(PAPER)
+ARRAYS = ("t", "q", "qdot", "qddot", "x", "xdot", "error", "damping")
+
+
+def _all_finite(res) -> bool:
+    arrays = [getattr(res, n) for n in ARRAYS] + list(res.states.values())
+    arrays += list(res.metrics.values())
+    return all(bool(np.all(np.isfinite(a))) for a in arrays)
+
+
+# ----------------------------------------------------------------------- (a) feed-forward
+@pytest.mark.parametrize("arm_name", ["three_link", "anthropomorphic", "two_link", "ur5_pose"])
+@pytest.mark.parametrize("law", LAWS)
+def test_zero_error_gives_feed_forward(law: str, arm_name: str, request: pytest.FixtureRequest):
+    arm: Arm = request.getfixturevalue(arm_name)
+    rng = np.random.default_rng(123)
+    m = arm.task.dim
+    controller = PAPER[law]()
+    controller.bind(m)
+    checked = 0
+    while checked < 5:
+        q = arm.integrate(arm.neutral(), rng.uniform(-math.pi, math.pi, arm.nv))
+        jac = arm.jacobian(q)
+        if np.linalg.svd(jac, compute_uv=False).min() < 0.05:
+            continue  # keep clear of the damped region
+        v = rng.normal(size=arm.nv)
+        xdot_d, xddot_d = rng.normal(size=m), rng.normal(size=m)
+        jac, drift = arm.jacobian_and_drift(q, v)
+        controller.reset()
+        zero = np.zeros(m)
+        cmd, lam = controller.command(zero, zero, xdot_d, xddot_d, jac, drift, None, v)
+        expected = (
+            np.linalg.solve(jac, xddot_d - drift)
+            if controller.order == 2
+            else np.linalg.solve(jac, xdot_d)
+        )
+        assert lam == 0.0
+        np.testing.assert_allclose(cmd, expected, rtol=1e-10, atol=1e-12)
+        checked += 1
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_first_step_on_the_reference_is_feed_forward(three_link: Arm, law: str):
+    """Started on the reference (q0 of the paper, qdot0 = J^-1 xdot_d(0)), ``track`` records
+    ``qddot[0] = J^-1 (xddot_d(0) - Jdot qdot0)`` for order-2 laws and ``qdot[1] = qdot0``
+    for CLIK."""
+    traj = tr.preset("paper-three-link")
+    x_d, xdot_d, xddot_d = tr.evaluate(traj, 0.0)
+    jac = three_link.jacobian(THREE_LINK_Q0)
+    v0 = np.linalg.solve(jac, xdot_d)
+    _, drift = three_link.jacobian_and_drift(THREE_LINK_Q0, v0)
+    res = track(three_link, traj, PAPER[law](), q0=THREE_LINK_Q0, qdot0=v0, duration=0.01, dt=1e-3)
+    assert np.abs(res.error[0]).max() < 1e-15
+    feed_forward = np.linalg.solve(jac, xddot_d - drift)
+    if law == "clik":
+        np.testing.assert_allclose(res.qdot[1], v0, atol=1e-12)
+    elif law == "sosmik":
+        # sdot is rounding noise (~1e-17), and sign() turns it into the full robust term:
+        # each task axis is off by 0 or +-Kr / Kd = 600 / 250 m/s^2, nothing else.
+        dev = np.abs(jac @ (res.qddot[0] - feed_forward))
+        assert np.all((dev < 1e-9) | (np.abs(dev - 2.4) < 1e-9)), dev
+    else:
+        np.testing.assert_allclose(res.qddot[0], feed_forward, atol=1e-9)
+
+
+# ----------------------------------------------------------------------- (b) convergence
+@pytest.mark.parametrize("law", LAWS)
+def test_nominal_error_converges(three_link: Arm, law: str):
+    """Started 0.05 rad off in each joint, the error in the last second is below 1.5 % of
+    its peak (measured at dt = 1e-3: TIK 0.66 %, SOSMIK 0.70 %, CSOSM-AIK 0.48 %,
+    CLIK 0.36 %; the remainder is the O(dt) floor of the integrator)."""
+    q0 = THREE_LINK_Q0 + np.array([0.05, -0.05, 0.05])
+    res = track(
+        three_link, tr.preset("paper-three-link"), FAST[law](), q0=q0, duration=4.0, dt=1e-3
+    )
+    assert res.success, res.message
+    err = np.abs(res.error).max(axis=1)
+    assert err.max() >= 0.05 - 1e-12
+    assert err[res.t >= 3.0].max() < 0.015 * err.max()
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_paper_gains_error_decays(three_link: Arm, law: str):
+    """At Table 1's gains the slow poles (-1 1/s for TIK and SOSMIK, -1.125 for
+    CSOSM-AIK) leave more: last second / peak measured 0.049 (TIK), 0.154 (SOSMIK),
+    0.246 (CSOSM-AIK), 0.0036 (CLIK)."""
+    q0 = THREE_LINK_Q0 + np.array([0.05, -0.05, 0.05])
+    res = track(
+        three_link, tr.preset("paper-three-link"), PAPER[law](), q0=q0, duration=4.0, dt=1e-3
+    )
+    assert res.success, res.message
+    err = np.abs(res.error).max(axis=1)
+    assert err[res.t >= 3.0].max() < 0.3 * err.max()
+
+
+# ----------------------------------------------------------------------- (c) singularities
+def _three_link_ik(x: float, y: float, phi: float) -> np.ndarray:
+    """Elbow-up closed-form inverse of eq. (41) for a1 = a2 = a3 = 0.5 m."""
+    wx, wy = x - 0.5 * math.cos(phi), y - 0.5 * math.sin(phi)
+    q2 = math.acos((wx * wx + wy * wy - 0.5) / 0.5)
+    q1 = math.atan2(wy, wx) - math.atan2(0.5 * math.sin(q2), 0.5 + 0.5 * math.cos(q2))
+    return np.array([q1, q2, phi - q1 - q2])
+
+
+def _stretch(phase: float) -> tr.Stacked:
+    """x = 1.35 + 0.15 sin(pi t + phase), y = 0, phi = 0: between 1.2 m and the full
+    reach 1.5 m, where the only solution is the stretched arm q = 0 (rank 2 Jacobian)."""
+    x = tr.Sinusoid(amplitude=0.15, frequency=0.5, offset=1.35, phase=phase)
+    return tr.Stacked((x, tr.Sinusoid(), tr.Sinusoid()))
+
+
+def _geometric_mean_sv(arm: Arm, q: np.ndarray) -> np.ndarray:
+    sv = np.array([np.linalg.svd(arm.jacobian(qi), compute_uv=False) for qi in q])
+    return np.prod(sv, axis=1) ** (1.0 / sv.shape[1])
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_command_at_the_stretched_arm_is_finite_and_damped(three_link: Arm, law: str):
+    damping = DampedInverse()
+    controller = PAPER[law](damping=damping)
+    controller.bind(3)
+    rng = np.random.default_rng(5)
+    for q1 in (0.0, 0.7, -2.0):
+        q = np.array([q1, 0.0, 0.0])
+        v = rng.normal(size=3)
+        jac, drift = three_link.jacobian_and_drift(q, v)
+        assert np.linalg.svd(jac, compute_uv=False).min() < 1e-12  # exactly singular
+        e, edot = rng.normal(size=3) * 0.01, rng.normal(size=3) * 0.1
+        cmd, lam = controller.command(e, edot, np.ones(3), np.ones(3), jac, drift, None, v)
+        assert np.all(np.isfinite(cmd))
+        assert lam == pytest.approx(damping.max_damping, rel=1e-3)
+
+
+@pytest.mark.parametrize("law", LAWS)
+def test_start_at_the_singular_configuration(three_link: Arm, law: str):
+    """q0 = 0 (stretched, exactly singular), reference moving inward from x = 1.5 m.
+
+    Measured: every law stays finite and damped at every sample. (Surprise: the damped
+    inverse ``J^T (J J^T + lambda^2)^-1`` has no component along the lost direction x, so
+    the arm never leaves q = 0 and the x error grows to 0.3 m.)
+    """
+    damping = DampedInverse()
+    res = track(
+        three_link,
+        _stretch(math.pi / 2),
+        PAPER[law](damping=damping),
+        q0=np.zeros(3),
+        duration=2.0,
+        dt=1e-3,
+    )
+    assert _all_finite(res)
+    assert res.damping[0] == pytest.approx(damping.max_damping, rel=1e-3)
+    singular = _geometric_mean_sv(three_link, res.q) < damping.threshold
+    assert singular[0]
+    assert np.all(res.damping[singular] > 0.0)
+
+
+@pytest.mark.parametrize("gains", ["paper", "fast"])
+@pytest.mark.parametrize("law", LAWS)
+def test_reference_through_the_stretched_arm(three_link: Arm, law: str, gains: str):
+    """From x = 1.2 m out to exactly 1.5 m (t = 1 s) and back, with damping from a
+    geometric-mean singular value of 0.1.
+
+    No NaN or inf in any case; the damping is on exactly where the recorded arm's
+    geometric-mean singular value (independent SVD) is below the threshold. With the
+    fast gains every law succeeds; max error measured 7.2e-5 m (TIK), 2.1e-5 (SOSMIK),
+    5.0e-5 (CSOSM-AIK), 1.4e-3 (CLIK, damped for 45 samples). TIK at Table 1's gains
+    stops at t = 1.0 s on joint speed (1.2e3 rad/s): not a NaN, a clean stop.
+    """
+    damping = DampedInverse(threshold=0.1)
+    table = PAPER if gains == "paper" else FAST
+    res = track(
+        three_link,
+        _stretch(-math.pi / 2),
+        table[law](damping=damping),
+        q0=_three_link_ik(1.2, 0.0, 0.0),
+        duration=2.0,
+        dt=1e-3,
+    )
+    assert _all_finite(res)
+    assert not res.unreachable.any()
+    gm = _geometric_mean_sv(three_link, res.q)
+    np.testing.assert_array_equal(res.damping > 0.0, gm < damping.threshold)
+    if gains == "fast":
+        assert res.success, res.message
+        bound = {"tik": 2e-4, "sosmik": 1e-4, "csosm-aik": 2e-4, "clik": 3e-3}[law]
+        assert np.abs(res.error).max() < bound
+        if law == "clik":
+            assert (res.damping > 0).sum() > 10  # the damped region is actually visited
+
+
+# ----------------------------------------------------------------------- chattering
+@pytest.fixture(scope="module")
+def chattering(three_link: Arm) -> dict[tuple[str, float], float]:
+    traj = tr.preset("paper-three-link")
+    out = {}
+    for law in ("sosmik", "csosm-aik"):
+        for dt in (1e-3, 5e-4):
+            res = track(three_link, traj, PAPER[law](), q0=THREE_LINK_Q0, duration=2.0, dt=dt)
+            assert res.success
+            out[(law, dt)] = float(res.metrics["chattering"])
+    return out
+
+
+def test_sosmik_chatters_and_csosm_aik_does_not(chattering):
+    """Measured at dt = 1e-3, 2 s: SOSMIK 3.30e4 rad/s^3, CSOSM-AIK 48.6 rad/s^3."""
+    assert chattering[("sosmik", 1e-3)] > 100 * chattering[("csosm-aik", 1e-3)]
+
+
+def test_chattering_scaling_with_dt(chattering):
+    """Halving dt: SOSMIK x2.06 (the sign flips every step), CSOSM-AIK x0.997."""
+    sos = chattering[("sosmik", 5e-4)] / chattering[("sosmik", 1e-3)]
+    cs = chattering[("csosm-aik", 5e-4)] / chattering[("csosm-aik", 1e-3)]
+    assert 1.7 < sos < 2.3
+    assert 0.98 < cs < 1.02

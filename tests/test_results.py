@@ -1,0 +1,205 @@
+"""``TrackingResult`` and the metrics: read-only arrays, file round trip, broken files, and
+metrics against independent integrals (``np.trapezoid`` and closed forms)."""
+
+from __future__ import annotations
+
+import json
+import math
+from pathlib import Path
+
+import numpy as np
+import pytest
+from conftest import THREE_LINK_Q0
+
+from aik_pin import CSOSMAIK, Arm, ResultFileError, TrackingResult, track
+from aik_pin import trajectories as tr
+from aik_pin.metrics import tracking_metrics
+from aik_pin.results import ARRAY_FIELDS
+
+
+@pytest.fixture(scope="module")
+def result(three_link: Arm) -> TrackingResult:
+    law = CSOSMAIK(450.0, 200.0, 400.0, 150.0)
+    return track(
+        three_link, tr.preset("paper-three-link"), law, q0=THREE_LINK_Q0, duration=0.5, dt=1e-3
+    )
+
+
+def _hand_made(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> TrackingResult:
+    n, m = error.shape
+    zeros = np.zeros((n, m))
+    return TrackingResult(
+        t=t,
+        q=np.zeros((n, qddot.shape[1])),
+        qdot=np.zeros((n, qddot.shape[1])),
+        qddot=qddot,
+        x=zeros,
+        x_d=error,
+        xdot=zeros,
+        xdot_d=zeros,
+        error=error,
+        damping=np.zeros(n),
+        unreachable=np.zeros(n, dtype=bool),
+        states={"s": zeros},
+        axes=tuple(f"a{i}" for i in range(m)),
+        units=("m",) * m,
+        joint_names=tuple(f"j{i}" for i in range(qddot.shape[1])),
+        law="hand",
+        options={"law": "hand"},
+        uncertainty=(),
+        integrator="none",
+        dt=float(t[1] - t[0]),
+        success=True,
+        message="ok",
+        metrics=tracking_metrics(t, error, qddot),
+    )
+
+
+# ----------------------------------------------------------------------- read-only
+@pytest.mark.parametrize("name", ARRAY_FIELDS)
+def test_arrays_are_read_only(result: TrackingResult, name: str):
+    arr = getattr(result, name)
+    with pytest.raises(ValueError):
+        arr[0] = 1
+    with pytest.raises(ValueError):
+        result.states["s"][0] = 1.0
+    with pytest.raises(ValueError):
+        result.metrics["ISE"][0] = 1.0
+    with pytest.raises(TypeError):
+        result.states["new"] = np.zeros(1)  # type: ignore[index]
+
+
+def test_result_is_frozen_and_does_not_alias_inputs():
+    t = np.linspace(0, 1, 11)
+    err = np.zeros((11, 2))
+    res = _hand_made(t, err, np.zeros((11, 2)))
+    err[0, 0] = 5.0  # the caller's array stays writable and is not the result's
+    assert res.error[0, 0] == 0.0
+    with pytest.raises(AttributeError):
+        res.success = False  # type: ignore[misc]
+
+
+# ----------------------------------------------------------------------- files
+def test_save_load_round_trip(result: TrackingResult, tmp_path: Path):
+    npz, sidecar = result.save(tmp_path / "run")
+    assert npz.exists() and sidecar.exists()
+    loaded = TrackingResult.load(tmp_path / "run.json")
+    for name in ARRAY_FIELDS:
+        np.testing.assert_array_equal(getattr(loaded, name), getattr(result, name))
+        assert getattr(loaded, name).dtype == getattr(result, name).dtype
+        assert not getattr(loaded, name).flags.writeable
+    assert set(loaded.states) == set(result.states)
+    for k in result.states:
+        np.testing.assert_array_equal(loaded.states[k], result.states[k])
+    assert set(loaded.metrics) == set(result.metrics)
+    for k in result.metrics:
+        np.testing.assert_array_equal(loaded.metrics[k], result.metrics[k])
+    for name in ("axes", "units", "joint_names", "law", "integrator", "dt", "success"):
+        assert getattr(loaded, name) == getattr(result, name), name
+    for name in ("message", "arm", "frame", "task", "label", "warnings"):
+        assert getattr(loaded, name) == getattr(result, name), name
+    assert json.loads(json.dumps(dict(loaded.options))) == json.loads(
+        json.dumps(dict(result.options))
+    )
+    assert list(loaded.uncertainty) == [dict(u) for u in result.uncertainty]
+
+
+def test_save_leaves_no_temporary_files(result: TrackingResult, tmp_path: Path):
+    result.save(tmp_path / "a")
+    result.save(tmp_path / "a.npz")  # overwrite through the other suffix
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.json", "a.npz"]
+
+
+def test_truncated_npz_raises(result: TrackingResult, tmp_path: Path):
+    npz, _ = result.save(tmp_path / "run")
+    data = npz.read_bytes()
+    npz.write_bytes(data[: len(data) // 2])
+    with pytest.raises(ResultFileError):
+        TrackingResult.load(tmp_path / "run")
+
+
+def test_missing_npz_raises(result: TrackingResult, tmp_path: Path):
+    npz, _ = result.save(tmp_path / "run")
+    npz.unlink()
+    with pytest.raises(ResultFileError):
+        TrackingResult.load(tmp_path / "run")
+
+
+@pytest.mark.parametrize(
+    "text",
+    ['{"format": "someone-else/1", "law": "tik"}', "[1, 2, 3]", "{not json", ""],
+)
+def test_foreign_sidecar_raises(result: TrackingResult, tmp_path: Path, text: str):
+    _, sidecar = result.save(tmp_path / "run")
+    sidecar.write_text(text)
+    with pytest.raises(ResultFileError):
+        TrackingResult.load(tmp_path / "run")
+
+
+def test_sidecar_missing_keys_raises(result: TrackingResult, tmp_path: Path):
+    _, sidecar = result.save(tmp_path / "run")
+    meta = json.loads(sidecar.read_text())
+    del meta["metrics"]
+    sidecar.write_text(json.dumps(meta))
+    with pytest.raises(ResultFileError):
+        TrackingResult.load(tmp_path / "run")
+
+
+def test_missing_files_raise(tmp_path: Path):
+    with pytest.raises(ResultFileError):
+        TrackingResult.load(tmp_path / "nothing")
+
+
+# ----------------------------------------------------------------------- metrics
+def test_metrics_equal_independent_trapezoids():
+    rng = np.random.default_rng(0)
+    t = np.sort(rng.uniform(0, 3, 400))  # uneven steps
+    err = np.stack([np.sin(3 * t) * np.exp(-t), 0.1 * np.cos(t) + rng.normal(0, 0.01, t.size)], 1)
+    qdd = rng.normal(size=(t.size, 3))
+    met = tracking_metrics(t, err, qdd)
+    span = t[-1] - t[0]
+    ise = np.trapezoid(err**2, t, axis=0)
+    np.testing.assert_allclose(met["ISE"], ise, rtol=1e-12)
+    np.testing.assert_allclose(met["IAE"], np.trapezoid(np.abs(err), t, axis=0), rtol=1e-12)
+    itae = np.trapezoid((t - t[0])[:, None] * np.abs(err), t, axis=0)
+    np.testing.assert_allclose(met["ITAE"], itae, rtol=1e-12)
+    np.testing.assert_allclose(met["max_abs"], np.abs(err).max(axis=0), rtol=0)
+    np.testing.assert_allclose(met["RMS"], np.sqrt(ise / span), rtol=1e-12)
+    tv = np.sum(np.linalg.norm(np.diff(qdd, axis=0), axis=1)) / span
+    np.testing.assert_allclose(met["chattering"], tv, rtol=1e-12)
+    assert met["chattering"].shape == ()
+
+
+def test_metrics_of_a_hand_made_result_against_closed_forms():
+    """e = (sin t, 0.5) on [0, 2 pi]: ISE = (pi, pi/2), IAE = (4, pi),
+    ITAE = (4 pi, pi^2), with the trapezoid error O(dt^2) (dt = 2 pi / 20000)."""
+    t = np.linspace(0, 2 * math.pi, 20001)
+    err = np.stack([np.sin(t), np.full_like(t, 0.5)], axis=1)
+    qdd = np.stack([np.sin(t), np.zeros_like(t)], axis=1)  # total variation 4
+    res = _hand_made(t, err, qdd)
+    dt = t[1] - t[0]
+    tol = 10 * dt**2
+    np.testing.assert_allclose(res.metrics["ISE"], [math.pi, math.pi / 2], atol=tol)
+    np.testing.assert_allclose(res.metrics["IAE"], [4.0, math.pi], atol=tol)
+    # |sin| has kinks at multiples of pi, where the trapezoid error is O(dt^2) too
+    np.testing.assert_allclose(res.metrics["ITAE"], [4 * math.pi, math.pi**2], atol=10 * tol)
+    np.testing.assert_allclose(res.metrics["RMS"], [math.sqrt(0.5), 0.5], atol=tol)
+    np.testing.assert_allclose(res.metrics["max_abs"], [1.0, 0.5], atol=1e-8)
+    np.testing.assert_allclose(res.metrics["chattering"], 4 / (2 * math.pi), atol=tol)
+
+
+def test_chattering_of_an_alternating_command():
+    """qddot = +-1 every step: total variation 2 per step, so the index is 2 / dt."""
+    for dt in (1e-3, 5e-4):
+        t = np.arange(0, 1 + dt / 2, dt)
+        qdd = np.where(np.arange(t.size) % 2 == 0, 1.0, -1.0)[:, None]
+        met = tracking_metrics(t, np.zeros((t.size, 1)), qdd)
+        assert float(met["chattering"]) == pytest.approx(2.0 / dt, rel=1e-9)
+
+
+def test_track_metrics_are_recomputable(result: TrackingResult):
+    """The metrics stored by track() are those of its recorded error and qddot."""
+    ise = np.trapezoid(np.asarray(result.error) ** 2, result.t, axis=0)
+    np.testing.assert_allclose(result.metrics["ISE"], ise, rtol=1e-12)
+    iae = np.trapezoid(np.abs(result.error), result.t, axis=0)
+    np.testing.assert_allclose(result.metrics["IAE"], iae, rtol=1e-12)
