@@ -1,0 +1,219 @@
+"""The ``aik-pin`` command.
+
+Each subcommand is registered by a small ``_add_<name>(subparsers)`` function that sets
+``func``, the callable that runs it. ``reproduce``, ``view`` and ``bench`` live in other
+modules and are imported only when used.
+
+Exit codes: 0 success; 2 bad input (an :class:`~aik_pin.errors.AikPinError`, printed as one
+``aik-pin: error: ...`` line) or a usage error; 1 an unexpected failure (with a traceback).
+"""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import importlib.util
+import json
+import math
+import sys
+import time
+import traceback
+import warnings
+from collections.abc import Callable, Sequence
+from pathlib import Path
+from typing import Any
+
+from .errors import AikPinError
+
+PROG = "aik-pin"
+
+
+class UnavailableCommand(AikPinError):
+    """A subcommand whose module is not installed in this tree."""
+
+
+def _lazy(module: str, function: str) -> Callable[..., Any]:
+    """Import ``module.function`` when called; a missing module is a one-line error."""
+    try:
+        found = importlib.util.find_spec(module) is not None
+    except (ImportError, ValueError):
+        found = False
+    if not found:
+        raise UnavailableCommand(f"module {module} is not available in this installation")
+    target = getattr(importlib.import_module(module), function, None)
+    if not callable(target):
+        raise UnavailableCommand(f"{module} has no function {function}()")
+    return target  # type: ignore[no-any-return]
+
+
+# ----------------------------------------------------------------------- run
+def _finite(values: Any) -> Any:
+    """Metrics as JSON numbers; non-finite values become ``null``."""
+    if isinstance(values, list):
+        return [_finite(v) for v in values]
+    value = float(values)
+    return value if math.isfinite(value) else None
+
+
+def _summary(result: Any) -> dict[str, Any]:
+    out: dict[str, Any] = result.summary()
+    out["metrics"] = {k: _finite(v) for k, v in out["metrics"].items()}
+    return out
+
+
+def _fmt(values: Sequence[float]) -> str:
+    return " ".join(f"{v:9.3g}" for v in values)
+
+
+def metrics_table(results: Sequence[Any]) -> str:
+    """A text table: one row per result, per-axis values side by side in each column."""
+    axes = " ".join(f"{a:>9}" for a in results[0].axes) if results else ""
+    names = ("ISE", "IAE", "ITAE", "max_abs")
+    width = len(axes)
+    label_w = max([5, *(len(r.label) for r in results)])
+    law_w = max([3, *(len(r.law) for r in results)])
+    head = f"{'label':<{label_w}}  {'law':<{law_w}}  {'ok':<3}  "
+    head += "  ".join(f"{n + ' [' + ' '.join(results[0].axes) + ']':<{width}}" for n in names)
+    lines = [head + "  chattering", " " * (label_w + law_w + 9) + "  ".join([axes] * len(names))]
+    for r in results:
+        row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
+        row += "  ".join(_fmt(list(r.metrics[n])) for n in names)
+        lines.append(row + f"  {float(r.metrics['chattering']):10.4g}")
+    for r in results:
+        if not r.success:
+            lines.append(f"{r.label}: {r.message}")
+    return "\n".join(lines)
+
+
+def run_command(args: argparse.Namespace) -> int:
+    """``aik-pin run FILE``: run every controller of an experiment file."""
+    from .experiment import load_experiment, result_stem, run_experiment
+
+    exp = load_experiment(Path(args.file))
+
+    def progress(line: str) -> None:
+        if not args.quiet:
+            print(f"{exp.name} {line}", file=sys.stderr, flush=True)
+
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # reported from the results below
+        results = run_experiment(exp, progress=progress)
+    if not args.quiet:
+        for r in results:
+            for note in r.warnings:
+                print(f"{PROG}: warning: {r.label}: {note}", file=sys.stderr)
+        print(
+            f"{exp.name}: {len(results)} runs in {time.perf_counter() - start:.1f} s",
+            file=sys.stderr,
+        )
+    if args.out is not None:
+        out = Path(args.out)
+        for r in results:
+            npz, _ = r.save(out / result_stem(exp, r.label))
+            if not args.quiet:
+                print(f"{PROG}: saved {npz.with_suffix('')}.{{npz,json}}", file=sys.stderr)
+    if args.json:
+        payload = {"experiment": exp.name, "controllers": [_summary(r) for r in results]}
+        print(json.dumps(payload, allow_nan=False))
+    else:
+        print(f"{exp.name}" + (f": {exp.description}" if exp.description else ""))
+        print(metrics_table(results))
+    if args.view:
+        _lazy("aik_pin.viewer", "play")(results)
+    return 0
+
+
+def _add_run(subparsers: Any) -> None:
+    p = subparsers.add_parser("run", help="run an experiment file (TOML)")
+    p.add_argument("file", help="experiment file, e.g. examples/three_link_eq45.toml")
+    p.add_argument("--json", action="store_true", help="print one JSON object instead")
+    p.add_argument("--out", metavar="DIR", help="save each result as DIR/<experiment>_<label>")
+    p.add_argument("--quiet", action="store_true", help="no progress lines on stderr")
+    p.add_argument("--view", action="store_true", help="play the results in the viewer")
+    p.set_defaults(func=run_command)
+
+
+# ----------------------------------------------------------------------- other modules
+def _add_reproduce(subparsers: Any) -> None:
+    p = subparsers.add_parser("reproduce", help="reproduce the paper's experiments and report")
+    p.add_argument(
+        "which",
+        nargs="?",
+        default="all",
+        choices=("three-link", "anthropomorphic", "two-link", "all"),
+        help="which section to reproduce (default: all)",
+    )
+    p.add_argument("--out", metavar="DIR", default="reproduction", help="output folder")
+    p.set_defaults(func=lambda a: _lazy("aik_pin.report", "reproduce_command")(a))
+
+
+def _add_view(subparsers: Any) -> None:
+    p = subparsers.add_parser("view", help="play an experiment or saved results in meshcat")
+    p.add_argument("file", nargs="?", help="experiment file (TOML) to run and show")
+    p.add_argument(
+        "--result", metavar="NPZ", action="append", default=[], help="saved result (repeatable)"
+    )
+    p.add_argument("--html", metavar="OUT", help="write a static HTML page")
+    p.add_argument("--port", type=int, help="meshcat server port")
+    p.add_argument("--no-serve", action="store_true", help="do not start a server")
+    p.set_defaults(func=lambda a: _lazy("aik_pin.viewer", "view_command")(a))
+
+
+def _add_bench(subparsers: Any) -> None:
+    p = subparsers.add_parser("bench", help="run the benchmarks (arguments pass through)")
+    p.add_argument("args", nargs=argparse.REMAINDER, help="arguments of the benchmark runner")
+    p.set_defaults(func=_bench_command)
+
+
+def _bench_command(args: argparse.Namespace) -> int:
+    code = _lazy("benchmarks.__main__", "main")(list(args.args))
+    return int(code) if code is not None else 0
+
+
+def build_parser() -> argparse.ArgumentParser:
+    """The argument parser with every subcommand registered."""
+    from . import __version__
+
+    parser = argparse.ArgumentParser(
+        prog=PROG, description="Inverse kinematics under model uncertainty, on Pinocchio."
+    )
+    parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
+    subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
+    subparsers.required = True
+    for add in (_add_run, _add_reproduce, _add_view, _add_bench):
+        add(subparsers)
+    return parser
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    """Entry point of ``aik-pin``; returns the exit code."""
+    argv = list(sys.argv[1:] if argv is None else argv)
+    parser = build_parser()
+    try:
+        if argv[:1] == ["bench"]:  # pass everything through, options and -h included
+            args = argparse.Namespace(command="bench", args=argv[1:], func=_bench_command)
+        else:
+            args = parser.parse_args(argv)
+    except SystemExit as exc:  # usage errors (2) and --help (0)
+        return exc.code if isinstance(exc.code, int) else 2
+    try:
+        code = args.func(args)
+        return int(code) if code is not None else 0
+    except AikPinError as exc:
+        message = " ".join(str(exc).split())
+        print(f"{PROG}: error: {message}", file=sys.stderr)
+        return 2
+    except KeyboardInterrupt:
+        print(f"{PROG}: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 1
+    except Exception as exc:  # noqa: BLE001 - the last line of defence
+        print(f"{PROG}: internal error: {type(exc).__name__}: {exc}", file=sys.stderr)
+        traceback.print_exc()
+        return 1
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,387 @@
+"""Experiment files: a TOML description of one arm, one trajectory and several laws.
+
+An experiment runs every ``[[controller]]`` on the same case (arm, trajectory, start,
+uncertainty) and returns one :class:`~aik_pin.results.TrackingResult` per law. The paper's
+experiments ship as such files in ``examples/``; the keys are listed in
+``examples/README.md`` and checked by :mod:`aik_pin.experiment_schema`.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import os
+import re
+import time
+from collections.abc import Callable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import tomllib
+
+from . import robots
+from .arm import Arm
+from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
+from .errors import AikPinError, InvalidExperiment
+from .experiment_schema import (
+    LAW_GAINS,
+    LAW_OPTIONS,
+    TOP_KEYS,
+    ControllerSpec,
+    RobotSpec,
+    SimulationSpec,
+    as_string,
+    as_table,
+    check_controller_table,
+    check_keys,
+    frozen,
+    parse_robot,
+    parse_simulation,
+    parse_trajectory,
+)
+from .results import TrackingResult
+from .simulate import track
+from .tasks import get_task
+from .trajectories import Circle, PoseTrajectory, Sinusoid, Stacked, Trajectory, preset
+from .uncertainty import Uncertainty, from_table
+
+_LAWS: dict[str, type[Controller]] = {
+    "tik": TIK,
+    "sosmik": SOSMIK,
+    "csosm-aik": CSOSMAIK,
+    "clik": CLIK,
+}
+
+
+@dataclass(frozen=True)
+class Experiment:
+    """A parsed experiment file.
+
+    Attributes:
+        name: Experiment name (the file's stem unless ``name`` is given).
+        description: Free text.
+        robot: The ``[robot]`` table: how to build the arm.
+        trajectory: The ``[trajectory]`` table (read-only); built by :func:`build_trajectory`.
+        simulation: The ``[simulation]`` table.
+        controllers: One spec per ``[[controller]]``, in file order.
+        uncertainty: One description per ``[[uncertainty]]``, in file order.
+        source: The TOML file, or ``None`` for text.
+    """
+
+    name: str
+    description: str
+    robot: RobotSpec
+    trajectory: Mapping[str, Any]
+    simulation: SimulationSpec
+    controllers: tuple[ControllerSpec, ...]
+    uncertainty: tuple[Uncertainty, ...]
+    source: Path | None = None
+
+
+def _read(path_or_text: str | os.PathLike[str]) -> tuple[str, Path | None]:
+    """``(text, path)``: a string with a newline, or not naming a ``.toml`` file, is text."""
+    if isinstance(path_or_text, str):
+        one_line = "\n" not in path_or_text
+        if not (one_line and (path_or_text.strip().endswith(".toml") or _is_file(path_or_text))):
+            return path_or_text, None
+    path = Path(path_or_text)
+    try:
+        return path.read_text(encoding="utf-8"), path
+    except FileNotFoundError:
+        raise InvalidExperiment(f"experiment file {str(path)!r} not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidExperiment(f"cannot read experiment file {str(path)!r}: {exc}") from None
+
+
+def _is_file(text: str) -> bool:
+    try:
+        return Path(text).is_file()
+    except (OSError, ValueError):
+        return False
+
+
+def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
+    """Parse an experiment from a ``.toml`` path or from TOML text.
+
+    A string is read as a path when it has no newline and ends in ``.toml`` (or names a
+    file); otherwise it is TOML text. Relative URDF paths are resolved against the file's
+    folder (the current folder for text).
+
+    Raises:
+        InvalidExperiment: Missing file, TOML syntax error, unknown key, wrong type,
+            missing table. Controller gain errors are :class:`~aik_pin.errors.InvalidGain`.
+    """
+    text, path = _read(path_or_text)
+    shown = str(path) if path is not None else "<text>"
+    try:
+        data = tomllib.loads(text)
+    except tomllib.TOMLDecodeError as exc:
+        raise InvalidExperiment(f"{shown}: TOML syntax error: {exc}") from None
+    check_keys(data, TOP_KEYS, "top level")
+    for table in ("robot", "trajectory", "simulation"):
+        if table not in data:
+            raise InvalidExperiment(f"{shown}: missing table [{table}]")
+    robot = parse_robot(data["robot"], path.parent if path is not None else Path.cwd())
+    trajectory = parse_trajectory(data["trajectory"], robot.task)
+    simulation = parse_simulation(data["simulation"])
+
+    tables = data.get("controller")
+    if not isinstance(tables, list) or not tables:
+        raise InvalidExperiment(f"{shown}: expected at least one [[controller]] table")
+    dim = get_task(robot.task).dim
+    controllers = []
+    for i, table in enumerate(tables, start=1):
+        law, label = check_controller_table(table, f"[[controller]] #{i}")
+        where = f"[[controller]] #{i} ({law})"
+        try:
+            build_controller(table, where=where).bind(dim)  # checks the gain shapes too
+        except AikPinError as exc:
+            raise _prefixed(exc, where) from None
+        controllers.append(ControllerSpec(law, label, frozen(table)))
+    labels = [c.label for c in controllers]
+    for label in labels:
+        if labels.count(label) > 1:
+            raise InvalidExperiment(
+                f"{shown}: two [[controller]] tables share the label {label!r}; "
+                'give each a distinct label = "..."'
+            )
+
+    extra = data.get("uncertainty", [])
+    if not isinstance(extra, list):
+        raise InvalidExperiment(f"{shown}: expected [[uncertainty]] tables, got a single value")
+    uncertainty = tuple(
+        from_table(as_table(t, f"[[uncertainty]] #{i}"), where=f"[[uncertainty]] #{i}")
+        for i, t in enumerate(extra, start=1)
+    )
+    default_name = path.stem if path is not None else "experiment"
+    return Experiment(
+        name=as_string(data.get("name", default_name), "name", "top level"),
+        description=as_string(data.get("description", ""), "description", "top level"),
+        robot=robot,
+        trajectory=trajectory,
+        simulation=simulation,
+        controllers=tuple(controllers),
+        uncertainty=uncertainty,
+        source=path,
+    )
+
+
+def build_controller(
+    table: Mapping[str, Any] | ControllerSpec, *, where: str = "[[controller]]"
+) -> Controller:
+    """A fresh, unbound controller from a ``[[controller]]`` table (or its spec).
+
+    Raises:
+        InvalidExperiment: Unknown law or key, or a wrong type.
+        InvalidGain: A gain is not positive or finite (message prefixed with ``where``).
+    """
+    if isinstance(table, ControllerSpec):
+        table = table.table
+    law, _ = check_controller_table(table, where)
+    kwargs: dict[str, Any] = {}
+    for gain in LAW_GAINS[law]:
+        value = table[gain]
+        kwargs[gain] = list(value) if isinstance(value, (list, tuple)) else float(value)
+    for option in LAW_OPTIONS[law]:
+        if option in table:
+            kwargs[option] = table[option]
+    if "posture_gain" in table:
+        kwargs["posture_gain"] = float(table["posture_gain"])
+    if "damping" in table:
+        kwargs["damping"] = DampedInverse(**{k: float(v) for k, v in table["damping"].items()})
+    try:
+        return _LAWS[law](**kwargs)
+    except AikPinError as exc:
+        raise _prefixed(exc, where) from None
+
+
+def _prefixed(exc: AikPinError, where: str) -> AikPinError:
+    """The same error with ``where`` in front of its message (once)."""
+    return exc if str(exc).startswith(where) else type(exc)(f"{where}: {exc}")
+
+
+def build_arm(spec: RobotSpec | Experiment) -> Arm:
+    """Load the arm a ``[robot]`` table describes."""
+    if isinstance(spec, Experiment):
+        spec = spec.robot
+    if spec.source == "urdf":
+        return robots.load_arm(spec.name, spec.frame, spec.task, package_dirs=spec.package_dirs)
+    if spec.source == "example":
+        return robots.example(spec.name, spec.frame, spec.task)
+    factories: dict[str, Callable[..., Arm]] = {
+        "three-link": robots.three_link,
+        "anthropomorphic": robots.anthropomorphic,
+        "two-link": robots.two_link,
+    }
+    arm = factories[spec.name](**dict(spec.params))
+    if (spec.frame or arm.frame) == arm.frame and spec.task == arm.task.name:
+        return arm
+    return robots.arm_from_model(
+        arm.model,
+        spec.frame or arm.frame,
+        spec.task,
+        name=arm.name,
+        visual_model=arm.visual_model,
+        collision_model=arm.collision_model,
+        source=arm.source,
+    )
+
+
+def initial_configuration(exp: Experiment, arm: Arm) -> np.ndarray:
+    """``q0`` of ``[simulation]``, or the arm's neutral configuration; shape (nq,)."""
+    if exp.simulation.q0 is None:
+        return arm.neutral()
+    q0 = np.array(exp.simulation.q0, dtype=float)
+    if q0.shape != (arm.nq,):
+        raise InvalidExperiment(
+            f"[simulation]: expected q0 of {arm.nq} numbers for arm {arm.name!r} "
+            f"(joints {', '.join(arm.joint_names)}), got {q0.size}"
+        )
+    return q0
+
+
+def _plane_basis(normal: np.ndarray, u: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+    """Unit ``u`` in the plane of ``normal`` and ``v = n x u`` (travel counter-clockwise)."""
+    where = "[trajectory] (circle-relative)"
+    size = float(np.linalg.norm(normal))
+    if size < 1e-12:
+        raise InvalidExperiment(f"{where}: expected a non-zero normal, got {normal.tolist()}")
+    n = normal / size
+    if u is None:
+        axis = np.eye(3)[0] if abs(n[0]) < 0.9 else np.eye(3)[1]
+        u = axis - (axis @ n) * n
+    elif abs(float(u @ n)) > 1e-9 * max(float(np.linalg.norm(u)), 1.0):
+        raise InvalidExperiment(f"{where}: expected u perpendicular to normal, got u.n = {u @ n}")
+    if np.linalg.norm(u) < 1e-12:
+        raise InvalidExperiment(f"{where}: expected a non-zero u")
+    u = u / np.linalg.norm(u)
+    return u, np.cross(n, u)
+
+
+def build_trajectory(exp: Experiment, arm: Arm, q0: np.ndarray | None = None) -> Trajectory:
+    """The desired trajectory of ``[trajectory]`` for ``arm`` starting at ``q0``.
+
+    ``circle-relative`` puts a circle of the given radius and period through the start
+    position: ``center = p(q0) - radius u``, travelling from ``u`` towards ``v = n x u``.
+    For the ``planar`` task the angle is ``orientation`` (a sinusoid; its ``offset``
+    defaults to the start angle), held at the start angle without one. For the ``pose``
+    task the orientation is held at the start orientation.
+    """
+    table, task = exp.trajectory, arm.task.name
+    if "builtin" in table:
+        traj = preset(table["builtin"])
+        if traj.dim != arm.task.dim:
+            raise InvalidExperiment(
+                f"[trajectory]: preset {table['builtin']!r} has dimension {traj.dim}, the task "
+                f"{task!r} of arm {arm.name!r} needs {arm.task.dim}"
+            )
+        return traj
+    q0 = initial_configuration(exp, arm) if q0 is None else q0
+    start = arm.placement(q0)
+    planar = task in ("planar", "planar-position")
+    radius, period = float(table["radius"]), float(table["period"])
+    if table["type"] == "circle":
+        size = len(table["center"])
+        defaults = ((1.0, 0.0), (0.0, 1.0)) if size == 2 else ((1.0, 0.0, 0.0), (0.0, 1.0, 0.0))
+        circle = Circle(
+            center=tuple(table["center"]),
+            radius=radius,
+            period=period,
+            u=tuple(table.get("u", defaults[0])),
+            v=tuple(table.get("v", defaults[1])),
+            phase=float(table.get("phase", 0.0)),
+        )
+    else:
+        normal = np.array(table.get("normal", (0.0, 0.0, 1.0)), dtype=float)
+        given_u = np.array(table["u"], dtype=float) if "u" in table else None
+        if planar:
+            if abs(normal[0]) > 1e-12 or abs(normal[1]) > 1e-12:
+                raise InvalidExperiment(
+                    f"[trajectory] (circle-relative): a planar task needs normal = [0, 0, +-1], "
+                    f"got {normal.tolist()}"
+                )
+            given_u = None if given_u is None else np.append(given_u, 0.0)
+        u, v = _plane_basis(normal, given_u)
+        p0 = np.asarray(start.translation, dtype=float)
+        keep = slice(0, 2) if planar else slice(0, 3)
+        circle = Circle(
+            center=tuple((p0 - radius * u)[keep].tolist()),
+            radius=radius,
+            period=period,
+            u=tuple(u[keep].tolist()),
+            v=tuple(v[keep].tolist()),
+        )
+    if circle.dim != (2 if planar else 3):
+        raise InvalidExperiment(
+            f"[trajectory]: task {task!r} needs a {2 if planar else 3}-D circle"
+        )
+    if task == "planar":
+        phi0 = float(arm.task_pose(q0)[2])
+        profile = dict(table.get("orientation", {}))
+        return Stacked((circle, Sinusoid(**{"offset": phi0, **profile})))
+    if task == "pose":
+        rotation = tuple(tuple(row) for row in np.asarray(start.rotation).tolist())
+        return PoseTrajectory(position=circle, rotation0=rotation)
+    return circle
+
+
+def with_simulation(exp: Experiment, **changes: Any) -> Experiment:
+    """A copy of ``exp`` with some ``[simulation]`` values replaced (e.g. a shorter run)."""
+    unknown = set(changes) - {f.name for f in dataclasses.fields(SimulationSpec)}
+    if unknown:
+        raise InvalidExperiment(f"unknown [simulation] keys {sorted(unknown)}")
+    return dataclasses.replace(exp, simulation=dataclasses.replace(exp.simulation, **changes))
+
+
+def result_stem(exp: Experiment, label: str) -> str:
+    """File stem ``<experiment>_<label>`` with characters outside ``[A-Za-z0-9._-]`` as ``-``."""
+    return re.sub(r"[^A-Za-z0-9._-]+", "-", f"{exp.name}_{label}")
+
+
+def run_experiment(
+    exp: Experiment, *, progress: Callable[[str], None] | None = None
+) -> list[TrackingResult]:
+    """Run every ``[[controller]]`` of ``exp`` on the same case.
+
+    The arm is loaded once; ``track()`` copies it for the plant and the controller, so each
+    run starts from the nominal model.
+
+    Args:
+        exp: A parsed experiment.
+        progress: Called with one line of text after each controller's run.
+
+    Returns:
+        One result per controller, in file order, labelled as in the file.
+    """
+    arm = build_arm(exp)
+    q0 = initial_configuration(exp, arm)
+    trajectory = build_trajectory(exp, arm, q0)
+    sim = exp.simulation
+    results = []
+    for i, spec in enumerate(exp.controllers, start=1):
+        where = f"[[controller]] #{i} ({spec.law})"
+        start = time.perf_counter()
+        result = track(
+            arm,
+            trajectory,
+            build_controller(spec, where=where),
+            q0=q0,
+            duration=sim.duration,
+            dt=sim.dt,
+            qdot0=sim.qdot0,
+            uncertainty=exp.uncertainty,
+            q_rest=sim.q_rest,
+            max_error=sim.max_error,
+            max_joint_speed=sim.max_joint_speed,
+            label=spec.label,
+        )
+        results.append(result)
+        if progress is not None:
+            worst = float(np.max(result.metrics["max_abs"]))
+            status = "ok" if result.success else f"FAILED ({result.message})"
+            progress(
+                f"[{i}/{len(exp.controllers)}] {spec.label}: {status}, max |e| = "
+                f"{worst:.3g}, {time.perf_counter() - start:.1f} s"
+            )
+    return results

@@ -1,0 +1,223 @@
+"""The ``aik-pin`` command, and the README's Python example."""
+
+from __future__ import annotations
+
+import json
+import math
+import re
+import subprocess
+import sys
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from aik_pin import TrackingResult
+from aik_pin.cli import main
+
+ROOT = Path(__file__).resolve().parents[1]
+EQ45 = ROOT / "examples" / "three_link_eq45.toml"
+
+SHORT = """\
+name = "short"
+[robot]
+builtin = "three-link"
+[trajectory]
+builtin = "paper-three-link"
+[simulation]
+q0 = [3.141592653589793, -1.5707963267948966, -1.5707963267948966]
+duration = 0.1
+dt = 1e-3
+[[controller]]
+law = "tik"
+Kp = 450.0
+Kd = 450.0
+[[controller]]
+law = "clik"
+label = "clik fast"
+K = 50.0
+"""
+
+
+def _cli(*args: str, cwd: Path = ROOT) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, "-m", "aik_pin.cli", *args],
+        capture_output=True,
+        text=True,
+        cwd=cwd,
+        timeout=300,
+    )
+
+
+@pytest.fixture()
+def short_file(tmp_path: Path) -> Path:
+    path = tmp_path / "short.toml"
+    path.write_text(SHORT)
+    return path
+
+
+@pytest.mark.slow
+def test_run_eq45_json() -> None:
+    """The real file, once: three controllers, finite metrics, all successful."""
+    proc = _cli("run", str(EQ45), "--json")
+    assert proc.returncode == 0, proc.stderr
+    payload = json.loads(proc.stdout)  # exactly one JSON document on stdout
+    assert payload["experiment"] == "three_link_eq45"
+    controllers = payload["controllers"]
+    assert [c["law"] for c in controllers] == ["tik", "sosmik", "csosm-aik"]
+    for c in controllers:
+        assert c["success"] is True and c["message"] == "ok"
+        assert c["axes"] == ["x", "y", "phi"]
+        for name in ("ISE", "IAE", "ITAE", "max_abs", "RMS"):
+            assert len(c["metrics"][name]) == 3
+            assert all(math.isfinite(v) and v >= 0.0 for v in c["metrics"][name])
+        assert math.isfinite(c["metrics"]["chattering"])
+        # RMS = sqrt(ISE / T) over T = 4 s, from the same run.
+        rms = np.sqrt(np.array(c["metrics"]["ISE"]) / 4.0)
+        np.testing.assert_allclose(c["metrics"]["RMS"], rms, rtol=1e-9)
+    # one progress line per controller on stderr
+    assert len(re.findall(r"\[\d/3\]", proc.stderr)) == 3
+
+
+def test_run_table_and_out(short_file: Path, tmp_path: Path) -> None:
+    out = tmp_path / "results"
+    proc = _cli("run", str(short_file), "--out", str(out))
+    assert proc.returncode == 0, proc.stderr
+    lines = proc.stdout.splitlines()
+    assert lines[0] == "short"
+    assert any(line.startswith("tik ") and " yes " in line for line in lines)
+    assert any(line.startswith("clik fast ") for line in lines)
+    loaded = TrackingResult.load(out / "short_tik")
+    assert (loaded.law, loaded.label, loaded.steps) == ("tik", "tik", 101)
+    fast = TrackingResult.load(out / "short_clik-fast.npz")
+    assert fast.label == "clik fast" and fast.success
+    assert "saved" in proc.stderr
+
+
+def test_run_json_quiet_matches_the_saved_results(short_file: Path, tmp_path: Path) -> None:
+    proc = _cli("run", str(short_file), "--json", "--quiet", "--out", str(tmp_path))
+    assert proc.returncode == 0 and proc.stderr == ""
+    (tik, clik) = json.loads(proc.stdout)["controllers"]
+    saved = TrackingResult.load(tmp_path / "short_tik")
+    assert tik["metrics"]["max_abs"] == pytest.approx(list(saved.metrics["max_abs"]), rel=1e-12)
+    assert np.max(np.abs(saved.error), axis=0) == pytest.approx(tik["metrics"]["max_abs"])
+    assert clik["label"] == "clik fast"
+
+
+@pytest.mark.parametrize(
+    ("text", "needle"),
+    [
+        (SHORT.replace("dt = 1e-3", 'dt = "fast"'), "dt"),
+        (SHORT.replace("dt = 1e-3", "dt = = 1"), "line 9"),
+        (SHORT.replace("Kp = 450.0", "Kp = -1.0"), "[[controller]] #1 (tik)"),
+        (SHORT.replace("[robot]", "[robot]\nexample = 'ur5'"), "exactly one robot source"),
+        (SHORT.replace("q0 = [3.141592653589793, ", "q0 = ["), "q0"),
+    ],
+)
+def test_bad_files_exit_2_with_one_line(tmp_path: Path, text: str, needle: str) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(text)
+    proc = _cli("run", str(path))
+    assert proc.returncode == 2
+    assert "Traceback" not in proc.stderr
+    lines = proc.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("aik-pin: error: ")
+    assert needle in lines[0]
+    assert proc.stdout == ""
+
+
+def test_missing_file_exits_2(tmp_path: Path) -> None:
+    proc = _cli("run", str(tmp_path / "none.toml"), "--json")
+    assert proc.returncode == 2
+    assert (
+        proc.stderr.strip()
+        == f"aik-pin: error: experiment file '{tmp_path / 'none.toml'}' not found"
+    )
+
+
+def test_usage_errors_exit_2(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main([]) == 2
+    assert main(["run"]) == 2
+    assert main(["frobnicate"]) == 2
+    assert main(["reproduce", "four-link"]) == 2
+    assert "Traceback" not in capsys.readouterr().err
+    assert main(["--help"]) == 0
+
+
+def test_missing_extension_modules_are_one_line_errors(
+    monkeypatch: pytest.MonkeyPatch, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import importlib.util
+
+    real = importlib.util.find_spec
+
+    def absent(name: str, *args: object) -> object:
+        if name in ("aik_pin.report", "aik_pin.viewer", "benchmarks.__main__"):
+            return None
+        return real(name, *args)  # type: ignore[arg-type]
+
+    monkeypatch.setattr(importlib.util, "find_spec", absent)
+    for argv in (["reproduce"], ["view", "--no-serve"], ["bench", "--quick"]):
+        capsys.readouterr()
+        assert main(argv) == 2
+        err = capsys.readouterr().err.strip().splitlines()
+        assert len(err) == 1 and err[0].startswith("aik-pin: error: module ")
+
+
+def test_extension_commands_receive_their_arguments(monkeypatch: pytest.MonkeyPatch) -> None:
+    import aik_pin.cli as cli
+
+    seen: dict[str, object] = {}
+
+    def fake(module: str, function: str) -> object:
+        return lambda arg: seen.setdefault(function, arg) and 0
+
+    monkeypatch.setattr(cli, "_lazy", fake)
+    assert main(["reproduce", "two-link", "--out", "rep"]) == 0
+    args = seen["reproduce_command"]
+    assert (args.which, args.out) == ("two-link", "rep")  # type: ignore[attr-defined]
+    assert main(["reproduce"]) == 0
+    assert main(["view", "exp.toml", "--result", "a.npz", "--result", "b", "--no-serve"]) == 0
+    view = seen["view_command"]
+    assert view.file == "exp.toml" and view.result == ["a.npz", "b"]  # type: ignore[attr-defined]
+    assert view.no_serve and view.html is None and view.port is None  # type: ignore[attr-defined]
+    assert main(["bench", "--quick", "-n", "3"]) == 0
+    assert seen["main"] == ["--quick", "-n", "3"]
+
+
+def test_unexpected_errors_exit_1_with_a_traceback(
+    monkeypatch: pytest.MonkeyPatch, short_file: Path, capsys: pytest.CaptureFixture[str]
+) -> None:
+    import aik_pin.experiment as experiment
+
+    def boom(*args: object, **kwargs: object) -> object:
+        raise RuntimeError("kaboom")
+
+    monkeypatch.setattr(experiment, "run_experiment", boom)
+    assert main(["run", str(short_file)]) == 1
+    err = capsys.readouterr().err
+    assert "internal error: RuntimeError: kaboom" in err and "Traceback" in err
+
+
+# ----------------------------------------------------------------------- README
+def _readme_python_blocks() -> list[str]:
+    text = (ROOT / "README.md").read_text()
+    return re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL)
+
+
+def test_readme_python_example_runs() -> None:
+    blocks = _readme_python_blocks()
+    assert blocks, "README.md has no python code block"
+    for block in blocks:
+        namespace: dict[str, object] = {"__name__": "readme"}
+        exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102
+
+
+def test_readme_set_up_commands() -> None:
+    text = (ROOT / "README.md").read_text()
+    setup = text[text.index("## Set-up") :]
+    commands = re.findall(r"```(?:sh|bash)\n(.*?)```", setup, flags=re.DOTALL)[0].split("\n")
+    assert (
+        commands[0] == 'pip install -e ".[test,dev]" && aik-pin run examples/three_link_eq45.toml'
+    )
+    assert commands[1] == "python -m pytest -q"
