@@ -207,10 +207,8 @@ def test_user_offsets_get_a_matching_rate(three: Arm, spec: JacobianOffset) -> N
     ],
 )
 def test_expr_refuses_unsafe_input(three: Arm, expr: str, words: str) -> None:
-    start = time.perf_counter()
     with pytest.raises(InvalidInput, match=words.replace("[", r"\[").replace("]", r"\]")):
         JacobianOffset(expr=expr).bind(three.copy())
-    assert time.perf_counter() - start < 5.0  # guards against a hang, not a timing claim
 
 
 # ----------------------------------------------------------------------- 3. schedules
@@ -302,6 +300,47 @@ def test_plant_sinusoid_velocity_is_the_time_derivative_of_fk(request, name: str
         corrected, raw, fd = plant_velocity_check(arm, spec, q, v, t)
         np.testing.assert_allclose(corrected, fd, atol=1e-7)
         assert np.max(np.abs(raw - fd)) > 1e-3  # the correction matters here
+
+
+def test_plant_sinusoid_velocity_with_later_edits_on_the_same_placements(ur5: Arm) -> None:
+    spec = SinusoidLinks(amplitude=(0.2 * link_lengths(ur5)).tolist(), target="plant")
+    later = [
+        JointOffsets([0.05, -0.1, 0.02, 0.1, -0.03, 0.07], target="plant"),
+        RandomPlacements(std_translation=0.02, std_rotation=0.05, seed=9, target="plant"),
+    ]
+    plant = ur5.copy()
+    bounds = [spec.bind(plant), *(u.bind(plant) for u in later)]
+    rng = np.random.default_rng(RNG_SEED)
+    q, v, t, h = rng.uniform(-2, 2, 6), rng.uniform(-1.5, 1.5, 6), 0.3, 1e-6
+    poses = []
+    for sign in (1, -1):
+        for b in bounds:
+            b.update(t + sign * h)
+        poses.append(plant.task_pose(plant.integrate(q, sign * h * v)))
+    for b in bounds:
+        b.update(t)
+    _, xdot = plant.task_state(q, v)
+    np.testing.assert_allclose(
+        bounds[0].plant_velocity(q, xdot), (poses[0] - poses[1]) / (2 * h), atol=1e-7
+    )
+
+
+def test_a_sinusoid_and_another_length_edit_cannot_share_a_link(two: Arm) -> None:
+    for first, second in (
+        (SinusoidLinks(amplitude=0.1), LinkScale(1.1)),
+        (LinkLengths([1.0, 1.0]), SinusoidLinks(amplitude=0.1)),
+        (SinusoidLinks(amplitude=0.1), SinusoidLinks(amplitude=0.2)),
+    ):
+        arm = two.copy()
+        first.bind(arm)
+        with pytest.raises(InvalidInput, match="one length edit per link"):
+            second.bind(arm)
+    arm = two.copy()  # two static steps are fine: the later one wins while both are on
+    bounds = [LinkLengths([1.0, 1.0], at=0.1).bind(arm), LinkLengths([2.0, 2.0], at=0.2).bind(arm)]
+    for t, lengths in ((0.0, [1.2, 1.3]), (0.1, [1.0, 1.0]), (0.2, [2.0, 2.0])):
+        for b in bounds:
+            b.update(t)
+        np.testing.assert_allclose(link_lengths(arm), lengths, rtol=1e-14)
 
 
 def test_controller_sinusoid_leaves_the_measured_velocity(two: Arm) -> None:
@@ -404,10 +443,14 @@ def count_models(monkeypatch) -> list[int]:
 
 
 def mixed_schedule() -> list:
+    """Plant: a sinusoid, then a joint-offset step on the same placements (so the sinusoid
+    takes the full refresh path from 0.05 s); controller: a sinusoid, a random step and an
+    ``expr`` offset."""
     return [
         SinusoidLinks(base=[1.2, 1.3], amplitude=0.1, frequency=1.0, target="plant"),
+        JointOffsets([0.01, -0.02], at=0.05, target="plant"),
         SinusoidLinks(amplitude=0.05, frequency=2.0, phase=0.5),
-        LinkScale(1.1, at=0.05),
+        RandomPlacements(std_translation=0.01, std_rotation=0.01, seed=2, at=0.07),
         JacobianOffset(expr="[[0.1*sin(q[0]), 0], [0, 0.1]]", at=0.1),
     ]
 

@@ -19,7 +19,8 @@ Kinds (the ``kind`` key of an ``[[uncertainty]]`` table):
 
 Every kind takes ``at`` (a step from ``t >= at`` [s], default 0) and ``target``
 (``"controller"`` or ``"plant"``). Several geometric edits of one arm compose in the order
-they were bound, each acting on the placements the earlier ones left.
+they were bound, each acting on the placements the earlier ones left; a sinusoid may not
+share a link with another length edit (one would silently override the other).
 """
 
 from __future__ import annotations

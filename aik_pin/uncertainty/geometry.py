@@ -19,6 +19,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..arm import Arm
+from ..errors import InvalidInput
 from .base import Bound
 
 Slot = tuple[str, int]
@@ -88,7 +89,22 @@ class Geometry:
         return geometry
 
     def add(self, edit: PlacementEdit) -> None:
-        """Register an edit; its slots' current values become their nominal values."""
+        """Register an edit; its slots' current values become their nominal values.
+
+        Raises:
+            InvalidInput: A time-varying length edit and another length edit would set the
+                same link, so one would silently override the other.
+        """
+        if edit.sets_lengths:
+            mine = set(edit.slots)
+            for other in self.edits:
+                clash = other.sets_lengths and (other.time_varying or edit.time_varying)
+                if clash and mine.intersection(other.slots):
+                    raise InvalidInput(
+                        f"expected one length edit per link when one of them varies in time; "
+                        f"got {edit.record.get('kind')!r} after {other.record.get('kind')!r} "
+                        "on the same arm"
+                    )
         for slot in edit.slots:
             if slot not in self.live:
                 placement = live_placement(self.model, slot)
@@ -96,15 +112,18 @@ class Geometry:
                 self.nominal[slot] = pin.SE3(placement)
         self.edits.append(edit)
 
-    def last_active(self, edit: PlacementEdit) -> bool:
-        """True when no active edit after ``edit`` touches one of its slots."""
-        later = self.edits[self.edits.index(edit) + 1 :]
-        mine = set(edit.slots)
-        return not any(e.on and mine.intersection(e.slots) for e in later)
-
     def refresh(self) -> None:
-        """Nominal values, then every active edit in order, written into the model."""
+        """Nominal values, then every active edit in order, written into the model.
+
+        Also marks each edit ``shadowed`` when a later active edit touches its slots (then
+        a time-varying edit must refresh all instead of writing its slots directly).
+        """
         values = {slot: pin.SE3(p) for slot, p in self.nominal.items()}
+        touched: set[Slot] = set()
+        for edit in reversed(self.edits):
+            edit.shadowed = bool(touched.intersection(edit.slots))
+            if edit.on:
+                touched.update(edit.slots)
         for edit in self.edits:
             if edit.on:
                 edit.apply(values)
@@ -118,11 +137,19 @@ class PlacementEdit(Bound):
 
     Subclasses implement :meth:`apply`, which rewrites ``values[slot]`` for its slots given
     the values left by the earlier edits.
+
+    Attributes:
+        sets_lengths: The edit sets link lengths (so it overrides earlier length edits).
+        time_varying: The edit changes the model at every step, not only at ``at``.
     """
+
+    sets_lengths = False
+    time_varying = False
 
     def __init__(self, record: dict[str, Any], arm: Arm, slots: list[Slot], at: float):
         super().__init__(record)
         self.arm, self.slots, self.at, self.on = arm, list(slots), float(at), False
+        self.shadowed = False
         self.geometry = Geometry.of(arm)
         self.geometry.add(self)
 

@@ -22,6 +22,8 @@ ZERO_LENGTH = 1e-12
 class _LengthEdit(PlacementEdit):
     """Scale each link's translation to a length, keeping its direction and rotation."""
 
+    sets_lengths = True
+
     def __init__(self, record: dict[str, Any], arm: Arm, lengths: np.ndarray, at: float):
         super().__init__(record, arm, link_slots(arm), at)
         for i, slot in enumerate(self.slots):

@@ -82,6 +82,9 @@ class SinusoidLinks(Uncertainty):
 class _SinusoidEdit(PlacementEdit):
     """Rewrites the link translations every step; adds their rate to the plant velocity."""
 
+    sets_lengths = True
+    time_varying = True
+
     def __init__(
         self,
         record: dict[str, Any],
@@ -91,14 +94,13 @@ class _SinusoidEdit(PlacementEdit):
         amp: np.ndarray,
     ):
         super().__init__(record, arm, link_slots(arm), spec.at)
-        self._plant = spec.target == "plant"
-        self._base, self._amp = base, amp
+        self._plant = spec.target == "plant" and bool(np.any(amp))
+        self._base, self._amp = base.tolist(), amp.tolist()
         self._omega = 2.0 * math.pi * spec.frequency
         self._phase = spec.phase
-        self._lengths = base.copy()
-        self._rate = np.zeros(base.size)
-        # direction of each link in its parent joint's frame (from the placements that the
-        # earlier edits leave; set in apply)
+        self._sin = self._cos = 0.0
+        # direction of each link in its parent joint's frame, from the placements that the
+        # earlier edits leave (set in apply)
         self._unit = [np.zeros(3) for _ in self.slots]
         self._parents = [slot_parent(arm, s) for s in self.slots]
         self._rows = [(i, r) for i, r in enumerate(arm.task.rows) if r < 3]
@@ -109,22 +111,20 @@ class _SinusoidEdit(PlacementEdit):
             value = values[slot]
             norm = float(np.linalg.norm(value.translation))
             self._unit[i] = value.translation / norm if norm >= ZERO_LENGTH else np.zeros(3)
-            values[slot] = pin.SE3(value.rotation, self._unit[i] * self._lengths[i])
+            length = self._base[i] + self._amp[i] * self._sin
+            values[slot] = pin.SE3(value.rotation, self._unit[i] * length)
 
     def update(self, t: float) -> None:
         on = t >= self.at
         if on:
             theta = self._omega * t + self._phase
-            self._lengths = self._base + self._amp * math.sin(theta)
-            self._rate = self._amp * (self._omega * math.cos(theta))
-        else:
-            self._rate = np.zeros_like(self._rate)
-        if on != self.on or (on and not self.geometry.last_active(self)):
+            self._sin, self._cos = math.sin(theta), math.cos(theta)
+        if on != self.on or (on and self.shadowed):
             self.on = on
             self.geometry.refresh()
         elif on:  # the usual case: only the link translations move
-            for live, unit, length in zip(self._live, self._unit, self._lengths, strict=True):
-                live.translation = unit * length
+            for live, unit, b, a in zip(self._live, self._unit, self._base, self._amp, strict=True):
+                live.translation = unit * (b + a * self._sin)
 
     def plant_velocity(self, q: np.ndarray, xdot: np.ndarray) -> np.ndarray:
         """Add ``sum_i R_parent(i) u_i ldot_i``, the end-effector velocity from growing links.
@@ -133,12 +133,14 @@ class _SinusoidEdit(PlacementEdit):
         a time-varying controller model does not. Uses the joint placements of the last
         kinematics pass on this arm (``track()`` calls ``task_state(q, v)`` just before).
         """
-        if not self._plant or not np.any(self._rate):
+        if not (self._plant and self.on):
             return xdot
         oMi = self.arm.data.oMi
         extra = np.zeros(3)
-        for parent, unit, rate in zip(self._parents, self._unit, self._rate, strict=True):
-            extra += oMi[parent].rotation @ (unit * rate)
+        speed = self._omega * self._cos  # ldot_i = amplitude_i * speed
+        for parent, unit, a in zip(self._parents, self._unit, self._amp, strict=True):
+            if a:
+                extra += oMi[parent].rotation @ unit * (a * speed)
         out = np.array(xdot, dtype=float)
         for i, r in self._rows:
             out[i] += extra[r]
