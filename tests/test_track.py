@@ -1,0 +1,227 @@
+"""``track()`` on real arms: every law follows a 10 cm circle on the UR5 (position and full
+pose) and the Panda (position) with an exact model; dt convergence; inputs and side effects.
+
+The circle has radius 5 cm (10 cm across), a 4 s period, lies in the world x-z plane and
+starts at the tool's start position; for the pose task the orientation also turns by
+``0.2 sin(pi t / 2)`` rad about world z from the start orientation. The arm starts at rest,
+so the initial velocity error (7.9 cm/s) is the only transient.
+
+Gains: TIK Kp = 400, Kd = 40 and CLIK K = 20 as proposed. SOSMIK / CSOSM-AIK at
+Kp = 500, Kd = 400, Ki = 500 have surface poles at -0.625 +- 0.927j 1/s and leave 3.2 cm /
+1.2 cm errors within the run (bounded below in ``test_table3_gains_are_slow``), so the
+tracking test raises Kp and Ki to make ``Kd s^2 + Kp s + Ki = 400 (s + 20)^2``
+(Kp = 16000, Ki = 160000), keeping K1 = 150 and Kr = 50.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable
+
+import numpy as np
+import pytest
+from conftest import PANDA_Q0, THREE_LINK_Q0, UR5_Q0
+
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Arm, Controller, InvalidInput, track
+from aik_pin import trajectories as tr
+
+RADIUS = 0.05  # [m]
+PERIOD = 4.0  # [s]
+DURATION = 4.0  # [s]
+DT = 1e-3  # [s]
+
+LAWS: dict[str, Callable[[], Controller]] = {
+    "tik": lambda: TIK(400.0, 40.0),
+    "sosmik": lambda: SOSMIK(16000.0, 400.0, 160000.0, 150.0, 50.0),
+    "csosm-aik": lambda: CSOSMAIK(16000.0, 400.0, 160000.0, 150.0),
+    "clik": lambda: CLIK(20.0),
+}
+CASES = {
+    "ur5_position": UR5_Q0,
+    "ur5_pose": UR5_Q0,
+    "panda_position": PANDA_Q0,
+}
+
+
+def circle_from_start(arm: Arm, q0: np.ndarray) -> tr.Trajectory:
+    start = arm.placement(q0)
+    circle = tr.Circle(
+        center=tuple((start.translation - RADIUS * np.array([1.0, 0.0, 0.0])).tolist()),
+        radius=RADIUS,
+        period=PERIOD,
+        u=(1.0, 0.0, 0.0),
+        v=(0.0, 0.0, 1.0),
+    )
+    if arm.task.name == "position":
+        return circle
+    return tr.PoseTrajectory(
+        position=circle,
+        rotation0=tuple(tuple(row) for row in start.rotation.tolist()),
+        axis=(0.0, 0.0, 1.0),
+        angle=tr.Sinusoid(amplitude=0.2, frequency=0.25),
+    )
+
+
+def _run(arm: Arm, q0: np.ndarray, law: Controller, dt: float = DT):
+    return track(arm, circle_from_start(arm, q0), law, q0=q0, duration=DURATION, dt=dt)
+
+
+@pytest.mark.parametrize("law", sorted(LAWS))
+@pytest.mark.parametrize("case", sorted(CASES))
+def test_every_law_tracks_a_circle(case: str, law: str, request: pytest.FixtureRequest):
+    """Measured at dt = 1e-3 (all three arms agree to 1e-7 m, as the nominal task-space
+    loop does not depend on the arm): position error peak 1.39 mm (TIK), 1.32 (SOSMIK),
+    1.26 (CSOSM-AIK), 0.0035 (CLIK); after 1 s at most 3.2e-5 m. Orientation (UR5 pose):
+    peak 5.6e-3 rad, after 1 s at most 1.6e-4 rad."""
+    arm: Arm = request.getfixturevalue(case)
+    q0 = CASES[case]
+    res = _run(arm, q0, LAWS[law]())
+    assert res.success, res.message
+    assert np.allclose(res.error[0, :3], 0.0, atol=1e-12)  # starts on the circle
+    assert res.damping.max() == 0.0  # well away from singularities
+    pos = np.linalg.norm(res.error[:, :3], axis=1)
+    late = res.t > 1.0
+    assert pos.max() < 1.5e-3
+    assert pos[late].max() < 5e-5
+    if arm.task.name == "pose":
+        rot = np.linalg.norm(res.error[:, 3:], axis=1)
+        assert rot.max() < 6e-3
+        assert rot[late].max() < 2.5e-4
+    # the desired path really is a 10 cm circle
+    assert np.ptp(res.x_d[:, 0]) == pytest.approx(2 * RADIUS, rel=1e-3)
+
+
+@pytest.mark.parametrize("law", ["sosmik", "csosm-aik"])
+def test_table3_gains_are_slow(ur5_position: Arm, law: str):
+    """At Kp = 500, Kd = 400, Ki = 500 the error stays bounded but large: measured peak
+    3.16 cm (SOSMIK, Kr = 50) and 1.17 cm (CSOSM-AIK), 3.15 / 0.54 cm after 1 s."""
+    controller = (
+        SOSMIK(500.0, 400.0, 500.0, 150.0, 50.0)
+        if law == "sosmik"
+        else CSOSMAIK(500.0, 400.0, 500.0, 150.0)
+    )
+    res = _run(ur5_position, UR5_Q0, controller)
+    assert res.success
+    pos = np.linalg.norm(res.error, axis=1)
+    bound = {"sosmik": 0.035, "csosm-aik": 0.013}[law]
+    assert 0.005 < pos.max() < bound
+
+
+@pytest.mark.parametrize("law", ["tik", "sosmik", "csosm-aik"])
+def test_dt_convergence(ur5_pose: Arm, law: str):
+    """Halving dt moves the error history by under 3 % of its peak (measured <= 2.1 %)."""
+    coarse = _run(ur5_pose, UR5_Q0, LAWS[law](), dt=1e-3)
+    fine = _run(ur5_pose, UR5_Q0, LAWS[law](), dt=5e-4)
+    np.testing.assert_allclose(fine.t[::2], coarse.t, atol=1e-12)
+    diff = np.abs(fine.error[::2] - coarse.error).max()
+    assert diff < 0.03 * np.abs(coarse.error).max()
+
+
+def test_clik_error_is_first_order_in_dt(ur5_pose: Arm):
+    """CLIK's error is the integrator's O(dt) floor: it halves with dt (measured x2.00)."""
+    coarse = _run(ur5_pose, UR5_Q0, LAWS["clik"](), dt=1e-3)
+    fine = _run(ur5_pose, UR5_Q0, LAWS["clik"](), dt=5e-4)
+    ratio = np.abs(coarse.error).max() / np.abs(fine.error).max()
+    assert 1.8 < ratio < 2.2
+
+
+# ----------------------------------------------------------------------- loop mechanics
+def test_plant_integration_is_semi_implicit_euler(three_link: Arm):
+    res = track(
+        three_link,
+        tr.preset("paper-three-link"),
+        TIK(450.0, 450.0),
+        q0=THREE_LINK_Q0,
+        duration=0.05,
+        dt=1e-3,
+    )
+    np.testing.assert_allclose(res.qdot[1:], res.qdot[:-1] + 1e-3 * res.qddot[:-1], atol=1e-12)
+    np.testing.assert_allclose(res.q[1:], res.q[:-1] + 1e-3 * res.qdot[1:], atol=1e-12)
+    for k in (0, 10, 50):
+        x, xdot = three_link.task_state(res.q[k], res.qdot[k])
+        np.testing.assert_allclose(res.x[k], x, atol=1e-12)
+        np.testing.assert_allclose(res.xdot[k], xdot, atol=1e-12)
+    np.testing.assert_allclose(res.error, res.x_d - res.x, atol=1e-12)
+
+
+def test_clik_sets_the_joint_velocity(three_link: Arm):
+    res = track(
+        three_link,
+        tr.preset("paper-three-link"),
+        CLIK(20.0),
+        q0=THREE_LINK_Q0,
+        duration=0.05,
+        dt=1e-3,
+    )
+    x_d, xdot_d, _ = tr.evaluate(tr.preset("paper-three-link"), 0.0)
+    jac = three_link.jacobian(res.q[0])
+    expected = np.linalg.solve(jac, xdot_d + 20.0 * res.error[0])
+    np.testing.assert_allclose(res.qdot[1], expected, atol=1e-12)
+    np.testing.assert_allclose(res.qddot[0], expected / 1e-3, atol=1e-9)
+
+
+def test_track_does_not_touch_the_callers_arm(three_link: Arm):
+    placements = [
+        three_link.model.jointPlacements[i].copy() for i in range(three_link.model.njoints)
+    ]
+    q0 = THREE_LINK_Q0.copy()
+    track(
+        three_link, tr.preset("paper-three-link"), TIK(450.0, 450.0), q0=q0, duration=0.1, dt=1e-3
+    )
+    np.testing.assert_array_equal(q0, THREE_LINK_Q0)
+    for i, placement in enumerate(placements):
+        assert three_link.model.jointPlacements[i].isApprox(placement, 0.0)
+
+
+def test_results_are_deterministic(three_link: Arm):
+    runs = [
+        track(
+            three_link,
+            tr.preset("paper-three-link"),
+            SOSMIK(450.0, 250.0, 300.0, 150.0, 600.0),
+            q0=THREE_LINK_Q0,
+            duration=0.3,
+            dt=1e-3,
+        )
+        for _ in range(2)
+    ]
+    np.testing.assert_array_equal(runs[0].q, runs[1].q)
+    np.testing.assert_array_equal(runs[0].qddot, runs[1].qddot)
+
+
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"dt": 0.0},
+        {"dt": -1e-3},
+        {"dt": math.nan},
+        {"duration": 0.0},
+        {"q0": np.zeros(2)},
+        {"q0": np.array([math.nan, 0.0, 0.0])},
+        {"qdot0": np.zeros(4)},
+    ],
+)
+def test_bad_inputs_raise(three_link: Arm, kwargs):
+    args = {"q0": THREE_LINK_Q0, "duration": 0.1, "dt": 1e-3, **kwargs}
+    with pytest.raises(InvalidInput):
+        track(three_link, tr.preset("paper-three-link"), TIK(1.0, 1.0), **args)
+
+
+def test_trajectory_of_wrong_dimension_raises(three_link: Arm):
+    with pytest.raises(InvalidInput):
+        track(
+            three_link,
+            tr.preset("paper-two-link"),
+            TIK(1.0, 1.0),
+            q0=THREE_LINK_Q0,
+            duration=0.1,
+            dt=1e-3,
+        )
+
+
+def test_unreachable_reference_is_flagged(two_link: Arm):
+    far = tr.Circle(center=(0.0, 0.0), radius=3.0, period=4.0)  # reach is 2.5 m
+    with pytest.warns(RuntimeWarning, match="beyond the arm's reach"):
+        res = track(two_link, far, CLIK(5.0), q0=np.array([0.0, 0.5]), duration=0.05, dt=1e-3)
+    assert res.unreachable.all()
+    assert res.warnings
