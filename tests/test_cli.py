@@ -114,16 +114,27 @@ def test_run_json_quiet_matches_the_saved_results(short_file: Path, tmp_path: Pa
         (SHORT.replace("q0 = [3.141592653589793, ", "q0 = ["), "q0"),
     ],
 )
-def test_bad_files_exit_2_with_one_line(tmp_path: Path, text: str, needle: str) -> None:
+def test_bad_files_exit_2_with_one_line(
+    tmp_path: Path, text: str, needle: str, capsys: pytest.CaptureFixture[str]
+) -> None:
     path = tmp_path / "bad.toml"
     path.write_text(text)
-    proc = _cli("run", str(path))
-    assert proc.returncode == 2
-    assert "Traceback" not in proc.stderr
-    lines = proc.stderr.strip().splitlines()
+    assert main(["run", str(path)]) == 2
+    out, err = capsys.readouterr()
+    assert "Traceback" not in err
+    lines = err.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("aik-pin: error: ")
     assert needle in lines[0]
-    assert proc.stdout == ""
+    assert out == ""
+
+
+def test_bad_file_in_a_real_process(tmp_path: Path) -> None:
+    path = tmp_path / "bad.toml"
+    path.write_text(SHORT.replace("dt = 1e-3", 'dt = "fast"'))
+    proc = _cli("run", str(path), "--json")
+    assert proc.returncode == 2 and proc.stdout == ""
+    assert proc.stderr.startswith("aik-pin: error: [simulation]: expected dt to be a number")
+    assert len(proc.stderr.strip().splitlines()) == 1 and "Traceback" not in proc.stderr
 
 
 def test_missing_file_exits_2(tmp_path: Path) -> None:
