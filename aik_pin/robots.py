@@ -8,6 +8,7 @@ with ``pin.buildReducedModel``, so the task Jacobian has no zero columns. Joints
 
 from __future__ import annotations
 
+import functools
 import os
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
@@ -20,6 +21,7 @@ from . import urdfgen
 from .arm import Arm
 from .errors import InvalidURDF, UnknownName, names_list
 from .tasks import Task, get_task
+from .urdf_check import check_tree
 
 #: Default end-effector frame of example-robot-data arms.
 EXAMPLE_FRAMES = {
@@ -35,9 +37,15 @@ EXAMPLE_FRAMES = {
 
 
 def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
-    """Return ``(xml_text, path_or_None)`` and check that the text is XML with a robot."""
+    """Return ``(xml_text, path_or_None)``; check the text is XML with a sound robot tree.
+
+    The tree is checked in Python (:func:`aik_pin.urdf_check.check_tree`) because
+    Pinocchio's parser crashes the interpreter on some malformed trees (cycles).
+    """
     text: str
     path: str | None = None
+    if not isinstance(urdf, (str, os.PathLike)):
+        raise InvalidURDF(f"expected a URDF file path or XML string, got {type(urdf).__name__}")
     if isinstance(urdf, os.PathLike) or not str(urdf).lstrip().startswith("<"):
         path = os.fspath(urdf)
         if not os.path.isfile(path):
@@ -54,6 +62,11 @@ def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
         raise InvalidURDF(f"URDF {path or '<xml string>'} is not well-formed XML: {exc}") from None
     if root.tag != "robot":
         raise InvalidURDF(f"expected a <robot> root element, got <{root.tag}>")
+    where = path or "<xml string>"
+    try:
+        check_tree(root)
+    except InvalidURDF as exc:
+        raise InvalidURDF(f"URDF {where}: {exc}") from None
     return text, path
 
 
@@ -146,7 +159,7 @@ def load_arm(
     text, path = _read_urdf(urdf)
     try:
         model = pin.buildModelFromXML(text)
-    except (ValueError, RuntimeError) as exc:
+    except Exception as exc:  # noqa: BLE001 - Boost.Python maps C++ errors to many types
         raise InvalidURDF(f"Pinocchio cannot build {path or 'the URDF string'}: {exc}") from None
     dirs = list(package_dirs) + ([str(Path(path).parent)] if path else [])
     visual = _geometry(model, text, path, pin.GeometryType.VISUAL, dirs)
@@ -200,8 +213,20 @@ def builtin(name: str) -> Arm:
     return factory()
 
 
+@functools.lru_cache(maxsize=8)
+def _example_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
+    """example-robot-data's models of ``name``, loaded (meshes included) once per process."""
+    import example_robot_data as erd
+
+    robot = erd.load(name)
+    return robot.model, robot.visual_model, robot.collision_model
+
+
 def example(name: str, frame: str | None = None, task: str | Task = "position") -> Arm:
     """An arm from example-robot-data, e.g. ``example("ur5")`` (frame ``tool0``).
+
+    The robot is loaded once per process; every call returns an arm on fresh copies of its
+    models.
 
     Raises:
         UnknownName: ``name`` is not one of example-robot-data's robots, or the frame is
@@ -210,16 +235,16 @@ def example(name: str, frame: str | None = None, task: str | Task = "position") 
     import example_robot_data as erd
 
     available = sorted(erd.robots_loader.ROBOTS)
-    if name not in available:
+    if not isinstance(name, str) or name not in available:
         raise UnknownName(f"unknown example robot {name!r}; available: {names_list(available)}")
-    robot = erd.load(name)
+    model, visual, collision = _example_models(name)
     return arm_from_model(
-        robot.model,
+        model.copy(),
         frame if frame is not None else EXAMPLE_FRAMES.get(name),
         task,
         name=name,
-        visual_model=robot.visual_model,
-        collision_model=robot.collision_model,
+        visual_model=visual.copy(),
+        collision_model=collision.copy(),
         source=f"example-robot-data:{name}",
     )
 

@@ -1,0 +1,88 @@
+"""Fuzzing: mutated URDF and TOML inputs end in an ``AikPinError`` or a finite run.
+
+The corpora come from the seeded mutators in :mod:`fuzz.mutate` and :mod:`fuzz.toml_mutate`.
+Every case runs in a child process (:mod:`fuzz.isolate`), so a crash or a hang is recorded
+against the input that caused it instead of killing the test session. Pinocchio's own URDF
+parser is also run, unguarded, on the URDF corpus: it dies on cycles (SIGSEGV, Pinocchio
+4.1.0); those inputs must be refused by :func:`aik_pin.urdf_check.check_tree`.
+"""
+
+from __future__ import annotations
+
+import collections
+import xml.etree.ElementTree as ET
+
+import pytest
+from fuzz.mutate import URDF_MUTATIONS, urdf_corpus
+from fuzz.report import Run, run
+from fuzz.toml_mutate import TOML_MUTATIONS, toml_corpus
+
+from aik_pin.errors import InvalidURDF
+from aik_pin.urdf_check import check_tree
+
+#: Known failures in modules this suite does not own, by case name (see test_properties.py's
+#: xfail test of the same bug): a diverging CLIK run with gain 1e308 reports chattering = inf.
+KNOWN_BAD = {"panda_circle:bad_number:2": "nan"}
+
+
+@pytest.fixture(scope="module")
+def urdf_run() -> Run:
+    return run("load_arm", list(urdf_corpus()))
+
+
+@pytest.fixture(scope="module")
+def toml_run() -> Run:
+    return run("toml", list(toml_corpus()))
+
+
+def test_corpus_is_seeded_large_and_covers_every_kind() -> None:
+    urdf, toml = list(urdf_corpus()), list(toml_corpus())
+    assert len(urdf) + len(toml) >= 500
+    assert {c.kind for c in urdf} == set(URDF_MUTATIONS)
+    assert {c.kind for c in toml} == set(TOML_MUTATIONS)
+    assert [c.payload for c in urdf] == [c.payload for c in urdf_corpus()]  # deterministic
+    seeds = [c.payload for c in urdf if c.kind == "truncate"]
+    assert len(set(seeds)) == len(seeds)  # distinct per case
+
+
+def _summary(result: Run) -> str:
+    return ", ".join(f"{k}={n}" for k, n in sorted(result.counts().items()))
+
+
+def test_every_urdf_ends_in_aikpin_error_or_a_finite_run(urdf_run: Run) -> None:
+    assert urdf_run.bad() == [], _summary(urdf_run)
+    outcomes = collections.Counter(r["outcome"] for r in urdf_run.records)
+    assert outcomes["ok"] > 0 and outcomes["aikpin:InvalidURDF"] > 0
+
+
+def test_urdf_error_messages_name_the_problem(urdf_run: Run) -> None:
+    for case, record in zip(urdf_run.cases, urdf_run.records, strict=True):
+        if case.kind == "cycle":
+            assert record["outcome"] == "aikpin:InvalidURDF"
+            assert "tree" in record["detail"] or "cycle" in record["detail"], record
+        if case.kind == "nan_inf":
+            assert "finite" in record["detail"], record
+
+
+def test_every_toml_ends_in_aikpin_error_or_a_finite_run(toml_run: Run) -> None:
+    bad = {c.name: r["outcome"] for c, r in toml_run.bad()}
+    assert {k: v for k, v in bad.items() if KNOWN_BAD.get(k) != v} == {}, _summary(toml_run)
+    outcomes = collections.Counter(r["outcome"] for r in toml_run.records)
+    assert outcomes["ok"] > 0 and outcomes["aikpin:InvalidExperiment"] > 0
+
+
+def test_pinocchio_crashes_are_refused_before_pinocchio(urdf_run: Run) -> None:
+    """Unguarded Pinocchio dies on some inputs; aik_pin's tree check refuses all of them."""
+    probe = run("pinocchio", list(urdf_run.cases))
+    crashes = [
+        c
+        for c, r in zip(probe.cases, probe.records, strict=True)
+        if r["outcome"].startswith(("crash", "hang"))
+    ]
+    outcome = {c.name: r["outcome"] for c, r in zip(urdf_run.cases, urdf_run.records, strict=True)}
+    for case in crashes:
+        with pytest.raises(InvalidURDF):
+            check_tree(ET.fromstring(case.payload.decode("utf-8")))
+        assert outcome[case.name] == "aikpin:InvalidURDF"
+    # what Pinocchio 4.1.0 does on this corpus (measured): only cycles kill it
+    assert {c.kind for c in crashes} <= {"cycle"}
