@@ -85,7 +85,10 @@ class Circle:
         u = _as_vector(self.u, "circle u", c.size)
         v = _as_vector(self.v, "circle v", c.size)
         if abs(np.linalg.norm(u) - 1) > 1e-9 or abs(np.linalg.norm(v) - 1) > 1e-9:
-            raise InvalidInput(f"circle u and v must be unit vectors, got |u|={np.linalg.norm(u)}")
+            raise InvalidInput(
+                "circle u and v must be unit vectors, "
+                f"got |u| = {np.linalg.norm(u):.6g}, |v| = {np.linalg.norm(v):.6g}"
+            )
         if abs(float(u @ v)) > 1e-9:
             raise InvalidInput(f"circle u and v must be orthogonal, got u.v={float(u @ v)}")
         _positive(self.radius, "circle radius")
