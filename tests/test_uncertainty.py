@@ -288,9 +288,13 @@ def plant_velocity_check(arm: Arm, spec: SinusoidLinks, q: np.ndarray, v: np.nda
     return bound.plant_velocity(q, xdot), xdot, (ahead - behind) / (2 * h)
 
 
-@pytest.mark.parametrize("name", ["two", "anthro", "ur5"])
+@pytest.mark.parametrize("name", ["two", "anthro", "ur5", "random-prismatic-fixed"])
 def test_plant_sinusoid_velocity_is_the_time_derivative_of_fk(request, name: str) -> None:
-    arm = request.getfixturevalue(name)
+    if name == "random-prismatic-fixed":  # prismatic and continuous joints, fixed joints between
+        arm = load_arm(random_chain_urdf(0, 5, include_fixed=True), "ee", "position")
+        assert any(joint_kind(j.shortname()) == "prismatic" for j in arm.model.joints[1:])
+    else:
+        arm = request.getfixturevalue(name)
     amplitude = (0.2 * link_lengths(arm)).tolist()  # zero on a zero-length link
     spec = SinusoidLinks(amplitude=amplitude, frequency=1.0, target="plant")
     rng = np.random.default_rng(RNG_SEED)
@@ -470,26 +474,36 @@ def time_varying_run(arm: Arm, steps: int, uncertainty: list | None):
 
 def test_a_time_varying_run_allocates_no_model_per_step(two: Arm, monkeypatch) -> None:
     calls = count_models(monkeypatch)
-    used: dict[str, set[int]] = {"task_state": set(), "jacobian_and_drift": set()}
-    for name, ids in used.items():
-        original = getattr(Arm, name)
+    seen: list[tuple[int, int]] = []  # (id of plant model, id of controller model) per update
+    arms: dict[str, Arm] = {}
+    original_bind_all = aik_pin.simulate.bind_all
 
-        def spy(self, *args, _original=original, _ids=ids, **kwargs):
-            _ids.add(id(self.model))
-            return _original(self, *args, **kwargs)
+    def spy_bind_all(uncertainty, *, plant: Arm, controller: Arm):
+        arms.update(plant=plant, controller=controller)
+        bound = original_bind_all(uncertainty, plant=plant, controller=controller)
+        first = bound[0]
+        inner = first.update
 
-        monkeypatch.setattr(Arm, name, spy)
+        def update(t: float) -> None:
+            seen.append((id(plant.model), id(controller.model)))
+            inner(t)
+
+        first.update = update  # type: ignore[method-assign]
+        return bound
+
+    monkeypatch.setattr(aik_pin.simulate, "bind_all", spy_bind_all)
     counts = []
     for steps in (100, 1000):
         calls[0] = 0
-        for ids in used.values():
-            ids.clear()
+        seen.clear()
         result = time_varying_run(two, steps, mixed_schedule())
         assert result.success and result.t.size == steps + 1
         counts.append(calls[0])
-        assert len(used["task_state"]) == 1 and len(used["jacobian_and_drift"]) == 1
-        assert used["task_state"] != used["jacobian_and_drift"]
-        assert id(two.model) not in used["task_state"] | used["jacobian_and_drift"]
+        assert len(seen) == steps + 1 and len(set(seen)) == 1
+        plant_id, controller_id = seen[0]
+        assert plant_id != controller_id and id(two.model) not in seen[0]
+        # the models the edits write into are the arms' own, not copies made on the way
+        assert plant_id == id(arms["plant"].model) and controller_id == id(arms["controller"].model)
     assert counts[0] == counts[1] and counts[0] <= 2
     print(f"pin.Model constructions/copies per run: {counts} for 100 and 1000 steps")
 

@@ -102,7 +102,9 @@ class _SinusoidEdit(PlacementEdit):
         # direction of each link in its parent joint's frame, from the placements that the
         # earlier edits leave (set in apply)
         self._unit = [np.zeros(3) for _ in self.slots]
-        self._parents = [slot_parent(arm, s) for s in self.slots]
+        # the parent joints' world placements inside arm.data (live references, refreshed by
+        # every kinematics pass on this arm)
+        self._parent_oMi = [arm.data.oMi[slot_parent(arm, s)] for s in self.slots]
         self._rows = [(i, r) for i, r in enumerate(arm.task.rows) if r < 3]
         self._live = [self.geometry.live[s] for s in self.slots]
 
@@ -135,12 +137,11 @@ class _SinusoidEdit(PlacementEdit):
         """
         if not (self._plant and self.on):
             return xdot
-        oMi = self.arm.data.oMi
         extra = np.zeros(3)
         speed = self._omega * self._cos  # ldot_i = amplitude_i * speed
-        for parent, unit, a in zip(self._parents, self._unit, self._amp, strict=True):
+        for oMi, unit, a in zip(self._parent_oMi, self._unit, self._amp, strict=True):
             if a:
-                extra += oMi[parent].rotation @ unit * (a * speed)
+                extra += oMi.rotation @ unit * (a * speed)
         out = np.array(xdot, dtype=float)
         for i, r in self._rows:
             out[i] += extra[r]
