@@ -299,7 +299,7 @@ def test_plant_sinusoid_velocity_is_the_time_derivative_of_fk(request, name: str
     spec = SinusoidLinks(amplitude=amplitude, frequency=1.0, target="plant")
     rng = np.random.default_rng(RNG_SEED)
     for t in (0.1, 0.35, 0.8):
-        q = rng.uniform(-2, 2, arm.nq)
+        q = arm.integrate(arm.neutral(), rng.uniform(-2, 2, arm.nv))
         v = rng.uniform(-1.5, 1.5, arm.nv)
         corrected, raw, fd = plant_velocity_check(arm, spec, q, v, t)
         np.testing.assert_allclose(corrected, fd, atol=1e-7)
