@@ -313,11 +313,21 @@ def test_unstable_step_stops_with_a_message_and_keeps_the_data(name: str) -> Non
 
 @pytest.mark.parametrize(
     ("bound", "match"),
-    [({"max_joint_speed": 1e-3}, "joint speed"), ({"max_error": 1e-9}, "task error")],
+    [((1e3, 1e-3), "joint speed"), ((1e-9, 1e3), "task error")],
 )
-def test_bounds_stop_the_run(bound: dict[str, float], match: str) -> None:
+def test_bounds_stop_the_run(bound: tuple[float, float], match: str) -> None:
     arm, circle, q0 = _two_link_case()
-    result = aik_pin.track(arm, circle, TIK(450.0, 450.0), q0=q0, duration=0.5, dt=1e-3, **bound)
+    max_error, max_speed = bound
+    result = aik_pin.track(
+        arm,
+        circle,
+        TIK(450.0, 450.0),
+        q0=q0,
+        duration=0.5,
+        dt=1e-3,
+        max_error=max_error,
+        max_joint_speed=max_speed,
+    )
     assert not result.success and match in result.message
     assert result.steps < 501
     _no_nan(result)
