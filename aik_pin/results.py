@@ -133,9 +133,7 @@ class TrackingResult:
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike[str]) -> tuple[Path, Path]:
         """Write ``PATH.npz`` and ``PATH.json`` atomically; returns both paths."""
-        base = Path(path)
-        if base.suffix in (".npz", ".json"):
-            base = base.with_suffix("")
+        npz_path, json_path = result_paths(path)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
         arrays.update({f"state.{k}": v for k, v in self.states.items()})
         meta = {f.name: getattr(self, f.name) for f in fields(self)}
@@ -144,7 +142,6 @@ class TrackingResult:
         meta = _jsonable(meta)
         meta["format"] = FORMAT
         meta["state_names"] = list(self.states)
-        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
         _atomic_write(npz_path, lambda fh: np.savez_compressed(fh, **arrays))
         text = json.dumps(meta, indent=1, allow_nan=False)
         _atomic_write(json_path, lambda fh: fh.write(text.encode()))
@@ -157,10 +154,7 @@ class TrackingResult:
         Raises:
             ResultFileError: A file is missing, truncated or not an aik_pin result.
         """
-        base = Path(path)
-        if base.suffix in (".npz", ".json"):
-            base = base.with_suffix("")
-        npz_path, json_path = base.with_suffix(".npz"), base.with_suffix(".json")
+        npz_path, json_path = result_paths(path)
         try:
             meta = json.loads(json_path.read_text())
         except FileNotFoundError:
@@ -190,6 +184,17 @@ class TrackingResult:
             return cls(states=states, **kwargs, **meta)
         except (KeyError, TypeError, ValueError) as exc:
             raise ResultFileError(f"{json_path} is incomplete or malformed: {exc!r}") from None
+
+
+def result_paths(path: str | os.PathLike[str]) -> tuple[Path, Path]:
+    """The ``.npz`` and ``.json`` files of a result, given either file or their stem.
+
+    Dots inside the stem are kept (``run_dt0.5`` -> ``run_dt0.5.npz``).
+    """
+    base = Path(path)
+    if base.suffix in (".npz", ".json"):
+        base = base.with_suffix("")
+    return base.with_name(base.name + ".npz"), base.with_name(base.name + ".json")
 
 
 def _jsonable(value: Any) -> Any:

@@ -203,3 +203,18 @@ def test_track_metrics_are_recomputable(result: TrackingResult):
     np.testing.assert_allclose(result.metrics["ISE"], ise, rtol=1e-12)
     iae = np.trapezoid(np.abs(result.error), result.t, axis=0)
     np.testing.assert_allclose(result.metrics["IAE"], iae, rtol=1e-12)
+
+
+def test_dotted_stems_do_not_collide(result: TrackingResult, tmp_path: Path):
+    # stems such as "sweep_0.5" and "sweep_0.25" must name different files
+    first, _ = result.save(tmp_path / "sweep_scale0.5")
+    second, _ = result.save(tmp_path / "sweep_scale0.25")
+    assert first.name == "sweep_scale0.5.npz"
+    assert second.name == "sweep_scale0.25.npz"
+    assert sorted(p.name for p in tmp_path.iterdir()) == [
+        "sweep_scale0.25.json",
+        "sweep_scale0.25.npz",
+        "sweep_scale0.5.json",
+        "sweep_scale0.5.npz",
+    ]
+    assert TrackingResult.load(tmp_path / "sweep_scale0.5").steps == result.steps
