@@ -74,6 +74,9 @@ def render(urdf: Run, toml: Run, probe: Run) -> str:
     by_kind = collections.Counter(c.kind for c, _ in crashes)
     outcome = {c.name: r["outcome"] for c, r in zip(urdf.cases, urdf.records, strict=True)}
     refused = sum(outcome.get(c.name) == "aikpin:InvalidURDF" for c, _ in crashes)
+    own_crashes = sum(
+        r["outcome"].startswith(("crash", "hang")) for r in urdf.records + toml.records
+    )
     failed = ", ".join(f"`{c.name}` {r['outcome']}" for c, r in urdf.bad() + toml.bad())
     lines = [
         BEGIN,
@@ -83,9 +86,10 @@ def render(urdf: Run, toml: Run, probe: Run) -> str:
         "`crash:*`, `hang`) is a failure.",
         "",
         *_table("URDF → `aik_pin.load_arm` + 0.05 s CLIK track", urdf),
-        *_table("TOML → `load_experiment` + `run_experiment` (0.05 s)", toml),
-        f"**Failures in aik_pin's process: {len(urdf.bad()) + len(toml.bad())}** "
-        f"({failed or 'none'}).",
+        *_table("TOML → `load_experiment` + `run_experiment` (at most 50 steps)", toml),
+        f"**Crashes or hangs of aik_pin's process: {own_crashes}.** ",
+        f"Other failures (a traceback of a non-aik_pin error, or NaN/inf in a result): "
+        f"{len(urdf.bad()) + len(toml.bad()) - own_crashes} ({failed or 'none'}).",
         "",
         f"**Raw Pinocchio parser** (`pin.buildModelFromXML` on the same {len(probe.cases)} URDFs, "
         f"no aik_pin check first, in child processes): {len(crashes)} child processes died "

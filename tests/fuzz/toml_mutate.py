@@ -10,11 +10,11 @@ from __future__ import annotations
 import copy
 import json
 import math
+import tomllib
 from collections.abc import Callable, Iterator
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from .mutate import REPO, Case, binary_garbage, truncate
 
