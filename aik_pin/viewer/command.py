@@ -1,0 +1,140 @@
+"""``aik-pin view`` and the regeneration of the viewer screenshots in ``docs/``.
+
+Regenerate ``docs/viewer_three_link.png`` and ``docs/viewer_ur5.png`` with::
+
+    python -m aik_pin.viewer docs            # needs chromium on PATH
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import time
+from collections.abc import Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+
+from ..arm import Arm
+from ..errors import AikPinError, InvalidInput
+from ..results import TrackingResult
+from .playback import play, to_html
+
+
+def serve(
+    results: TrackingResult | Sequence[TrackingResult],
+    arm: Arm | Sequence[Arm] | None = None,
+    *,
+    port: int | None = None,
+    poll: float = 0.5,
+) -> None:
+    """Play results on a loopback meshcat server until Ctrl-C, then stop the server."""
+    with play(results, arm, port=port) as player:
+        print(f"aik-pin view: serving {player.url} (Ctrl-C to stop)", flush=True)
+        try:
+            while player.server is None or player.server.process.poll() is None:
+                time.sleep(poll)
+        except KeyboardInterrupt:
+            pass
+
+
+def _load(args: Any) -> tuple[list[TrackingResult], Arm | list[Arm] | None]:
+    results: list[TrackingResult] = []
+    arms: list[Arm] = []
+    if getattr(args, "file", None):
+        from ..experiment import build_arm, load_experiment, run_experiment
+
+        exp = load_experiment(args.file)
+        run = run_experiment(exp)
+        results += run
+        arms += [build_arm(exp)] * len(run)
+    for path in getattr(args, "result", None) or []:
+        res = TrackingResult.load(path)
+        results.append(res)
+        if arms:
+            from .playback import arm_for
+
+            arms.append(arm_for(res))
+    if not results:
+        raise InvalidInput("expected an experiment file or --result NPZ, got neither")
+    return results, (arms or None)
+
+
+def view_command(args: Any) -> int:
+    """``aik-pin view [FILE] [--result NPZ]... [--html OUT] [--port N] [--no-serve]``."""
+    try:
+        results, arms = _load(args)
+        if getattr(args, "html", None):
+            out = to_html(results, args.html, arms)
+            print(f"aik-pin view: wrote {out}")
+        if not getattr(args, "no_serve", False):
+            serve(results, arms, port=getattr(args, "port", None))
+    except AikPinError as exc:
+        print(f"aik-pin view: error: {exc}", file=sys.stderr)
+        return 2
+    return 0
+
+
+# --------------------------------------------------------------------- docs screenshots
+def three_link_results(duration: float = 4.0, dt: float = 1e-3) -> list[TrackingResult]:
+    """The paper's three-link case with eq. (45) from t = 2 s: TIK, SOSMIK, CSOSM-AIK
+    with Table 1's gains (K1 = 150 for CSOSM-AIK, as in Table 3)."""
+    from .. import CSOSMAIK, SOSMIK, TIK, robots, track, trajectories, uncertainty
+
+    laws = {
+        "TIK": TIK(Kp=450, Kd=450),
+        "SOSMIK": SOSMIK(Kp=450, Kd=250, Ki=300, K1=150, Kr=600),
+        "CSOSM-AIK": CSOSMAIK(Kp=450, Kd=200, Ki=400, K1=150),
+    }
+    arm, traj = robots.three_link(), trajectories.preset("paper-three-link")
+    offset = [uncertainty.JacobianOffset(builtin="paper-eq45", at=2.0)]
+    q0 = (np.pi, -np.pi / 2, -np.pi / 2)
+    return [
+        track(arm, traj, law, q0=q0, duration=duration, dt=dt, uncertainty=offset, label=name)
+        for name, law in laws.items()
+    ]
+
+
+def ur5_result(duration: float = 4.0, dt: float = 1e-3) -> TrackingResult:
+    """CSOSM-AIK on example-robot-data's ur5: a 10 cm horizontal circle from its start."""
+    from .. import CSOSMAIK, robots, track, trajectories
+
+    arm = robots.example("ur5")
+    q0 = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])
+    start = arm.placement(q0).translation
+    circle = trajectories.Circle(
+        center=tuple(start - [0.1, 0.0, 0.0]), radius=0.1, period=4.0, u=(1, 0, 0), v=(0, 1, 0)
+    )
+    law = CSOSMAIK(Kp=16000, Kd=400, Ki=160000, K1=40)
+    return track(arm, circle, law, q0=q0, duration=duration, dt=dt, label="CSOSM-AIK")
+
+
+def docs(out_dir: str | Path = "docs") -> list[Path]:
+    """Write the two viewer screenshots of the docs; returns their paths."""
+    from .browser import screenshot
+
+    out = Path(out_dir)
+    written = []
+    with tempfile.TemporaryDirectory() as tmp:
+        cases = [
+            ("viewer_three_link", three_link_results(), "CSOSM-AIK", 3.1),
+            ("viewer_ur5", [ur5_result()], None, 1.3),
+        ]
+        for name, results, focus, at in cases:
+            page = to_html(results, Path(tmp) / f"{name}.html", focus=focus)
+            written.append(screenshot(page, out / f"{name}.png", time=at))
+    return written
+
+
+def main(argv: list[str] | None = None) -> int:
+    """``python -m aik_pin.viewer docs [--out DIR]``."""
+    parser = argparse.ArgumentParser(prog="python -m aik_pin.viewer")
+    sub = parser.add_subparsers(dest="what", required=True)
+    p = sub.add_parser("docs", help="regenerate the viewer screenshots")
+    p.add_argument("--out", default="docs", help="output folder (default: docs)")
+    args = parser.parse_args(argv)
+    for path in docs(args.out):
+        print(f"wrote {path}")
+    return 0

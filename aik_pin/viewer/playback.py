@@ -1,0 +1,244 @@
+"""``play`` and ``to_html``: meshcat playback of tracking results."""
+
+from __future__ import annotations
+
+import base64
+import html
+import os
+import re
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import meshcat
+import numpy as np
+import umsgpack
+
+from .. import robots
+from ..arm import Arm
+from ..errors import InvalidInput, UnknownName
+from ..results import TrackingResult
+from . import scene, shapes
+from .server import Server, probe, start_server
+
+
+def arm_for(result: TrackingResult) -> Arm:
+    """Rebuild the arm a result was tracked on from ``result.arm``.
+
+    Raises:
+        UnknownName: The name is neither a builtin arm nor an example-robot-data robot;
+            pass ``arm=`` to :func:`play` or :func:`to_html` for such results.
+    """
+    if result.arm in robots.BUILTINS:
+        return robots.builtin(result.arm)
+    try:
+        return robots.example(
+            result.arm, frame=result.frame or None, task=result.task or "position"
+        )
+    except UnknownName:
+        raise UnknownName(
+            f"cannot rebuild arm {result.arm!r} of this result; expected a builtin "
+            f"({', '.join(robots.BUILTINS)}) or an example-robot-data name, or pass arm="
+        ) from None
+
+
+def _results(results: TrackingResult | Sequence[TrackingResult]) -> list[TrackingResult]:
+    out = [results] if isinstance(results, TrackingResult) else list(results)
+    if not out or not all(isinstance(r, TrackingResult) for r in out):
+        raise InvalidInput(f"expected one or more TrackingResult, got {results!r}")
+    return out
+
+
+def _arms(results: list[TrackingResult], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
+    if arm is None:
+        arms = [arm_for(r) for r in results]
+    elif isinstance(arm, Arm):
+        arms = [arm] * len(results)
+    else:
+        arms = list(arm)
+    if len(arms) != len(results):
+        raise InvalidInput(f"expected {len(results)} arms (one per result), got {len(arms)}")
+    for res, a in zip(results, arms, strict=True):
+        if res.q.ndim != 2 or res.q.shape[1] != a.nq:
+            raise InvalidInput(
+                f"expected results with nq = {a.nq} for arm {a.name!r}, "
+                f"got q of shape {res.q.shape}"
+            )
+        if res.task and res.task != a.task.name:
+            raise InvalidInput(f"expected a result of task {a.task.name!r}, got {res.task!r}")
+    return arms
+
+
+@dataclass
+class Player:
+    """A scene loaded in a meshcat server. Close it (or use ``with``) to stop our server.
+
+    Attributes:
+        viewer: The meshcat visualizer (root ``/meshcat``).
+        url: Web address of the viewer page.
+        entries: The results in the scene, with their labels and colours.
+        server: The server this player started, or ``None`` when it connected to one.
+    """
+
+    viewer: meshcat.Visualizer
+    url: str
+    entries: list[scene.Entry]
+    server: Server | None = None
+    _closed: bool = field(default=False, repr=False)
+
+    def static_html(self) -> str:
+        """The scene as one self-contained HTML page; an HTML legend replaces the labels."""
+        labels = self.viewer["aik/labels"]
+        labels.set_property("visible", False)
+        try:
+            page = self.viewer.static_html()
+        finally:
+            labels.set_property("visible", True)
+        return add_legend(in_order(page), self.entries)
+
+    def close(self) -> None:
+        """Disconnect, and stop the server if this player started it."""
+        if self._closed:
+            return
+        self._closed = True
+        self.viewer.window.zmq_socket.close(linger=0)
+        if self.server is not None:
+            self.server.close()
+
+    def __enter__(self) -> Player:
+        return self
+
+    def __exit__(self, *exc: object) -> None:
+        self.close()
+
+
+def play(
+    results: TrackingResult | Sequence[TrackingResult],
+    arm: Arm | Sequence[Arm] | None = None,
+    *,
+    open_browser: bool = False,
+    zmq_url: str | None = None,
+    rate: float = 30.0,
+    port: int | None = None,
+    focus: str | None = None,
+) -> Player:
+    """Load results into a meshcat viewer served on 127.0.0.1 and print its URL.
+
+    Args:
+        results: One result or several; several play in sync, one translucent arm each.
+        arm: The arm (or one per result); rebuilt from ``result.arm`` by default.
+        open_browser: Open the page in the default web browser.
+        zmq_url: Connect to this running meshcat server instead of starting one.
+        rate: Display rate of the animation [frames/s]; playback runs in real time.
+        port: Web port of the started server (default: the first free from 7000).
+        focus: Label of the result whose arm is drawn opaque.
+
+    Raises:
+        InvalidInput: No result, a result that does not fit its arm, a bad rate, or no
+            server answering.
+        UnknownName: An arm that cannot be rebuilt from its name.
+    """
+    res = _results(results)
+    arms = _arms(res, arm)
+    if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
+        raise InvalidInput(f"expected a display rate > 0 [frames/s], got {rate!r}")
+    server = None
+    if zmq_url is None:
+        server = start_server(port)
+        zmq_url = server.zmq_url
+    else:
+        probe(zmq_url)
+    try:
+        viewer = meshcat.Visualizer(zmq_url=zmq_url)
+        entries = scene.make_entries(res, arms)
+        scene.build(viewer, entries, rate=float(rate), focus=focus)
+    except BaseException:
+        if server is not None:
+            server.close()
+        raise
+    player = Player(viewer, viewer.url(), entries, server)
+    if open_browser:
+        viewer.open()
+    return player
+
+
+def to_html(
+    results: TrackingResult | Sequence[TrackingResult],
+    path: str | os.PathLike[str],
+    arm: Arm | Sequence[Arm] | None = None,
+    *,
+    rate: float = 30.0,
+    focus: str | None = None,
+) -> Path:
+    """Write the playback as a self-contained HTML page that works offline.
+
+    The page inlines meshcat's viewer script and every mesh; it loads nothing from the
+    network. Arguments are those of :func:`play`. Returns the written path.
+    """
+    out = Path(path)
+    with play(results, arm, rate=rate, focus=focus) as player:
+        text = player.static_html()
+    out.parent.mkdir(parents=True, exist_ok=True)
+    out.write_text(text, encoding="utf-8")
+    return out
+
+
+_FETCH = re.compile(
+    r'fetch\("data:application/octet-binary;base64,([A-Za-z0-9+/=]*)"\)\s*'
+    r"\.then\(res => res\.arrayBuffer\(\)\)\s*"
+    r"\.then\(buffer => viewer\.handle_command_bytearray\(new Uint8Array\(buffer\)\)\);"
+)
+_RUN = """
+var aikCommands = [%s];
+for (const b64 of aikCommands) {
+  const text = atob(b64), bytes = new Uint8Array(text.length);
+  for (let i = 0; i < text.length; i++) bytes[i] = text.charCodeAt(i);
+  viewer.handle_command_bytearray(bytes);
+}
+"""
+
+
+def in_order(page: str) -> str:
+    """Run the page's scene commands one after another, the animation last.
+
+    meshcat's static page starts every command as its own ``fetch``; their order is then
+    up to the browser, and an animation loaded before the poses it animates can leave a
+    joint that does not move in the run at a wrong pose.
+    """
+    found = _FETCH.findall(page)
+    if not found:
+        return page
+
+    def is_animation(b64: str) -> bool:
+        return bool(umsgpack.unpackb(base64.b64decode(b64)).get("type") == "set_animation")
+
+    ordered = [b for b in found if not is_animation(b)] + [b for b in found if is_animation(b)]
+    first = _FETCH.search(page)
+    head, tail = page[: first.start()], _FETCH.sub("", page[first.start() :])  # type: ignore[union-attr]
+    return head + _RUN % ",".join(f'"{b}"' for b in ordered) + tail
+
+
+def add_legend(page: str, entries: list[scene.Entry]) -> str:
+    """Insert an HTML legend (labels, colours, uncertainty onset) before ``</body>``."""
+    rows = [
+        f'<div><span style="background:{shapes.css(shapes.DESIRED_COLOR)}"></span>desired</div>'
+    ]
+    for e in entries:
+        onset = scene.onset_time(e.result)
+        note = f" (light before t = {onset:g} s)" if onset is not None else ""
+        rows.append(
+            f'<div><span style="background:{shapes.css(e.color)}"></span>'
+            f"{html.escape(e.label)}{html.escape(note)}</div>"
+        )
+    box = (
+        '<div id="aik-legend" style="position:fixed;left:12px;top:12px;z-index:10;'
+        "font:15px sans-serif;background:rgba(255,255,255,0.85);padding:8px 12px;"
+        'border-radius:4px">'
+        "<style>#aik-legend span{display:inline-block;width:22px;height:6px;"
+        "margin-right:8px;vertical-align:middle}</style>" + "".join(rows) + "</div>"
+    )
+    head, sep, tail = page.rpartition("</body>")
+    return head + box + sep + tail if sep else page + box
+
+
+__all__ = ["Player", "add_legend", "arm_for", "play", "to_html"]

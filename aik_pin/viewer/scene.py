@@ -1,0 +1,195 @@
+"""Build the playback scene of one or more results on a meshcat visualizer.
+
+Scene tree (under meshcat's root ``/meshcat``)::
+
+    aik/desired/<k>                 desired path(s), dark translucent tube
+    aik/traces/<slug>/before|after  traced end-effector path, light tint before the
+                                    uncertainty onset, full colour after it
+    aik/traces/<slug>/onset         sphere at the end effector when the uncertainty starts
+    aik/arms/<slug>/visuals/<geom>  the arm (Pinocchio's MeshcatVisualizer), animated
+    aik/markers/<slug>              sphere on the end effector, animated
+    aik/labels/<slug>/text|swatch   legend entry in the scene
+
+All arms play in one meshcat ``Animation`` whose frame ``k`` is the time ``k / rate`` [s],
+so playback runs at real-time speed and the results stay in sync.
+"""
+
+from __future__ import annotations
+
+import re
+from dataclasses import dataclass
+
+import meshcat
+import meshcat.geometry as mg
+import numpy as np
+import pinocchio as pin
+from meshcat.animation import Animation
+from pinocchio.visualize import MeshcatVisualizer
+
+from ..arm import Arm
+from ..results import TrackingResult
+from . import shapes, staging
+
+
+@dataclass(frozen=True)
+class Entry:
+    """One result placed in the scene."""
+
+    result: TrackingResult
+    arm: Arm
+    label: str
+    slug: str
+    color: int
+
+
+def make_entries(results: list[TrackingResult], arms: list[Arm]) -> list[Entry]:
+    """Pair results with arms, colours and unique, path-safe names."""
+    colors = shapes.assign_colors([r.law for r in results])
+    entries, slugs = [], set()
+    for i, (res, arm, color) in enumerate(zip(results, arms, colors, strict=True)):
+        label = res.label or res.law.upper() or f"result {i + 1}"
+        slug = re.sub(r"[^A-Za-z0-9_-]+", "_", label).strip("_").lower() or "result"
+        if slug in slugs:
+            slug = f"{slug}_{i + 1}"
+        slugs.add(slug)
+        entries.append(Entry(res, arm, label, slug, color))
+    return entries
+
+
+def frame_indices(result: TrackingResult, times: np.ndarray) -> np.ndarray:
+    """Index of the recorded sample nearest to each display time (held after the end)."""
+    idx = np.rint((times - result.t[0]) / result.dt).astype(int)
+    return np.clip(idx, 0, result.steps - 1)
+
+
+def _positions(arm: Arm, q: np.ndarray, task_x: np.ndarray) -> np.ndarray:
+    """End-effector positions, shape (N, 3): task coordinates where the task has them,
+    the frame's placement (forward kinematics of ``q``) for the other axes."""
+    out = np.empty((len(q), 3))
+    for k, qk in enumerate(q):
+        out[k] = arm.placement(qk).translation
+    for col, row in enumerate(arm.task.rows):
+        if row < 3:
+            out[:, row] = task_x[:, col]
+    return out
+
+
+def paths(entry: Entry, max_points: int = 1500) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Desired and traced positions, each shape (n, 3), and their sample indices."""
+    res = entry.result
+    idx = np.unique(np.rint(np.linspace(0, res.steps - 1, min(res.steps, max_points))))
+    idx = idx.astype(int)
+    q = np.asarray(res.q)[idx]
+    return _positions(entry.arm, q, res.x_d[idx]), _positions(entry.arm, q, res.x[idx]), idx
+
+
+def onset_time(result: TrackingResult) -> float | None:
+    """Earliest start ``at`` [s] of the result's uncertainty inside the run, if any."""
+    starts = [float(u.get("at", 0.0)) for u in result.uncertainty]
+    inside = [a for a in starts if result.t[0] < a <= result.t[-1]]
+    return min(inside) if inside else None
+
+
+def _load_arm(
+    vis: meshcat.Visualizer, entry: Entry, opacity: float, tint: bool
+) -> MeshcatVisualizer:
+    visual = entry.arm.visual_model
+    if visual is None:
+        visual = pin.GeometryModel()
+    visual = visual.copy()
+    for obj in visual.geometryObjects:
+        if obj.meshPath.lower().endswith(".dae"):
+            # meshcat 0.3.2 drops parts of multi-part Collada files; draw the triangles
+            # that Pinocchio (coal) already loaded from the same file instead
+            obj.meshPath = ""
+    viz = MeshcatVisualizer(entry.arm.model, None, visual)
+    viz.initViewer(viewer=vis)
+    color = shapes.rgba(entry.color, opacity) if tint else None
+    viz.loadViewerModel(rootNodeName=f"aik/arms/{entry.slug}", visual_color=color)
+    return viz
+
+
+def build(
+    vis: meshcat.Visualizer,
+    entries: list[Entry],
+    *,
+    rate: float = 30.0,
+    focus: str | None = None,
+    play: bool = True,
+) -> staging.View:
+    """Draw every entry and load the synchronised animation; returns the camera view."""
+    size = max([e.arm.reach() for e in entries] + [1e-3])
+    points = _animate(vis, entries, rate=rate, focus=focus, size=size, play=play)
+    drawn: list[np.ndarray] = []
+    for entry in entries:
+        desired, traced, idx = paths(entry)
+        points += [desired, traced]
+        if not any(d.shape == desired.shape and np.allclose(d, desired) for d in drawn):
+            vis[f"aik/desired/{len(drawn)}"].set_object(
+                shapes.tube(desired, 0.005 * size), shapes.flat(shapes.DESIRED_COLOR, 0.45)
+            )
+            drawn.append(desired)
+        onset = onset_time(entry.result)
+        k = len(idx) if onset is None else int(np.searchsorted(entry.result.t[idx], onset))
+        node = vis[f"aik/traces/{entry.slug}"]
+        radius = 0.0025 * size
+        if k > 0:
+            before = traced[: min(k + 1, len(traced))]
+            node["before"].set_object(
+                shapes.tube(before, radius), shapes.flat(shapes.lighter(entry.color, 0.55))
+            )
+        if k < len(traced):
+            node["after"].set_object(shapes.tube(traced[k:], radius), shapes.flat(entry.color))
+            node["onset"].set_object(mg.Sphere(4 * radius), mg.MeshPhongMaterial(color=entry.color))
+            node["onset"].set_transform(_translation(traced[k]))
+    view = staging.view(np.vstack(points))
+    staging.stage(vis, view)
+    staging.labels(vis, [(e.label, e.color) for e in entries], view)
+    return view
+
+
+def _animate(
+    vis: meshcat.Visualizer,
+    entries: list[Entry],
+    *,
+    rate: float,
+    focus: str | None,
+    size: float,
+    play: bool,
+) -> list[np.ndarray]:
+    """Load the arms and their animation; returns the joint positions visited, (n, 3)."""
+    several = len(entries) > 1
+    duration = max(float(e.result.t[-1] - e.result.t[0]) for e in entries)
+    times = np.arange(int(np.floor(duration * rate + 1e-9)) + 1) / rate
+    anim = Animation(default_framerate=rate)
+    visited = []
+    for entry in entries:
+        opaque = not several or focus in (entry.label, entry.slug)
+        viz = _load_arm(vis, entry, 1.0 if opaque else 0.4, tint=several)
+        marker = vis[f"aik/markers/{entry.slug}"]
+        marker.set_object(mg.Sphere(0.012 * size), mg.MeshPhongMaterial(color=entry.color))
+        model, data = entry.arm.model, entry.arm.model.createData()
+        gdata = viz.visual_model.createData()
+        q_all = np.asarray(entry.result.q)
+        for frame, i in enumerate(frame_indices(entry.result, times + entry.result.t[0])):
+            pin.forwardKinematics(model, data, q_all[i])
+            pin.updateFramePlacements(model, data)
+            pin.updateGeometryPlacements(model, data, viz.visual_model, gdata)
+            visited += [np.array(M.translation) for M in data.oMi]
+            with anim.at_frame(vis, frame) as at:
+                # frame 0 is also the static pose, so the page never shows a stale one
+                for node in (at, vis) if frame == 0 else (at,):
+                    for g_id, obj in enumerate(viz.visual_model.geometryObjects):
+                        T = gdata.oMg[g_id].homogeneous.copy()
+                        T[:3, :3] = T[:3, :3] @ np.diag(obj.meshScale)
+                        node[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)].set_transform(T)
+                    ee = data.oMf[entry.arm.frame_id].translation
+                    node[f"aik/markers/{entry.slug}"].set_transform(_translation(ee))
+    vis.set_animation(anim, play=play, repetitions=1)
+    return [np.array(visited)]
+
+
+def _translation(p: np.ndarray) -> np.ndarray:
+    T = np.eye(4)
+    T[:3, 3] = p
+    return T
