@@ -23,6 +23,7 @@ import numpy as np
 from .arm import Arm
 from .controllers.base import Controller
 from .errors import InvalidInput
+from .loop import StepLoop
 from .metrics import tracking_metrics
 from .results import TrackingResult
 from .trajectories import Trajectory
@@ -141,52 +142,11 @@ def track(
         )
         warnings.warn(notes[-1], RuntimeWarning, stacklevel=2)
 
-    n = t.size
-    out_q, out_v = np.empty((n, arm.nq)), np.empty((n, arm.nv))
-    out_qdd, out_x, out_xd = np.empty((n, arm.nv)), np.empty((n, m)), np.empty((n, m))
-    out_e, out_lam = np.empty((n, m)), np.empty(n)
-    out_states = {name: np.empty((n, m)) for name in controller.state_names}
-    phi_row = task.axes.index("phi") if "phi" in task.axes else None
-    phi_prev = float(x_d[0, phi_row]) if phi_row is not None else None
-
-    success, message, k_end = True, "ok", n
-    for k in range(n):
-        tk = float(t[k])
-        for b in bound:
-            b.update(tk)
-        x, xdot = plant.task_state(q, v, phi_prev)
-        for b in bound:
-            xdot = b.plant_velocity(q, xdot)
-        if phi_row is not None:
-            phi_prev = float(x[phi_row])
-        e = task.error(x_d[k], x)
-        edot = xdot_d[k] - xdot
-        out_q[k], out_v[k], out_x[k], out_xd[k], out_e[k] = q, v, x, xdot, e
-        for name, value in controller.states.items():
-            out_states[name][k] = value
-
-        jac, drift = model_copy.jacobian_and_drift(q, v)
-        for b in bound:
-            jac, drift = b.jacobian(q, v, jac, drift)
-        q_offset = model_copy.difference(rest, q) if jac.shape[0] < jac.shape[1] else None
-        cmd, lam = controller.command(e, edot, xdot_d[k], xddot_d[k], jac, drift, q_offset, v)
-        out_lam[k] = lam
-        if controller.order == 2:
-            out_qdd[k] = cmd
-            v_next = v + dt * cmd
-        else:
-            out_qdd[k] = (cmd - v) / dt
-            v_next = cmd
-
-        reason = _divergence(e, v_next, max_error, max_joint_speed)
-        if reason:
-            success, message, k_end = False, f"diverged at t = {tk:.6g} s: {reason}", k + 1
-            out_qdd[k] = np.where(np.isfinite(out_qdd[k]), out_qdd[k], 0.0)
-            break
-        if k + 1 < n:
-            controller.advance(e, edot, dt)
-            v = v_next
-            q = plant.integrate(q, dt * v)
+    run = StepLoop(plant, model_copy, bound, controller, x_d, xdot_d, xddot_d, q, v, rest, dt)
+    success, message, k_end = run.loop(t, max_error, max_joint_speed, _divergence)
+    out_x, out_xd, out_e = run.x_xdot_e(x_d, k_end)
+    out_q, out_v, out_qdd, out_lam = run.q, run.v[:-1], run.qdd, run.lam
+    out_states = run.states_by_name(k_end)
 
     sl = slice(0, k_end)
     return TrackingResult(

@@ -17,6 +17,7 @@ from __future__ import annotations
 
 import math
 from abc import ABC, abstractmethod
+from dataclasses import dataclass
 from typing import Any, ClassVar
 
 import numpy as np
@@ -24,6 +25,43 @@ import numpy as np
 from ..errors import InvalidGain, InvalidInput
 from .gains import check_gain, gain_vector
 from .linalg import DampedInverse
+
+#: Signals every law reads, in the order of :attr:`LawKernel.signals` (then the states).
+#: ``ff`` is the feedforward: ``xddot_d - Jdot qdot`` (order 2) or ``xdot_d`` (order 1).
+KERNEL_SIGNALS = ("e", "edot", "ff")
+
+#: ``{signal or state name: per-axis gain}``: a sum of diagonal gains times signals.
+Terms = dict[str, Any]
+
+
+@dataclass(frozen=True)
+class LawKernel:
+    """A law's step as one matrix-vector product, for the loop of ``track()``.
+
+    Every law is linear in its signals, so one step of it is ``y = L z`` with
+
+    - ``z = [e, edot, ff, states...]`` (:attr:`signals`, blocks of length m), and
+    - ``y = [rhs, dt * state rates...]`` (:attr:`out`): the right-hand side that the
+      inverse maps to joints (``J qddot = rhs`` or ``J qdot = rhs``), then the Euler
+      increments of the states over one step.
+
+    SOSMIK's sign term is the one nonlinearity: ``rhs += robust_gain * sign(y[robust])``,
+    where ``y[robust]`` is ``dt * sdot`` (same sign as ``sdot``). The states are the
+    trailing blocks of ``z``, so ``z[states] += y[m:]`` advances them.
+
+    Attributes:
+        matrix: ``L``, shape ((1 + S) m, (3 + S) m) for S states.
+        signals: ``z``, shape ((3 + S) m,); the caller writes the first three blocks.
+        out: ``y``, shape ((1 + S) m,).
+        robust_gain: Gain of the sign term, shape (m,), or ``None``.
+        robust: Slice of ``out`` whose sign the robust term takes.
+    """
+
+    matrix: np.ndarray
+    signals: np.ndarray
+    out: np.ndarray
+    robust_gain: np.ndarray | None
+    robust: slice
 
 
 class Controller(ABC):
@@ -122,6 +160,42 @@ class Controller(ABC):
         Uses the rates of the last :meth:`task_command`, so the states and the plant are
         integrated with the same step.
         """
+
+    # ------------------------------------------------------------------ the law as a matrix
+    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
+        """The law as linear terms: ``rhs - ff``, each state's rate, and a sign term.
+
+        Returns:
+            ``(rhs_terms, state_rates, robust)``: ``rhs = ff + sum(gain * signal)``; for each
+            state, ``rate = sum(gain * signal)``; ``robust`` is ``(state, gain)`` for a term
+            ``gain * sign(rate of state)`` added to ``rhs``, or ``None``. Must agree with
+            :meth:`task_command` and :meth:`advance` (the tests check it).
+        """
+        raise NotImplementedError
+
+    def kernel(self, dt: float) -> LawKernel:
+        """Assemble :class:`LawKernel` for a step ``dt`` [s] from the bound gains and states."""
+        m, names = self.dim, KERNEL_SIGNALS + self.state_names
+        col = {name: slice(i * m, (i + 1) * m) for i, name in enumerate(names)}
+        rhs_terms, rates, robust = self.kernel_terms()
+        matrix = np.zeros(((1 + len(self.state_names)) * m, len(names) * m))
+
+        def add(row: int, terms: Terms, scale: float) -> None:
+            block = matrix[row * m : (row + 1) * m]
+            for name, gain in terms.items():
+                block[:, col[name]] += np.diag(scale * np.broadcast_to(gain, (m,)))
+
+        add(0, {"ff": 1.0, **rhs_terms}, 1.0)
+        for i, state in enumerate(self.state_names):
+            add(1 + i, rates[state], dt)
+        signals = np.zeros(len(names) * m)
+        for state in self.state_names:
+            signals[col[state]] = self.states[state]
+        gain, rows = None, slice(0, 0)
+        if robust is not None:
+            i = self.state_names.index(robust[0])
+            gain, rows = np.array(robust[1], dtype=float), slice((1 + i) * m, (2 + i) * m)
+        return LawKernel(matrix, signals, np.zeros(matrix.shape[0]), gain, rows)
 
     def command(
         self,

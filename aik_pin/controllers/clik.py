@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import Controller
+from .base import Controller, Terms
 
 
 class CLIK(Controller):
@@ -35,3 +35,6 @@ class CLIK(Controller):
         self, e: np.ndarray, edot: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
     ) -> np.ndarray:
         return xdot_d + self.gains["K"] * e
+
+    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], None]:
+        return {"e": self.gains["K"]}, {}, None

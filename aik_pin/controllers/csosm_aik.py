@@ -8,6 +8,7 @@ import numpy as np
 from numpy.typing import ArrayLike
 
 from ..errors import InvalidInput
+from .base import Terms
 from .surface import SlidingSurfaceLaw
 
 #: ``adaptive_gain`` values: ``Kd zeta_hat`` as in eq. (26), or ``zeta_hat`` as in eq. (40).
@@ -60,6 +61,13 @@ class CSOSMAIK(SlidingSurfaceLaw):
     def robust_term(self, sdot: np.ndarray) -> np.ndarray:
         zeta_hat = self.states["zeta_hat"]
         return self.gains["Kd"] * zeta_hat if self.adaptive_gain == "eq26" else zeta_hat
+
+    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
+        rhs, rates, _ = super().kernel_terms()
+        kd = self.gains["Kd"]
+        rhs["zeta_hat"] = self.sign * (1.0 if self.adaptive_gain == "eq26" else 1.0 / kd)
+        rates["zeta_hat"] = rates["s"]  # eq. (38)
+        return rhs, rates, None
 
     def advance(self, e: np.ndarray, edot: np.ndarray, dt: float) -> None:
         self.states["zeta_hat"] += dt * self._sdot  # eq. (38)

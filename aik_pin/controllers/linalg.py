@@ -17,6 +17,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+from scipy.linalg.lapack import dgesv
 
 from ..errors import InvalidInput
 
@@ -77,3 +78,32 @@ class DampedInverse:
         if posture is not None and n > m:
             y = y + posture - jac.T @ np.linalg.solve(gram, jac @ posture)
         return y, lam
+
+    def solve_fast(
+        self, jac: np.ndarray, rhs: np.ndarray, posture: np.ndarray | None = None
+    ) -> tuple[np.ndarray, float]:
+        """:meth:`solve` with one LU factorisation per step, for ``track()``'s loop.
+
+        Equal to :meth:`solve` up to rounding. The undamped case (the usual one) takes one
+        LAPACK ``gesv`` call, whose LU factors also give the determinant for the damping
+        test, and folds the null-space term into the same solve:
+        ``y = p + J^T (J J^T)^-1 (rhs - J p)``. Damped steps call :meth:`solve`.
+        """
+        m, n = jac.shape
+        if n > m:
+            gram = jac @ jac.T
+            lu, _, w, info = dgesv(gram, rhs if posture is None else rhs - jac @ posture)
+            det = abs(math.prod(lu.diagonal().tolist()))  # det(J J^T)
+        elif n == m:
+            lu, _, w, info = dgesv(jac, rhs)
+            det = math.prod(lu.diagonal().tolist()) ** 2  # det(J)^2 = det(J J^T)
+        else:
+            return self.solve(jac, rhs, posture)
+        if info != 0 or (self.max_damping > 0.0 and det < self.threshold ** (2 * m)):
+            return self.solve(jac, rhs, posture)
+        if n == m:
+            return w, 0.0
+        y = jac.T @ w
+        if posture is not None:
+            y += posture
+        return y, 0.0

@@ -7,6 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
+from .base import Terms
 from .surface import SlidingSurfaceLaw
 
 
@@ -50,3 +51,7 @@ class SOSMIK(SlidingSurfaceLaw):
 
     def robust_term(self, sdot: np.ndarray) -> np.ndarray:
         return self.gains["Kr"] * np.sign(sdot)
+
+    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
+        rhs, rates, _ = super().kernel_terms()
+        return rhs, rates, ("s", self.sign * self.gains["Kr"] / self.gains["Kd"])  # eq. (25)

@@ -7,7 +7,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import InvalidInput
-from .base import Controller
+from .base import Controller, Terms
 
 #: ``form`` values: the sign the Lyapunov step (19) needs, or the signs as printed.
 FORMS = ("proof", "printed")
@@ -58,6 +58,20 @@ class SlidingSurfaceLaw(Controller):
         bracket = g["Kp"] * edot + g["Ki"] * e
         bracket = bracket + self.sign * (g["K1"] * st["s"] + self.robust_term(self._sdot))
         return xddot_d + bracket / g["Kd"]
+
+    def surface_terms(self) -> Terms:
+        """``sdot`` of eq. (12) as linear terms (see :meth:`Controller.kernel_terms`)."""
+        g = self.gains
+        return {"s": -g["K1"], "edot": g["Kd"], "e": g["Kp"], "integral": g["Ki"]}
+
+    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
+        g = self.gains
+        rhs = {
+            "edot": g["Kp"] / g["Kd"],
+            "e": g["Ki"] / g["Kd"],
+            "s": self.sign * g["K1"] / g["Kd"],
+        }
+        return rhs, {"integral": {"e": 1.0}, "s": self.surface_terms()}, None
 
     def advance(self, e: np.ndarray, edot: np.ndarray, dt: float) -> None:
         st = self.states

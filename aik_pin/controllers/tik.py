@@ -7,7 +7,7 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import Controller
+from .base import Controller, Terms
 
 
 class TIK(Controller):
@@ -35,3 +35,7 @@ class TIK(Controller):
     ) -> np.ndarray:
         g = self.gains
         return xddot_d + g["Kd"] * edot + g["Kp"] * e
+
+    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], None]:
+        g = self.gains
+        return {"e": g["Kp"], "edot": g["Kd"]}, {}, None  # eq. (9)
