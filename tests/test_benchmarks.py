@@ -1,0 +1,57 @@
+"""The benchmark still runs: ``python -m benchmarks --quick`` exits 0 and prints its tables.
+
+No timing is asserted: CI machines are noisy. The ratios are in ``docs/PERFORMANCE.md``.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+ROOT = Path(__file__).resolve().parent.parent
+
+
+@pytest.mark.slow
+def test_quick_benchmark_prints_the_ratio_table(tmp_path: Path) -> None:
+    proc = subprocess.run(
+        [
+            sys.executable,
+            "-m",
+            "benchmarks",
+            "--quick",
+            "--write-docs",
+            "--docs-dir",
+            str(tmp_path),
+        ],
+        cwd=ROOT,
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    out = proc.stdout
+    assert "| arm | law | floor [us] | aik_pin [us] | aik_pin / floor" in out
+    for arm in ("three-link", "ur5"):
+        for law in ("tik", "sosmik", "csosm-aik", "clik"):
+            assert f"| {arm} | {law} |" in out
+    for section in ("## Whole runs", "## Step cost against joints", "## Peak memory"):
+        assert section in out
+    page = (tmp_path / "PERFORMANCE.md").read_text(encoding="utf-8")
+    assert page.startswith("# Performance")
+    assert "python -m benchmarks --write-docs" in page
+    assert (tmp_path / "performance_joints.png").stat().st_size > 0
+
+
+def test_main_is_callable_with_an_argv(monkeypatch: pytest.MonkeyPatch) -> None:
+    """``aik-pin bench`` calls ``benchmarks.__main__.main(argv)``."""
+    import inspect
+
+    monkeypatch.syspath_prepend(str(ROOT))
+
+    from benchmarks.__main__ import main
+
+    assert list(inspect.signature(main).parameters) == ["argv"]
