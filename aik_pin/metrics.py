@@ -16,6 +16,13 @@ def _integral(t: np.ndarray, values: np.ndarray) -> np.ndarray:
     return np.sum(0.5 * (values[1:] + values[:-1]) * dt, axis=0)
 
 
+def _row_norms(values: np.ndarray) -> np.ndarray:
+    """Euclidean norm of each row, scaled first so that huge entries do not overflow."""
+    scale = np.max(np.abs(values), axis=1, keepdims=True) if values.size else values
+    safe = np.where(scale > 0.0, scale, 1.0)
+    return (safe * np.sqrt(np.sum((values / safe) ** 2, axis=1, keepdims=True)))[:, 0]
+
+
 def tracking_metrics(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> dict[str, np.ndarray]:
     r"""Metrics of one run.
 
@@ -46,7 +53,7 @@ def tracking_metrics(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> dic
         "max_abs": abs_e.max(axis=0) if t.size else np.zeros(error.shape[1]),
         "RMS": np.sqrt(ise / span) if span > 0 else np.zeros(error.shape[1]),
     }
-    jumps = np.linalg.norm(np.diff(qddot, axis=0), axis=1) if t.size > 1 else np.zeros(1)
+    jumps = _row_norms(np.diff(qddot, axis=0)) if t.size > 1 else np.zeros(1)
     out["chattering"] = np.array(float(jumps.sum()) / span if span > 0 else 0.0)
     for arr in out.values():
         arr.setflags(write=False)

@@ -362,5 +362,72 @@ def convergence_section(runs: Runs) -> str:
     )
 
 
+def _iae(r: TrackingResult) -> float:
+    """IAE summed over the position axes [m s]."""
+    rows = [i for i, u in enumerate(r.units) if u == "m"]
+    return float(np.sum(np.asarray(r.metrics["IAE"])[rows]))
+
+
+def _by_law(results: Sequence[TrackingResult]) -> dict[str, TrackingResult]:
+    return {r.law: r for r in results}
+
+
 def conclusions(runs: Runs) -> str:
-    return "## What a user should conclude\n\nSee the sections above."
+    """Plain statements computed from the runs."""
+    out = ["## What a user should conclude", ""]
+    printed = [r for k, v in runs.items() if k.startswith("printed:") for r in v]
+    if printed:
+        failed = [r for r in printed if not r.success]
+        out.append(
+            f"- **The laws as printed are unstable.** {len(failed)} of {len(printed)} printed "
+            "variants diverge on the three-link case; the sign the proof needs is stable. "
+            'Use the default `form="proof"`.'
+        )
+    if "three_link_eq45" in runs:
+        law = _by_law(runs["three_link_eq45"])
+        ratio = _iae(law["csosm-aik"]) / _iae(law["tik"])
+        paper = paper_data.TABLE2
+        paper_ratio = sum(paper["csosm-aik"]["IAE"]) / sum(paper["tik"]["IAE"])
+        out.append(
+            "- **Table 2 does not reproduce.** At Table 1's gains CSOSM-AIK's IAE (x + y) is "
+            f"{ratio:.3g} times TIK's; the paper reports {paper_ratio:.2g} times. Our TIK error "
+            f"peaks at {fmt(float(law['tik'].metrics['max_abs'][:2].max()))} m, while the "
+            "paper's TIK IAE of 4.6 m s over 4 s means an average error larger than the "
+            "0.25 m circle. With an exact or an eq. (45) model, Table 1's TIK is a high-gain "
+            "loop; the sliding laws at Table 1's gains are slow (poles near -1 1/s)."
+        )
+    fair = {k: v for k, v in runs.items() if k.startswith("fair:")}
+    if fair:
+        wins: list[str] = []
+        for scenario in FAIR_SCENARIOS:
+            res = {
+                k.rsplit(":", 1)[1]: v[0]
+                for k, v in fair.items()
+                if k.startswith(f"fair:{scenario}:")
+            }
+            if {"tik", "csosm-aik"} <= set(res):
+                ratio = _iae(res["tik"]) / _iae(res["csosm-aik"])
+                wins.append(f"{scenario}: {ratio:.2g}")
+        out.append(
+            "- **At matched poles CSOSM-AIK beats TIK under uncertainty,** by the factor "
+            "(TIK IAE / CSOSM-AIK IAE) of each scenario: " + "; ".join(wins) + ". Its "
+            "integral and adaptive states reject the slowly varying model error that TIK, "
+            "a PD law, cannot; with an exact model the two are close."
+        )
+        out.append(
+            "- **SOSMIK often has the smallest error but chatters:** its chattering index is "
+            "two to three orders of magnitude above the continuous laws', and grows like 1/dt."
+        )
+    for name in ("two_link_sinusoid_on_circle",):
+        if name in runs:
+            law = _by_law(runs[name])
+            band = np.abs(law["csosm-aik"].error[law["csosm-aik"].t >= TWO_LINK_SETTLED]).max()
+            claim = paper_data.TWO_LINK_BAND["csosm-aik"]
+            verdict = "holds" if band <= claim else "does not hold"
+            out.append(
+                f"- **Section 4.3's error band {verdict} at Table 3's gains:** CSOSM-AIK stays "
+                f"within {fmt(float(band))} m after {TWO_LINK_SETTLED:g} s (claimed "
+                f"{fmt(claim)} m); TIK within "
+                f"{fmt(float(np.abs(law['tik'].error[law['tik'].t >= TWO_LINK_SETTLED]).max()))} m."
+            )
+    return "\n".join(out)

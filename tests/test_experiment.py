@@ -169,7 +169,20 @@ def test_two_link_example() -> None:
     assert isinstance(links, SinusoidLinks)
     assert tuple(links.base) == (1.2, 1.3)
     assert (links.amplitude, links.frequency, links.target) == (0.1, 1.0, "plant")
-    assert {c.law for c in exp.controllers} == {"csosm-aik", "tik"}
+    assert {c.law for c in exp.controllers} == {"csosm-aik", "tik", "sosmik"}
+
+
+def test_two_link_on_circle_example() -> None:
+    from aik_pin import robots
+
+    exp = load_experiment(EXAMPLES / "two_link_sinusoid_on_circle.toml")
+    q0 = np.asarray(exp.simulation.q0)
+    # the text's p(0) = (1.6, 1) m is where this start puts the tool (l1 = 1.2, l2 = 1.3 m)
+    l1, l2 = 1.2, 1.3
+    tool = [l1 * np.cos(q0[0]) + l2 * np.cos(q0.sum()), l1 * np.sin(q0[0]) + l2 * np.sin(q0.sum())]
+    assert tool == pytest.approx([1.6, 1.0], abs=1e-12)
+    assert robots.two_link().task_pose(q0) == pytest.approx([1.6, 1.0], abs=1e-12)
+    assert exp.uncertainty == load_experiment(EXAMPLES / "two_link_sinusoid.toml").uncertainty
 
 
 def test_ur5_example() -> None:

@@ -334,11 +334,6 @@ def test_bounds_stop_the_run(bound: tuple[float, float], match: str) -> None:
     np.testing.assert_array_equal(result.t, np.arange(result.steps) * 1e-3)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="simulate.py keeps the diverging sample's huge qddot (4e295) and metrics.py "
-    "overflows: chattering = inf (found by the TOML fuzz, panda_circle:bad_number:2)",
-)
 def test_overflowing_command_gives_finite_metrics() -> None:
     arm, circle, q0 = _two_link_case()
     with warnings.catch_warnings():
