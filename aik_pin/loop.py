@@ -13,13 +13,14 @@ import pinocchio as pin
 
 from .arm import Arm
 from .controllers.base import Controller
+from .tasks import unwrap_angle
 from .uncertainty import Bound
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 def _row_index(rows: tuple[int, ...]) -> slice | np.ndarray:
-    """Rows of a 6-row array as a slice when contiguous (a view), else an index array."""
+    """Rows of a 6-row array as a slice when contiguous (a cheap view), else an index array."""
     if rows == tuple(range(rows[0], rows[0] + len(rows))):
         return slice(rows[0], rows[0] + len(rows))
     return np.array(rows)
@@ -108,9 +109,8 @@ class StepLoop:
         shared = not bound
         pdata = cdata if shared else plant.data
         rows = _row_index(task.rows)
-        translational = max(task.rows) < 3
-        phi_row = task.axes.index("phi") if "phi" in task.axes else None
-        phi_prev = float(self.desired[0, phi_row]) if phi_row is not None else None
+        translational, planar = max(task.rows) < 3, task.name == "planar"
+        phi_prev = float(self.desired[0, task.axes.index("phi")]) if planar else 0.0
         kern = self.kernel
         z, y, gain_matrix = kern.signals, kern.out, kern.matrix
         z_meas, e, rhs = z[: 3 * m], z[:m], y[:m]
@@ -155,13 +155,18 @@ class StepLoop:
             else:
                 fk(pmodel, pdata, q, v)
             oMf = ufp(pmodel, pdata, fid)
-            x = oMf.translation[rows] if translational else task.pose(oMf, phi_prev)
+            if translational:
+                copyto(meas_x, oMf.translation[rows])
+            elif planar:  # (x, y, phi) with phi unwrapped, as Task.pose computes it
+                p, rot = oMf.translation, oMf.rotation
+                phi_prev = unwrap_angle(math.atan2(rot[1, 0], rot[0, 0]), phi_prev)
+                meas_x[0], meas_x[1], meas_x[2] = p[0], p[1], phi_prev
+            else:
+                x = task.pose(oMf)
+                copyto(meas_x, x)
             xdot = gfv(pmodel, pdata, fid, _LWA).vector[rows]
             for b in bound:
                 xdot = b.plant_velocity(q, xdot)
-            if phi_row is not None:
-                phi_prev = float(x[phi_row])
-            copyto(meas_x, x)
             copyto(meas_xd, xdot)
             # controller: its own Jacobian and drift
             if not shared:

@@ -139,7 +139,7 @@ def main(argv: list[str] | None = None) -> int:
         print(report.primitives_table(primitives))
         profile = env.profile_excerpt()
         if profile:
-            print("\n## Profile excerpt (ur5, CSOSM-AIK)\n")
+            print("\n## Line profile of the step loop (ur5, CSOSM-AIK)\n")
             print(profile)
         print(f"\nbenchmark time {time.perf_counter() - start:.1f} s", file=log)
         if args.write_docs:

@@ -13,30 +13,33 @@ from .scaling import JointRow, MemoryRow, StepsRow
 NOTES = """\
 ## How a step is made, and what limits it
 
-One `track()` step does one Pinocchio pass per model (with no uncertainty bound the plant
-and the controller's copy are the same model, and one `computeJointJacobiansTimeVariation`
-pass serves both: it computes the joint placements and velocities with the same operations
-as `forwardKinematics`, which `tests/test_fast_path.py` checks bit for bit). The law is one
-matrix-vector product `y = L z` over `z = [e, edot, ff, states]`, assembled once per run
-from the gains (`Controller.kernel`); the inverse is one LAPACK `gesv` whose LU factors also
-give the determinant for the damping test (`DampedInverse.solve_fast`). Results are written
-into preallocated arrays.
+One `track()` step does one Pinocchio pass per model. With no uncertainty bound the plant
+and the controller's copy are equal models, and one `computeJointJacobiansTimeVariation`
+pass serves both: it computes the joint placements and velocities with the same
+operations as `forwardKinematics` (Pinocchio's `jacobian.hxx` and `kinematics.hxx`), which
+`tests/test_fast_path.py` checks bit for bit. The law is one matrix-vector product
+`y = L z` over `z = [e, edot, ff, states]`, assembled once per run from the gains
+(`Controller.kernel`). The inverse is one LAPACK `gesv` whose LU factors also give the
+determinant for the damping test, with the null-space term folded into the same solve
+(`DampedInverse.solve_fast`). Results go into arrays preallocated for every sample.
 
-What is left is the price of calling into C from Python: every Pinocchio call, numpy ufunc
-or row store on 3- to 6-vectors costs a fixed 0.2-0.7 us whatever the size (table of
-primitives above), and a step still makes about 25 such calls (measurement copies, the
-error signals, the law product, the posture term and the solve for redundant arms, the
-divergence test, the integration). For the square three-link task this is close to the
-floor target; for a redundant arm (ur5 position, 3 rows, 6 joints) the null-space posture
-term and the Gram matrix add about ten more calls, and the ratio stays above 3. The floor
-itself is seven Pinocchio calls of about 0.5 us each, mostly their own Python-binding
-overhead, so the ratio is a count of calls, not of arithmetic.
+What is left is the fixed price of each call from Python into C. Every Pinocchio call,
+numpy ufunc or row store on 3- to 6-vectors costs 0.2-1 us whatever its size (see the
+primitives table), and a step still makes about 25 of them: the measurement copies, the
+error signals, the law product, the solve, the divergence test and the integration. A
+redundant arm (ur5 position: 3 rows, 6 joints) adds the posture term and the Gram matrix.
+The floor is seven Pinocchio calls of about 0.4 us each, most of which is binding
+overhead too. So the ratio counts calls, not arithmetic, and the line profile shows no
+single line to remove: the largest is the solve (gesv plus the damping test), then the
+Pinocchio getters.
 
-What would reach 3x on every arm: run the step loop in compiled code, either a small C++
-loop over Pinocchio (`pinocchio` C++ API, or a `numba` loop over the kernel matrix and a
-hand-written 3x3/6x6 solve with the Pinocchio calls batched), so that a step is the
-kinematics plus a few hundred floating-point operations. Within Python the remaining gain
-is small: the calls that remain are each needed once per step.
+Reaching 3x the floor on every arm, and 10x below pink, needs the step loop in compiled
+code: a small C++ loop over Pinocchio's C++ API, or a numba loop over the kernel matrix
+with a hand-written 3x3 or 6x6 solve. A step would then cost the kinematics plus a few
+hundred floating-point operations. In Python, what is left to gain is small, because
+every remaining call is needed once per step. The eq. (45) runs are slower because the
+offset `Delta J(q)` and its rate are evaluated in Python each step
+(`aik_pin/uncertainty/offsets.py`).
 """
 
 
@@ -136,7 +139,9 @@ def write_docs(
     ]
     if profile:
         parts += [
-            "## Profile excerpt (pyinstrument, ur5, CSOSM-AIK, 20,000 steps)",
+            "## Line profile of the step loop (line_profiler, ur5, CSOSM-AIK, 5,000 steps)",
+            "",
+            "Profiling inflates every line by a similar fixed cost; read the shares.",
             "",
             "```",
             profile,

@@ -118,21 +118,40 @@ def primitive_costs() -> dict[str, float]:
     return costs
 
 
-def profile_excerpt(lines: int = 28) -> str:
-    """pyinstrument's call tree of one ur5 CSOSM-AIK run, or ``""`` without pyinstrument."""
+def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40) -> str:
+    """Line profile of the step loop (line_profiler), costliest lines first, or ``""``.
+
+    Each row: microseconds per step, share of the loop time, and the source line.
+    """
     try:
-        from pyinstrument import Profiler
+        from line_profiler import LineProfiler
     except ImportError:
         return ""
-    from .cases import ur5_case
+    import io
+
+    from aik_pin.loop import StepLoop
+
+    from .cases import three_link_case, ur5_case
     from .timing import track_case
 
-    case = ur5_case()
-    profiler = Profiler(interval=0.0002)
-    profiler.start()
-    track_case(case, "csosm-aik", 20_000)
-    profiler.stop()
-    text = profiler.output_text(unicode=False, color=False, show_all=False)
-    body = [ln for ln in text.splitlines() if ln.strip()]
-    start = next((i for i, ln in enumerate(body) if "track" in ln), 0)
-    return "\n".join(body[start : start + lines])
+    case = ur5_case() if case_name == "ur5" else three_link_case()
+    profiler = LineProfiler()
+    profiler.add_function(StepLoop.loop)
+    profiler.runcall(track_case, case, "csosm-aik", steps)
+    stats = profiler.get_stats()
+    (_, first, _), timings = next(iter(stats.timings.items()))
+    import inspect
+    import linecache
+
+    source_file = inspect.getsourcefile(StepLoop.loop) or ""
+    total = sum(t for _, _, t in timings) or 1
+    rows = sorted(timings, key=lambda r: -r[2])
+    out = io.StringIO()
+    print(f"{'us/step':>8} {'share':>6}  line", file=out)
+    for lineno, _hits, t in rows[:lines]:
+        per_step = t * stats.unit / (steps + 1) * 1e6
+        if per_step < 0.05:
+            continue
+        code = linecache.getline(source_file, lineno).strip()
+        print(f"{per_step:8.2f} {100 * t / total:5.1f}%  {code[:80]}", file=out)
+    return out.getvalue().rstrip()
