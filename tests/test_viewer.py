@@ -12,6 +12,7 @@ import io
 import os
 import re
 import shutil
+import signal
 import socket
 import subprocess
 import sys
@@ -358,3 +359,35 @@ def test_screenshot_writes_a_png(page_file: Path, tmp_path: Path) -> None:
         assert img.size == (640, 400)
         pixels = np.asarray(img.convert("RGB")).reshape(-1, 3)
     assert len(np.unique(pixels, axis=0)) > 50  # not a blank page
+
+
+@pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+def test_view_command_serves_until_interrupted(
+    three: list[ap.TrackingResult], tmp_path: Path, sig: signal.Signals
+) -> None:
+    npz, _ = three[0].save(tmp_path / "tik")
+    code = (
+        "import sys, types; from aik_pin.viewer import view_command; "
+        "sys.exit(view_command(types.SimpleNamespace(file=None, result=[sys.argv[1]], "
+        "html=None, port=None, no_serve=False)))"
+    )
+    proc = subprocess.Popen(
+        [sys.executable, "-u", "-c", code, str(npz)], stdout=subprocess.PIPE, text=True
+    )
+    try:
+        assert proc.stdout is not None
+        line = ""
+        deadline = time.monotonic() + 60
+        while "serving" not in line and time.monotonic() < deadline:
+            line = proc.stdout.readline()
+        assert "serving http://127.0.0.1:" in line
+        children = psutil.Process(proc.pid).children()
+        assert len(children) == 1  # the loopback server
+        proc.send_signal(sig)
+        assert proc.wait(timeout=15) == 0
+        psutil.wait_procs(children, timeout=10)
+        assert not any(c.is_running() and c.status() != psutil.STATUS_ZOMBIE for c in children)
+    finally:
+        if proc.poll() is None:
+            proc.kill()
+            proc.wait(5)

@@ -8,6 +8,7 @@ Regenerate ``docs/viewer_three_link.png`` and ``docs/viewer_ur5.png`` with::
 from __future__ import annotations
 
 import argparse
+import signal
 import sys
 import tempfile
 import time
@@ -30,14 +31,22 @@ def serve(
     port: int | None = None,
     poll: float = 0.5,
 ) -> None:
-    """Play results on a loopback meshcat server until Ctrl-C, then stop the server."""
-    with play(results, arm, port=port) as player:
-        print(f"aik-pin view: serving {player.url} (Ctrl-C to stop)", flush=True)
-        try:
+    """Play results on a loopback meshcat server until Ctrl-C (or SIGTERM), then stop it."""
+
+    def interrupt(*_: Any) -> None:
+        raise KeyboardInterrupt
+
+    previous = signal.signal(signal.SIGTERM, interrupt)
+    signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started ignoring it
+    try:
+        with play(results, arm, port=port) as player:
+            print(f"aik-pin view: serving {player.url} (Ctrl-C to stop)", flush=True)
             while player.server is None or player.server.process.poll() is None:
                 time.sleep(poll)
-        except KeyboardInterrupt:
-            pass
+    except KeyboardInterrupt:
+        pass
+    finally:
+        signal.signal(signal.SIGTERM, previous)
 
 
 def _load(args: Any) -> tuple[list[TrackingResult], Arm | list[Arm] | None]:
