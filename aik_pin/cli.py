@@ -120,7 +120,9 @@ def run_command(args: argparse.Namespace) -> int:
         print(f"{exp.name}" + (f": {exp.description}" if exp.description else ""))
         print(metrics_table(results))
     if args.view:
-        _lazy("aik_pin.viewer", "play")(results)
+        from .experiment import build_arm
+
+        _lazy("aik_pin.viewer", "serve")(results, build_arm(exp))
     return 0
 
 

@@ -12,13 +12,13 @@ import dataclasses
 import os
 import re
 import time
+import tomllib
 from collections.abc import Callable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
 import numpy as np
-import tomllib
 
 from . import robots
 from .arm import Arm

@@ -18,14 +18,8 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from .results import TrackingResult  # noqa: E402
+from .style import LAW_COLOURS  # noqa: E402
 
-#: Colour of each law, shared by the figures and the viewer.
-LAW_COLOURS = {
-    "tik": "#1f77b4",
-    "sosmik": "#d62728",
-    "csosm-aik": "#2ca02c",
-    "clik": "#9467bd",
-}
 _EXTRA = ["#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
 
 

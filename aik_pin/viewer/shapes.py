@@ -12,13 +12,10 @@ from typing import Any
 import meshcat.geometry as mg
 import numpy as np
 
+from ..style import LAW_COLOURS
+
 #: Colour of each law [0xRRGGBB]; further results take :data:`PALETTE` in order.
-LAW_COLORS = {
-    "tik": 0x1F77B4,
-    "sosmik": 0x2CA02C,
-    "csosm-aik": 0xD62728,
-    "clik": 0x9467BD,
-}
+LAW_COLORS = {law: int(hex_colour[1:], 16) for law, hex_colour in LAW_COLOURS.items()}
 PALETTE = (0x1F77B4, 0xD62728, 0x2CA02C, 0x9467BD, 0xFF7F0E, 0x8C564B, 0xE377C2, 0x17BECF)
 #: Colour of the desired path [0xRRGGBB].
 DESIRED_COLOR = 0x222222

@@ -1,0 +1,11 @@
+"""Presentation constants shared by the figures and the viewer."""
+
+from __future__ import annotations
+
+#: Colour of each law, as ``#rrggbb``: the same in every figure and in the viewer.
+LAW_COLOURS = {
+    "tik": "#1f77b4",
+    "sosmik": "#d62728",
+    "csosm-aik": "#2ca02c",
+    "clik": "#9467bd",
+}
