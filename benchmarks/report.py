@@ -145,7 +145,7 @@ def plot_steps(rows: Sequence[StepsRow], path: Path) -> None:
 
     fig, ax = plt.subplots(figsize=(4.5, 3.5))
     ax.loglog([r.steps for r in rows], [r.seconds for r in rows], "o-")
-    ax.set(xlabel="steps", ylabel="track() [s]", title="Whole run, three-link CSOSM-AIK")
+    ax.set(xlabel="steps", ylabel="track() [s]", title="Whole run, ur5 CSOSM-AIK")
     ax.grid(alpha=0.3, which="both")
     fig.tight_layout()
     fig.savefig(path, dpi=110)

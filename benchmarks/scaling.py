@@ -7,7 +7,7 @@ import tracemalloc
 from collections.abc import Sequence
 from dataclasses import dataclass
 
-from .cases import Case, chain_case, three_link_case
+from .cases import Case, chain_case, ur5_case
 from .timing import _timed, aik_step_us, floor_step_us, track_case
 
 
@@ -64,11 +64,13 @@ def joints_table(counts: Sequence[int], law: str, steps: int, repeats: int) -> l
 
 
 def steps_table(counts: Sequence[int], law: str, case: Case | None = None) -> list[StepsRow]:
-    """Whole-run time of ``law`` on the three-link case for each number of steps."""
-    case = case or three_link_case()
+    """Whole-run time of ``law`` on the ur5 circle (periodic, so any length tracks)."""
+    case = case or ur5_case()
     rows = []
     for steps in counts:
-        seconds, _ = _timed(track_case, case, law, steps)
+        seconds, result = _timed(track_case, case, law, steps)
+        if not result.success:  # type: ignore[attr-defined]
+            raise RuntimeError(f"{case.name}/{law}, {steps} steps: {result.message}")  # type: ignore[attr-defined]
         rows.append(StepsRow(steps, seconds))
     return rows
 
@@ -83,8 +85,8 @@ def result_bytes(result: object) -> int:
 
 
 def memory_table(counts: Sequence[int], law: str) -> list[MemoryRow]:
-    """tracemalloc peak of one three-link ``track()`` run for each number of steps."""
-    case = three_link_case()
+    """tracemalloc peak of one ur5 ``track()`` run for each number of steps."""
+    case = ur5_case()
     track_case(case, law, 10)  # imports and caches outside the measurement
     rows = []
     for steps in counts:
@@ -95,6 +97,8 @@ def memory_table(counts: Sequence[int], law: str) -> list[MemoryRow]:
             _, peak = tracemalloc.get_traced_memory()
         finally:
             tracemalloc.stop()
+        if not result.success:
+            raise RuntimeError(f"{case.name}/{law}, {steps} steps: {result.message}")
         rows.append(MemoryRow(steps, int(peak), result_bytes(result)))
     return rows
 
