@@ -148,6 +148,7 @@ class Arm:
             Shape (m, nv).
         """
         full = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
+        full = full.reshape(6, self.nv)  # a one-joint arm's 6x1 comes back as a 6-vector
         return full[list(self.task.rows)]
 
     def jacobian_and_drift(self, q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -161,8 +162,10 @@ class Arm:
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
         pin.updateFramePlacement(self.model, self.data, self.frame_id)
         rows = list(self.task.rows)
-        jac = pin.getFrameJacobian(self.model, self.data, self.frame_id, _LWA)[rows]
+        nv = self.nv
+        jac = pin.getFrameJacobian(self.model, self.data, self.frame_id, _LWA).reshape(6, nv)[rows]
         jdot = pin.getFrameJacobianTimeVariation(self.model, self.data, self.frame_id, _LWA)
+        jdot = jdot.reshape(6, nv)
         return jac, jdot[rows] @ v
 
     def integrate(self, q: np.ndarray, v_dt: np.ndarray) -> np.ndarray:

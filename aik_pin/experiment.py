@@ -374,6 +374,7 @@ def run_experiment(
             q_rest=sim.q_rest,
             max_error=sim.max_error,
             max_joint_speed=sim.max_joint_speed,
+            integrator=sim.integrator,
             label=spec.label,
         )
         results.append(result)

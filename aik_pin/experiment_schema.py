@@ -42,7 +42,18 @@ TRAJECTORY_KEYS = {
 }
 ORIENTATION_KEYS = ("amplitude", "frequency", "offset", "phase")
 
-SIMULATION_KEYS = ("q0", "qdot0", "q_rest", "duration", "dt", "max_error", "max_joint_speed")
+SIMULATION_KEYS = (
+    "q0",
+    "qdot0",
+    "q_rest",
+    "duration",
+    "dt",
+    "integrator",
+    "max_error",
+    "max_joint_speed",
+)
+#: Values of ``[simulation] integrator`` (see :func:`aik_pin.track`).
+INTEGRATORS = ("semi-implicit-euler", "rk4")
 
 #: Gains of each law, in constructor order.
 LAW_GAINS = {
@@ -173,8 +184,9 @@ class SimulationSpec:
     q0: tuple[float, ...] | None = None
     qdot0: tuple[float, ...] | None = None
     q_rest: tuple[float, ...] | None = None
-    max_error: float = 1e3
+    max_error: float | None = None
     max_joint_speed: float = 1e3
+    integrator: str = "semi-implicit-euler"
 
 
 @dataclass(frozen=True)
@@ -260,6 +272,14 @@ def parse_simulation(table: Mapping[str, Any]) -> SimulationSpec:
     for key in ("qdot0", "q_rest"):
         if key in table:
             kwargs[key] = as_numbers(table[key], key, where)
+    if "integrator" in table:
+        integrator = as_string(table["integrator"], "integrator", where)
+        if integrator not in INTEGRATORS:
+            raise InvalidExperiment(
+                f"{where}: unknown integrator {integrator!r}; expected one of: "
+                + ", ".join(INTEGRATORS)
+            )
+        kwargs["integrator"] = integrator
     return SimulationSpec(**kwargs)
 
 

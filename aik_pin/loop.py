@@ -26,6 +26,11 @@ def _row_index(rows: tuple[int, ...]) -> slice | np.ndarray:
     return np.array(rows)
 
 
+def _as_columns(getter: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
+    """Wrap a Pinocchio Jacobian getter so that a one-joint arm gets shape (6, 1)."""
+    return lambda *args: getter(*args).reshape(6, -1)
+
+
 class StepLoop:
     """Preallocated buffers and the step loop of one :func:`track` run.
 
@@ -93,9 +98,9 @@ class StepLoop:
     def loop(
         self,
         t: np.ndarray,
-        max_error: float,
+        max_error: np.ndarray,
         max_speed: float,
-        divergence: Callable[[np.ndarray, np.ndarray, float, float], str],
+        divergence: Callable[[np.ndarray, np.ndarray, np.ndarray, float], str],
     ) -> tuple[bool, str, int]:
         """Run the steps; returns ``(success, message, number of recorded samples)``.
 
@@ -128,7 +133,9 @@ class StepLoop:
         redundant = m < plant.nv
         kn, kd = -ctrl.posture_gain, 2.0 * math.sqrt(ctrl.posture_gain)
         tmp_nv = np.empty(plant.nv)
-        err_lim, speed_lim = (max_error**2) * (1 - 1e-9), (max_speed**2) * (1 - 1e-9)
+        # cheap test: |e|^2 below the smallest per-axis bound squared clears every axis
+        err_lim = float(np.min(max_error)) ** 2 * (1 - 1e-9)
+        speed_lim = (max_speed**2) * (1 - 1e-9)
         out_q, out_v, out_qdd, out_lam = self.q, self.v, self.qdd, self.lam
         out_xm, out_states, out_e, desired = self.x_xdot, self.states, self.e, self.desired
         fk, jtv, ufp, gfv = (
@@ -143,6 +150,8 @@ class StepLoop:
             pin.integrate,
             pin.difference,
         )
+        if plant.nv == 1:  # Pinocchio returns a 6x1 Jacobian as a 6-vector
+            gfj, gfjtv = _as_columns(gfj), _as_columns(gfjtv)
         dot, subtract, multiply, add, copyto = np.dot, np.subtract, np.multiply, np.add, np.copyto
 
         for k in range(n):

@@ -195,7 +195,7 @@ SWEEPS: dict[str, tuple[tuple[float, ...], Callable[[float], dict[str, Any]]]] =
         lambda k: {"kind": "jacobian-offset", "builtin": "paper-eq45", "at": 2.0, "scale": k},
     ),
 }
-SWEEP_DT = 2e-4
+SWEEP_DT = 1e-3
 
 
 def sweep_cases() -> list[Case]:

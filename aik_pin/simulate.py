@@ -24,12 +24,15 @@ from .arm import Arm
 from .controllers.base import Controller
 from .errors import InvalidInput
 from .loop import StepLoop
+from .loop_rk4 import RK4Loop
 from .metrics import tracking_metrics
 from .results import TrackingResult
 from .trajectories import Trajectory
 from .uncertainty import Uncertainty, bind_all
 
 INTEGRATOR = "semi-implicit-euler"
+#: Fixed-step integrators of :func:`track`.
+INTEGRATORS = (INTEGRATOR, "rk4")
 
 
 def _positive(value: float, name: str) -> float:
@@ -88,8 +91,9 @@ def track(
     uncertainty: Sequence[Uncertainty] | Uncertainty | None = None,
     initial_states: dict[str, np.ndarray] | None = None,
     q_rest: Sequence[float] | np.ndarray | None = None,
-    max_error: float = 1e3,
+    max_error: float | None = None,
     max_joint_speed: float = 1e3,
+    integrator: str = INTEGRATOR,
     label: str = "",
 ) -> TrackingResult:
     """Track ``trajectory`` with ``controller`` on ``arm``.
@@ -105,8 +109,14 @@ def track(
         uncertainty: Perturbations of the controller's model copy or of the plant.
         initial_states: Initial controller states by name; zero otherwise.
         q_rest: Rest posture for the null-space term of redundant tasks; ``q0`` by default.
-        max_error: The run stops (``success=False``) when ``|e|`` exceeds this.
+        max_error: The run stops (``success=False``) when any ``|e_i|`` exceeds this. By
+            default the bound is the arm's reach [m] on position axes and pi on angles: an
+            end effector farther off than the arm is long, or turned more than half a turn
+            away, has left the task (see :func:`error_bounds`).
         max_joint_speed: The run stops when ``|qdot|`` exceeds this [rad/s or m/s].
+        integrator: ``"semi-implicit-euler"`` (default: a controller that holds its command
+            over each step, first order in ``dt``) or ``"rk4"`` (the continuous closed loop,
+            fourth order, four evaluations per step; see :mod:`aik_pin.loop_rk4`).
         label: Label stored in the result.
 
     Returns:
@@ -114,8 +124,12 @@ def track(
     """
     dt = _positive(dt, "dt")
     duration = _positive(duration, "duration")
-    max_error = _positive(max_error, "max_error")
+    error_bound = error_bounds(arm, max_error)
     max_joint_speed = _positive(max_joint_speed, "max_joint_speed")
+    if integrator not in INTEGRATORS:
+        raise InvalidInput(
+            f"unknown integrator {integrator!r}; expected one of: {', '.join(INTEGRATORS)}"
+        )
     if not isinstance(controller, Controller):
         raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
     q = arm.check_configuration(q0, "q0").copy()
@@ -142,8 +156,25 @@ def track(
         )
         warnings.warn(notes[-1], RuntimeWarning, stacklevel=2)
 
-    run = StepLoop(plant, model_copy, bound, controller, x_d, xdot_d, xddot_d, q, v, rest, dt)
-    success, message, k_end = run.loop(t, max_error, max_joint_speed, _divergence)
+    run: StepLoop | RK4Loop
+    if integrator == "rk4":
+        mid = sample_trajectory(trajectory, t[:-1] + 0.5 * dt, m)
+        ff, ff_mid = (xddot_d, mid[2]) if controller.order == 2 else (xdot_d, mid[1])
+        run = RK4Loop(
+            plant,
+            model_copy,
+            bound,
+            controller,
+            np.hstack([x_d, xdot_d, ff]),
+            np.hstack([mid[0], mid[1], ff_mid]),
+            q,
+            v,
+            rest,
+            dt,
+        )
+    else:
+        run = StepLoop(plant, model_copy, bound, controller, x_d, xdot_d, xddot_d, q, v, rest, dt)
+    success, message, k_end = run.loop(t, error_bound, max_joint_speed, _divergence)
     out_x, out_xd, out_e = run.x_xdot_e(x_d, k_end)
     out_q, out_v, out_qdd, out_lam = run.q, run.v[:-1], run.qdd, run.lam
     out_states = run.states_by_name(k_end)
@@ -168,7 +199,7 @@ def track(
         law=controller.law,
         options=controller.options(),
         uncertainty=tuple(b.record for b in bound),
-        integrator=INTEGRATOR,
+        integrator=integrator,
         dt=dt,
         success=success,
         message=message,
@@ -181,13 +212,26 @@ def track(
     )
 
 
-def _divergence(e: np.ndarray, v_next: np.ndarray, max_error: float, max_speed: float) -> str:
+def error_bounds(arm: Arm, max_error: float | None) -> np.ndarray:
+    """Per-axis error bound of the divergence check, shape (m,).
+
+    ``max_error`` for every axis when given; otherwise the arm's reach on position axes
+    [m] and pi on angles [rad].
+    """
+    if max_error is not None:
+        return np.full(arm.task.dim, _positive(max_error, "max_error"))
+    reach = max(arm.reach(), 1e-3)
+    return np.array([math.pi if unit == "rad" else reach for unit in arm.task.units])
+
+
+def _divergence(e: np.ndarray, v_next: np.ndarray, max_error: np.ndarray, max_speed: float) -> str:
     """Why the run must stop, or ``""``."""
     if not np.all(np.isfinite(v_next)):
         return "non-finite joint command"
-    err = float(np.max(np.abs(e)))
-    if err > max_error:
-        return f"task error {err:.3g} exceeds max_error {max_error:g}"
+    over = np.abs(e) > max_error
+    if np.any(over):
+        i = int(np.argmax(np.abs(e) - max_error))
+        return f"task error {abs(float(e[i])):.4g} on axis {i} exceeds its bound {max_error[i]:.4g}"
     speed = float(np.max(np.abs(v_next)))
     if speed > max_speed:
         return f"joint speed {speed:.3g} exceeds max_joint_speed {max_speed:g}"

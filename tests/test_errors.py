@@ -229,7 +229,7 @@ def _toml(**replace: str) -> str:
 @pytest.mark.parametrize(
     ("text", "cls", "match"),
     [
-        (_toml(**{"dt = 1e-4": "dt = 1e-4\nstep = 2"}), InvalidExperiment, r"simulation.*step"),
+        (_toml(**{"dt = 5e-4": "dt = 1e-4\nstep = 2"}), InvalidExperiment, r"simulation.*step"),
         (
             _toml(**{'builtin = "three-link"': 'builtin = "three-link"\ncolour = 1'}),
             InvalidExperiment,
@@ -237,7 +237,7 @@ def _toml(**replace: str) -> str:
         ),
         (_toml(**{"K = 50.0": "K = 50.0\nKq = 1.0"}), InvalidExperiment, "Kq"),
         (_toml(**{"name =": "nmae ="}), InvalidExperiment, "nmae"),
-        (_toml(**{"dt = 1e-4": 'dt = "fast"'}), InvalidExperiment, "dt"),
+        (_toml(**{"dt = 5e-4": 'dt = "fast"'}), InvalidExperiment, "dt"),
         (_toml(**{"duration = 4.0": "duration = [4.0]"}), InvalidExperiment, "duration"),
         (
             _toml(**{'[trajectory]\nbuiltin = "paper-three-link"': ""}),
@@ -248,7 +248,7 @@ def _toml(**replace: str) -> str:
         (_toml(**{'builtin = "three-link"': 'builtin = "nine-link"'}), AikPinError, "nine-link"),
         (_toml(**{"K = 50.0": "K = -50.0"}), InvalidGain, "K"),
         (_toml(**{"K = 50.0": "K = nan"}), InvalidGain, "K"),
-        (_toml(**{"dt = 1e-4": "dt = 0.0"}), AikPinError, "dt"),
+        (_toml(**{"dt = 5e-4": "dt = 0.0"}), AikPinError, "dt"),
         ("[robot", InvalidExperiment, "TOML syntax error"),
     ],
 )
@@ -275,7 +275,7 @@ def test_cli_prints_one_line_and_exits_2(tmp_path: Path, capsys: pytest.CaptureF
     from aik_pin.cli import main
 
     path = tmp_path / "bad.toml"
-    path.write_text(_toml(**{"dt = 1e-4": "dt = 1e-4\nstep = 2"}), encoding="utf-8")
+    path.write_text(_toml(**{"dt = 5e-4": "dt = 1e-4\nstep = 2"}), encoding="utf-8")
     assert main(["run", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "step" in err[0] and "Traceback" not in err[0]

@@ -124,7 +124,8 @@ def test_eq45_maps_to_table_1(eq45: Experiment) -> None:
     offset = eq45.uncertainty[0]
     assert isinstance(offset, JacobianOffset)
     assert (offset.builtin, offset.at, offset.target) == ("paper-eq45", 2.0, "controller")
-    assert (eq45.simulation.duration, eq45.simulation.dt) == (4.0, 1e-4)
+    assert (eq45.simulation.duration, eq45.simulation.dt) == (4.0, 5e-4)
+    assert eq45.simulation.integrator == "rk4"
     assert eq45.simulation.q0 == pytest.approx(Q0_THREE, abs=1e-15)
     arm = build_arm(eq45)
     assert (arm.frame, arm.task.name, arm.nq) == ("ee", "planar", 3)
@@ -150,7 +151,7 @@ def test_anthropomorphic_q0_is_the_inverse_kinematics_of_eq49() -> None:
     (offset,) = exp.uncertainty
     assert isinstance(offset, JacobianOffset)
     assert (offset.builtin, offset.at) == ("paper-eq50", 4.0)
-    assert (exp.simulation.duration, exp.simulation.dt) == (8.0, 1e-4)
+    assert (exp.simulation.duration, exp.simulation.dt) == (8.0, 5e-4)
     q1, q2, q3 = exp.simulation.q0 or ()
     a2 = a3 = 5.0
     # eq. (47), written out here, against eq. (49) at t = 0 as printed.
@@ -164,7 +165,7 @@ def test_anthropomorphic_q0_is_the_inverse_kinematics_of_eq49() -> None:
 def test_two_link_example() -> None:
     exp = load_experiment(EXAMPLES / "two_link_sinusoid.toml")
     assert exp.simulation.q0 == pytest.approx([0.0, math.pi / 2], abs=1e-15)
-    assert (exp.simulation.duration, exp.simulation.dt) == (10.0, 1e-4)
+    assert (exp.simulation.duration, exp.simulation.dt) == (10.0, 5e-4)
     (links,) = exp.uncertainty
     assert isinstance(links, SinusoidLinks)
     assert tuple(links.base) == (1.2, 1.3)

@@ -148,9 +148,9 @@ def _stretch(phase: float) -> tr.Stacked:
     return tr.Stacked((x, tr.Sinusoid(), tr.Sinusoid()))
 
 
-def _geometric_mean_sv(arm: Arm, q: np.ndarray) -> np.ndarray:
-    sv = np.array([np.linalg.svd(arm.jacobian(qi), compute_uv=False) for qi in q])
-    return np.prod(sv, axis=1) ** (1.0 / sv.shape[1])
+def _smallest_sv(arm: Arm, q: np.ndarray) -> np.ndarray:
+    """Smallest singular value of the task Jacobian at each configuration (numpy's SVD)."""
+    return np.array([np.linalg.svd(arm.jacobian(qi), compute_uv=False)[-1] for qi in q])
 
 
 @pytest.mark.parametrize("law", LAWS)
@@ -189,7 +189,7 @@ def test_start_at_the_singular_configuration(three_link: Arm, law: str):
     )
     assert _all_finite(res)
     assert res.damping[0] == pytest.approx(damping.max_damping, rel=1e-3)
-    singular = _geometric_mean_sv(three_link, res.q) < damping.threshold
+    singular = _smallest_sv(three_link, res.q) < damping.threshold
     assert singular[0]
     assert np.all(res.damping[singular] > 0.0)
 
@@ -197,16 +197,16 @@ def test_start_at_the_singular_configuration(three_link: Arm, law: str):
 @pytest.mark.parametrize("gains", ["paper", "fast"])
 @pytest.mark.parametrize("law", LAWS)
 def test_reference_through_the_stretched_arm(three_link: Arm, law: str, gains: str):
-    """From x = 1.2 m out to exactly 1.5 m (t = 1 s) and back, with damping from a
-    geometric-mean singular value of 0.1.
+    """From x = 1.2 m out to exactly 1.5 m (t = 1 s) and back, with the default damping
+    (from a smallest singular value of 0.05 m/rad).
 
     No NaN or inf in any case; the damping is on exactly where the recorded arm's
-    geometric-mean singular value (independent SVD) is below the threshold. With the
-    fast gains every law succeeds; max error measured 7.2e-5 m (TIK), 2.1e-5 (SOSMIK),
-    5.0e-5 (CSOSM-AIK), 1.4e-3 (CLIK, damped for 45 samples). TIK at Table 1's gains
-    stops at t = 1.0 s on joint speed (1.2e3 rad/s): not a NaN, a clean stop.
+    smallest singular value (independent SVD) is below the threshold, and every law
+    succeeds. Max error measured with the fast gains: 7.2e-5 m (TIK), 3.0e-5 (SOSMIK),
+    1.0e-4 (CSOSM-AIK), 2.4e-3 (CLIK); with Table 1's gains 3.9e-4 (TIK), 1.0e-2 (SOSMIK),
+    1.1e-3 (CSOSM-AIK). About 200 of 2001 samples are damped.
     """
-    damping = DampedInverse(threshold=0.1)
+    damping = DampedInverse()
     table = PAPER if gains == "paper" else FAST
     res = track(
         three_link,
@@ -218,14 +218,15 @@ def test_reference_through_the_stretched_arm(three_link: Arm, law: str, gains: s
     )
     assert _all_finite(res)
     assert not res.unreachable.any()
-    gm = _geometric_mean_sv(three_link, res.q)
-    np.testing.assert_array_equal(res.damping > 0.0, gm < damping.threshold)
-    if gains == "fast":
-        assert res.success, res.message
-        bound = {"tik": 2e-4, "sosmik": 1e-4, "csosm-aik": 2e-4, "clik": 3e-3}[law]
-        assert np.abs(res.error).max() < bound
-        if law == "clik":
-            assert (res.damping > 0).sum() > 10  # the damped region is actually visited
+    sigma = _smallest_sv(three_link, res.q)
+    np.testing.assert_array_equal(res.damping > 0.0, sigma < damping.threshold)
+    assert res.success, res.message
+    bounds = {
+        "fast": {"tik": 2e-4, "sosmik": 1e-4, "csosm-aik": 2e-4, "clik": 3e-3},
+        "paper": {"tik": 1e-3, "sosmik": 2e-2, "csosm-aik": 3e-3, "clik": 3e-3},
+    }
+    assert np.abs(res.error).max() < bounds[gains][law]
+    assert (res.damping > 0).sum() > 100  # the damped region is actually visited
 
 
 # ----------------------------------------------------------------------- chattering

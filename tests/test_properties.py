@@ -175,10 +175,9 @@ def _three_link_ik(x: float) -> np.ndarray:
 
 THREE_LINK_REACH = 1.5  # [m]
 SING_DT, SING_DURATION = 1e-3, 2.0  # [s]
-#: Damping that starts when the geometric mean of J's singular values falls below 0.3: on
-#: the three-link arm near q = 0 that is sigma_min below ~0.03 (measured: active from
-#: t = 0.944 s to 1.07 s on the line below).
-WIDE_DAMPING = aik_pin.DampedInverse(threshold=0.3, max_damping=0.05)
+#: Damping that starts when the smallest singular value of J falls below 0.1 m/rad, twice
+#: the default threshold.
+WIDE_DAMPING = aik_pin.DampedInverse(threshold=0.1, max_damping=0.05)
 FIELDS = ("q", "qdot", "qddot", "x", "xdot", "error", "damping")
 
 
@@ -237,12 +236,6 @@ def test_through_the_stretched_singularity_with_damping(three_link: aik_pin.Arm,
     assert np.abs(result.error).max() < 0.01  # [m, rad]; measured at most 3.6e-3 (SOSMIK)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="controllers/linalg.py: the default DampedInverse(threshold=0.02) damps only when "
-    "sqrt(det(J J^T)) < 0.02**3 = 8e-6, i.e. sigma_min < ~1e-5 on the three-link arm; "
-    "damping stays 0 through the singularity and TIK diverges at t = 0.991 s",
-)
 @pytest.mark.parametrize("name", LAW_NAMES)
 def test_default_damping_engages_at_the_stretched_singularity(
     three_link: aik_pin.Arm, name: str

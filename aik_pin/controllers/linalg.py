@@ -4,11 +4,12 @@ Square tasks away from singular configurations are solved exactly, so the laws a
 paper's. Near a singularity, or for a task with fewer rows than joints, the inverse is the
 damped pseudo-inverse ``J^T (J J^T + lambda^2 I)^-1`` with a null-space term.
 
-The damping grows smoothly as the manipulability measure ``w = sqrt(det(J J^T))`` falls
-below a threshold (Nakamura and Hanafusa's rule):
-``lambda^2 = lambda_max^2 (1 - (w / w_0)^2)`` for ``w < w_0``, else 0. To compare arms and
-tasks of different size, ``w_0 = threshold^m``, so ``threshold`` is a typical singular value
-of ``J`` [m/rad], not a determinant.
+The damping grows smoothly as the smallest singular value ``sigma_min`` of ``J`` (the
+distance to the nearest singular configuration, in task units per joint unit) falls below
+``threshold``: ``lambda^2 = lambda_max^2 (1 - (sigma_min / threshold)^2)``, else 0 (the
+rule of Nakamura and Hanafusa, with ``sigma_min`` in place of the manipulability, which
+barely moves when only one direction is lost). ``solve_fast`` computes the singular
+values only when a cheap bound cannot rule damping out.
 """
 
 from __future__ import annotations
@@ -21,18 +22,21 @@ from scipy.linalg.lapack import dgesv
 
 from ..errors import InvalidInput
 
+#: ``[b | I]`` right-hand sides by task size, reused by :meth:`DampedInverse.solve_fast`.
+_RHS_AND_EYE: dict[int, np.ndarray] = {}
+
 
 @dataclass(frozen=True)
 class DampedInverse:
     """Damped (pseudo-)inverse with manipulability-based damping.
 
     Attributes:
-        threshold: Geometric mean of the singular values of ``J`` below which damping
-            starts [task units per joint unit, e.g. m/rad].
+        threshold: Smallest singular value of ``J`` below which damping starts [task units
+            per joint unit, e.g. m/rad].
         max_damping: Damping ``lambda_max`` reached at a singular configuration.
     """
 
-    threshold: float = 0.02
+    threshold: float = 0.05
     max_damping: float = 0.05
 
     def __post_init__(self) -> None:
@@ -45,13 +49,13 @@ class DampedInverse:
         """Damping factor ``lambda`` for a Jacobian of shape (m, n)."""
         if self.max_damping == 0.0 or self.threshold == 0.0:
             return 0.0
-        m = jac.shape[0]
-        gram_det = float(np.linalg.det(jac @ jac.T))
-        w = math.sqrt(max(gram_det, 0.0))
-        w0 = self.threshold**m
-        if w >= w0:
+        m, n = jac.shape
+        if m > n:  # more task rows than joints: J J^T is singular everywhere
+            return self.max_damping
+        sigma_min = float(np.linalg.svd(jac, compute_uv=False)[-1])
+        if sigma_min >= self.threshold:
             return 0.0
-        return self.max_damping * math.sqrt(1.0 - (w / w0) ** 2)
+        return self.max_damping * math.sqrt(1.0 - (sigma_min / self.threshold) ** 2)
 
     def solve(
         self, jac: np.ndarray, rhs: np.ndarray, posture: np.ndarray | None = None
@@ -82,25 +86,38 @@ class DampedInverse:
     def solve_fast(
         self, jac: np.ndarray, rhs: np.ndarray, posture: np.ndarray | None = None
     ) -> tuple[np.ndarray, float]:
-        """:meth:`solve` with one LU factorisation per step, for ``track()``'s loop.
+        """:meth:`solve` with one LU factorisation per step, for ``track()``'s loops.
 
-        Equal to :meth:`solve` up to rounding. The undamped case (the usual one) takes one
-        LAPACK ``gesv`` call, whose LU factors also give the determinant for the damping
-        test, and folds the null-space term into the same solve:
-        ``y = p + J^T (J J^T)^-1 (rhs - J p)``. Damped steps call :meth:`solve`.
+        Equal to :meth:`solve` up to rounding. One LAPACK ``gesv`` call solves for the
+        command and, with the identity as extra right-hand sides, gives ``G^-1`` (``G = J``
+        for square tasks, ``J J^T`` otherwise). Since ``trace((J J^T)^-1) = sum 1/sigma_i^2``,
+        ``sigma_min^2 >= 1 / trace((J J^T)^-1)``: when that bound clears ``threshold`` no
+        damping is needed and the exact solution stands (within a factor ``sqrt(m)`` of the
+        true ``sigma_min``). Otherwise the step goes through :meth:`solve`, which computes
+        the singular values. The null-space term folds into the same solve:
+        ``y = p + J^T (J J^T)^-1 (rhs - J p)``.
         """
         m, n = jac.shape
         if n > m:
-            gram = jac @ jac.T
-            lu, _, w, info = dgesv(gram, rhs if posture is None else rhs - jac @ posture)
-            det = abs(math.prod(lu.diagonal().tolist()))  # det(J J^T)
+            lhs = jac @ jac.T
+            b = rhs if posture is None else rhs - jac @ posture
         elif n == m:
-            lu, _, w, info = dgesv(jac, rhs)
-            det = math.prod(lu.diagonal().tolist()) ** 2  # det(J)^2 = det(J J^T)
+            lhs, b = jac, rhs
         else:
             return self.solve(jac, rhs, posture)
-        if info != 0 or (self.max_damping > 0.0 and det < self.threshold ** (2 * m)):
+        rhs_and_eye = _RHS_AND_EYE.get(m)
+        if rhs_and_eye is None:
+            rhs_and_eye = _RHS_AND_EYE[m] = np.hstack([np.zeros((m, 1)), np.eye(m)])
+        rhs_and_eye[:, 0] = b
+        _, _, sol, info = dgesv(lhs, rhs_and_eye)  # gesv copies its inputs
+        if info != 0:
             return self.solve(jac, rhs, posture)
+        inverse = sol[:, 1:]
+        # trace((J J^T)^-1): ||J^-1||_F^2 for a square J, the trace of the inverse Gram else
+        inv_trace = float(np.vdot(inverse, inverse)) if n == m else float(np.trace(inverse))
+        if self.max_damping > 0.0 and inv_trace * self.threshold**2 > 1.0:
+            return self.solve(jac, rhs, posture)
+        w = sol[:, 0]
         if n == m:
             return w, 0.0
         y = jac.T @ w

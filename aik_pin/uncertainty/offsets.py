@@ -31,17 +31,31 @@ _EQ45_ROW3 = (0.85, 0.95, 0.87)
 
 
 def paper_eq45(q: np.ndarray, v: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-    """Eq. (45) and its analytic ``dDelta J/dt v`` for a 3-joint planar arm."""
-    angles = np.cumsum(q[:3])
-    rates = np.cumsum(v[:3])
-    b = np.array(_EQ45_B)
-    s, c = b * np.sin(angles), b * np.cos(angles)
-    # entry (row, j) sums the links k >= j: reversed cumulative sums
-    dj = np.empty((3, 3))
-    dj[0] = -np.cumsum(s[::-1])[::-1]
-    dj[1] = np.cumsum(c[::-1])[::-1]
-    dj[2] = _EQ45_ROW3
-    rate = np.array([-(c * rates**2).sum(), -(s * rates**2).sum(), 0.0])
+    """Eq. (45) and its analytic ``dDelta J/dt v`` for a 3-joint planar arm.
+
+    Rows 1-2 are the planar Jacobian of links ``b = (0.25, 0.3, 0.27)`` m: entry ``(row, j)``
+    sums the links ``k >= j``; with ``w_k = qdot_1 + ... + qdot_k`` the drift of those rows
+    is ``-sum_k b_k (cos, sin)(q_1 + ... + q_k) w_k^2``. Row 3 is constant.
+    """
+    b1, b2, b3 = _EQ45_B
+    a1, a12, a123 = float(q[0]), float(q[0] + q[1]), float(q[0] + q[1] + q[2])
+    w1, w12, w123 = float(v[0]), float(v[0] + v[1]), float(v[0] + v[1] + v[2])
+    s1, s12, s123 = b1 * math.sin(a1), b2 * math.sin(a12), b3 * math.sin(a123)
+    c1, c12, c123 = b1 * math.cos(a1), b2 * math.cos(a12), b3 * math.cos(a123)
+    dj = np.array(
+        [
+            [-(s1 + s12 + s123), -(s12 + s123), -s123],
+            [c1 + c12 + c123, c12 + c123, c123],
+            _EQ45_ROW3,
+        ]
+    )
+    rate = np.array(
+        [
+            -(c1 * w1 * w1 + c12 * w12 * w12 + c123 * w123 * w123),
+            -(s1 * w1 * w1 + s12 * w12 * w12 + s123 * w123 * w123),
+            0.0,
+        ]
+    )
     return dj, rate
 
 
