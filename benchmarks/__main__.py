@@ -84,21 +84,31 @@ def ratio_rows(cfg: dict[str, Any], log: TextIO) -> list[report.RatioRow]:
 
 
 def paper_runs(cfg: dict[str, Any]) -> dict[str, tuple[int, float]]:
-    """The paper's 4 s three-link case at dt = 1e-4, nominal and with eq. (45), per law."""
-    from aik_pin.uncertainty import JacobianOffset
+    """The paper's 4 s three-link case per law: at dt = 1e-4 with semi-implicit Euler, nominal,
+    with eq. (45) and with time-varying (plant) link lengths; and as the reproduction runs it
+    (RK4 at dt = 5e-4, a quarter of the steps, four evaluations each)."""
+    from aik_pin.uncertainty import JacobianOffset, SinusoidLinks
 
     from .timing import _timed, track_case
 
     case = three_link_case()
     steps = cfg["steps"]["three-link"]
+    variants: list[tuple[str, dict[str, Any], int]] = [
+        ("", {}, steps),
+        (" + eq. (45) at 2 s", {"uncertainty": "eq45"}, steps),
+        (" + sinusoidal links (plant)", {"uncertainty": "sinusoid"}, steps),
+        (" RK4 at dt = 5e-4 s", {"integrator": "rk4", "dt": 5e-4}, max(steps // 5, 10)),
+    ]
     out = {}
     for law in LAWS:
-        for label, uncertainty in (("", None), (" + eq. (45) at 2 s", "eq45")):
-            kwargs: dict[str, Any] = {}
-            if uncertainty:
+        for label, options, n in variants:
+            kwargs: dict[str, Any] = dict(options)
+            if kwargs.get("uncertainty") == "eq45":
                 kwargs["uncertainty"] = JacobianOffset(builtin="paper-eq45", at=2.0)
-            times = [_timed(track_case, case, law, steps, **kwargs)[0] for _ in range(3)]
-            out[f"three-link {law}{label}"] = (steps, statistics.median(times))
+            elif kwargs.get("uncertainty") == "sinusoid":
+                kwargs["uncertainty"] = SinusoidLinks(amplitude=0.05, frequency=1.0, target="plant")
+            times = [_timed(track_case, case, law, n, **kwargs)[0] for _ in range(3)]
+            out[f"three-link {law}{label}"] = (n, statistics.median(times))
     return out
 
 

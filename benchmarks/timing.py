@@ -33,7 +33,11 @@ def _timed(fn: object, *args: object, **kwargs: object) -> tuple[float, object]:
 
 
 def track_case(case: Case, law: str, steps: int, **kwargs: object) -> TrackingResult:
-    """``track()`` of one law on one case for ``steps`` steps (``steps + 1`` samples)."""
+    """``track()`` of one law on one case for ``steps`` steps (``steps + 1`` samples).
+
+    ``dt`` in ``kwargs`` replaces the case's step.
+    """
+    dt = float(kwargs.pop("dt", case.dt))  # type: ignore[arg-type]
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", RuntimeWarning)
         return aik_pin.track(
@@ -41,8 +45,8 @@ def track_case(case: Case, law: str, steps: int, **kwargs: object) -> TrackingRe
             case.trajectory,
             LAWS[law](),
             q0=case.q0,
-            duration=steps * case.dt,
-            dt=case.dt,
+            duration=steps * dt,
+            dt=dt,
             **kwargs,  # type: ignore[arg-type]
         )
 

@@ -20,9 +20,9 @@ from fuzz.toml_mutate import TOML_MUTATIONS, toml_corpus
 from aik_pin.errors import InvalidURDF
 from aik_pin.urdf_check import check_tree
 
-#: Known failures in modules this suite does not own, by case name (see test_properties.py's
-#: xfail test of the same bug): a diverging CLIK run with gain 1e308 reports chattering = inf.
-KNOWN_BAD = {"panda_circle:bad_number:2": "nan"}
+#: Known failures by case name (none: the diverging CLIK run with gain 1e308 that reported
+#: chattering = inf now gives a finite index, see test_properties.py).
+KNOWN_BAD: dict[str, str] = {}
 
 
 @pytest.fixture(scope="module")

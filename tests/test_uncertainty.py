@@ -4,7 +4,6 @@ schedules at their switch times, the paper's experiments through ``track``, and 
 from __future__ import annotations
 
 import math
-import time
 
 import numpy as np
 import pinocchio as pin
@@ -506,27 +505,6 @@ def test_a_time_varying_run_allocates_no_model_per_step(two: Arm, monkeypatch) -
         assert plant_id == id(arms["plant"].model) and controller_id == id(arms["controller"].model)
     assert counts[0] == counts[1] and counts[0] <= 2
     print(f"pin.Model constructions/copies per run: {counts} for 100 and 1000 steps")
-
-
-def test_step_cost_with_and_without_sinusoid(two: Arm) -> None:
-    cases = {
-        "nominal": None,
-        "plant sinusoid": [SinusoidLinks(base=[1.2, 1.3], amplitude=0.1, target="plant")],
-        "mixed schedule": mixed_schedule(),
-    }
-    cost = {}
-    for key, uncertainty in cases.items():
-        best = math.inf
-        for _ in range(3):
-            start = time.perf_counter()
-            time_varying_run(two, 2000, uncertainty)
-            best = min(best, time.perf_counter() - start)
-        cost[key] = best / 2001
-    for key, value in cost.items():
-        print(
-            f"step cost {key}: {1e6 * value:.1f} us, ratio to nominal {value / cost['nominal']:.2f}"
-        )
-    assert all(math.isfinite(value) for value in cost.values())
 
 
 # ----------------------------------------------------------------------- 7. paper experiments

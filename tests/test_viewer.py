@@ -2,7 +2,7 @@
 
 The browser tests open the exported page in headless Chromium (Debian's ``chromium``) and
 read the page's own three.js scene graph and pixels; CI installs Chromium, so there they
-fail rather than skip when it is missing.
+fail rather than skip when it is missing (`.ci/run` sets `CI`; elsewhere they skip).
 """
 
 from __future__ import annotations
