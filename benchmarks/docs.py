@@ -19,9 +19,10 @@ pass serves both: it computes the joint placements and velocities with the same
 operations as `forwardKinematics` (Pinocchio's `jacobian.hxx` and `kinematics.hxx`), which
 `tests/test_fast_path.py` checks bit for bit. The law is one matrix-vector product
 `y = L z` over `z = [e, edot, ff, states]`, assembled once per run from the gains
-(`Controller.kernel`). The inverse is one LAPACK `gesv` whose LU factors also give the
-determinant for the damping test, with the null-space term folded into the same solve
-(`DampedInverse.solve_fast`). Results go into arrays preallocated for every sample.
+(`Controller.kernel`). The inverse is one LAPACK `gesv` that also returns the inverse of
+`J` (or of `J J^T`), whose trace bounds the smallest singular value for the damping test,
+with the null-space term folded into the same solve (`DampedInverse.solve_fast`). Results
+go into arrays preallocated for every sample.
 
 What is left is the fixed price of each call from Python into C. Every Pinocchio call,
 numpy ufunc or row store on 3- to 6-vectors costs 0.2-1 us whatever its size (see the
@@ -37,9 +38,11 @@ Reaching 3x the floor on every arm, and 10x below pink, needs the step loop in c
 code: a small C++ loop over Pinocchio's C++ API, or a numba loop over the kernel matrix
 with a hand-written 3x3 or 6x6 solve. A step would then cost the kinematics plus a few
 hundred floating-point operations. In Python, what is left to gain is small, because
-every remaining call is needed once per step. The eq. (45) runs are slower because the
-offset `Delta J(q)` and its rate are evaluated in Python each step
-(`aik_pin/uncertainty/offsets.py`).
+every remaining call is needed once per step. The runs with uncertainty are slower: the
+plant and the controller's copy then differ, so each needs its own Pinocchio pass, and
+eq. (45)'s `Delta J(q)` or the sinusoid's link update are evaluated in Python each step.
+The RK4 rows (what `aik-pin reproduce` runs) cost four evaluations per step, each through
+the plain path (`aik_pin/loop_rk4.py`), at a fifth of the steps.
 """
 
 
@@ -93,7 +96,8 @@ def write_docs(
             f"- pink / aik_pin >= {report.PINK_TARGET:g}: lowest {ratio:.1f} ({low.law}); "
             + ("reached." if ratio >= report.PINK_TARGET else "**not reached**.")
         )
-    slowest = max(runs.items(), key=lambda kv: kv[1][1])
+    euler = {k: v for k, v in runs.items() if "RK4" not in k}
+    slowest = max(euler.items(), key=lambda kv: kv[1][1])
     parts += [
         f"- paper three-link case, 40,000 steps, < {report.RUN_TARGET:g} s per law: slowest "
         f"{slowest[1][1]:.3f} s ({slowest[0]}).",
@@ -103,7 +107,8 @@ def write_docs(
         "",
         report.ratio_table(rows),
         "",
-        "## Whole runs: the paper's 4 s three-link case at dt = 1e-4 s",
+        "## Whole runs: the paper's 4 s three-link case (semi-implicit Euler at dt = 1e-4 s, "
+        "and RK4 at dt = 5e-4 s)",
         "",
         report.runs_table(runs),
         "",
