@@ -147,6 +147,14 @@ def _add_reproduce(subparsers: Any) -> None:
         help="which section to reproduce (default: all)",
     )
     p.add_argument("--out", metavar="DIR", default="reproduction", help="output folder")
+    p.add_argument(
+        "--update-docs",
+        action="store_true",
+        help="also copy the report to docs/REPRODUCTION.md and the figures to docs/figures/",
+    )
+    p.add_argument(
+        "--workers", type=int, default=None, metavar="N", help="processes (default: up to 2)"
+    )
     p.set_defaults(func=lambda a: _lazy("aik_pin.report", "reproduce_command")(a))
 
 

@@ -232,3 +232,9 @@ def test_readme_set_up_commands() -> None:
     assert commands[1] == "python -m pytest -q"
     # the test command of the README is the one CI runs
     assert "python -m pytest -q" in (ROOT / ".ci" / "run").read_text()
+
+
+def test_reproduce_rejects_bad_workers_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
+    assert main(["reproduce", "three-link", "--workers", "0", "--out", "unused"]) == 2
+    err = capsys.readouterr().err
+    assert "expected workers >= 1" in err and "Traceback" not in err

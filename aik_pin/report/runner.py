@@ -1,0 +1,155 @@
+"""``aik-pin reproduce``: run every study and write ``REPORT.md``, figures and raw results.
+
+``aik-pin reproduce all --out DIR`` writes ``DIR/REPORT.md``, ``DIR/figures/*.png`` and
+``DIR/results/*.npz|json``. With ``--update-docs`` it also copies the report to
+``docs/REPRODUCTION.md`` and the figures to ``docs/figures/``; a test regenerates the
+numbers and fails when the committed report has gone stale.
+"""
+
+from __future__ import annotations
+
+import argparse
+import shutil
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+from .. import plotting
+from ..analysis import closed_loop_poles
+from ..errors import InvalidInput
+from ..experiment import build_controller
+from ..results import TrackingResult
+from . import sections as text
+from .cases import (
+    GROUPS,
+    SWEEPS,
+    fair_cases,
+    paper_cases,
+    printed_cases,
+    run_cases,
+    sweep_cases,
+)
+from .conclusions import conclusions
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+
+
+def reproduce(
+    which: str = "all",
+    out: str | Path = "reproduction",
+    *,
+    workers: int | None = None,
+    progress: bool = True,
+) -> Path:
+    """Run the studies of ``which`` (a group of :data:`GROUPS` or ``"all"``); returns REPORT.md."""
+    if which != "all" and which not in GROUPS:
+        raise InvalidInput(f"unknown group {which!r}; expected one of: all, {', '.join(GROUPS)}")
+    if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+        raise InvalidInput(f"expected workers >= 1, got {workers!r}")
+    groups = list(GROUPS) if which == "all" else [which]
+    out = Path(out)
+    figures = out / "figures"
+    say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else None
+    start = time.perf_counter()
+    cases = paper_cases(groups)
+    if "three-link" in groups:
+        cases += printed_cases() + fair_cases() + sweep_cases()
+    elif which != "all":
+        cases += [c for c in fair_cases() if c["experiment"] in GROUPS[which]]
+    if say:
+        say(f"aik-pin reproduce {which}: {len(cases)} runs on {workers or 2} worker(s)")
+    runs = run_cases(cases, out / "results", workers=workers, progress=say)
+
+    sections = [text.header(which, runs)]
+    sections.append(text.choices())
+    if "three-link" in groups:
+        sections.append(text.defects(_poles_table(), runs))
+    for group in groups:
+        for name in GROUPS[group]:
+            results = runs[name]
+            paths = plotting.experiment_figures(results, name, figures, text.TITLES[name])
+            sections.append(text.experiment_section(name, results, runs, paths, out))
+    fair = {k: v for k, v in runs.items() if k.startswith("fair:")}
+    if fair:
+        sections.append(text.fair_section(fair))
+    if "three-link" in groups:
+        sweep_path = plotting.save(
+            plotting.sweep_figure(_sweep_curves(runs), "IAE, x + y [m s]"),
+            figures / "robustness_sweeps.png",
+        )
+        sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
+    sections.append(text.convergence_section(runs))
+    sections.append(conclusions(runs))
+    report = out / "REPORT.md"
+    report.write_text("\n\n".join(sections).rstrip() + "\n")
+    if say:
+        say(f"wrote {report} ({time.perf_counter() - start:.0f} s)")
+    return report
+
+
+def _poles_table() -> list[tuple[str, str, complex]]:
+    """(variant, gains, dominant non-zero pole) at Table 1's and Table 3's gains."""
+    t1 = {"Kp": 450.0, "Ki": 400.0, "K1": 150.0, "Kd": 200.0}
+    t3 = {"Kp": 500.0, "Ki": 500.0, "K1": 150.0, "Kd": 400.0}
+    s1 = {"law": "sosmik", "Kp": 450.0, "Kd": 250.0, "Ki": 300.0, "K1": 150.0, "Kr": 0.0}
+    s3 = {"law": "sosmik", "Kp": 500.0, "Kd": 400.0, "Ki": 500.0, "K1": 150.0, "Kr": 0.0}
+    rows = []
+    for gains_name, tik, sos, cs in (
+        ("Table 1", {"law": "tik", "Kp": 450.0, "Kd": 450.0}, s1, t1),
+        ("Table 3", {"law": "tik", "Kp": 500.0, "Kd": 600.0}, s3, t3),
+    ):
+        variants = [
+            ("TIK", tik),
+            ("SOSMIK, Kr = 0, proof sign", sos),
+            ("SOSMIK, Kr = 0, printed sign", {**sos, "form": "printed"}),
+            ("CSOSM-AIK eq. (26), proof sign", {"law": "csosm-aik", **cs}),
+            ("CSOSM-AIK eq. (26), printed sign", {"law": "csosm-aik", **cs, "form": "printed"}),
+            ("CSOSM-AIK eq. (40), proof sign", {"law": "csosm-aik", **cs, "adaptive_gain": "eq40"}),
+            (
+                "CSOSM-AIK eq. (40), printed sign",
+                {"law": "csosm-aik", **cs, "adaptive_gain": "eq40", "form": "printed"},
+            ),
+        ]
+        for label, table in variants:
+            poles = closed_loop_poles(build_controller(table))
+            nonzero = poles[np.abs(poles) > 1e-9]
+            rows.append((label, gains_name, complex(nonzero[0])))
+    return rows
+
+
+def _sweep_curves(
+    runs: dict[str, list[TrackingResult]],
+) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
+    curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
+    for title, (sizes, _) in SWEEPS.items():
+        per_law: dict[str, tuple[list[float], list[float]]] = {}
+        for size in sizes:
+            for key, results in runs.items():
+                if key.startswith(f"sweep:{title}:{size}:"):
+                    r = results[0]
+                    xs, ys = per_law.setdefault(r.law, ([], []))
+                    xs.append(size)
+                    ys.append(float(r.metrics["IAE"][0] + r.metrics["IAE"][1]))
+        curves[title] = {law: (np.array(x), np.array(y)) for law, (x, y) in per_law.items()}
+    return curves
+
+
+def update_docs(report: Path, docs: Path = DOCS) -> Path:
+    """Copy a report and its figures to ``docs/REPRODUCTION.md`` and ``docs/figures/``."""
+    (docs / "figures").mkdir(parents=True, exist_ok=True)
+    for png in sorted((report.parent / "figures").glob("*.png")):
+        shutil.copy2(png, docs / "figures" / png.name)
+    target = docs / "REPRODUCTION.md"
+    shutil.copy2(report, target)
+    return target
+
+
+def reproduce_command(args: argparse.Namespace) -> int:
+    """Entry point of ``aik-pin reproduce``."""
+    report = reproduce(args.which, args.out, workers=getattr(args, "workers", None))
+    if getattr(args, "update_docs", False):
+        print(f"updated {update_docs(report)}", file=sys.stderr)
+    print(report)
+    return 0
