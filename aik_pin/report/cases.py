@@ -16,13 +16,13 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from .experiment import load_experiment, run_experiment
-from .experiment_schema import ControllerSpec
-from .results import TrackingResult
-from .tuning import matched_gains
-from .uncertainty import from_table
+from ..experiment import load_experiment, run_experiment
+from ..experiment_schema import ControllerSpec
+from ..results import TrackingResult
+from ..tuning import matched_gains
+from ..uncertainty import from_table
 
-EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 #: The paper's experiments, by ``aik-pin reproduce`` group.
 GROUPS = {
