@@ -8,8 +8,15 @@ Where things live:
 - :mod:`aik_pin.trajectories` — desired trajectories and the paper's presets.
 - :mod:`aik_pin.controllers` — :class:`TIK`, :class:`SOSMIK`, :class:`CSOSMAIK`, :class:`CLIK`.
 - :mod:`aik_pin.uncertainty` — perturbations of the controller's model copy or the plant.
-- :mod:`aik_pin.simulate` — :func:`track`; :mod:`aik_pin.metrics`; :mod:`aik_pin.results`.
+- :mod:`aik_pin.simulate` — :func:`track`; its step loops :mod:`aik_pin.loop`
+  (semi-implicit Euler) and :mod:`aik_pin.loop_rk4` (RK4); :mod:`aik_pin.metrics`;
+  :mod:`aik_pin.results`.
+- :mod:`aik_pin.analysis` — nominal closed-loop matrices and poles;
+  :mod:`aik_pin.tuning` — gains with matched poles.
 - :mod:`aik_pin.experiment` — TOML experiment files; :mod:`aik_pin.cli` — ``aik-pin``.
+- :mod:`aik_pin.report` — ``aik-pin reproduce`` (the paper's experiments and the report);
+  :mod:`aik_pin.plotting` — figures; :mod:`aik_pin.viewer` — Meshcat playback;
+  :mod:`aik_pin.urdf_check` — structural URDF checks before Pinocchio reads a file.
 """
 
 from . import robots, trajectories, uncertainty

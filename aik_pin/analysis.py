@@ -23,22 +23,31 @@ from __future__ import annotations
 import numpy as np
 
 from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller
+from .errors import InvalidInput
 
 
 def closed_loop_matrix(controller: Controller, axis: int = 0) -> np.ndarray:
     """Nominal per-axis state matrix of a law (exact model, ``Kr = 0`` for SOSMIK).
 
     Args:
-        controller: A law; its gains are read for ``axis``.
+        controller: A law; its gains are read for ``axis``. It is not modified (an unbound
+            law stays unbound, a bound one keeps its states).
         axis: Task axis whose gains are used.
 
     Returns:
         The state matrix ``A`` with ``d/dt state = A state`` (see the module docstring).
+
+    Raises:
+        InvalidInput: ``axis`` is outside the law's task.
+        InvalidGain: A gain vector is shorter than ``axis + 1`` (unbound law).
     """
-    if controller.dim == 0:  # unbound: bind to the smallest task its gains allow
-        sizes = [np.size(v) for v in controller._raw_gains.values()]
-        controller.bind(max([axis + 1, *sizes]))
-    g = {k: float(v[axis]) for k, v in controller.gains.items()}
+    if not isinstance(controller, Controller):
+        raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
+    dim = controller.dim or max(axis + 1, controller.gain_dim)
+    if not 0 <= axis < dim:
+        raise InvalidInput(f"expected axis in 0..{dim - 1}, got {axis!r}")
+    gains = controller.gains if controller.dim else controller.gains_for(dim)
+    g = {k: float(v[axis]) for k, v in gains.items()}
     if isinstance(controller, TIK):
         return np.array([[0.0, 1.0], [-g["Kp"], -g["Kd"]]])
     if isinstance(controller, CLIK):

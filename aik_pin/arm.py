@@ -111,12 +111,11 @@ class Arm:
 
     def check_configuration(self, q: ArrayLike, what: str = "q") -> np.ndarray:
         """Return ``q`` as a float array of shape (nq,), or raise :class:`InvalidInput`."""
-        arr = np.asarray(q, dtype=float).reshape(-1) if np.ndim(q) <= 1 else np.asarray(q)
-        if arr.shape != (self.nq,):
-            raise InvalidInput(f"expected {what} of shape ({self.nq},), got {np.shape(q)}")
-        if not np.all(np.isfinite(arr)):
-            raise InvalidInput(f"{what} must be finite, got {arr.tolist()}")
-        return arr
+        return _joint_vector(q, self.nq, what)
+
+    def check_velocity(self, v: ArrayLike, what: str = "qdot") -> np.ndarray:
+        """Return ``v`` as a float array of shape (nv,), or raise :class:`InvalidInput`."""
+        return _joint_vector(v, self.nv, what)
 
     # ----------------------------------------------------------------- kinematics
     def placement(self, q: np.ndarray) -> pin.SE3:
@@ -196,3 +195,20 @@ class Arm:
                     )
                 )
         return total
+
+
+def _joint_vector(value: ArrayLike, size: int, what: str) -> np.ndarray:
+    """``value`` as a finite float vector of shape (size,), or :class:`InvalidInput`."""
+    if isinstance(value, (str, bytes)):
+        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}") from None
+    if arr.ndim <= 1:
+        arr = arr.reshape(-1)
+    if arr.shape != (size,):
+        raise InvalidInput(f"expected {what} of shape ({size},), got {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"{what} must be finite, got {arr.tolist()}")
+    return arr

@@ -31,7 +31,52 @@ def _as_columns(getter: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
     return lambda *args: getter(*args).reshape(6, -1)
 
 
-class StepLoop:
+#: Stop reason when the controller's Jacobian or drift (perturbed by an uncertainty) is not
+#: finite; replaces the plainer "non-finite joint command" it causes.
+NONFINITE_MODEL = "non-finite controller Jacobian or drift (check the uncertainty's offset)"
+
+
+class LoopOutputs:
+    """Recorded buffers shared by :class:`StepLoop` and :class:`~aik_pin.loop_rk4.RK4Loop`.
+
+    Attributes:
+        q, v: Joint positions (N, nq) and velocities (N + 1, nv); ``v[k + 1]`` is written
+            by step k.
+        qdd, lam: Joint accelerations (N, nv) and damping (N,).
+        x_xdot: Measured ``[x, xdot]`` (N, 2m).
+        states: Controller states (N, S, m).
+        e: Task errors (N, m), or ``None`` when they are ``x_d - x`` (formed at the end).
+    """
+
+    controller: Controller
+    m: int
+    e: np.ndarray | None
+
+    def _allocate(self, n: int, plant: Arm, q0: np.ndarray, v0: np.ndarray) -> None:
+        m, nv = self.m, plant.nv
+        self.q, self.v = np.empty((n, plant.nq)), np.empty((n + 1, nv))
+        self.qdd, self.lam = np.empty((n, nv)), np.zeros(n)
+        self.x_xdot = np.empty((n, 2 * m))
+        self.states = np.empty((n, len(self.controller.state_names), m))
+        self.q[0], self.v[0] = q0, v0
+
+    def _finish(self, z_states: np.ndarray) -> None:
+        """Leave the controller's states where the run left them (as its ``advance`` would)."""
+        for i, name in enumerate(self.controller.state_names):
+            self.controller.states[name][:] = z_states[i]
+
+    def x_xdot_e(self, x_d: np.ndarray, k_end: int) -> tuple[np.ndarray, ...]:
+        """Measured pose, velocity and error of the first ``k_end`` samples."""
+        x, xdot = self.x_xdot[:k_end, : self.m], self.x_xdot[:k_end, self.m :]
+        e = x_d[:k_end] - x if self.e is None else self.e[:k_end]  # same subtraction as the loop
+        return x, xdot, e
+
+    def states_by_name(self, k_end: int) -> dict[str, np.ndarray]:
+        """Recorded controller states of the first ``k_end`` samples, by name."""
+        return {name: self.states[:k_end, i] for i, name in enumerate(self.controller.state_names)}
+
+
+class StepLoop(LoopOutputs):
     """Preallocated buffers and the step loop of one :func:`track` run.
 
     One Pinocchio pass per model per step: ``forwardKinematics`` (q, v) on the plant,
@@ -61,7 +106,7 @@ class StepLoop:
         rest: np.ndarray,
         dt: float,
     ):
-        n, m, nv = x_d.shape[0], x_d.shape[1], plant.nv
+        n, m = x_d.shape[0], x_d.shape[1]
         self.plant, self.model_copy, self.bound, self.controller = (
             plant,
             model_copy,
@@ -73,27 +118,8 @@ class StepLoop:
         ff = xddot_d if controller.order == 2 else xdot_d
         self.desired = np.hstack([x_d, xdot_d, ff])  # minus [x, xdot, drift] gives [e, edot, ff]
         self.measured = np.zeros(3 * m)
-        self.q, self.v = np.empty((n, plant.nq)), np.empty((n + 1, nv))
-        self.qdd, self.lam = np.empty((n, nv)), np.zeros(n)
-        self.x_xdot = np.empty((n, 2 * m))
-        self.states = np.empty((n, len(controller.state_names), m))
+        self._allocate(n, plant, q0, v0)
         self.e = np.empty((n, m)) if plant.task.has_log_orientation else None
-        self.q[0], self.v[0] = q0, v0
-
-    def _finish(self, z_states: np.ndarray) -> None:
-        """Leave the controller's states where the run left them (as its ``advance`` would)."""
-        for i, name in enumerate(self.controller.state_names):
-            self.controller.states[name][:] = z_states[i]
-
-    def x_xdot_e(self, x_d: np.ndarray, k_end: int) -> tuple[np.ndarray, ...]:
-        """Measured pose, velocity and error of the first ``k_end`` samples."""
-        x, xdot = self.x_xdot[:k_end, : self.m], self.x_xdot[:k_end, self.m :]
-        e = x_d[:k_end] - x if self.e is None else self.e[:k_end]  # same subtraction as the loop
-        return x, xdot, e
-
-    def states_by_name(self, k_end: int) -> dict[str, np.ndarray]:
-        """Recorded controller states of the first ``k_end`` samples, by name."""
-        return {name: self.states[:k_end, i] for i, name in enumerate(self.controller.state_names)}
 
     def loop(
         self,
@@ -130,8 +156,7 @@ class StepLoop:
             self.measured[2 * m :],
         )
         inverse, order, rest = ctrl.damping, ctrl.order, self.rest
-        redundant = m < plant.nv
-        kn, kd = -ctrl.posture_gain, 2.0 * math.sqrt(ctrl.posture_gain)
+        redundant, posture_of = m < plant.nv, ctrl.posture
         tmp_nv = np.empty(plant.nv)
         # cheap test: |e|^2 below the smallest per-axis bound squared clears every axis
         err_lim = float(np.min(max_error)) ** 2 * (1 - 1e-9)
@@ -201,9 +226,8 @@ class StepLoop:
                 add(rhs, sign_buf, out=rhs)
             posture = None
             if redundant:
-                posture = multiply(difference(cmodel, rest, q), kn)
-                if order == 2:
-                    subtract(posture, multiply(v, kd, out=tmp_nv), out=posture)
+                offset = difference(cmodel, rest, q)
+                posture = posture_of(offset, v, out=offset, work=tmp_nv)
             cmd, out_lam[k] = inverse.solve_fast(jac, rhs, posture)
             # semi-implicit Euler
             v_next = out_v[k + 1]
@@ -215,6 +239,8 @@ class StepLoop:
                 v_next[:] = cmd
             if not (dot(e, e) < err_lim and dot(v_next, v_next) < speed_lim):
                 reason = divergence(e, v_next, max_error, max_speed)
+                if reason and bound and not (np.isfinite(jac).all() and np.isfinite(drift).all()):
+                    reason = NONFINITE_MODEL
                 if reason:
                     out_qdd[k] = np.where(np.isfinite(out_qdd[k]), out_qdd[k], 0.0)
                     self._finish(z_states)

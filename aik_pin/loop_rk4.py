@@ -20,10 +20,11 @@ import numpy as np
 
 from .arm import Arm
 from .controllers.base import Controller
+from .loop import NONFINITE_MODEL, LoopOutputs
 from .uncertainty import Bound
 
 
-class RK4Loop:
+class RK4Loop(LoopOutputs):
     """Buffers and steps of one RK4 run; the same outputs as :class:`aik_pin.loop.StepLoop`.
 
     Args:
@@ -45,7 +46,7 @@ class RK4Loop:
         rest: np.ndarray,
         dt: float,
     ):
-        n, m, nv = desired.shape[0], plant.task.dim, plant.nv
+        n, m = desired.shape[0], plant.task.dim
         self.plant, self.model_copy, self.bound, self.controller = (
             plant,
             model_copy,
@@ -60,12 +61,9 @@ class RK4Loop:
             m,
         )
         self.kernel = controller.kernel(1.0)  # y[m:] are the state rates themselves
-        self.q, self.v = np.empty((n, plant.nq)), np.empty((n + 1, nv))
-        self.qdd, self.lam = np.empty((n, nv)), np.zeros(n)
-        self.x_xdot = np.empty((n, 2 * m))
-        self.e = np.empty((n, m))
-        self.states = np.empty((n, len(controller.state_names), m))
-        self.q[0], self.v[0] = q0, v0
+        self._allocate(n, plant, q0, v0)
+        self.errors = self.e = np.empty((n, m))
+        self.model_finite = True  # False once the perturbed Jacobian or drift was not finite
         self.phi_row = plant.task.axes.index("phi") if "phi" in plant.task.axes else None
         self.phi = float(desired[0, self.phi_row]) if self.phi_row is not None else None
 
@@ -86,8 +84,11 @@ class RK4Loop:
         for b in self.bound:
             xdot = b.plant_velocity(q, xdot)
         jac, drift = self.model_copy.jacobian_and_drift(q, v)
-        for b in self.bound:
-            jac, drift = b.jacobian(q, v, jac, drift)
+        if self.bound:
+            for b in self.bound:
+                jac, drift = b.jacobian(q, v, jac, drift)
+            if not (math.isfinite(float(jac.sum())) and math.isfinite(float(drift.sum()))):
+                self.model_finite = False
         kern = self.kernel
         z = kern.signals
         e = plant.task.error(desired[:m], x)
@@ -101,9 +102,7 @@ class RK4Loop:
             rhs = rhs + kern.robust_gain * np.sign(y[kern.robust])
         posture = None
         if m < plant.nv:
-            posture = -ctrl.posture_gain * self.model_copy.difference(self.rest, q)
-            if ctrl.order == 2:
-                posture = posture - 2.0 * math.sqrt(ctrl.posture_gain) * v
+            posture = ctrl.posture(self.model_copy.difference(self.rest, q), v)
         cmd, lam = ctrl.damping.solve_fast(jac, rhs, posture)
         return cmd, lam, y[m:].reshape(zs.shape), x, xdot, e
 
@@ -158,7 +157,7 @@ class RK4Loop:
             c1, lam, r1, x, xdot, e = self.derivative(tk, self.desired[k], q, v, zs)
             if self.phi_row is not None:
                 self.phi = float(x[self.phi_row])
-            self.x_xdot[k, :m], self.x_xdot[k, m:], self.e[k] = x, xdot, e
+            self.x_xdot[k, :m], self.x_xdot[k, m:], self.errors[k] = x, xdot, e
             self.states[k], self.lam[k] = zs, lam
             self.qdd[k] = c1 if ctrl.order == 2 else (c1 - v) / dt
             if k + 1 < n:
@@ -170,6 +169,8 @@ class RK4Loop:
             reason = divergence(e, v_next, max_error, max_speed)
             if not reason and not (np.all(np.isfinite(zs_next)) and np.all(np.isfinite(q_next))):
                 reason = "non-finite state"
+            if reason and not self.model_finite:
+                reason = NONFINITE_MODEL
             if reason:
                 self.qdd[k] = np.where(np.isfinite(self.qdd[k]), self.qdd[k], 0.0)
                 self._finish(zs)
@@ -178,15 +179,3 @@ class RK4Loop:
                 self.q[k + 1], zs = q_next, zs_next
         self._finish(zs)
         return True, "ok", n
-
-    def _finish(self, zs: np.ndarray) -> None:
-        for i, name in enumerate(self.controller.state_names):
-            self.controller.states[name][:] = zs[i]
-
-    def x_xdot_e(self, x_d: np.ndarray, k_end: int) -> tuple[np.ndarray, ...]:
-        """Measured pose, velocity and error of the first ``k_end`` samples."""
-        return self.x_xdot[:k_end, : self.m], self.x_xdot[:k_end, self.m :], self.e[:k_end]
-
-    def states_by_name(self, k_end: int) -> dict[str, np.ndarray]:
-        """Recorded controller states of the first ``k_end`` samples, by name."""
-        return {name: self.states[:k_end, i] for i, name in enumerate(self.controller.state_names)}

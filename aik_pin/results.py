@@ -9,6 +9,7 @@ half-written file.
 from __future__ import annotations
 
 import json
+import math
 import os
 import tempfile
 import zipfile
@@ -46,13 +47,34 @@ def _frozen(arr: np.ndarray) -> np.ndarray:
     return out
 
 
+def deep_freeze(value: Any) -> Any:
+    """A read-only copy of nested JSON-like data.
+
+    Mappings become :class:`types.MappingProxyType` of frozen values, lists and tuples
+    become tuples, arrays read-only copies; other values are returned as they are.
+    :func:`jsonable` turns the result back into plain dicts and lists.
+    """
+    if isinstance(value, Mapping):
+        return MappingProxyType({k: deep_freeze(v) for k, v in value.items()})
+    if isinstance(value, (list, tuple)):
+        return tuple(deep_freeze(v) for v in value)
+    if isinstance(value, np.ndarray):
+        return _frozen(value)
+    return value
+
+
 @dataclass(frozen=True)
 class TrackingResult:
     """What one ``track()`` run produced. Every array is read-only.
 
     Attributes:
         t: Sample times [s], shape (N,).
-        q: Joint positions, shape (N, nq). ``qdot``, ``qddot``: shape (N, nv).
+        q: Joint positions, shape (N, nq).
+        qdot: Joint velocities, shape (N, nv). For velocity-level laws (CLIK) ``qdot[k]``
+            is the command of step k - 1, the velocity used over the step into ``t[k]``
+            (``qdot[0]`` is ``qdot0``).
+        qddot: Joint accelerations, shape (N, nv): the command of step k (order 2), or
+            ``(qdot[k + 1] - qdot[k]) / dt`` (order 1).
         x, x_d: Measured and desired task coordinates, shape (N, m).
         xdot, xdot_d: Measured and desired task velocities, shape (N, m).
         error: Task error ``x_d (-) x`` (log map for orientations), shape (N, m).
@@ -62,8 +84,11 @@ class TrackingResult:
         axes, units: Name and unit of each task coordinate.
         joint_names: Moving joints, in chain order.
         law: Law name (``tik``, ``sosmik``, ``csosm-aik``, ``clik``).
-        options: Gains and options of the controller (JSON-ready).
-        uncertainty: Records of the applied uncertainty, enough to re-run it.
+        options: Gains and options of the controller, read-only at every level (nested
+            mappings are ``MappingProxyType``, lists are tuples; :func:`jsonable` gives
+            plain JSON-ready dicts and lists).
+        uncertainty: Records of the applied uncertainty, enough to re-run it (read-only
+            like ``options``).
         integrator: Name of the fixed-step integrator.
         dt: Step [s].
         success: False when the run stopped early on divergence.
@@ -112,7 +137,8 @@ class TrackingResult:
         object.__setattr__(
             self, "metrics", MappingProxyType({k: _frozen(v) for k, v in self.metrics.items()})
         )
-        object.__setattr__(self, "options", MappingProxyType(dict(self.options)))
+        object.__setattr__(self, "options", deep_freeze(self.options))
+        object.__setattr__(self, "uncertainty", deep_freeze(tuple(self.uncertainty)))
 
     @property
     def steps(self) -> int:
@@ -132,18 +158,25 @@ class TrackingResult:
 
     # ------------------------------------------------------------------ files
     def save(self, path: str | os.PathLike[str]) -> tuple[Path, Path]:
-        """Write ``PATH.npz`` and ``PATH.json`` atomically; returns both paths."""
+        """Write ``PATH.npz`` and ``PATH.json`` atomically; returns both paths.
+
+        Non-finite numbers in the sidecar (a diverged run's metrics) are written as
+        ``null`` and read back as nan by :meth:`load`.
+
+        Raises:
+            ResultFileError: A file cannot be written (the message names it).
+        """
         npz_path, json_path = result_paths(path)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
         arrays.update({f"state.{k}": v for k, v in self.states.items()})
         meta = {f.name: getattr(self, f.name) for f in fields(self)}
         for name in (*ARRAY_FIELDS, "states"):
             meta.pop(name)
-        meta = _jsonable(meta)
+        meta = jsonable(meta)
         meta["format"] = FORMAT
         meta["state_names"] = list(self.states)
-        _atomic_write(npz_path, lambda fh: np.savez_compressed(fh, **arrays))
         text = json.dumps(meta, indent=1, allow_nan=False)
+        _atomic_write(npz_path, lambda fh: np.savez_compressed(fh, **arrays))
         _atomic_write(json_path, lambda fh: fh.write(text.encode()))
         return npz_path, json_path
 
@@ -197,28 +230,44 @@ def result_paths(path: str | os.PathLike[str]) -> tuple[Path, Path]:
     return base.with_name(base.name + ".npz"), base.with_name(base.name + ".json")
 
 
-def _jsonable(value: Any) -> Any:
+def jsonable(value: Any) -> Any:
+    """Plain JSON data from nested mappings, sequences, arrays and numpy scalars.
+
+    Mappings become dicts, tuples and arrays lists; non-finite floats become ``None``
+    (JSON ``null``), so ``json.dumps(..., allow_nan=False)`` accepts the result.
+    """
     if isinstance(value, Mapping):
-        return {str(k): _jsonable(v) for k, v in value.items()}
+        return {str(k): jsonable(v) for k, v in value.items()}
     if isinstance(value, (list, tuple)):
-        return [_jsonable(v) for v in value]
+        return [jsonable(v) for v in value]
     if isinstance(value, np.ndarray):
-        return value.tolist()
+        return jsonable(value.tolist())
     if isinstance(value, np.generic):
-        return value.item()
+        value = value.item()
+    if isinstance(value, float) and not math.isfinite(value):
+        return None
     return value
 
 
 def _atomic_write(path: Path, write: Any) -> None:
-    """Write through a temporary file in the same folder, then rename over ``path``."""
-    path.parent.mkdir(parents=True, exist_ok=True)
-    fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    """Write through a temporary file in the same folder, then rename over ``path``.
+
+    Raises:
+        ResultFileError: The folder or the file cannot be written.
+    """
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(prefix=f".{path.name}.", suffix=".tmp", dir=path.parent)
+    except OSError as exc:
+        raise ResultFileError(f"cannot write result file {path}: {exc}") from exc
     try:
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()
             os.fsync(fh.fileno())
         os.replace(tmp, path)
-    except BaseException:
+    except BaseException as exc:
         Path(tmp).unlink(missing_ok=True)
+        if isinstance(exc, OSError):
+            raise ResultFileError(f"cannot write result file {path}: {exc}") from exc
         raise

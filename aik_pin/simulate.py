@@ -27,22 +27,13 @@ from .loop import StepLoop
 from .loop_rk4 import RK4Loop
 from .metrics import tracking_metrics
 from .results import TrackingResult
-from .trajectories import Trajectory
+from .trajectories import Trajectory, positive_number
 from .uncertainty import Uncertainty, bind_all
 
 INTEGRATOR = "semi-implicit-euler"
-#: Fixed-step integrators of :func:`track`.
+#: Fixed-step integrators of :func:`track`. ``experiment_schema.INTEGRATORS`` repeats this
+#: tuple for the TOML checks; it should import it from here.
 INTEGRATORS = (INTEGRATOR, "rk4")
-
-
-def _positive(value: float, name: str) -> float:
-    try:
-        val = float(value)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"expected {name} to be a number, got {value!r}") from None
-    if not math.isfinite(val) or val <= 0.0:
-        raise InvalidInput(f"expected {name} > 0 and finite, got {value!r}")
-    return val
 
 
 def time_grid(duration: float, dt: float) -> np.ndarray:
@@ -122,10 +113,10 @@ def track(
     Returns:
         The :class:`TrackingResult`; on divergence it holds the samples up to the stop.
     """
-    dt = _positive(dt, "dt")
-    duration = _positive(duration, "duration")
+    dt = positive_number(dt, "dt")
+    duration = positive_number(duration, "duration")
     error_bound = error_bounds(arm, max_error)
-    max_joint_speed = _positive(max_joint_speed, "max_joint_speed")
+    max_joint_speed = positive_number(max_joint_speed, "max_joint_speed")
     if integrator not in INTEGRATORS:
         raise InvalidInput(
             f"unknown integrator {integrator!r}; expected one of: {', '.join(INTEGRATORS)}"
@@ -133,15 +124,13 @@ def track(
     if not isinstance(controller, Controller):
         raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
     q = arm.check_configuration(q0, "q0").copy()
-    v = np.zeros(arm.nv) if qdot0 is None else np.asarray(qdot0, dtype=float).copy()
-    if v.shape != (arm.nv,) or not np.all(np.isfinite(v)):
-        raise InvalidInput(f"expected finite qdot0 of shape ({arm.nv},), got {v.shape}")
+    v = np.zeros(arm.nv) if qdot0 is None else arm.check_velocity(qdot0, "qdot0").copy()
     rest = q.copy() if q_rest is None else arm.check_configuration(q_rest, "q_rest")
 
     task, m = arm.task, arm.task.dim
     t = time_grid(duration, dt)
     x_d, xdot_d, xddot_d = sample_trajectory(trajectory, t, m)
-    controller.bind(m, rest)
+    controller.bind(m)
     controller.reset(**(initial_states or {}))
 
     plant, model_copy = arm.copy(), arm.copy()
@@ -219,7 +208,7 @@ def error_bounds(arm: Arm, max_error: float | None) -> np.ndarray:
     [m] and pi on angles [rad].
     """
     if max_error is not None:
-        return np.full(arm.task.dim, _positive(max_error, "max_error"))
+        return np.full(arm.task.dim, positive_number(max_error, "max_error"))
     reach = max(arm.reach(), 1e-3)
     return np.array([math.pi if unit == "rad" else reach for unit in arm.task.units])
 

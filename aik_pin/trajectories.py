@@ -42,17 +42,38 @@ def evaluate(trajectory: Trajectory, t: float) -> tuple[np.ndarray, np.ndarray, 
     return x[0], xd[0], xdd[0]
 
 
+def _numbers(value: object, what: str) -> np.ndarray:
+    """``value`` as a float array; strings and non-numbers raise :class:`InvalidInput`."""
+    if isinstance(value, (str, bytes)) or (
+        isinstance(value, (list, tuple)) and any(isinstance(v, (str, bytes)) for v in value)
+    ):
+        raise InvalidInput(f"expected {what} as numbers, got {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"expected {what} as numbers, got {value!r}") from None
+
+
 def _as_vector(value: object, what: str, size: int | None = None) -> np.ndarray:
-    arr = np.asarray(value, dtype=float).reshape(-1)
+    arr = _numbers(value, what).reshape(-1)
     if size is not None and arr.shape != (size,):
         raise InvalidInput(f"expected {what} of shape ({size},), got {arr.shape}")
     if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"{what} must be finite, got {arr.tolist()}")
+        raise InvalidInput(f"expected finite {what}, got {value!r}")
     return arr
 
 
-def _positive(value: float, what: str) -> float:
-    val = float(value)
+def positive_number(value: object, what: str) -> float:
+    """``value`` as a float that is > 0 and finite, or raise :class:`InvalidInput`.
+
+    Shared by the trajectories and :func:`aik_pin.track` (``dt``, ``duration``, ...).
+    """
+    if isinstance(value, (str, bytes, bool)):
+        raise InvalidInput(f"expected {what} to be a number, got {value!r}")
+    try:
+        val = float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise InvalidInput(f"expected {what} to be a number, got {value!r}") from None
     if not math.isfinite(val) or val <= 0.0:
         raise InvalidInput(f"expected {what} > 0 and finite, got {value!r}")
     return val
@@ -91,9 +112,12 @@ class Circle:
             )
         if abs(float(u @ v)) > 1e-9:
             raise InvalidInput(f"circle u and v must be orthogonal, got u.v={float(u @ v)}")
-        _positive(self.radius, "circle radius")
-        _positive(self.period, "circle period")
-        _as_vector(self.phase, "circle phase", 1)
+        radius = positive_number(self.radius, "circle radius")
+        period = positive_number(self.period, "circle period")
+        (phase,) = _as_vector(self.phase, "circle phase", 1).tolist()
+        object.__setattr__(self, "radius", radius)
+        object.__setattr__(self, "period", period)
+        object.__setattr__(self, "phase", phase)
         object.__setattr__(self, "center", tuple(c.tolist()))
         object.__setattr__(self, "u", tuple(u.tolist()))
         object.__setattr__(self, "v", tuple(v.tolist()))
@@ -130,7 +154,9 @@ class Sinusoid:
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        _as_vector([self.amplitude, self.frequency, self.offset, self.phase], "sinusoid", 4)
+        for name in ("amplitude", "frequency", "offset", "phase"):
+            (value,) = _as_vector(getattr(self, name), f"sinusoid {name}", 1).tolist()
+            object.__setattr__(self, name, value)
 
     dim = 1
 
@@ -148,6 +174,15 @@ class Stacked:
     """Several trajectories side by side, e.g. a planar circle and an angle profile."""
 
     parts: tuple[Trajectory, ...]
+
+    def __post_init__(self) -> None:
+        parts = tuple(self.parts) if isinstance(self.parts, (list, tuple)) else None
+        if not parts or not all(isinstance(p, Trajectory) for p in parts):
+            raise InvalidInput(
+                "expected Stacked parts as a non-empty sequence of trajectories, "
+                f"got {self.parts!r}"
+            )
+        object.__setattr__(self, "parts", parts)
 
     @property
     def dim(self) -> int:
@@ -173,9 +208,14 @@ class PoseTrajectory:
     angle: Sinusoid = Sinusoid()
 
     def __post_init__(self) -> None:
-        if self.position.dim != 3:
-            raise InvalidInput(f"expected a 3-D position trajectory, got dim {self.position.dim}")
-        rot = np.asarray(self.rotation0, dtype=float)
+        if not isinstance(self.position, Trajectory) or self.position.dim != 3:
+            raise InvalidInput(
+                "expected a 3-D position trajectory, got "
+                f"{getattr(self.position, 'dim', type(self.position).__name__)!r}"
+            )
+        if not isinstance(self.angle, Sinusoid):
+            raise InvalidInput(f"expected angle to be a Sinusoid, got {self.angle!r}")
+        rot = _numbers(self.rotation0, "rotation0")
         if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-8):
             raise InvalidInput("rotation0 must be a 3x3 rotation matrix")
         axis = _as_vector(self.axis, "rotation axis", 3)

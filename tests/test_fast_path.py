@@ -103,7 +103,7 @@ def plain_track(arm, trajectory, controller, q0, duration, dt, uncertainty=None)
     rest = q.copy()
     t = np.arange(int(round(duration / dt)) + 1) * dt
     x_d, xdot_d, xddot_d = trajectory.sample(t)
-    controller.bind(arm.task.dim, rest)
+    controller.bind(arm.task.dim)
     controller.reset()
     plant, copy = arm.copy(), arm.copy()
     bound = bind_all(uncertainty, plant=plant, controller=copy)

@@ -14,7 +14,7 @@ from conftest import THREE_LINK_Q0
 from aik_pin import CSOSMAIK, Arm, ResultFileError, TrackingResult, track
 from aik_pin import trajectories as tr
 from aik_pin.metrics import tracking_metrics
-from aik_pin.results import ARRAY_FIELDS
+from aik_pin.results import ARRAY_FIELDS, jsonable
 
 
 @pytest.fixture(scope="module")
@@ -98,8 +98,8 @@ def test_save_load_round_trip(result: TrackingResult, tmp_path: Path):
         assert getattr(loaded, name) == getattr(result, name), name
     for name in ("message", "arm", "frame", "task", "label", "warnings"):
         assert getattr(loaded, name) == getattr(result, name), name
-    assert json.loads(json.dumps(dict(loaded.options))) == json.loads(
-        json.dumps(dict(result.options))
+    assert json.loads(json.dumps(jsonable(loaded.options))) == json.loads(
+        json.dumps(jsonable(result.options))
     )
     assert list(loaded.uncertainty) == [dict(u) for u in result.uncertainty]
 

@@ -6,8 +6,11 @@ joint command. Acceleration-level laws (``order = 2``) return ``qddot``; velocit
 inverts it with the shared :class:`~aik_pin.controllers.linalg.DampedInverse` and adds a
 null-space posture term for redundant tasks:
 
-- order 2: ``qddot = J^# (a - Jdot qdot) + N (-K_n (q - q_rest) - D_n qdot)``
+- order 2: ``qddot = J^# (a - Jdot qdot) + N (-K_n (q - q_rest) - D_n qdot)`` with
+  ``D_n = 2 sqrt(K_n)`` (critical damping of the posture, [1/s])
 - order 1: ``qdot = J^# u + N (-K_n (q - q_rest))``
+
+(:meth:`Controller.posture` is the bracket, the one place it is written.)
 
 ``J^#`` is ``J^-1`` for square tasks away from singularities, so the laws are exactly the
 paper's there.
@@ -77,15 +80,25 @@ class Controller(ABC):
     state_names: ClassVar[tuple[str, ...]] = ()
 
     def __init__(self, *, damping: DampedInverse | None = None, posture_gain: float = 10.0):
-        if not math.isfinite(posture_gain) or posture_gain < 0.0:
-            raise InvalidGain(f"posture_gain must be >= 0 and finite, got {posture_gain!r}")
+        try:
+            gain = float(posture_gain)
+        except (TypeError, ValueError):
+            raise InvalidGain(
+                f"expected posture_gain to be a number, got {posture_gain!r}"
+            ) from None
+        if isinstance(posture_gain, bool) or not math.isfinite(gain) or gain < 0.0:
+            raise InvalidGain(f"expected posture_gain >= 0 and finite, got {posture_gain!r}")
+        if damping is not None and not isinstance(damping, DampedInverse):
+            raise InvalidInput(
+                f"expected damping to be a DampedInverse, got {type(damping).__name__}"
+            )
         self.damping = damping if damping is not None else DampedInverse()
-        self.posture_gain = float(posture_gain)
+        self.posture_gain = gain
+        self.posture_damping = 2.0 * math.sqrt(gain)  # D_n [1/s]
         self.dim = 0
         self.states: dict[str, np.ndarray] = {}
         self._raw_gains: dict[str, Any] = {}
         self.gains: dict[str, np.ndarray] = {}
-        self._q_rest: np.ndarray | None = None
 
     # ------------------------------------------------------------------ set-up
     def _set_gains(self, zero_ok: tuple[str, ...] = (), **gains: Any) -> None:
@@ -94,18 +107,30 @@ class Controller(ABC):
         self._raw_gains = dict(gains)
         self._zero_ok = zero_ok
 
-    def bind(self, dim: int, q_rest: np.ndarray | None = None) -> None:
+    @property
+    def gain_dim(self) -> int:
+        """Smallest task dimension the gains allow: the length of the vector gains, else 1."""
+        return max([1, *(np.size(v) for v in self._raw_gains.values() if np.ndim(v) == 1)])
+
+    def gains_for(self, dim: int) -> dict[str, np.ndarray]:
+        """The gains as vectors of shape (dim,), without binding (nothing is changed).
+
+        Raises:
+            InvalidGain: A gain vector does not have ``dim`` entries.
+        """
+        return {
+            name: gain_vector(value, int(dim), name, allow_zero=name in self._zero_ok)
+            for name, value in self._raw_gains.items()
+        }
+
+    def bind(self, dim: int) -> None:
         """Fix the task dimension, validate gain shapes and reset the states.
 
         Raises:
             InvalidGain: A gain vector does not have ``dim`` entries.
         """
-        self.dim = int(dim)
-        self.gains = {
-            name: gain_vector(value, self.dim, name, allow_zero=name in self._zero_ok)
-            for name, value in self._raw_gains.items()
-        }
-        self._q_rest = None if q_rest is None else np.array(q_rest, dtype=float)
+        gains = self.gains_for(dim)
+        self.dim, self.gains = int(dim), gains
         self.reset()
 
     def reset(self, **initial: np.ndarray) -> None:
@@ -226,8 +251,30 @@ class Controller(ABC):
         u = self.task_command(e, edot, xdot_d, xddot_d)
         posture = None
         if q_offset is not None and jac.shape[0] < jac.shape[1]:
-            posture = -self.posture_gain * q_offset
-            if self.order == 2 and qdot is not None:
-                posture = posture - 2.0 * math.sqrt(self.posture_gain) * qdot
+            posture = self.posture(q_offset, qdot)
         rhs = u - drift if self.order == 2 else u
         return self.damping.solve(jac, rhs, posture)
+
+    def posture(
+        self,
+        q_offset: np.ndarray,
+        qdot: np.ndarray | None = None,
+        *,
+        out: np.ndarray | None = None,
+        work: np.ndarray | None = None,
+    ) -> np.ndarray:
+        """Null-space posture term before projection, shape (nv,).
+
+        ``-K_n q_offset - D_n qdot`` with ``D_n = 2 sqrt(K_n)`` (order 2, [rad/s^2]) or
+        ``-K_n q_offset`` (order 1, or without ``qdot``; [rad/s]).
+
+        Args:
+            q_offset: ``q (-) q_rest``, shape (nv,).
+            qdot: Joint velocity, shape (nv,), for the damping of order-2 laws.
+            out: Buffer for the result (may be ``q_offset`` itself), for the step loops.
+            work: Scratch buffer of shape (nv,), so that no array is allocated.
+        """
+        out = np.multiply(q_offset, -self.posture_gain, out=out)
+        if self.order == 2 and qdot is not None:
+            np.subtract(out, np.multiply(qdot, self.posture_damping, out=work), out=out)
+        return out

@@ -10,6 +10,11 @@ distance to the nearest singular configuration, in task units per joint unit) fa
 rule of Nakamura and Hanafusa, with ``sigma_min`` in place of the manipulability, which
 barely moves when only one direction is lost). ``solve_fast`` computes the singular
 values only when a cheap bound cannot rule damping out.
+
+When the (damped) system is still singular, e.g. ``max_damping = 0`` at a singular
+configuration or a task with more rows than joints, the solve falls back to the
+minimum-norm least-squares solution ``J^+ rhs`` (singular values below ``RCOND`` times
+the largest are dropped), so it never raises.
 """
 
 from __future__ import annotations
@@ -22,13 +27,19 @@ from scipy.linalg.lapack import dgesv
 
 from ..errors import InvalidInput
 
+#: Relative cut-off of the pseudo-inverse fallback: singular values below it count as 0.
+RCOND = 1e-10
+
 #: ``[b | I]`` right-hand sides by task size, reused by :meth:`DampedInverse.solve_fast`.
 _RHS_AND_EYE: dict[int, np.ndarray] = {}
 
 
 @dataclass(frozen=True)
 class DampedInverse:
-    """Damped (pseudo-)inverse with manipulability-based damping.
+    """Damped (pseudo-)inverse, damped from the smallest singular value of ``J``.
+
+    ``lambda^2 = lambda_max^2 (1 - (sigma_min / threshold)^2)`` below ``threshold``, else 0
+    (see the module docstring).
 
     Attributes:
         threshold: Smallest singular value of ``J`` below which damping starts [task units
@@ -42,8 +53,13 @@ class DampedInverse:
     def __post_init__(self) -> None:
         for name in ("threshold", "max_damping"):
             value = getattr(self, name)
-            if not math.isfinite(value) or value < 0.0:
+            try:
+                number = float(value)
+            except (TypeError, ValueError):
+                raise InvalidInput(f"expected {name} to be a number, got {value!r}") from None
+            if isinstance(value, bool) or not math.isfinite(number) or number < 0.0:
                 raise InvalidInput(f"expected {name} >= 0 and finite, got {value!r}")
+            object.__setattr__(self, name, number)
 
     def damping(self, jac: np.ndarray) -> float:
         """Damping factor ``lambda`` for a Jacobian of shape (m, n)."""
@@ -69,18 +85,27 @@ class DampedInverse:
                 shape (n,). Ignored for square, undamped solves (the null space is empty).
 
         Returns:
-            ``y`` of shape (n,), and the damping ``lambda`` that was used.
+            ``y`` of shape (n,), and the damping ``lambda`` that was used. A singular
+            system gives the least-squares solution (see :func:`least_squares`); a
+            non-finite ``jac`` or ``rhs`` gives a non-finite ``y``, for the caller to stop.
         """
         m, n = jac.shape
+        if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(rhs))):
+            return np.full(n, np.nan), 0.0
         lam = self.damping(jac)
-        if m == n and lam == 0.0:
-            return np.linalg.solve(jac, rhs), 0.0
-        gram = jac @ jac.T
-        if lam > 0.0:
-            gram = gram + (lam * lam) * np.eye(m)
-        y = jac.T @ np.linalg.solve(gram, rhs)
-        if posture is not None and n > m:
-            y = y + posture - jac.T @ np.linalg.solve(gram, jac @ posture)
+        if m > n and lam == 0.0:  # J J^T has rank n < m: least squares
+            return least_squares(jac, rhs, posture), 0.0
+        try:
+            if m == n and lam == 0.0:
+                return np.linalg.solve(jac, rhs), 0.0
+            gram = jac @ jac.T
+            if lam > 0.0:
+                gram = gram + (lam * lam) * np.eye(m)
+            y = jac.T @ np.linalg.solve(gram, rhs)
+            if posture is not None and n > m:
+                y = y + posture - jac.T @ np.linalg.solve(gram, jac @ posture)
+        except np.linalg.LinAlgError:
+            return least_squares(jac, rhs, posture), lam
         return y, lam
 
     def solve_fast(
@@ -124,3 +149,18 @@ class DampedInverse:
         if posture is not None:
             y += posture
         return y, 0.0
+
+
+def least_squares(
+    jac: np.ndarray, rhs: np.ndarray, posture: np.ndarray | None = None
+) -> np.ndarray:
+    """Minimum-norm least-squares ``y = J^+ rhs + (I - J^+ J) posture``, shape (n,).
+
+    The fallback of :meth:`DampedInverse.solve` for a singular system: singular values of
+    ``J`` below ``RCOND`` times the largest are treated as zero.
+    """
+    pinv = np.linalg.pinv(jac, rcond=RCOND)
+    y = pinv @ rhs
+    if posture is not None:
+        y = y + posture - pinv @ (jac @ posture)
+    return y

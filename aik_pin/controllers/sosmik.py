@@ -21,12 +21,17 @@ class SOSMIK(SlidingSurfaceLaw):
     terms as the paper prints them.) The sign term chatters at the step rate, so its
     metrics depend on ``dt``.
 
+    Only the ratios to ``Kd`` enter the nominal closed loop
+    ``Kd eddot = -(Kp edot + Ki e) - K1 s`` (see :mod:`aik_pin.analysis`), so ``Kd`` sets
+    the unit of the others.
+
     Args:
-        Kp: Gain on ``edot`` inside the bracket [1/s^2 * Kd units].
-        Kd: Gain that scales the acceleration terms.
-        Ki: Gain on ``e`` inside the bracket.
+        Kp: Gain on ``edot`` inside the bracket; ``Kp / Kd`` is [1/s].
+        Kd: Gain that scales the acceleration terms (the reference unit).
+        Ki: Gain on ``e`` inside the bracket; ``Ki / Kd`` is [1/s^2].
         K1: Surface pole [1/s].
-        Kr: Robust gain; 0 switches the sign term off.
+        Kr: Robust gain; ``Kr / Kd`` is an acceleration [m/s^2 or rad/s^2]; 0 switches
+            the sign term off.
         form: ``"proof"`` (default) or ``"printed"``.
         **kwargs: ``damping`` and ``posture_gain`` of the base class.
     """

@@ -41,6 +41,15 @@ class SlidingSurfaceLaw(Controller):
     def _extra_options(self) -> dict[str, Any]:
         return {"form": self.form}
 
+    def reset(self, **initial: np.ndarray) -> None:
+        """Reset the states (see :meth:`Controller.reset`) and the last surface rate.
+
+        ``sdot`` is the rate :meth:`advance` integrates; it is zero until the next
+        :meth:`task_command`, so ``advance`` right after a reset moves only the integral.
+        """
+        super().reset(**initial)
+        self._sdot = np.zeros(self.dim)
+
     def surface_rate(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
         """``sdot`` of eq. (12) at the current states, shape (m,)."""
         g, st = self.gains, self.states

@@ -27,7 +27,9 @@ class JacobianOffset(Uncertainty):
     Give exactly one of ``builtin`` (``"paper-eq45"``, ``"paper-eq50"``), ``expr`` (a matrix
     expression in ``q``) or ``function`` (a Python callable ``q -> Delta J`` of shape
     (m, nv)). The drift gains ``scale * dDelta J/dt qdot``: analytic for the built-ins, a
-    central difference along ``qdot`` otherwise.
+    central difference along ``qdot`` otherwise. An offset that turns non-finite during a
+    run stops it (``success=False``, message "non-finite controller Jacobian or drift")
+    with the samples before that step kept.
 
     Attributes:
         scale: Multiplies the offset (0 gives the nominal model).
@@ -107,7 +109,7 @@ class _OffsetBound(Bound):
     ) -> tuple[np.ndarray, np.ndarray]:
         if not self._on or self._scale == 0.0:
             return jac, drift
+        # A non-finite offset flows on: the solve gives a non-finite command and the loop
+        # stops the run there (success=False), keeping the samples before it.
         dj, rate = self._offset(q, v)
-        if not (np.all(np.isfinite(dj)) and np.all(np.isfinite(rate))):
-            raise InvalidInput(f"Jacobian offset is not finite at q = {q.tolist()}")
         return jac + self._scale * dj, drift + self._scale * rate
