@@ -16,6 +16,7 @@ from typing import Any
 
 from .errors import InvalidExperiment
 from .robots import BUILTINS
+from .simulate import INTEGRATORS
 from .tasks import TASK_NAMES
 from .trajectories import PRESETS
 
@@ -52,8 +53,6 @@ SIMULATION_KEYS = (
     "max_error",
     "max_joint_speed",
 )
-#: Values of ``[simulation] integrator`` (see :func:`aik_pin.track`).
-INTEGRATORS = ("semi-implicit-euler", "rk4")
 
 #: Gains of each law, in constructor order.
 LAW_GAINS = {

@@ -31,8 +31,7 @@ from .trajectories import Trajectory, positive_number
 from .uncertainty import Uncertainty, bind_all
 
 INTEGRATOR = "semi-implicit-euler"
-#: Fixed-step integrators of :func:`track`. ``experiment_schema.INTEGRATORS`` repeats this
-#: tuple for the TOML checks; it should import it from here.
+#: Fixed-step integrators of :func:`track` (also the values of ``[simulation] integrator``).
 INTEGRATORS = (INTEGRATOR, "rk4")
 
 
