@@ -40,11 +40,11 @@ def gain_vector(value: object, dim: int, name: str, *, allow_zero: bool = False)
 def check_gain(value: object, name: str, *, allow_zero: bool = False) -> None:
     """Constructor-time check of a gain's entries; the shape is checked when bound to a task."""
     try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidGain(
-            f"gain {name} must be a number or a list of numbers, got {value!r}"
-        ) from None
-    if arr.ndim > 1:
-        raise InvalidGain(f"gain {name} must be a scalar or a vector, got shape {arr.shape}")
-    gain_vector(arr, max(arr.size, 1), name, allow_zero=allow_zero)
+        ndim = np.ndim(value)  # type: ignore[arg-type]
+    except ValueError:  # a ragged list: gain_vector names the problem
+        ndim = 0
+    if ndim > 1:
+        shape = np.shape(value)  # type: ignore[call-overload]
+        raise InvalidGain(f"gain {name} must be a scalar or a vector, got shape {shape}")
+    size = np.size(value) if ndim == 1 else 1  # type: ignore[arg-type]
+    gain_vector(value, size, name, allow_zero=allow_zero)
