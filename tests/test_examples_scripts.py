@@ -1,0 +1,43 @@
+"""The Python scripts in ``examples/`` run headless, bounded, and fail cleanly."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+SCRIPT = ROOT / "examples" / "custom_urdf.py"
+
+
+def _run(*args: str) -> subprocess.CompletedProcess[str]:
+    return subprocess.run(
+        [sys.executable, str(SCRIPT), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+
+
+def test_custom_urdf_runs_on_ur5_and_prints_every_law() -> None:
+    done = _run("--headless", "--duration", "0.6")
+    assert done.returncode == 0, done.stderr
+    rows = [line.split() for line in done.stdout.splitlines()[2:]]
+    assert [row[0] for row in rows] == ["tik", "sosmik", "csosm-aik", "clik"]
+    errors = [float(v) for row in rows for v in row[1:]]
+    assert all(0.0 <= e < 20.0 for e in errors)  # [mm] on a 5 cm circle
+
+
+def test_custom_urdf_takes_any_urdf_file() -> None:
+    done = _run(str(ROOT / "urdf" / "anthropomorphic.urdf"), "--frame", "ee", "--q0", "0.5",
+                "0.3", "0.9", "--headless", "--duration", "0.4")  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("anthropomorphic: 3 joints, frame 'ee'")
+
+
+def test_custom_urdf_bad_frame_is_one_line_and_exit_2() -> None:
+    done = _run(str(ROOT / "urdf" / "three_link.urdf"), "--frame", "nope", "--headless")
+    assert done.returncode == 2
+    assert done.stderr.strip().startswith("custom_urdf: error: frame 'nope' not in model")
+    assert "Traceback" not in done.stderr
