@@ -18,7 +18,7 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from .results import TrackingResult  # noqa: E402
-from .style import LAW_COLOURS  # noqa: E402
+from .style import LAW_COLOURS, LAW_NAMES  # noqa: E402
 
 _EXTRA = ["#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
 
@@ -47,7 +47,9 @@ def _mark_onsets(ax: plt.Axes, onsets: Sequence[float]) -> None:
 
 
 def _label(r: TrackingResult) -> str:
-    return r.label or r.law
+    """The result's label, with the law's display name when the label is the law's id."""
+    label = r.label or r.law
+    return LAW_NAMES.get(label, label)
 
 
 def time_series(
@@ -118,7 +120,8 @@ def sweep_figure(
     fig, axs = plt.subplots(1, len(sweeps), figsize=(5.2 * len(sweeps), 4.0), squeeze=False)
     for ax, (title, curves) in zip(axs[0], sweeps.items(), strict=True):
         for law, (sizes, values) in curves.items():
-            ax.semilogy(sizes, values, "o-", color=LAW_COLOURS.get(law, "k"), label=law, ms=4)
+            colour, name = LAW_COLOURS.get(law, "k"), LAW_NAMES.get(law, law)
+            ax.semilogy(sizes, values, "o-", color=colour, label=name, ms=4)
         ax.set_title(title)
         ax.set_xlabel(title.split(":")[-1].strip())
         ax.set_ylabel(metric_label)

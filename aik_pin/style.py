@@ -9,3 +9,6 @@ LAW_COLOURS = {
     "csosm-aik": "#2ca02c",
     "clik": "#9467bd",
 }
+
+#: How each law is named in figures and legends.
+LAW_NAMES = {"tik": "TIK", "sosmik": "SOSMIK", "csosm-aik": "CSOSM-AIK", "clik": "CLIK"}
