@@ -195,7 +195,7 @@ def two_link(l1: float = 1.2, l2: float = 1.3) -> Arm:
     return load_arm(urdfgen.two_link_urdf(l1, l2), "ee", "planar-position", name="two-link")
 
 
-BUILTINS: dict[str, Callable[[], Arm]] = {
+BUILTINS: dict[str, Callable[..., Arm]] = {
     "three-link": three_link,
     "anthropomorphic": anthropomorphic,
     "two-link": two_link,
