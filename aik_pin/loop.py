@@ -76,6 +76,14 @@ class LoopOutputs:
         return {name: self.states[:k_end, i] for i, name in enumerate(self.controller.state_names)}
 
 
+def stack_desired(
+    order: int, x_d: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
+) -> np.ndarray:
+    """``[x_d, xdot_d, ff]`` per sample, shape (N, 3m): the feedforward ``ff`` is ``xddot_d``
+    for an acceleration-level law (order 2) and ``xdot_d`` for a velocity-level one."""
+    return np.hstack([x_d, xdot_d, xddot_d if order == 2 else xdot_d])
+
+
 class StepLoop(LoopOutputs):
     """Preallocated buffers and the step loop of one :func:`track` run.
 
@@ -115,8 +123,8 @@ class StepLoop(LoopOutputs):
         )
         self.rest, self.dt, self.m = rest, dt, m
         self.kernel = controller.kernel(dt)
-        ff = xddot_d if controller.order == 2 else xdot_d
-        self.desired = np.hstack([x_d, xdot_d, ff])  # minus [x, xdot, drift] gives [e, edot, ff]
+        # minus [x, xdot, drift] gives [e, edot, ff]
+        self.desired = stack_desired(controller.order, x_d, xdot_d, xddot_d)
         self.measured = np.zeros(3 * m)
         self._allocate(n, plant, q0, v0)
         self.e = np.empty((n, m)) if plant.task.has_log_orientation else None

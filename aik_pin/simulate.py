@@ -23,7 +23,7 @@ import numpy as np
 from .arm import Arm
 from .controllers.base import Controller
 from .errors import InvalidInput
-from .loop import StepLoop
+from .loop import StepLoop, stack_desired
 from .loop_rk4 import RK4Loop
 from .metrics import tracking_metrics
 from .results import TrackingResult
@@ -147,14 +147,13 @@ def track(
     run: StepLoop | RK4Loop
     if integrator == "rk4":
         mid = sample_trajectory(trajectory, t[:-1] + 0.5 * dt, m)
-        ff, ff_mid = (xddot_d, mid[2]) if controller.order == 2 else (xdot_d, mid[1])
         run = RK4Loop(
             plant,
             model_copy,
             bound,
             controller,
-            np.hstack([x_d, xdot_d, ff]),
-            np.hstack([mid[0], mid[1], ff_mid]),
+            stack_desired(controller.order, x_d, xdot_d, xddot_d),
+            stack_desired(controller.order, *mid),
             q,
             v,
             rest,
