@@ -1,6 +1,6 @@
 """Matplotlib figures of finished results (the paper's Figs. 6-13, 15-19, 22-31, 37-39).
 
-Plotting reads :class:`~aik_pin.results.TrackingResult` objects only; nothing here runs a
+Plotting reads :class:`~aik_pin.sim.results.TrackingResult` objects only; nothing here runs a
 simulation. Every figure has labelled axes with units, a legend, one colour per controller,
 and a dashed vertical line at the uncertainty onset.
 """
@@ -17,7 +17,7 @@ import matplotlib.pyplot as plt  # noqa: E402
 import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
-from .results import TrackingResult  # noqa: E402
+from .sim.results import TrackingResult  # noqa: E402
 from .style import LAW_COLOURS, LAW_NAMES  # noqa: E402
 
 _EXTRA = ["#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]

@@ -199,7 +199,7 @@ class PoseTrajectory:
 
     ``R_d(t) = exp3(axis * angle(t)) R0``. The orientation coordinates of the samples are the
     rotation vector ``log3(R_d)``; their velocity and acceleration entries are the world
-    angular velocity and acceleration [rad/s, rad/s^2] (see :mod:`aik_pin.tasks`).
+    angular velocity and acceleration [rad/s, rad/s^2] (see :mod:`aik_pin.model.tasks`).
     """
 
     position: Trajectory

@@ -82,7 +82,7 @@ def ur5_case() -> Case:
 def chain_case(n_joints: int) -> Case:
     """A generated chain of ``n_joints`` revolute joints, position task, 5 cm circle."""
     from aik_pin import load_arm
-    from aik_pin.urdfgen import uniform_chain_urdf
+    from aik_pin.model.urdfgen import uniform_chain_urdf
 
     arm = load_arm(uniform_chain_urdf(n_joints), task="position")
     q0 = np.full(arm.nq, 0.3)

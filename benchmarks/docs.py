@@ -114,7 +114,7 @@ def write_docs(
         "",
         "## Step cost against the number of joints",
         "",
-        "Generated chains `aik_pin.urdfgen.uniform_chain_urdf(n)`, position task, CSOSM-AIK,",
+        "Generated chains `aik_pin.model.urdfgen.uniform_chain_urdf(n)`, position task, CSOSM-AIK,",
         "a 5 cm circle. With 2 joints the 3-row task is over-determined and takes the",
         "damped least-squares path.",
         "",

@@ -129,7 +129,7 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
         return ""
     import io
 
-    from aik_pin.loop import StepLoop
+    from aik_pin.sim.loop import StepLoop
 
     from .cases import three_link_case, ur5_case
     from .timing import track_case

@@ -6,7 +6,7 @@ Usage (from the repository root)::
     python examples/custom_urdf.py my_arm.urdf --frame tool0 --headless
     python examples/custom_urdf.py --view               # then open the printed URL
 
-Every law runs at the same nominal poles (``aik_pin.tuning.matched_gains``) on a 5 cm
+Every law runs at the same nominal poles (``aik_pin.controllers.tuning.matched_gains``) on a 5 cm
 circle through the start pose, with a seeded random error on every joint placement of the
 controller's model (2 mm, 0.01 rad). The table shows the largest error over the second
 half of the run (past the start-up transient), with the exact and the wrong model.
@@ -21,7 +21,7 @@ import numpy as np
 
 import aik_pin
 from aik_pin import robots, trajectories, uncertainty
-from aik_pin.tuning import matched_controller
+from aik_pin.controllers.tuning import matched_controller
 
 
 def circle_at_start(arm: aik_pin.Arm, q0: np.ndarray, radius: float) -> trajectories.Circle:

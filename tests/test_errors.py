@@ -23,7 +23,7 @@ from aik_pin.errors import (
     UnknownName,
 )
 from aik_pin.experiment import load_experiment
-from aik_pin.urdfgen import JointSpec, random_chain_urdf, serial_chain_urdf, three_link_urdf
+from aik_pin.model.urdfgen import JointSpec, random_chain_urdf, serial_chain_urdf, three_link_urdf
 
 BUILTINS = {
     InvalidGain: ValueError,
@@ -97,9 +97,9 @@ def test_unknown_frame_lists_the_valid_ones() -> None:
 @pytest.mark.parametrize(
     ("call", "match"),
     [
-        (lambda: aik_pin.robots.builtin("four-link"), "three-link"),
-        (lambda: aik_pin.robots.example("ur99"), "ur99'; available: a1"),
-        (lambda: aik_pin.robots.example("ur5", frame="nope"), "tool0"),
+        (lambda: aik_pin.model.robots.builtin("four-link"), "three-link"),
+        (lambda: aik_pin.model.robots.example("ur99"), "ur99'; available: a1"),
+        (lambda: aik_pin.model.robots.example("ur5", frame="nope"), "tool0"),
         (lambda: aik_pin.load_arm(three_link_urdf(), "ee", "orientation"), "position"),
         (lambda: aik_pin.trajectories.preset("paper-nine-link"), "paper-three-link"),
     ],
@@ -163,7 +163,7 @@ def test_bad_gains(make: object) -> None:
 
 @pytest.fixture(scope="module")
 def case() -> tuple[aik_pin.Arm, aik_pin.trajectories.Circle, np.ndarray]:
-    arm = aik_pin.robots.two_link()
+    arm = aik_pin.model.robots.two_link()
     q0 = np.array([0.3, 1.2])
     circle = aik_pin.trajectories.Circle(tuple(arm.task_pose(q0) - [0.01, 0]), 0.01, 2.0)
     return arm, circle, q0

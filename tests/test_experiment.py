@@ -20,9 +20,9 @@ from aik_pin.experiment import (
     run_experiment,
     with_simulation,
 )
+from aik_pin.model.urdfgen import three_link_urdf
 from aik_pin.trajectories import evaluate
 from aik_pin.uncertainty import JacobianOffset, LinkLengths, RandomPlacements, SinusoidLinks
-from aik_pin.urdfgen import three_link_urdf
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
 EXAMPLE_FILES = sorted(EXAMPLES.glob("*.toml"))

@@ -79,7 +79,7 @@ def test_shared_pass_is_bit_identical(arm_name: str) -> None:
         arm = robots.example("ur5")
     else:
         from aik_pin import load_arm
-        from aik_pin.urdfgen import uniform_chain_urdf
+        from aik_pin.model.urdfgen import uniform_chain_urdf
 
         arm = load_arm(uniform_chain_urdf(7), task="position")
     model, fid = arm.model, arm.frame_id

@@ -4,7 +4,7 @@ The corpora come from the seeded mutators in :mod:`fuzz.mutate` and :mod:`fuzz.t
 Every case runs in a child process (:mod:`fuzz.isolate`), so a crash or a hang is recorded
 against the input that caused it instead of killing the test session. Pinocchio's own URDF
 parser is also run, unguarded, on the URDF corpus: it dies on cycles (SIGSEGV, Pinocchio
-4.1.0); those inputs must be refused by :func:`aik_pin.urdf_check.check_tree`.
+4.1.0); those inputs must be refused by :func:`aik_pin.model.urdf_check.check_tree`.
 """
 
 from __future__ import annotations
@@ -18,7 +18,7 @@ from fuzz.report import Run, run
 from fuzz.toml_mutate import TOML_MUTATIONS, toml_corpus
 
 from aik_pin.errors import InvalidURDF
-from aik_pin.urdf_check import check_tree
+from aik_pin.model.urdf_check import check_tree
 
 #: Known failures by case name (none: the diverging CLIK run with gain 1e308 that reported
 #: chattering = inf now gives a finite index, see test_properties.py).

@@ -1,6 +1,6 @@
 """Property tests on random serial chains, and the laws near singular and unreachable targets.
 
-Random chains come from :func:`aik_pin.urdfgen.random_chain_urdf` with hypothesis drawing the
+Random chains come from :func:`aik_pin.model.urdfgen.random_chain_urdf` with hypothesis drawing the
 seed, the number of moving joints (2 to 8) and the joint types (revolute, prismatic,
 continuous, with or without fixed joints in between). On each:
 
@@ -26,7 +26,7 @@ from hypothesis import strategies as st
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK
-from aik_pin.urdfgen import random_chain_urdf
+from aik_pin.model.urdfgen import random_chain_urdf
 
 SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 TYPES = st.lists(
@@ -193,7 +193,7 @@ def laws_with(damping: aik_pin.DampedInverse | None) -> dict[str, aik_pin.Contro
 
 @pytest.fixture(scope="module")
 def three_link() -> aik_pin.Arm:
-    return aik_pin.robots.three_link()
+    return aik_pin.model.robots.three_link()
 
 
 def _honest(result: aik_pin.TrackingResult) -> None:
@@ -272,7 +272,7 @@ def test_trajectory_partly_outside_the_workspace(
 
 # ----------------------------------------------------------------------------- divergence
 def _two_link_case() -> tuple[aik_pin.Arm, aik_pin.trajectories.Circle, np.ndarray]:
-    arm = aik_pin.robots.two_link()
+    arm = aik_pin.model.robots.two_link()
     q0 = np.array([0.3, 1.2])
     x0 = arm.task_pose(q0)
     circle = aik_pin.trajectories.Circle(tuple(x0 - [0.01, 0.0]), 0.01, 2.0)

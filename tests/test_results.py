@@ -13,8 +13,8 @@ from conftest import THREE_LINK_Q0
 
 from aik_pin import CSOSMAIK, Arm, ResultFileError, TrackingResult, track
 from aik_pin import trajectories as tr
-from aik_pin.metrics import tracking_metrics
-from aik_pin.results import ARRAY_FIELDS, jsonable
+from aik_pin.sim.metrics import tracking_metrics
+from aik_pin.sim.results import ARRAY_FIELDS, jsonable
 
 
 @pytest.fixture(scope="module")

@@ -33,12 +33,12 @@ from aik_pin import (
     track,
 )
 from aik_pin import trajectories as tr
-from aik_pin.analysis import closed_loop_matrix
 from aik_pin.controllers import base as controller_base
-from aik_pin.loop import LoopOutputs, StepLoop
-from aik_pin.loop_rk4 import RK4Loop
-from aik_pin.results import jsonable
-from aik_pin.tasks import get_task
+from aik_pin.controllers.analysis import closed_loop_matrix
+from aik_pin.model.tasks import get_task
+from aik_pin.sim.loop import LoopOutputs, StepLoop
+from aik_pin.sim.loop_rk4 import RK4Loop
+from aik_pin.sim.results import jsonable
 from aik_pin.uncertainty import JacobianOffset, LinkLengths
 
 INTEGRATORS = ("semi-implicit-euler", "rk4")
@@ -82,7 +82,7 @@ def test_singular_wide_solve_keeps_the_null_space_term():
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_undamped_two_link_at_its_singularity_does_not_raise(integrator: str):
-    arm = aik_pin.robots.two_link()
+    arm = aik_pin.model.robots.two_link()
     result = track(
         arm,
         tr.Circle(center=(2.4, 0.1), radius=0.05, period=2.0),
@@ -99,7 +99,7 @@ def test_undamped_two_link_at_its_singularity_does_not_raise(integrator: str):
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_undamped_pose_task_on_the_planar_arm_equals_the_planar_task(integrator: str):
     """The pose task's out-of-plane rows of J are zero; least squares drops them exactly."""
-    three = aik_pin.robots.three_link()
+    three = aik_pin.model.robots.three_link()
     pose = Arm(three.model, three.frame, get_task("pose"))
     circle: dict[str, Any] = dict(radius=0.05, period=2.0)
     spatial = tr.Circle(center=(0.05, 0.5, 0.0), u=(-1, 0, 0), v=(0, 1, 0), **circle)
@@ -138,7 +138,7 @@ def test_closed_loop_matrix_leaves_the_controller_alone():
 @pytest.fixture(scope="module")
 def perturbed() -> TrackingResult:
     return track(
-        aik_pin.robots.three_link(),
+        aik_pin.model.robots.three_link(),
         tr.preset("paper-three-link"),
         SOSMIK([450, 450, 400], 250, 300, 150, 600),
         q0=Q0_THREE,
@@ -204,8 +204,8 @@ BAD_INPUTS = [
     (InvalidInput, lambda: TIK(1, 1, damping="none")),
     (InvalidInput, lambda: DampedInverse("a")),  # type: ignore[arg-type]
     (InvalidInput, lambda: DampedInverse(0.05, None)),  # type: ignore[arg-type]
-    (InvalidInput, lambda: aik_pin.robots.three_link().check_configuration("ab", "q0")),
-    (InvalidInput, lambda: aik_pin.robots.three_link().check_configuration("123", "q0")),
+    (InvalidInput, lambda: aik_pin.model.robots.three_link().check_configuration("ab", "q0")),
+    (InvalidInput, lambda: aik_pin.model.robots.three_link().check_configuration("123", "q0")),
     (InvalidInput, lambda: tr.Circle(center=(0, 0), radius="a", period=1.0)),  # type: ignore[arg-type]
     (InvalidInput, lambda: tr.Circle(center="ab", radius=1.0, period=1.0)),  # type: ignore[arg-type]
     (InvalidInput, lambda: tr.Circle(center=(0, 0), radius=1.0, period=None)),  # type: ignore[arg-type]
@@ -229,7 +229,7 @@ def test_bad_input_types_raise_aik_pin_errors(error: type[Exception], build):  #
 def test_track_rejects_bad_qdot0(qdot0: object):
     with pytest.raises(InvalidInput, match="expected qdot0"):
         track(
-            aik_pin.robots.three_link(),
+            aik_pin.model.robots.three_link(),
             tr.preset("paper-three-link"),
             TIK(450, 450),
             q0=Q0_THREE,
@@ -246,7 +246,7 @@ def _nan_offset(q: np.ndarray) -> np.ndarray:
 
 @pytest.mark.parametrize("integrator", INTEGRATORS)
 def test_non_finite_offset_stops_the_run_and_keeps_the_samples(integrator: str):
-    three, dt, at = aik_pin.robots.three_link(), 1e-3, 0.1
+    three, dt, at = aik_pin.model.robots.three_link(), 1e-3, 0.1
     run: dict[str, Any] = dict(q0=Q0_THREE, duration=0.2, dt=dt, integrator=integrator)
     nominal = track(three, tr.preset("paper-three-link"), CSOSMAIK(450, 200, 400, 150), **run)
     result = track(
@@ -303,14 +303,14 @@ def test_docstrings_match_the_code():
     assert "command of step k - 1" in (TrackingResult.__doc__ or "")
     package_doc = aik_pin.__doc__ or ""
     for module in (
-        "analysis",
-        "tuning",
+        "controllers.analysis",
+        "controllers.tuning",
         "viewer",
         "report",
         "plotting",
-        "urdf_check",
-        "loop",
-        "loop_rk4",
+        "model.urdf_check",
+        "sim.loop",
+        "sim.loop_rk4",
     ):
         assert f":mod:`aik_pin.{module}`" in package_doc, module
 
@@ -320,7 +320,7 @@ def test_velocity_law_qdot_is_the_previous_command(integrator: str):
     """What the ``qdot`` docstring says: qdot[k + 1] = qdot[k] + dt qddot[k] for CLIK."""
     dt = 1e-3
     result = track(
-        aik_pin.robots.three_link(),
+        aik_pin.model.robots.three_link(),
         tr.preset("paper-three-link"),
         CLIK(50),
         q0=Q0_THREE,
@@ -351,7 +351,8 @@ def test_posture_term_is_written_once():
 
 
 def test_loops_share_their_output_code():
-    from aik_pin import simulate, trajectories
+    from aik_pin import trajectories
+    from aik_pin.sim import simulate
 
     for name in ("_finish", "x_xdot_e", "states_by_name"):
         assert getattr(StepLoop, name) is getattr(LoopOutputs, name)

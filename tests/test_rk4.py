@@ -23,7 +23,7 @@ Q0 = (math.pi, -math.pi / 2, -math.pi / 2)
 
 @pytest.fixture(scope="module")
 def three_link() -> aik_pin.Arm:
-    return aik_pin.robots.three_link()
+    return aik_pin.model.robots.three_link()
 
 
 def _run(arm: aik_pin.Arm, law: aik_pin.Controller, dt: float, integrator: str, **kw):
@@ -74,8 +74,8 @@ def test_rk4_matches_the_closed_form_of_the_nominal_loop():
     With e(0) = 0 and edot(0) = v0 (the target moves, the arm starts at rest), TIK's error
     on x is the first entry of expm(A t) [0, v0] with A = [[0, 1], [-Kp, -Kd]] (eq. 10).
     """
-    spec = aik_pin.urdfgen.JointSpec
-    urdf = aik_pin.urdfgen.serial_chain_urdf(
+    spec = aik_pin.model.urdfgen.JointSpec
+    urdf = aik_pin.model.urdfgen.serial_chain_urdf(
         "xy-slider",
         [
             spec("prismatic", (1, 0, 0), (0, 0, 0), lower=-5, upper=5),

@@ -11,8 +11,9 @@ import pytest
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, InvalidExperiment, InvalidInput, UnknownName
-from aik_pin.arm import Arm
-from aik_pin.robots import anthropomorphic, example, load_arm, three_link, two_link
+from aik_pin.model.arm import Arm
+from aik_pin.model.robots import anthropomorphic, example, load_arm, three_link, two_link
+from aik_pin.model.urdfgen import random_chain_urdf
 from aik_pin.trajectories import Circle, preset
 from aik_pin.uncertainty import (
     JacobianOffset,
@@ -26,7 +27,6 @@ from aik_pin.uncertainty import (
     paper_eq45,
     paper_eq50,
 )
-from aik_pin.urdfgen import random_chain_urdf
 
 RNG_SEED = 20240611
 Q0_THREE = [math.pi, -math.pi / 2, -math.pi / 2]
@@ -475,7 +475,7 @@ def test_a_time_varying_run_allocates_no_model_per_step(two: Arm, monkeypatch) -
     calls = count_models(monkeypatch)
     seen: list[tuple[int, int]] = []  # (id of plant model, id of controller model) per update
     arms: dict[str, Arm] = {}
-    original_bind_all = aik_pin.simulate.bind_all
+    original_bind_all = aik_pin.sim.simulate.bind_all
 
     def spy_bind_all(uncertainty, *, plant: Arm, controller: Arm):
         arms.update(plant=plant, controller=controller)
@@ -490,7 +490,7 @@ def test_a_time_varying_run_allocates_no_model_per_step(two: Arm, monkeypatch) -
         first.update = update  # type: ignore[method-assign]
         return bound
 
-    monkeypatch.setattr(aik_pin.simulate, "bind_all", spy_bind_all)
+    monkeypatch.setattr(aik_pin.sim.simulate, "bind_all", spy_bind_all)
     counts = []
     for steps in (100, 1000):
         calls[0] = 0

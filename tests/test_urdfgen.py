@@ -1,4 +1,4 @@
-"""Tests of :mod:`aik_pin.urdfgen`: Pinocchio against yourdfpy, and against the paper.
+"""Tests of :mod:`aik_pin.model.urdfgen`: Pinocchio against yourdfpy, and against the paper.
 
 Forward kinematics of every generated URDF (and of two example-robot-data arms) is
 computed by two independent parsers, Pinocchio and yourdfpy, and compared frame by frame.
@@ -22,7 +22,7 @@ import pytest
 import yourdfpy
 
 from aik_pin.errors import InvalidInput
-from aik_pin.urdfgen import (
+from aik_pin.model.urdfgen import (
     BUILTIN_URDFS,
     URDF_DIR,
     JointSpec,
@@ -279,7 +279,7 @@ def test_check_flags_a_stale_file_without_writing(
 
 def test_module_entry_point_checks_repo_files() -> None:
     run = subprocess.run(
-        [sys.executable, "-m", "aik_pin.urdfgen", "--check"], capture_output=True, text=True
+        [sys.executable, "-m", "aik_pin.model.urdfgen", "--check"], capture_output=True, text=True
     )
     assert run.returncode == 0, run.stderr
 

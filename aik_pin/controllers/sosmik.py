@@ -22,8 +22,8 @@ class SOSMIK(SlidingSurfaceLaw):
     metrics depend on ``dt``.
 
     Only the ratios to ``Kd`` enter the nominal closed loop
-    ``Kd eddot = -(Kp edot + Ki e) - K1 s`` (see :mod:`aik_pin.analysis`), so ``Kd`` sets
-    the unit of the others.
+    ``Kd eddot = -(Kp edot + Ki e) - K1 s`` (see :mod:`aik_pin.controllers.analysis`), so
+    ``Kd`` sets the unit of the others.
 
     Args:
         Kp: Gain on ``edot`` inside the bracket; ``Kp / Kd`` is [1/s].

@@ -16,10 +16,10 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any
 
-from ..experiment import load_experiment, run_experiment
-from ..experiment_schema import ControllerSpec
-from ..results import TrackingResult
-from ..tuning import matched_gains
+from ..controllers.tuning import matched_gains
+from ..experiment.loader import load_experiment, run_experiment
+from ..experiment.schema import ControllerSpec
+from ..sim.results import TrackingResult
 from ..uncertainty import from_table
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
@@ -154,7 +154,7 @@ def printed_cases() -> list[Case]:
 
 
 def fair_controller(law: str, omega: float = FAIR_OMEGA) -> dict[str, Any]:
-    """A ``[[controller]]`` table with :func:`~aik_pin.tuning.matched_gains`."""
+    """A ``[[controller]]`` table with :func:`~aik_pin.controllers.tuning.matched_gains`."""
     return {"law": law, **matched_gains(law, omega)}
 
 

@@ -4,7 +4,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 
-from ..results import TrackingResult
+from ..sim.results import TrackingResult
 from . import paper_data
 from .cases import FAIR_SCENARIOS
 from .format import TWO_LINK_SETTLED, Runs, fmt, position_iae, scenario_results, settled_band

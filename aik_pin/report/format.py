@@ -9,7 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
-from ..results import TrackingResult
+from ..sim.results import TrackingResult
 from ..trajectories import preset
 
 Runs = dict[str, list[TrackingResult]]

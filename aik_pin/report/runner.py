@@ -17,10 +17,10 @@ from pathlib import Path
 import numpy as np
 
 from .. import plotting
-from ..analysis import closed_loop_poles
+from ..controllers.analysis import closed_loop_poles
 from ..errors import InvalidInput
-from ..experiment import build_controller
-from ..results import TrackingResult
+from ..experiment.loader import build_controller
+from ..sim.results import TrackingResult
 from . import sections as text
 from .cases import (
     GROUPS,

@@ -8,8 +8,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
-from .. import __version__, robots
-from ..results import TrackingResult
+from .. import __version__
+from ..model import robots
+from ..sim.results import TrackingResult
 from . import paper_data
 from .cases import FAIR_OMEGA, FAIR_SCENARIOS, GROUPS, SWEEP_DT, fair_controller
 from .format import (
@@ -105,9 +106,10 @@ def defects(poles: list[tuple[str, str, complex]], runs: Runs) -> str:
     return "\n\n".join(
         [
             "## The printed laws: sign defect and the Kd on zeta_hat",
-            "With an exact model each law is linear per task axis (`aik_pin.analysis`). The "
-            "table lists the slowest non-zero pole of that closed loop [1/s]; CSOSM-AIK also "
-            "has a zero pole, the conserved `zeta_hat - s`.",
+            "With an exact model each law is linear per task axis "
+            "(`aik_pin.controllers.analysis`). The table lists the slowest non-zero pole of "
+            "that closed loop [1/s]; CSOSM-AIK also has a zero pole, the conserved "
+            "`zeta_hat - s`.",
             table(("law", "gains", "slowest non-zero pole"), rows),
             "Runs of the three-link experiment 4.1a with the printed variants (Table 1 gains):",
             table(("variant", "success", "stopped at [s]", "message"), div),
@@ -264,7 +266,7 @@ def fair_section(fair: Runs) -> str:
         [
             "## A fair comparison: the same nominal poles",
             f"Table 1's gains give the laws very different closed loops (section above). Here "
-            f"every law has its nominal poles at -{FAIR_OMEGA:g} 1/s (`aik_pin.tuning."
+            f"every law has its nominal poles at -{FAIR_OMEGA:g} 1/s (`aik_pin.controllers.tuning."
             "matched_gains`); SOSMIK's inner loop keeps a slow root near -1 1/s that no gain "
             "choice removes, which its switching term compensates.",
             table(("law", "gains"), gains),

@@ -33,8 +33,8 @@ from typing import Any
 
 import numpy as np
 
-from ..arm import Arm
 from ..errors import InvalidInput
+from ..model.arm import Arm
 
 TARGETS = ("controller", "plant")
 

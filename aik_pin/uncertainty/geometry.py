@@ -18,8 +18,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..arm import Arm
 from ..errors import InvalidInput
+from ..model.arm import Arm
 from .base import Bound
 
 Slot = tuple[str, int]

@@ -8,8 +8,8 @@ from typing import Any
 
 import numpy as np
 
-from ..arm import Arm
 from ..errors import InvalidInput
+from ..model.arm import Arm
 from .base import Bound, Uncertainty, real_number
 from .offsets import (
     BUILTIN_OFFSETS,

@@ -10,8 +10,8 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..arm import Arm
 from ..errors import InvalidInput
+from ..model.arm import Arm
 from .base import Bound, Uncertainty, float_vector, per_link, real_number
 from .geometry import PlacementEdit, Slot, link_lengths, link_slots
 

@@ -18,9 +18,9 @@ from typing import Any
 
 import numpy as np
 
-from ..arm import Arm
 from ..errors import AikPinError, InvalidInput
-from ..results import TrackingResult
+from ..model.arm import Arm
+from ..sim.results import TrackingResult
 from .playback import play, to_html
 
 
@@ -53,7 +53,7 @@ def _load(args: Any) -> tuple[list[TrackingResult], Arm | list[Arm] | None]:
     results: list[TrackingResult] = []
     arms: list[Arm] = []
     if getattr(args, "file", None):
-        from ..experiment import build_arm, load_experiment, run_experiment
+        from ..experiment.loader import build_arm, load_experiment, run_experiment
 
         exp = load_experiment(args.file)
         run = run_experiment(exp)

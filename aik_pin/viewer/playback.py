@@ -14,10 +14,10 @@ import meshcat
 import numpy as np
 import umsgpack
 
-from .. import robots
-from ..arm import Arm
 from ..errors import InvalidInput, UnknownName
-from ..results import TrackingResult
+from ..model import robots
+from ..model.arm import Arm
+from ..sim.results import TrackingResult
 from . import scene, shapes
 from .server import Server, probe, start_server
 

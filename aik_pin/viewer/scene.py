@@ -26,8 +26,8 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
-from ..arm import Arm
-from ..results import TrackingResult
+from ..model.arm import Arm
+from ..sim.results import TrackingResult
 from . import shapes, staging
 
 

@@ -62,7 +62,7 @@ def _metric_values(metrics: Any) -> list[float]:
 def short_track(arm: aik_pin.Arm) -> str:
     """Kinematics at two configurations and a 0.05 s CLIK run around the start pose."""
     q0 = arm.neutral()
-    q1 = aik_pin.robots.random_configurations(arm, 1, seed=3)[0]
+    q1 = aik_pin.model.robots.random_configurations(arm, 1, seed=3)[0]
     for q in (q0, q1):
         jac, drift = arm.jacobian_and_drift(q, np.ones(arm.nv))
         if not (np.all(np.isfinite(arm.task_pose(q))) and np.all(np.isfinite(jac))):

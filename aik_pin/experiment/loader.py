@@ -1,9 +1,9 @@
 """Experiment files: a TOML description of one arm, one trajectory and several laws.
 
 An experiment runs every ``[[controller]]`` on the same case (arm, trajectory, start,
-uncertainty) and returns one :class:`~aik_pin.results.TrackingResult` per law. The paper's
+uncertainty) and returns one :class:`~aik_pin.sim.results.TrackingResult` per law. The paper's
 experiments ship as such files in ``examples/``; the keys are listed in
-``examples/README.md`` and checked by :mod:`aik_pin.experiment_schema`.
+``examples/README.md`` and checked by :mod:`aik_pin.experiment.schema`.
 """
 
 from __future__ import annotations
@@ -20,11 +20,16 @@ from typing import Any
 
 import numpy as np
 
-from . import robots
-from .arm import Arm
-from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
-from .errors import AikPinError, InvalidExperiment
-from .experiment_schema import (
+from ..controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
+from ..errors import AikPinError, InvalidExperiment
+from ..model import robots
+from ..model.arm import Arm
+from ..model.tasks import get_task
+from ..sim.results import TrackingResult
+from ..sim.simulate import track
+from ..trajectories import Trajectory
+from ..uncertainty import Uncertainty, from_table
+from .schema import (
     LAW_GAINS,
     LAW_OPTIONS,
     TOP_KEYS,
@@ -40,12 +45,7 @@ from .experiment_schema import (
     parse_simulation,
     parse_trajectory,
 )
-from .experiment_trajectory import trajectory_from_table
-from .results import TrackingResult
-from .simulate import track
-from .tasks import get_task
-from .trajectories import Trajectory
-from .uncertainty import Uncertainty, from_table
+from .trajectory import trajectory_from_table
 
 _LAWS: dict[str, type[Controller]] = {
     "tik": TIK,
@@ -240,7 +240,7 @@ def initial_configuration(exp: Experiment, arm: Arm) -> np.ndarray:
 def build_trajectory(exp: Experiment, arm: Arm, q0: np.ndarray | None = None) -> Trajectory:
     """The desired trajectory of ``[trajectory]`` for ``arm`` starting at ``q0``.
 
-    See :func:`aik_pin.experiment_trajectory.trajectory_from_table`; ``q0`` defaults to the
+    See :func:`aik_pin.experiment.trajectory.trajectory_from_table`; ``q0`` defaults to the
     experiment's start.
     """
     start = initial_configuration(exp, arm) if q0 is None else q0

@@ -16,7 +16,7 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from .errors import InvalidInput, InvalidURDF, UnknownName, names_list
+from ..errors import InvalidInput, InvalidURDF, UnknownName, names_list
 from .tasks import Task, get_task
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -45,7 +45,7 @@ class Arm:
     Attributes:
         model: Pinocchio kinematic model.
         frame: Name of the end-effector frame.
-        task: Task-space map (see :mod:`aik_pin.tasks`).
+        task: Task-space map (see :mod:`aik_pin.model.tasks`).
         name: Human-readable name of the arm.
         visual_model: Visual geometry, or ``None`` when the URDF has none.
         collision_model: Collision geometry, or ``None``.

@@ -17,9 +17,9 @@ from pathlib import Path
 import numpy as np
 import pinocchio as pin
 
+from ..errors import InvalidURDF, UnknownName, names_list
 from . import urdfgen
 from .arm import Arm
-from .errors import InvalidURDF, UnknownName, names_list
 from .tasks import Task, get_task
 from .urdf_check import check_tree
 
@@ -39,7 +39,7 @@ EXAMPLE_FRAMES = {
 def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
     """Return ``(xml_text, path_or_None)``; check the text is XML with a sound robot tree.
 
-    The tree is checked in Python (:func:`aik_pin.urdf_check.check_tree`) because
+    The tree is checked in Python (:func:`aik_pin.model.urdf_check.check_tree`) because
     Pinocchio's parser crashes the interpreter on some malformed trees (cycles).
     """
     text: str

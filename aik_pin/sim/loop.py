@@ -11,10 +11,10 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
-from .arm import Arm
-from .controllers.base import Controller
-from .tasks import unwrap_angle
-from .uncertainty import Bound
+from ..controllers.base import Controller
+from ..model.arm import Arm
+from ..model.tasks import unwrap_angle
+from ..uncertainty import Bound
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -37,7 +37,7 @@ NONFINITE_MODEL = "non-finite controller Jacobian or drift (check the uncertaint
 
 
 class LoopOutputs:
-    """Recorded buffers shared by :class:`StepLoop` and :class:`~aik_pin.loop_rk4.RK4Loop`.
+    """Recorded buffers shared by :class:`StepLoop` and :class:`~aik_pin.sim.loop_rk4.RK4Loop`.
 
     Attributes:
         q, v: Joint positions (N, nq) and velocities (N + 1, nv); ``v[k + 1]`` is written

@@ -22,8 +22,12 @@ from __future__ import annotations
 
 import numpy as np
 
-from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller
-from .errors import InvalidInput
+from ..errors import InvalidInput
+from .base import Controller
+from .clik import CLIK
+from .csosm_aik import CSOSMAIK
+from .sosmik import SOSMIK
+from .tik import TIK
 
 
 def closed_loop_matrix(controller: Controller, axis: int = 0) -> np.ndarray:

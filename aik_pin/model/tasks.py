@@ -19,7 +19,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
-from .errors import UnknownName, names_list
+from ..errors import UnknownName, names_list
 
 
 @dataclass(frozen=True)

@@ -7,9 +7,9 @@ from typing import Any
 
 import numpy as np
 
-from .arm import Arm
-from .errors import InvalidExperiment
-from .trajectories import Circle, PoseTrajectory, Sinusoid, Stacked, Trajectory, preset
+from ..errors import InvalidExperiment
+from ..model.arm import Arm
+from ..trajectories import Circle, PoseTrajectory, Sinusoid, Stacked, Trajectory, preset
 
 
 def _plane_basis(normal: np.ndarray, u: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:

@@ -19,7 +19,7 @@ from __future__ import annotations
 import math
 import xml.etree.ElementTree as ET
 
-from .errors import InvalidURDF, names_list
+from ..errors import InvalidURDF, names_list
 
 #: Joint types of the URDF specification.
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")

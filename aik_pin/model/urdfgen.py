@@ -1,7 +1,7 @@
 """Serial-chain URDFs built with yourdfpy's object model, and the files in ``urdf/``.
 
 Each link carries a cylinder to the next joint, a sphere at its joint and its own colour.
-``python -m aik_pin.urdfgen [--out DIR] [--check]`` regenerates (or checks) ``urdf/*.urdf``.
+``python -m aik_pin.model.urdfgen [--out DIR] [--check]`` regenerates (or checks) ``urdf/*.urdf``.
 """
 
 from __future__ import annotations
@@ -21,12 +21,12 @@ import yourdfpy
 from lxml import etree
 from numpy.typing import ArrayLike
 
-from .errors import InvalidInput
+from ..errors import InvalidInput
 
 Vec3 = tuple[float, float, float]
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
-URDF_DIR = Path(__file__).resolve().parent.parent / "urdf"
+URDF_DIR = Path(__file__).resolve().parents[2] / "urdf"
 _EFFORT, _VELOCITY = 100.0, 10.0  # [N m] or [N], [rad/s] or [m/s]
 
 
@@ -317,7 +317,7 @@ def stale_builtin_urdfs(directory: str | Path = URDF_DIR) -> list[Path]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     """Regenerate (or with ``--check``, verify) the checked-in URDFs; return the exit code."""
-    parser = argparse.ArgumentParser(prog="python -m aik_pin.urdfgen", description=__doc__)
+    parser = argparse.ArgumentParser(prog="python -m aik_pin.model.urdfgen", description=__doc__)
     parser.add_argument("--out", type=Path, default=URDF_DIR, help="output directory")
     parser.add_argument("--check", action="store_true", help="only report stale files")
     args = parser.parse_args(argv)

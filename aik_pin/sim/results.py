@@ -21,7 +21,7 @@ from typing import Any
 
 import numpy as np
 
-from .errors import ResultFileError
+from ..errors import ResultFileError
 
 FORMAT = "aik_pin.result/1"
 
@@ -94,7 +94,7 @@ class TrackingResult:
         success: False when the run stopped early on divergence.
         message: Why the run stopped, or ``"ok"``.
         metrics: ``ISE``, ``IAE``, ``ITAE``, ``max_abs``, ``RMS`` (one value per axis) and
-            ``chattering`` (see :mod:`aik_pin.metrics`).
+            ``chattering`` (see :mod:`aik_pin.sim.metrics`).
         arm: Arm name; ``frame``, ``task``: end-effector frame and task name.
         label: Free label (the experiment's controller label).
     """

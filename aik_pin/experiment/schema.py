@@ -14,11 +14,11 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from .errors import InvalidExperiment
-from .robots import BUILTINS
-from .simulate import INTEGRATORS
-from .tasks import TASK_NAMES
-from .trajectories import PRESETS
+from ..errors import InvalidExperiment
+from ..model.robots import BUILTINS
+from ..model.tasks import TASK_NAMES
+from ..sim.simulate import INTEGRATORS
+from ..trajectories import PRESETS
 
 TOP_KEYS = ("name", "description", "robot", "trajectory", "simulation", "controller", "uncertainty")
 

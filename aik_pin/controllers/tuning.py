@@ -3,7 +3,7 @@
 Table 1 of the paper gives the three laws very different closed loops (TIK's slow pole is
 near ``-Kp/Kd``; the sliding laws' slow poles are the roots of ``Kd s^2 + Kp s + Ki``), so a
 comparison at those gains compares tunings as much as methods. :func:`matched_gains` places
-the nominal per-axis poles (see :mod:`aik_pin.analysis`) at ``-omega``:
+the nominal per-axis poles (see :mod:`aik_pin.controllers.analysis`) at ``-omega``:
 
 - TIK: ``(s + omega)^2`` with ``Kp = omega^2``, ``Kd = 2 omega``.
 - CSOSM-AIK (eq. 26): the nominal characteristic polynomial factors as
@@ -19,8 +19,12 @@ the nominal per-axis poles (see :mod:`aik_pin.analysis`) at ``-omega``:
 
 from __future__ import annotations
 
-from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller
-from .errors import InvalidInput
+from ..errors import InvalidInput
+from .base import Controller
+from .clik import CLIK
+from .csosm_aik import CSOSMAIK
+from .sosmik import SOSMIK
+from .tik import TIK
 
 MATCHED_LAWS = ("tik", "sosmik", "csosm-aik", "clik")
 

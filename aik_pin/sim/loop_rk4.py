@@ -1,6 +1,6 @@
 """Classic fourth-order Runge-Kutta steps of the closed loop, for ``track(integrator="rk4")``.
 
-The semi-implicit Euler loop (:mod:`aik_pin.loop`) models a digital controller that holds
+The semi-implicit Euler loop (:mod:`aik_pin.sim.loop`) models a digital controller that holds
 its command over each step: its metrics converge only at first order in ``dt``, and a law
 with a fast pole ``p`` needs ``|p| dt`` well below 1 % to be step-independent. This loop
 integrates the *continuous* closed loop instead (the reading of a MATLAB ``ode`` run):
@@ -18,14 +18,14 @@ from collections.abc import Callable
 
 import numpy as np
 
-from .arm import Arm
-from .controllers.base import Controller
+from ..controllers.base import Controller
+from ..model.arm import Arm
+from ..uncertainty import Bound
 from .loop import NONFINITE_MODEL, LoopOutputs
-from .uncertainty import Bound
 
 
 class RK4Loop(LoopOutputs):
-    """Buffers and steps of one RK4 run; the same outputs as :class:`aik_pin.loop.StepLoop`.
+    """Buffers and steps of one RK4 run; the same outputs as :class:`aik_pin.sim.loop.StepLoop`.
 
     Args:
         desired: ``[x_d, xdot_d, ff]`` at the sample times, shape (N, 3m), with

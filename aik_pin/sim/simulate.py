@@ -20,15 +20,15 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from .arm import Arm
-from .controllers.base import Controller
-from .errors import InvalidInput
+from ..controllers.base import Controller
+from ..errors import InvalidInput
+from ..model.arm import Arm
+from ..trajectories import Trajectory, positive_number
+from ..uncertainty import Uncertainty, bind_all
 from .loop import StepLoop, stack_desired
 from .loop_rk4 import RK4Loop
 from .metrics import tracking_metrics
 from .results import TrackingResult
-from .trajectories import Trajectory, positive_number
-from .uncertainty import Uncertainty, bind_all
 
 INTEGRATOR = "semi-implicit-euler"
 #: Fixed-step integrators of :func:`track` (also the values of ``[simulation] integrator``).
@@ -106,7 +106,7 @@ def track(
         max_joint_speed: The run stops when ``|qdot|`` exceeds this [rad/s or m/s].
         integrator: ``"semi-implicit-euler"`` (default: a controller that holds its command
             over each step, first order in ``dt``) or ``"rk4"`` (the continuous closed loop,
-            fourth order, four evaluations per step; see :mod:`aik_pin.loop_rk4`).
+            fourth order, four evaluations per step; see :mod:`aik_pin.sim.loop_rk4`).
         label: Label stored in the result.
 
     Returns:
