@@ -3,6 +3,7 @@
 Where things live:
 
 - :mod:`aik_pin.model.arm` — :class:`Arm` (model, frame, task, kinematics);
+  :mod:`aik_pin.model.limits` — :class:`JointLimits`;
   :mod:`aik_pin.model.tasks` — task maps;
   :mod:`aik_pin.model.robots` — :func:`load_arm` and built-ins;
   :mod:`aik_pin.model.urdfgen` — generated URDFs.
@@ -33,6 +34,7 @@ from .errors import (
 )
 from .model import robots
 from .model.arm import Arm
+from .model.limits import JointLimits
 from .model.robots import load_arm
 from .model.tasks import Task
 from .sim.results import TrackingResult
@@ -53,6 +55,7 @@ __all__ = [
     "InvalidGain",
     "InvalidInput",
     "InvalidURDF",
+    "JointLimits",
     "ResultFileError",
     "Task",
     "TrackingResult",

@@ -24,6 +24,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import AikPinError
+from .sim.limits_report import describe as describe_limits
 
 PROG = "aik-pin"
 
@@ -75,10 +76,11 @@ def metrics_table(results: Sequence[Any]) -> str:
     head = f"{'label':<{label_w}}  {'law':<{law_w}}  {'ok':<3}  "
     head += "  ".join(f"{n + ' [' + ' '.join(results[0].axes) + ']':<{width}}" for n in names)
     lines = [head + "  chattering", " " * (label_w + law_w + 9) + "  ".join([axes] * len(names))]
+    lines[0] += "  limits"  # the joint-limit report (see aik_pin.sim.limits_report)
     for r in results:
         row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
         row += "  ".join(_fmt(list(r.metrics[n])) for n in names)
-        lines.append(row + f"  {float(r.metrics['chattering']):10.4g}")
+        lines.append(row + f"  {float(r.metrics['chattering']):10.4g}  {describe_limits(r.limits)}")
     for r in results:
         if not r.success:
             lines.append(f"{r.label}: {r.message}")

@@ -22,8 +22,12 @@ from typing import Any
 import numpy as np
 
 from ..errors import ResultFileError
+from .limits_report import summary as limits_summary
 
-FORMAT = "aik_pin.result/1"
+FORMAT = "aik_pin.result/2"
+#: Older formats :meth:`TrackingResult.load` still reads: ``/1`` predates the joint-limit
+#: report, so its results load with ``limits`` empty (``within_limits`` is ``None``).
+OLD_FORMATS = ("aik_pin.result/1",)
 
 #: Array fields, each with time along axis 0.
 ARRAY_FIELDS = (
@@ -97,6 +101,13 @@ class TrackingResult:
             ``chattering`` (see :mod:`aik_pin.sim.metrics`).
         arm: Arm name; ``frame``, ``task``: end-effector frame and task name.
         label: Free label (the experiment's controller label).
+        warnings: Notes about the run (e.g. desired samples out of reach).
+        limits: The joint-limit report (:func:`aik_pin.sim.limits_report.limits_report`):
+            per joint the largest excursion beyond the position [rad or m] and velocity
+            [rad/s or m/s] limits, the fraction of time at a bound, ``within``,
+            ``enforced`` and the limits used; empty for a result that was not checked.
+        at_bound: True where a joint sat at a bound, shape (N, nv), or ``None`` when not
+            checked.
     """
 
     t: np.ndarray
@@ -127,10 +138,18 @@ class TrackingResult:
     task: str = ""
     label: str = ""
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    limits: Mapping[str, Any] = field(default_factory=dict)
+    at_bound: np.ndarray | None = None
 
     def __post_init__(self) -> None:
         for name in ARRAY_FIELDS:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
+        if self.at_bound is not None:
+            mask = np.asarray(self.at_bound, dtype=bool)
+            if mask.shape != self.qdot.shape:
+                raise ValueError(f"expected at_bound of shape {self.qdot.shape}, got {mask.shape}")
+            object.__setattr__(self, "at_bound", _frozen(mask))
+        object.__setattr__(self, "limits", deep_freeze(self.limits))
         object.__setattr__(
             self, "states", MappingProxyType({k: _frozen(v) for k, v in self.states.items()})
         )
@@ -145,8 +164,16 @@ class TrackingResult:
         """Number of recorded samples N."""
         return int(self.t.size)
 
+    @property
+    def within_limits(self) -> bool | None:
+        """False when any joint left its position or velocity limits; ``None``: not checked.
+
+        Independent of :attr:`success`, which says only whether the run diverged.
+        """
+        return bool(self.limits["within"]) if self.limits else None
+
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary: law, axes, success and metrics."""
+        """JSON-ready summary: law, axes, success, metrics and the joint-limit summary."""
         return {
             "law": self.law,
             "label": self.label or self.law,
@@ -154,6 +181,7 @@ class TrackingResult:
             "success": self.success,
             "message": self.message,
             "metrics": {k: np.asarray(v).tolist() for k, v in self.metrics.items()},
+            "limits": limits_summary(self.limits),
         }
 
     # ------------------------------------------------------------------ files
@@ -169,8 +197,10 @@ class TrackingResult:
         npz_path, json_path = result_paths(path)
         arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
         arrays.update({f"state.{k}": v for k, v in self.states.items()})
+        if self.at_bound is not None:
+            arrays["at_bound"] = self.at_bound
         meta = {f.name: getattr(self, f.name) for f in fields(self)}
-        for name in (*ARRAY_FIELDS, "states"):
+        for name in (*ARRAY_FIELDS, "states", "at_bound"):
             meta.pop(name)
         meta = jsonable(meta)
         meta["format"] = FORMAT
@@ -194,7 +224,7 @@ class TrackingResult:
             raise ResultFileError(f"result sidecar {json_path} not found") from None
         except (json.JSONDecodeError, UnicodeDecodeError) as exc:
             raise ResultFileError(f"{json_path} is not valid JSON: {exc}") from None
-        if not isinstance(meta, dict) or meta.get("format") != FORMAT:
+        if not isinstance(meta, dict) or meta.get("format") not in (FORMAT, *OLD_FORMATS):
             raise ResultFileError(f"{json_path} is not an aik_pin result (format {FORMAT})")
         try:
             with np.load(npz_path, allow_pickle=False) as npz:
@@ -210,6 +240,8 @@ class TrackingResult:
             states = {k: arrays[f"state.{k}"] for k in meta.pop("state_names")}
             meta.pop("format")
             kwargs = {n: arrays[n] for n in ARRAY_FIELDS}
+            kwargs["at_bound"] = arrays.get("at_bound")
+            meta["limits"] = meta.get("limits") or {}
             for key in ("axes", "units", "joint_names", "warnings"):
                 meta[key] = tuple(meta.get(key, ()))
             meta["uncertainty"] = tuple(meta.get("uncertainty", ()))

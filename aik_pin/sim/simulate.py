@@ -23,8 +23,10 @@ import numpy as np
 from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..model.arm import Arm
+from ..model.limits import JointLimits
 from ..trajectories import Trajectory, positive_number
 from ..uncertainty import Uncertainty, bind_all
+from .limits_report import result_fields
 from .loop import StepLoop, stack_desired
 from .loop_rk4 import RK4Loop
 from .metrics import tracking_metrics
@@ -196,6 +198,7 @@ def track(
         task=task.name,
         label=label or controller.law,
         warnings=tuple(notes),
+        **result_fields(JointLimits.from_model(arm.model), out_q[sl], out_v[sl]),
     )
 
 

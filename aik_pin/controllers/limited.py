@@ -1,0 +1,235 @@
+r"""The limited solve: the damped inverse with box bounds on the joint command.
+
+:class:`LimitedInverse` is a drop-in for :class:`~aik_pin.controllers.linalg.DampedInverse`
+that also takes the joint state and the control period ``h``. It first forms the damped
+inverse's command ``y*`` (the law's own solution, posture term included). When ``y*`` lies
+inside the bounds below it is returned as it is, so a run whose limits are never touched
+is the unconstrained run. Otherwise the command is the solution of the QP
+
+.. math:: \min_y \tfrac12 (y - y^*)^T (J^T J + \mu^2 I) (y - y^*)
+          \quad \text{s.t.} \quad lo \le y \le hi
+
+solved by DAQP (a dual active-set solver for small dense QPs). Expanded, the cost is
+``||J y - rhs||^2 + mu^2 ||y - y*||^2`` up to a constant, whose unconstrained minimiser is
+``y*`` itself: the task comes first, and among commands with the same task residual the one
+nearest the law's posture-carrying solution wins (the lower-priority posture objective).
+``mu`` is the damping ``lambda`` when the inverse damps (the cost is then exactly the damped
+least-squares one), else ``sqrt(regularization * |J|_F^2 / nv)``, small enough that the
+task residual moves by a relative ``~regularization`` at most. The bounds are never
+applied by clipping ``y*``: clipping would throw away the redundancy that can keep the task.
+
+**Acceleration-level laws** (order 2, ``y = qddot``). The plant is the semi-implicit Euler
+double integrator of ``track()``: ``w = qdot + h qddot``, ``q' = q + h w``. With
+``d = upper - q`` (margin included) and ``a`` the acceleration bound, the next velocity
+``w`` must satisfy
+
+- velocity: ``|w| <= velocity``;
+- acceleration: ``|qddot| <= a``;
+- viability (A. Del Prete, IEEE RA-L 3(1), 2018, Sec. III): from ``(q', w)`` the joint can
+  still stop before the bound decelerating at ``a``, ``w^2 <= 2 a (upper - q')``. With
+  ``q' = q + h w`` this is the quadratic ``w^2 + 2 a h w - 2 a d <= 0``, whose root gives
+  ``w <= 2 d / (h + sqrt(h^2 + 2 d / a))`` (written so that ``a = inf`` gives the plain
+  position bound ``w <= d / h``, which the viability bound always implies).
+
+Del Prete derives the same bound for ``q' = q + h qdot + h^2 qddot / 2``; here it is
+written for the integrator that actually runs. Recursive feasibility holds: if the state
+satisfies ``qdot^2 <= 2 a d``, ``|qdot| <= velocity`` and ``lower <= q <= upper``, then
+braking at ``a`` satisfies every upper bound and pairwise the intervals overlap, so the box
+is never empty (and the discrete stopping distance ``w^2 / (2 a) - h w / 2`` is shorter
+than the continuous one used). The lower bounds are the mirror image. A state outside its
+viable set (only from a plant that does not follow the command) gets the midpoint of the
+conflicting bounds, clipped to ``+-a``.
+
+**Velocity-level laws** (order 1, ``y = qdot``) use the configuration and velocity
+limits of differential IK: ``-g (q - lower) / h <= qdot <= g (upper - q) / h`` with the
+configuration gain ``g = 0.5`` (each step covers at most half the remaining distance), and
+``|qdot| <= velocity``; where they conflict (a state already beyond a bound) the velocity
+bound wins. A velocity-level law commands the joint velocity directly, so it has no
+acceleration bound.
+
+With ``h <= 0`` (the first tick of an online tracker, before any period is known) only the
+acceleration bound (order 2) or the velocity bound (order 1) applies.
+"""
+
+from __future__ import annotations
+
+import math
+
+import daqp
+import numpy as np
+
+from ..errors import InvalidInput
+from ..model.limits import JointLimits
+from .linalg import DampedInverse
+
+#: Configuration-limit gain of velocity-level laws: each step covers at most this fraction
+#: of the distance to a bound.
+CONFIGURATION_GAIN = 0.5
+
+#: DAQP's stand-in for an infinite bound.
+_INF = 1e30
+
+
+class LimitedInverse:
+    """The damped inverse with the joint limits as box bounds (see the module docstring).
+
+    Args:
+        limits: The joint limits to keep.
+        order: 2 for acceleration-level laws (``y = qddot``), 1 for velocity-level ones.
+        damping: The damped inverse whose solution is kept when no bound is active.
+        regularization: Weight of ``||y - y*||^2`` relative to the mean squared column norm
+            of ``J`` when the inverse does not damp.
+        configuration_gain: ``g`` of the velocity-level configuration limit, in (0, 1].
+    """
+
+    def __init__(
+        self,
+        limits: JointLimits,
+        order: int,
+        damping: DampedInverse | None = None,
+        *,
+        regularization: float = 1e-6,
+        configuration_gain: float = CONFIGURATION_GAIN,
+    ):
+        if not isinstance(limits, JointLimits):
+            raise InvalidInput(f"expected JointLimits, got {type(limits).__name__}")
+        if order not in (1, 2):
+            raise InvalidInput(f"expected order 1 or 2, got {order!r}")
+        if not (isinstance(regularization, (int, float)) and 0.0 < regularization < 1.0):
+            raise InvalidInput(f"expected 0 < regularization < 1, got {regularization!r}")
+        if not (isinstance(configuration_gain, (int, float)) and 0.0 < configuration_gain <= 1):
+            raise InvalidInput(f"expected 0 < configuration_gain <= 1, got {configuration_gain!r}")
+        self.limits, self.order = limits, int(order)
+        self.damping = damping if damping is not None else DampedInverse()
+        self.regularization = float(regularization)
+        self.configuration_gain = float(configuration_gain)
+        self._lower, self._upper = limits.enforced_lower, limits.enforced_upper
+
+    def bounds(self, q: np.ndarray, qdot: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Box ``lo <= y <= hi`` on the command, shapes (nv,), (nv,) (``+-inf``: none).
+
+        Args:
+            q: Configuration, shape (nq,).
+            qdot: Joint velocity, shape (nv,).
+            h: Control period over which the command is held [s].
+        """
+        lim, p = self.limits, self.limits.positions(q)
+        d_up, d_low = self._upper - p, p - self._lower
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.order == 1:
+                lo, hi = -lim.velocity, lim.velocity.copy()
+                if h > 0.0:
+                    g = self.configuration_gain / h
+                    lo = np.clip(-g * d_low, lo, hi)
+                    hi = np.clip(g * d_up, lo, hi)
+                return lo, hi
+            amax = lim.acceleration
+            if h <= 0.0:
+                return -amax, amax.copy()
+            w_hi = np.minimum(_stopping_speed(d_up, amax, h), lim.velocity)
+            w_lo = np.maximum(-_stopping_speed(d_low, amax, h), -lim.velocity)
+            lo, hi = (w_lo - qdot) / h, (w_hi - qdot) / h
+            empty = lo > hi
+            if empty.any():
+                lo[empty] = hi[empty] = 0.5 * (lo[empty] + hi[empty])
+            return np.clip(lo, -amax, amax), np.clip(hi, -amax, amax)
+
+    def solve(
+        self,
+        jac: np.ndarray,
+        rhs: np.ndarray,
+        posture: np.ndarray | None,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        h: float,
+    ) -> tuple[np.ndarray, float, np.ndarray]:
+        """The command nearest the law's within the bounds.
+
+        Args:
+            jac: Task Jacobian ``J``, shape (m, nv).
+            rhs: Right-hand side of ``J y = rhs``, shape (m,).
+            posture: Null-space posture term before projection, shape (nv,), or ``None``.
+            q: Configuration, shape (nq,).
+            qdot: Joint velocity, shape (nv,).
+            h: Control period [s].
+
+        Returns:
+            ``(y, damping, active)``: the command (``qddot`` or ``qdot``) of shape (nv,), the
+            damping ``lambda`` of the inverse, and a bool array (nv,) true where a joint's
+            command sits on its bound. A non-finite ``jac`` or ``rhs`` gives a non-finite
+            ``y`` (for the caller to stop), as :class:`DampedInverse` does.
+        """
+        y, lam = self.damping.solve_fast(jac, rhs, posture)
+        n = y.size
+        lo, hi = self.bounds(q, qdot, h)
+        if not np.all(np.isfinite(y)) or (np.all(y >= lo) and np.all(y <= hi)):
+            return y, lam, np.zeros(n, dtype=bool)
+        mu2 = lam * lam if lam > 0.0 else self.regularization * (np.vdot(jac, jac) / n + 1e-12)
+        hessian = jac.T @ jac
+        hessian.flat[:: n + 1] += mu2
+        x, _, flag, _ = daqp.solve(
+            hessian,
+            -(hessian @ y),
+            np.zeros((0, n)),
+            np.minimum(hi, _INF),
+            np.maximum(lo, -_INF),
+            np.zeros(n, dtype=np.intc),
+            primal_tol=1e-12,
+        )
+        if flag != 1:  # not expected for a strictly convex QP with a non-empty box
+            raise RuntimeError(f"DAQP failed on the limited solve (exit flag {flag})")
+        tol = 1e-9 * (1.0 + np.abs(x))
+        active = (x >= hi - tol) | (x <= lo + tol)
+        return np.asarray(x, dtype=float), lam, active
+
+
+def _stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
+    """Largest next velocity from which a joint stops within ``distance`` [rad/s or m/s].
+
+    The positive root of ``w^2 + 2 a h w - 2 a d = 0`` (see the module docstring), as
+    ``2 d / (h + sqrt(h^2 + 2 d / a))``; ``d / h`` (back inside in one step) when ``d < 0``,
+    ``inf`` for an unbounded joint.
+    """
+    d = np.asarray(distance, dtype=float)
+    inside = np.maximum(d, 0.0)
+    root = 2.0 * inside / (h + np.sqrt(h * h + 2.0 * inside / accel))
+    out = np.where(d >= 0.0, root, d / h)
+    return np.where(np.isposinf(d), math.inf, out)
+
+
+def freeze_windup(
+    rates: np.ndarray, rhs: np.ndarray, realized: np.ndarray, rtol: float = 1e-3
+) -> np.ndarray:
+    """Anti-windup: the law's state rates, zero on the task axes a limit holds back.
+
+    While a bound holds the arm, the task error grows because the command could not be
+    realized, not because of the model error that the integral, the sliding surface ``s``
+    and ``zeta_hat`` are there to learn (eqs. 12 and 38). Integrating that error only stores
+    a demand the arm will overshoot to pay back once the bound releases. Three remedies:
+
+    - integrate what was realized: the states depend on the *measured* error, which already
+      is what was realized, so this does not stop the accumulation;
+    - back-calculation: a feedback ``(realized - requested) / T_t`` on each state, which
+      needs a tracking time ``T_t`` per law and per gain set;
+    - conditional integration (chosen): on each task axis where the realized command falls
+      short of the requested one, the states stop; elsewhere they run as before.
+
+    Freezing has no gain to tune and leaves the law untouched whenever the redundancy
+    absorbs the limit (the shortfall is then zero and nothing changes, the common case for
+    a redundant arm), and the states resume from their pre-saturation values at release.
+
+    Args:
+        rates: The states' rates (or increments), shape (S, m) (S states of the task's m
+            axes); not modified.
+        rhs: The right-hand side the law asked for (``J y = rhs``), shape (m,).
+        realized: ``J y`` for the command actually sent, shape (m,).
+        rtol: An axis is held back when ``|rhs - realized|`` exceeds ``rtol`` times
+            ``max(|rhs|_inf, 1)`` (the QP's ``mu`` term moves the residual by far less).
+
+    Returns:
+        The rates with the held-back axes zeroed, shape (S, m).
+    """
+    rates = np.asarray(rates, dtype=float)
+    shortfall = np.abs(np.asarray(rhs, dtype=float) - realized)
+    held = shortfall > rtol * max(float(np.max(np.abs(rhs), initial=0.0)), 1.0)
+    return np.where(held, 0.0, rates)

@@ -1,0 +1,260 @@
+"""``JointLimits``: position, velocity and acceleration bounds of an arm's joints.
+
+Bounds are per degree of freedom (one entry per velocity coordinate, shape (nv,)), in
+[rad] or [m], [rad/s] or [m/s], and [rad/s^2] or [m/s^2]. A continuous joint, which
+Pinocchio stores as ``(cos, sin)`` in ``q`` (two configuration entries for one velocity),
+has no position bound; :meth:`JointLimits.positions` reads each joint's coordinate out of
+``q`` so that ``nq != nv`` is handled in one place.
+
+URDF gives position and velocity limits but no acceleration limits. The default rule is
+``acceleration = velocity / ramp_time`` with ``ramp_time = 0.2`` s (:data:`RAMP_TIME`): a
+joint may reach its top speed from rest in 0.2 s. For the Panda (velocity limits 2.175
+and 2.61 rad/s) the rule gives 10.9 and 13.1 rad/s^2, the range of the manufacturer's
+published joint acceleration limits (7.5 to 20 rad/s^2); a joint without a velocity
+limit gets no acceleration bound. ``acceleration=`` overrides the rule for every joint
+(a number), joint by joint (a sequence of nv numbers), or by name (a mapping).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, field
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InvalidInput, names_list
+
+#: Time a joint takes to reach its velocity limit from rest under the default acceleration
+#: rule ``acceleration = velocity / RAMP_TIME`` [s].
+RAMP_TIME = 0.2
+
+#: Acceleration overrides: one number for all joints, one per joint, or by joint name.
+AccelerationSpec = float | Sequence[float] | Mapping[str, float] | None
+
+
+def _vector(value: Any, size: int, what: str) -> np.ndarray:
+    """``value`` as a float vector of shape (size,) (a number is broadcast); no nan."""
+    if isinstance(value, (str, bytes, bool)):
+        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}")
+    try:
+        arr = np.array(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}") from None
+    if arr.ndim == 0:
+        arr = np.full(size, float(arr))
+    if arr.shape != (size,):
+        raise InvalidInput(f"expected {what} of shape ({size},), got {arr.shape}")
+    if np.any(np.isnan(arr)):
+        raise InvalidInput(f"{what} must not be nan, got {arr.tolist()}")
+    return arr
+
+
+def _read_only(arr: np.ndarray) -> np.ndarray:
+    arr = np.array(arr, dtype=float)
+    arr.setflags(write=False)
+    return arr
+
+
+@dataclass(frozen=True)
+class JointLimits:
+    """Per-joint bounds; every array has shape (nv,) and is read-only.
+
+    Attributes:
+        lower, upper: Position bounds [rad or m]; ``-inf``/``inf`` where a joint has none
+            (continuous joints).
+        velocity: Speed bound ``|qdot| <= velocity`` [rad/s or m/s]; ``inf`` for none.
+        acceleration: ``|qddot| <= acceleration`` [rad/s^2 or m/s^2]; ``inf`` for none.
+        margin: Distance kept from each position bound when the limits are enforced
+            [rad or m]; reports measure excursions from ``lower`` and ``upper`` themselves.
+        names: Joint names, for messages.
+        q_index: Index in ``q`` of each joint's first configuration entry.
+        continuous: True where a joint is stored as ``(cos, sin)`` (two entries of ``q``).
+    """
+
+    lower: np.ndarray
+    upper: np.ndarray
+    velocity: np.ndarray
+    acceleration: np.ndarray
+    margin: float = 0.0
+    names: tuple[str, ...] = ()
+    q_index: tuple[int, ...] = ()
+    continuous: tuple[bool, ...] = field(default=())
+
+    def __post_init__(self) -> None:
+        lower = np.asarray(self.lower, dtype=float)
+        n = int(lower.size) if lower.ndim == 1 else -1
+        if n < 1:
+            raise InvalidInput(f"expected lower as a vector of joint bounds, got {self.lower!r}")
+        arrays = {
+            name: _vector(getattr(self, name), n, name)
+            for name in ("lower", "upper", "velocity", "acceleration")
+        }
+        names = tuple(self.names) or tuple(f"joint{i + 1}" for i in range(n))
+        q_index = tuple(int(i) for i in self.q_index) or tuple(range(n))
+        continuous = tuple(bool(c) for c in self.continuous) or (False,) * n
+        for what, seq in (("names", names), ("q_index", q_index), ("continuous", continuous)):
+            if len(seq) != n:
+                raise InvalidInput(f"expected {what} of {n} entries, got {len(seq)}")
+        margin = self.margin
+        if isinstance(margin, bool) or not isinstance(margin, (int, float)):
+            raise InvalidInput(f"expected margin as a number [rad or m], got {margin!r}")
+        if not (math.isfinite(margin) and margin >= 0.0):
+            raise InvalidInput(f"expected margin >= 0 and finite [rad or m], got {margin!r}")
+        lo, hi = arrays["lower"], arrays["upper"]
+        for i, name in enumerate(names):
+            if continuous[i] and (math.isfinite(lo[i]) or math.isfinite(hi[i])):
+                raise InvalidInput(f"joint {name!r} is continuous: it has no position bound")
+            if lo[i] == math.inf or hi[i] == -math.inf:
+                raise InvalidInput(f"joint {name!r}: lower must be < inf and upper > -inf")
+            if not hi[i] - lo[i] > 2.0 * margin:
+                raise InvalidInput(
+                    f"joint {name!r}: expected lower + 2 margin < upper, got lower = {lo[i]:g}, "
+                    f"upper = {hi[i]:g}, margin = {margin:g}"
+                )
+        for what in ("velocity", "acceleration"):
+            bad = np.flatnonzero(~(arrays[what] > 0.0))
+            if bad.size:
+                i = int(bad[0])
+                raise InvalidInput(
+                    f"joint {names[i]!r}: expected {what} limit > 0 (inf for none), "
+                    f"got {arrays[what][i]:g}"
+                )
+        for name, arr in arrays.items():
+            object.__setattr__(self, name, _read_only(arr))
+        object.__setattr__(self, "margin", float(margin))
+        object.__setattr__(self, "names", names)
+        object.__setattr__(self, "q_index", q_index)
+        object.__setattr__(self, "continuous", continuous)
+
+    # ----------------------------------------------------------------- construction
+    @classmethod
+    def from_model(
+        cls,
+        model: pin.Model,
+        *,
+        acceleration: AccelerationSpec = None,
+        margin: float = 0.0,
+    ) -> JointLimits:
+        """Position and velocity limits of a Pinocchio model (from its URDF).
+
+        Args:
+            model: The arm's model; 1-DoF joints (revolute, continuous, prismatic).
+            acceleration: ``None`` for the default rule (``velocity / RAMP_TIME``), one
+                number for every joint, nv numbers, or ``{joint name: limit}`` overriding
+                the rule for some joints [rad/s^2 or m/s^2].
+            margin: Distance kept from each position bound when enforced [rad or m].
+
+        A velocity limit of 0 or less (a URDF without one) means no bound.
+
+        Raises:
+            InvalidInput: A joint with more than one degree of freedom, an unknown joint
+                name, or a bound that fails the checks of the constructor.
+        """
+        lower, upper, velocity, names, q_index, continuous = [], [], [], [], [], []
+        for joint_id in range(1, model.njoints):
+            joint, name = model.joints[joint_id], str(model.names[joint_id])
+            if joint.nv != 1:
+                raise InvalidInput(f"joint {name!r} has {joint.nv} degrees of freedom; expected 1")
+            unbounded = joint.nq == 2  # continuous: (cos, sin)
+            iq, iv = joint.idx_q, joint.idx_v
+            lower.append(-math.inf if unbounded else float(model.lowerPositionLimit[iq]))
+            upper.append(math.inf if unbounded else float(model.upperPositionLimit[iq]))
+            speed = float(model.velocityLimit[iv])
+            velocity.append(speed if speed > 0.0 else math.inf)
+            names.append(name)
+            q_index.append(int(iq))
+            continuous.append(unbounded)
+        accel = default_acceleration(np.array(velocity))
+        accel = _override(accel, acceleration, tuple(names))
+        return cls(
+            np.array(lower),
+            np.array(upper),
+            np.array(velocity),
+            accel,
+            margin=margin,
+            names=tuple(names),
+            q_index=tuple(q_index),
+            continuous=tuple(continuous),
+        )
+
+    def with_margin(self, margin: float) -> JointLimits:
+        """The same bounds with another ``margin`` [rad or m]."""
+        return JointLimits(
+            self.lower,
+            self.upper,
+            self.velocity,
+            self.acceleration,
+            margin=margin,
+            names=self.names,
+            q_index=self.q_index,
+            continuous=self.continuous,
+        )
+
+    # ----------------------------------------------------------------- use
+    @property
+    def nv(self) -> int:
+        """Number of joints (velocity coordinates)."""
+        return int(self.lower.size)
+
+    @property
+    def enforced_lower(self) -> np.ndarray:
+        """``lower + margin``: the position bound the enforcement keeps, shape (nv,)."""
+        return self.lower + self.margin
+
+    @property
+    def enforced_upper(self) -> np.ndarray:
+        """``upper - margin``, shape (nv,)."""
+        return self.upper - self.margin
+
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """Joint coordinates from a configuration, shape (nv,) (or (N, nv) for (N, nq)).
+
+        Bounded joints read ``q[q_index]``; continuous joints give ``atan2(sin, cos)``
+        [rad], which no bound constrains.
+        """
+        q = np.asarray(q, dtype=float)
+        out = q[..., list(self.q_index)].copy()
+        for i, is_continuous in enumerate(self.continuous):
+            if is_continuous:
+                j = self.q_index[i]
+                out[..., i] = np.arctan2(q[..., j + 1], q[..., j])
+        return out
+
+    def record(self) -> dict[str, Any]:
+        """JSON-able description (``inf`` as ``None``), stored in results."""
+
+        def listed(arr: np.ndarray) -> list[float | None]:
+            return [float(v) if math.isfinite(v) else None for v in arr]
+
+        return {
+            "names": list(self.names),
+            "lower": listed(self.lower),
+            "upper": listed(self.upper),
+            "velocity": listed(self.velocity),
+            "acceleration": listed(self.acceleration),
+            "margin": self.margin,
+        }
+
+
+def default_acceleration(velocity: np.ndarray) -> np.ndarray:
+    """The default rule ``velocity / RAMP_TIME`` [rad/s^2 or m/s^2]; inf stays inf."""
+    return np.asarray(velocity, dtype=float) / RAMP_TIME
+
+
+def _override(accel: np.ndarray, spec: AccelerationSpec, names: tuple[str, ...]) -> np.ndarray:
+    """``accel`` with the entries ``spec`` gives replaced (see :meth:`JointLimits.from_model`)."""
+    if spec is None:
+        return accel
+    if isinstance(spec, Mapping):
+        out = accel.copy()
+        for name, value in spec.items():
+            if name not in names:
+                raise InvalidInput(
+                    f"acceleration given for unknown joint {name!r}; joints: {names_list(names)}"
+                )
+            out[names.index(name)] = _vector(value, 1, f"acceleration of {name!r}")[0]
+        return out
+    return _vector(spec, len(names), "acceleration")
