@@ -103,7 +103,12 @@ class LimitedInverse:
         self.damping = damping if damping is not None else DampedInverse()
         self.regularization = float(regularization)
         self.configuration_gain = float(configuration_gain)
-        self._lower, self._upper = limits.enforced_lower, limits.enforced_upper
+        keep_position = limits.enforce_position
+        self._lower = limits.enforced_lower if keep_position else np.full(limits.nv, -math.inf)
+        self._upper = limits.enforced_upper if keep_position else np.full(limits.nv, math.inf)
+        self._velocity = (
+            limits.velocity if limits.enforce_velocity else np.full(limits.nv, math.inf)
+        )
 
     def bounds(self, q: np.ndarray, qdot: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """Box ``lo <= y <= hi`` on the command, shapes (nv,), (nv,) (``+-inf``: none).
@@ -117,7 +122,7 @@ class LimitedInverse:
         d_up, d_low = self._upper - p, p - self._lower
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.order == 1:
-                lo, hi = -lim.velocity, lim.velocity.copy()
+                lo, hi = -self._velocity, self._velocity.copy()
                 if h > 0.0:
                     g = self.configuration_gain / h
                     lo = np.clip(-g * d_low, lo, hi)
@@ -126,8 +131,8 @@ class LimitedInverse:
             amax = lim.acceleration
             if h <= 0.0:
                 return -amax, amax.copy()
-            w_hi = np.minimum(_stopping_speed(d_up, amax, h), lim.velocity)
-            w_lo = np.maximum(-_stopping_speed(d_low, amax, h), -lim.velocity)
+            w_hi = np.minimum(_stopping_speed(d_up, amax, h), self._velocity)
+            w_lo = np.maximum(-_stopping_speed(d_low, amax, h), -self._velocity)
             lo, hi = (w_lo - qdot) / h, (w_hi - qdot) / h
             empty = lo > hi
             if empty.any():

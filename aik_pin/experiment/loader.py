@@ -29,6 +29,7 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
+from .limits import LimitsSpec, parse_limits
 from .schema import (
     LAW_GAINS,
     LAW_OPTIONS,
@@ -68,6 +69,7 @@ class Experiment:
         controllers: One spec per ``[[controller]]``, in file order.
         uncertainty: One description per ``[[uncertainty]]``, in file order.
         source: The TOML file, or ``None`` for text.
+        limits: The ``[limits]`` table (enforced joint limits), or ``None`` without one.
     """
 
     name: str
@@ -78,6 +80,7 @@ class Experiment:
     controllers: tuple[ControllerSpec, ...]
     uncertainty: tuple[Uncertainty, ...]
     source: Path | None = None
+    limits: LimitsSpec | None = None
 
 
 def _read(path_or_text: str | os.PathLike[str]) -> tuple[str, Path | None]:
@@ -165,6 +168,7 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
         controllers=tuple(controllers),
         uncertainty=uncertainty,
         source=path,
+        limits=parse_limits(data["limits"]) if "limits" in data else None,
     )
 
 

@@ -72,6 +72,9 @@ class JointLimits:
         names: Joint names, for messages.
         q_index: Index in ``q`` of each joint's first configuration entry.
         continuous: True where a joint is stored as ``(cos, sin)`` (two entries of ``q``).
+        enforce_position, enforce_velocity: Whether enforcement keeps the position and the
+            velocity bounds (the acceleration bound of order-2 laws always holds). Reports
+            measure every bound either way.
     """
 
     lower: np.ndarray
@@ -82,6 +85,8 @@ class JointLimits:
     names: tuple[str, ...] = ()
     q_index: tuple[int, ...] = ()
     continuous: tuple[bool, ...] = field(default=())
+    enforce_position: bool = True
+    enforce_velocity: bool = True
 
     def __post_init__(self) -> None:
         lower = np.asarray(self.lower, dtype=float)
@@ -124,6 +129,11 @@ class JointLimits:
                 )
         for name, arr in arrays.items():
             object.__setattr__(self, name, _read_only(arr))
+        for flag in ("enforce_position", "enforce_velocity"):
+            if not isinstance(getattr(self, flag), bool):
+                raise InvalidInput(
+                    f"expected {flag} to be True or False, got {getattr(self, flag)!r}"
+                )
         object.__setattr__(self, "margin", float(margin))
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "q_index", q_index)
@@ -137,6 +147,8 @@ class JointLimits:
         *,
         acceleration: AccelerationSpec = None,
         margin: float = 0.0,
+        enforce_position: bool = True,
+        enforce_velocity: bool = True,
     ) -> JointLimits:
         """Position and velocity limits of a Pinocchio model (from its URDF).
 
@@ -146,6 +158,7 @@ class JointLimits:
                 number for every joint, nv numbers, or ``{joint name: limit}`` overriding
                 the rule for some joints [rad/s^2 or m/s^2].
             margin: Distance kept from each position bound when enforced [rad or m].
+            enforce_position, enforce_velocity: Which bounds enforcement keeps.
 
         A velocity limit of 0 or less (a URDF without one) means no bound.
 
@@ -178,6 +191,8 @@ class JointLimits:
             names=tuple(names),
             q_index=tuple(q_index),
             continuous=tuple(continuous),
+            enforce_position=enforce_position,
+            enforce_velocity=enforce_velocity,
         )
 
     def with_margin(self, margin: float) -> JointLimits:
@@ -191,6 +206,8 @@ class JointLimits:
             names=self.names,
             q_index=self.q_index,
             continuous=self.continuous,
+            enforce_position=self.enforce_position,
+            enforce_velocity=self.enforce_velocity,
         )
 
     # ----------------------------------------------------------------- use
@@ -236,6 +253,8 @@ class JointLimits:
             "velocity": listed(self.velocity),
             "acceleration": listed(self.acceleration),
             "margin": self.margin,
+            "enforce_position": self.enforce_position,
+            "enforce_velocity": self.enforce_velocity,
         }
 
 
