@@ -75,6 +75,8 @@ def time_series(
             ax.plot(first.t, first.x_d[:, i], color="k", lw=1.2, ls=":", label="desired")
         for r, colour in zip(results, colours(results), strict=True):
             ax.plot(r.t, getattr(r, what)[:, i], color=colour, lw=1.1, label=_label(r))
+        if what == "q":
+            _limit_bands(ax, first, i)
         _mark_onsets(ax, onsets)
         prefix = "error " if what == "error" else ""
         ax.set_ylabel(f"{prefix}{names[i]} [{units[i]}]")
@@ -82,6 +84,44 @@ def time_series(
     axs[-1, 0].set_xlabel("time [s]")
     axs[0, 0].legend(loc="best", fontsize=8, ncol=2)
     axs[0, 0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def _limit_bands(ax: plt.Axes, result: TrackingResult, joint: int) -> None:
+    """Shade what lies beyond a joint's position limits (from the result's limit report).
+
+    Only for a joint whose configuration entry is its coordinate (not a continuous joint)
+    and whose plotted range comes near a limit, so that the band does not flatten the curve.
+    """
+    record = result.limits.get("limits") if result.limits else None
+    if not record or joint >= len(record["lower"]):
+        return
+    lower, upper = record["lower"][joint], record["upper"][joint]
+    low, high = ax.get_ylim()
+    span = high - low
+    new_low, new_high, label = low, high, "beyond limit"
+    if upper is not None and upper < high + 0.25 * span:
+        new_high = max(high, upper + 0.1 * span)
+        ax.axhspan(upper, new_high, color="0.6", alpha=0.3, lw=0, label=label)
+        label = None
+    if lower is not None and lower > low - 0.25 * span:
+        new_low = min(low, lower - 0.1 * span)
+        ax.axhspan(new_low, lower, color="0.6", alpha=0.3, lw=0, label=label)
+    ax.set_ylim(new_low, new_high)
+
+
+def joint_figure(results: Sequence[TrackingResult], joint: int, title: str) -> Figure:
+    """One joint's position against time for every result, with its limits shaded [rad]."""
+    fig, ax = plt.subplots(figsize=(7.0, 3.0))
+    for r, colour in zip(results, colours(results), strict=True):
+        ax.plot(r.t, r.q[:, joint], color=colour, lw=1.1, label=_label(r))
+    _limit_bands(ax, results[0], joint)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"$q_{joint + 1}$ [rad]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8, ncol=2)
+    ax.set_title(title)
     fig.tight_layout()
     return fig
 
