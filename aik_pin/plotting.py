@@ -7,7 +7,7 @@ and a dashed vertical line at the uncertainty onset.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 import matplotlib
@@ -100,7 +100,8 @@ def _limit_bands(ax: plt.Axes, result: TrackingResult, joint: int) -> None:
     lower, upper = record["lower"][joint], record["upper"][joint]
     low, high = ax.get_ylim()
     span = high - low
-    new_low, new_high, label = low, high, "beyond limit"
+    new_low, new_high = low, high
+    label: str | None = "beyond limit"
     if upper is not None and upper < high + 0.25 * span:
         new_high = max(high, upper + 0.1 * span)
         ax.axhspan(upper, new_high, color="0.6", alpha=0.3, lw=0, label=label)
@@ -122,6 +123,26 @@ def joint_figure(results: Sequence[TrackingResult], joint: int, title: str) -> F
     ax.grid(alpha=0.3)
     ax.legend(loc="best", fontsize=8, ncol=2)
     ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def joint_panels(groups: Mapping[str, Sequence[TrackingResult]], joint: int, title: str) -> Figure:
+    """One joint's position [rad] with its limits shaded, one panel per group of results."""
+    fig, axs = plt.subplots(
+        1, len(groups), figsize=(5.0 * len(groups), 3.2), sharey=True, squeeze=False
+    )
+    for ax, (name, results) in zip(axs[0], groups.items(), strict=True):
+        for r, colour in zip(results, colours(results), strict=True):
+            ax.plot(r.t, r.q[:, joint], color=colour, lw=1.1, label=_label(r))
+        ax.set_title(name)
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+    for ax, results in zip(axs[0], groups.values(), strict=True):
+        _limit_bands(ax, results[0], joint)  # after every panel is drawn (shared y)
+    axs[0, 0].set_ylabel(f"$q_{joint + 1}$ [rad]")
+    axs[0, 0].legend(loc="best", fontsize=8, ncol=2)
+    fig.suptitle(title)
     fig.tight_layout()
     return fig
 

@@ -20,7 +20,7 @@ from contextlib import ExitStack  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any, TextIO  # noqa: E402
 
-from . import env, report, scaling  # noqa: E402
+from . import env, limits, report, scaling  # noqa: E402
 from .cases import LAWS, three_link_case, ur5_case  # noqa: E402
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us  # noqa: E402
 
@@ -130,6 +130,10 @@ def main(argv: list[str] | None = None) -> int:
         rows = ratio_rows(cfg, log)
         print("\n## Step cost against the floor and pink\n")
         print(report.ratio_table(rows))
+        print("step cost with joint limits (medians):", file=log)
+        with_limits = limits.limits_rows(cfg, log)
+        print("\n## Step cost with joint limits\n")
+        print(limits.limits_table(with_limits))
         runs = paper_runs(cfg)
         print("\n## Whole runs\n")
         print(report.runs_table(runs))
@@ -156,7 +160,17 @@ def main(argv: list[str] | None = None) -> int:
             from .docs import write_docs
 
             write_docs(
-                args.docs_dir, COMMAND, info, rows, runs, joints, steps, memory, primitives, profile
+                args.docs_dir,
+                COMMAND,
+                info,
+                rows,
+                runs,
+                joints,
+                steps,
+                memory,
+                primitives,
+                profile,
+                with_limits=with_limits,
             )
             print(f"wrote {args.docs_dir / 'PERFORMANCE.md'}", file=log)
     return 0

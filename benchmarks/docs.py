@@ -8,6 +8,7 @@ from typing import Any
 
 from . import report
 from .env import environment_text
+from .limits import LIMITS_TARGET, LimitsRow, limits_table
 from .scaling import JointRow, MemoryRow, StepsRow
 
 NOTES = """\
@@ -57,6 +58,8 @@ def write_docs(
     memory: Sequence[MemoryRow],
     primitives: dict[str, float],
     profile: str,
+    *,
+    with_limits: Sequence[LimitsRow] = (),
 ) -> Path:
     """Write the Markdown page and the two PNG plots into ``directory``."""
     directory.mkdir(parents=True, exist_ok=True)
@@ -96,6 +99,14 @@ def write_docs(
             f"- pink / aik_pin >= {report.PINK_TARGET:g}: lowest {ratio:.1f} ({low.law}); "
             + ("reached." if ratio >= report.PINK_TARGET else "**not reached**.")
         )
+    if with_limits and all(r.pink_us is not None for r in with_limits):
+        low_l = min(with_limits, key=lambda r: r.pink_us / r.limited_us)  # type: ignore[operator]
+        ratio_l = low_l.pink_us / low_l.limited_us  # type: ignore[operator]
+        parts.append(
+            f"- with joint limits on, pink / aik_pin >= {LIMITS_TARGET:g}: lowest "
+            f"{ratio_l:.1f} ({low_l.law}); "
+            + ("reached." if ratio_l >= LIMITS_TARGET else "**not reached**.")
+        )
     euler = {k: v for k, v in runs.items() if "RK4" not in k}
     slowest = max(euler.items(), key=lambda kv: kv[1][1])
     parts += [
@@ -107,6 +118,20 @@ def write_docs(
         "",
         report.ratio_table(rows),
         "",
+    ]
+    if with_limits:
+        parts += [
+            "## Step cost with joint limits [us per step]",
+            "",
+            "The same ur5 circle with `track(..., limits=True)`: the URDF's position and",
+            "velocity limits and the default acceleration limits (velocity / 0.2 s). The",
+            "limited solve forms the bounds every step and calls DAQP only when the law's",
+            "command leaves them. pink keeps its default configuration and velocity limits.",
+            "",
+            limits_table(list(with_limits)),
+            "",
+        ]
+    parts += [
         "## Whole runs: the paper's 4 s three-link case (semi-implicit Euler at dt = 1e-4 s, "
         "and RK4 at dt = 5e-4 s)",
         "",

@@ -51,9 +51,12 @@ def track_case(case: Case, law: str, steps: int, **kwargs: object) -> TrackingRe
         )
 
 
-def aik_step_us(case: Case, law: str, steps: int) -> tuple[float, TrackingResult]:
-    """Whole ``track()`` call (set-up, loop, result) divided by its samples [us]."""
-    seconds, result = _timed(track_case, case, law, steps)
+def aik_step_us(case: Case, law: str, steps: int, **kwargs: object) -> tuple[float, TrackingResult]:
+    """Whole ``track()`` call (set-up, loop, result) divided by its samples [us].
+
+    ``kwargs`` go to ``track()`` (e.g. ``limits=True``).
+    """
+    seconds, result = _timed(track_case, case, law, steps, **kwargs)
     assert isinstance(result, TrackingResult)  # noqa: S101 - internal invariant
     if not result.success:
         raise RuntimeError(f"{case.name}/{law} did not track: {result.message}")

@@ -50,8 +50,9 @@ def case(
     simulation: Mapping[str, Any] | None = None,
     uncertainty: Sequence[Mapping[str, Any]] | None = None,
     label: str | None = None,
+    limits: bool = True,
 ) -> Case:
-    """Describe one run; ``key`` names its result file."""
+    """Describe one run; ``key`` names its result file; ``limits=False`` drops ``[limits]``."""
     return {
         "experiment": experiment,
         "key": key,
@@ -59,6 +60,7 @@ def case(
         "simulation": dict(simulation or {}),
         "uncertainty": None if uncertainty is None else [dict(u) for u in uncertainty],
         "label": label,
+        "limits": limits,
     }
 
 
@@ -81,6 +83,8 @@ def run_case(item: Case, results_dir: str, examples: str) -> list[str]:
         exp = dataclasses.replace(
             exp, uncertainty=tuple(from_table(u) for u in item["uncertainty"])
         )
+    if not item.get("limits", True):
+        exp = dataclasses.replace(exp, limits=None)
     stems = []
     for result in run_experiment(exp):
         stem = file_stem(f"{item['key']}__{result.label}")

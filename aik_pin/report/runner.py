@@ -32,6 +32,7 @@ from .cases import (
     sweep_cases,
 )
 from .conclusions import conclusions
+from .limits import limits_cases, limits_section
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
@@ -56,6 +57,8 @@ def reproduce(
     cases = paper_cases(groups)
     if "three-link" in groups:
         cases += printed_cases() + fair_cases() + sweep_cases()
+    if which == "all":
+        cases += limits_cases()
     elif which != "all":
         cases += [c for c in fair_cases() if c["experiment"] in GROUPS[which]]
     if say:
@@ -80,6 +83,8 @@ def reproduce(
             figures / "robustness_sweeps.png",
         )
         sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
+    if which == "all":
+        sections.append(limits_section(runs, figures, out))
     sections.append(text.convergence_section(runs))
     sections.append(conclusions(runs))
     report = out / "REPORT.md"
