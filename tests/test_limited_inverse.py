@@ -13,7 +13,8 @@ from scipy.optimize import lsq_linear
 
 from aik_pin import DampedInverse, InvalidInput, JointLimits
 from aik_pin.controllers import LimitedInverse
-from aik_pin.controllers.limited import CONFIGURATION_GAIN, freeze_windup
+from aik_pin.controllers.antiwindup import freeze_windup
+from aik_pin.controllers.limited import CONFIGURATION_GAIN
 
 H = 1e-3  # control period [s]
 SETTINGS = settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
@@ -238,3 +239,31 @@ def test_freeze_windup_stops_the_states_only_on_held_axes() -> None:
     held = freeze_windup(rates, rhs, np.array([4.0, 0.5, -3.0]))
     np.testing.assert_array_equal(held, [[0.0, 2.0, 3.0], [0.0, 5.0, 6.0]])
     assert rates[0, 0] == 1.0  # the input is not modified
+
+
+@SETTINGS
+@given(st.integers(0, 10_000), st.sampled_from([1, 2]))
+def test_clearing_steps_ahead_changes_no_command(seed: int, order: int) -> None:
+    """A closed loop of random tasks: the solver that clears steps ahead returns exactly
+    the commands of the one that forms the box every step."""
+    rng = np.random.default_rng(seed)
+    n, m, h = 4, 2, 1e-3
+    limits = JointLimits(
+        -rng.uniform(0.05, 0.5, n),
+        rng.uniform(0.05, 0.5, n),
+        rng.uniform(0.2, 2, n),
+        rng.uniform(2, 30, n),
+    )
+    fast, full = LimitedInverse(limits, order), LimitedInverse(limits, order, lookahead=0)
+    q, qdot = np.zeros(n), np.zeros(n)
+    jac = rng.normal(size=(m, n))
+    direction = rng.normal(size=m)
+    for k in range(600):
+        rhs = direction * (3.0 * math.sin(0.01 * k)) + rng.normal(scale=0.05, size=m)
+        a, _, act_a = fast.solve(jac, rhs, -qdot, q, qdot, h)
+        b, _, act_b = full.solve(jac, rhs, -qdot, q, qdot, h)
+        np.testing.assert_array_equal(a, b)
+        np.testing.assert_array_equal(act_a, act_b)
+        qdot = qdot + h * a if order == 2 else a
+        q = q + h * qdot
+    assert fast._cleared_h == h  # it did clear steps ahead at some point

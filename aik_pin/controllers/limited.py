@@ -66,6 +66,9 @@ from .linalg import DampedInverse
 #: of the distance to a bound.
 CONFIGURATION_GAIN = 0.5
 
+#: Steps a full check may clear ahead (see :meth:`LimitedInverse.solve`).
+LOOKAHEAD = 32
+
 #: DAQP's stand-in for an infinite bound.
 _INF = 1e30
 
@@ -80,6 +83,11 @@ class LimitedInverse:
         regularization: Weight of ``||y - y*||^2`` relative to the mean squared column norm
             of ``J`` when the inverse does not damp.
         configuration_gain: ``g`` of the velocity-level configuration limit, in (0, 1].
+        lookahead: Steps a full check may clear ahead (0: form the box every step).
+
+    Between full checks the joint state must evolve under the commands this object
+    returned, at the same period ``h`` (the closed loops of ``track()`` and ``Tracker``);
+    :meth:`reset` forgets the cleared steps, for a state that jumped.
     """
 
     def __init__(
@@ -90,6 +98,7 @@ class LimitedInverse:
         *,
         regularization: float = 1e-6,
         configuration_gain: float = CONFIGURATION_GAIN,
+        lookahead: int = LOOKAHEAD,
     ):
         if not isinstance(limits, JointLimits):
             raise InvalidInput(f"expected JointLimits, got {type(limits).__name__}")
@@ -99,7 +108,9 @@ class LimitedInverse:
             raise InvalidInput(f"expected 0 < regularization < 1, got {regularization!r}")
         if not (isinstance(configuration_gain, (int, float)) and 0.0 < configuration_gain <= 1):
             raise InvalidInput(f"expected 0 < configuration_gain <= 1, got {configuration_gain!r}")
-        self.limits, self.order = limits, int(order)
+        if isinstance(lookahead, bool) or not isinstance(lookahead, int) or lookahead < 0:
+            raise InvalidInput(f"expected lookahead as an integer >= 0, got {lookahead!r}")
+        self.limits, self.order, self.lookahead = limits, int(order), lookahead
         self.damping = damping if damping is not None else DampedInverse()
         self.regularization = float(regularization)
         self.configuration_gain = float(configuration_gain)
@@ -109,6 +120,43 @@ class LimitedInverse:
         self._velocity = (
             limits.velocity if limits.enforce_velocity else np.full(limits.nv, math.inf)
         )
+        # the command's own bound: |qddot| <= acceleration (order 2), |qdot| <= velocity
+        self._cap = limits.acceleration if order == 2 else self._velocity
+        self._cap2 = float(np.min(self._cap)) ** 2
+        self._half_inv_accel = 0.5 / limits.acceleration
+        self._inactive = np.zeros(limits.nv, dtype=bool)
+        self._inactive.setflags(write=False)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the steps cleared ahead: the next :meth:`solve` forms the box."""
+        self._cleared, self._cleared_h = 0, 0.0
+
+    def _clear_ahead(self, q: np.ndarray, qdot: np.ndarray, h: float) -> int:
+        """Steps from this state over which the box cannot be narrower than ``+-cap``.
+
+        Order 2: after j < N steps at most ``a`` each, ``|qdot_j| <= s = |qdot| + N h a``
+        and the joint has moved at most ``N h s``. The velocity bound cannot bind when
+        ``s <= velocity``, nor the viability bound when each distance to a bound exceeds
+        ``(N + 1) h s + s^2 / (2 a)`` (the stopping condition of the module docstring at
+        the farthest such state). Order 1: ``|qdot| <= velocity``, so the configuration
+        limit cannot bind while each distance exceeds ``(N + 1 / g) h velocity``.
+        """
+        n = self.lookahead
+        if n == 0 or h <= 0.0:
+            return 0
+        p = self.limits.positions(q)
+        with np.errstate(invalid="ignore"):
+            if self.order == 2:
+                speed = np.abs(qdot) + (n * h) * self.limits.acceleration
+                if not np.all(speed <= self._velocity):
+                    return 0
+                need = speed * ((n + 1) * h + speed * self._half_inv_accel)
+            else:
+                need = (n + 1.0 / self.configuration_gain) * h * self._velocity
+            if np.all(p + need <= self._upper) and np.all(p - need >= self._lower):
+                return n
+        return 0
 
     def bounds(self, q: np.ndarray, qdot: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
         """Box ``lo <= y <= hi`` on the command, shapes (nv,), (nv,) (``+-inf``: none).
@@ -165,10 +213,15 @@ class LimitedInverse:
             ``y`` (for the caller to stop), as :class:`DampedInverse` does.
         """
         y, lam = self.damping.solve_fast(jac, rhs, posture)
+        if self._cleared > 0 and h == self._cleared_h:  # cleared ahead: only the cap binds
+            self._cleared -= 1
+            if float(y @ y) <= self._cap2 or bool(np.all(np.abs(y) <= self._cap)):
+                return y, lam, self._inactive
         n = y.size
+        self._cleared, self._cleared_h = max(self._clear_ahead(q, qdot, h) - 1, 0), h
         lo, hi = self.bounds(q, qdot, h)
         if not np.all(np.isfinite(y)) or (np.all(y >= lo) and np.all(y <= hi)):
-            return y, lam, np.zeros(n, dtype=bool)
+            return y, lam, self._inactive
         mu2 = lam * lam if lam > 0.0 else self.regularization * (np.vdot(jac, jac) / n + 1e-12)
         hessian = jac.T @ jac
         hessian.flat[:: n + 1] += mu2
@@ -200,41 +253,3 @@ def _stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.nda
     root = 2.0 * inside / (h + np.sqrt(h * h + 2.0 * inside / accel))
     out = np.where(d >= 0.0, root, d / h)
     return np.where(np.isposinf(d), math.inf, out)
-
-
-def freeze_windup(
-    rates: np.ndarray, rhs: np.ndarray, realized: np.ndarray, rtol: float = 1e-3
-) -> np.ndarray:
-    """Anti-windup: the law's state rates, zero on the task axes a limit holds back.
-
-    While a bound holds the arm, the task error grows because the command could not be
-    realized, not because of the model error that the integral, the sliding surface ``s``
-    and ``zeta_hat`` are there to learn (eqs. 12 and 38). Integrating that error only stores
-    a demand the arm will overshoot to pay back once the bound releases. Three remedies:
-
-    - integrate what was realized: the states depend on the *measured* error, which already
-      is what was realized, so this does not stop the accumulation;
-    - back-calculation: a feedback ``(realized - requested) / T_t`` on each state, which
-      needs a tracking time ``T_t`` per law and per gain set;
-    - conditional integration (chosen): on each task axis where the realized command falls
-      short of the requested one, the states stop; elsewhere they run as before.
-
-    Freezing has no gain to tune and leaves the law untouched whenever the redundancy
-    absorbs the limit (the shortfall is then zero and nothing changes, the common case for
-    a redundant arm), and the states resume from their pre-saturation values at release.
-
-    Args:
-        rates: The states' rates (or increments), shape (S, m) (S states of the task's m
-            axes); not modified.
-        rhs: The right-hand side the law asked for (``J y = rhs``), shape (m,).
-        realized: ``J y`` for the command actually sent, shape (m,).
-        rtol: An axis is held back when ``|rhs - realized|`` exceeds ``rtol`` times
-            ``max(|rhs|_inf, 1)`` (the QP's ``mu`` term moves the residual by far less).
-
-    Returns:
-        The rates with the held-back axes zeroed, shape (S, m).
-    """
-    rates = np.asarray(rates, dtype=float)
-    shortfall = np.abs(np.asarray(rhs, dtype=float) - realized)
-    held = shortfall > rtol * max(float(np.max(np.abs(rhs), initial=0.0)), 1.0)
-    return np.where(held, 0.0, rates)
