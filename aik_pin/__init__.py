@@ -2,22 +2,25 @@
 
 Where things live:
 
-- :mod:`aik_pin.model.arm` — :class:`Arm` (model, frame, task, kinematics);
-  :mod:`aik_pin.model.tasks` — task maps;
-  :mod:`aik_pin.model.robots` — :func:`load_arm` and built-ins;
-  :mod:`aik_pin.model.urdfgen` — generated URDFs.
+- :mod:`aik_pin.model` — the arm: :mod:`aik_pin.model.arm` (:class:`Arm`: model, frame,
+  task, one kinematics pass), :mod:`aik_pin.model.tasks` (task maps),
+  :mod:`aik_pin.model.robots` (:func:`load_arm`, built-in and example-robot-data arms),
+  :mod:`aik_pin.model.urdfgen` (generated URDFs), :mod:`aik_pin.model.urdf_check`
+  (structural URDF checks before Pinocchio reads a file).
 - :mod:`aik_pin.trajectories` — desired trajectories and the paper's presets.
-- :mod:`aik_pin.controllers` — :class:`TIK`, :class:`SOSMIK`, :class:`CSOSMAIK`, :class:`CLIK`.
+- :mod:`aik_pin.controllers` — the laws :class:`TIK`, :class:`SOSMIK`, :class:`CSOSMAIK`,
+  :class:`CLIK`, each written once as a description (:mod:`aik_pin.controllers.law`), the
+  registry of laws, the damped inverse, :mod:`aik_pin.controllers.analysis` (nominal
+  closed-loop matrices and poles) and :mod:`aik_pin.controllers.tuning` (gains from a
+  bandwidth).
 - :mod:`aik_pin.uncertainty` — perturbations of the controller's model copy or the plant.
-- :mod:`aik_pin.sim.simulate` — :func:`track`; its step loops :mod:`aik_pin.sim.loop`
-  (semi-implicit Euler) and :mod:`aik_pin.sim.loop_rk4` (RK4); :mod:`aik_pin.sim.metrics`;
-  :mod:`aik_pin.sim.results`.
-- :mod:`aik_pin.controllers.analysis` — nominal closed-loop matrices and poles;
-  :mod:`aik_pin.controllers.tuning` — gains with matched poles.
+- :mod:`aik_pin.sim` — :class:`Tracker` (one control tick, :mod:`aik_pin.sim.tracker`), the
+  closed loop's rate function (:mod:`aik_pin.sim.closed_loop`), the integrators
+  (:mod:`aik_pin.sim.integrators`), plants (:mod:`aik_pin.sim.plant`), :func:`track`,
+  metrics and result files.
 - :mod:`aik_pin.experiment` — TOML experiment files; :mod:`aik_pin.cli` — ``aik-pin``.
 - :mod:`aik_pin.report` — ``aik-pin reproduce`` (the paper's experiments and the report);
-  :mod:`aik_pin.plotting` — figures; :mod:`aik_pin.viewer` — Meshcat playback;
-  :mod:`aik_pin.model.urdf_check` — structural URDF checks before Pinocchio reads a file.
+  :mod:`aik_pin.plotting` — figures; :mod:`aik_pin.viewer` — Meshcat playback.
 """
 
 from . import trajectories, uncertainty
@@ -35,7 +38,7 @@ from .model import robots
 from .model.arm import Arm
 from .model.robots import load_arm
 from .model.tasks import Task
-from .sim.results import TrackingResult
+from .sim import Command, KinematicPlant, Plant, Tracker, TrackingResult
 from .sim.simulate import track
 
 __version__ = "0.1.0"
@@ -43,6 +46,7 @@ __version__ = "0.1.0"
 __all__ = [
     "CLIK",
     "CSOSMAIK",
+    "Command",
     "SOSMIK",
     "TIK",
     "AikPinError",
@@ -53,8 +57,11 @@ __all__ = [
     "InvalidGain",
     "InvalidInput",
     "InvalidURDF",
+    "KinematicPlant",
+    "Plant",
     "ResultFileError",
     "Task",
+    "Tracker",
     "TrackingResult",
     "UnknownName",
     "load_arm",

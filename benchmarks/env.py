@@ -128,30 +128,44 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
     except ImportError:
         return ""
     import io
+    import linecache
 
-    from aik_pin.sim.loop import StepLoop
+    from aik_pin.sim import integrators
+    from aik_pin.sim.closed_loop import ClosedLoop
 
     from .cases import three_link_case, ur5_case
     from .timing import track_case
 
     case = ur5_case() if case_name == "ur5" else three_link_case()
     profiler = LineProfiler()
-    profiler.add_function(StepLoop.loop)
-    profiler.runcall(track_case, case, "csosm-aik", steps)
-    stats = profiler.get_stats()
-    (_, first, _), timings = next(iter(stats.timings.items()))
-    import inspect
-    import linecache
+    profiler.add_function(integrators.euler)
+    build = ClosedLoop._build
 
-    source_file = inspect.getsourcefile(StepLoop.loop) or ""
-    total = sum(t for _, _, t in timings) or 1
-    rows = sorted(timings, key=lambda r: -r[2])
+    def build_profiled(self: ClosedLoop):  # type: ignore[no-untyped-def]
+        rates = build(self)
+        profiler.add_function(rates)  # the rate function is a closure made per run
+        return rates
+
+    ClosedLoop._build = build_profiled  # type: ignore[method-assign]
+    try:
+        profiler.runcall(track_case, case, "csosm-aik", steps)
+    finally:
+        ClosedLoop._build = build  # type: ignore[method-assign]
+    stats = profiler.get_stats()
+    rows = []
+    total = 0.0
+    for (filename, _first, _name), timings in stats.timings.items():
+        for lineno, _hits, t in timings:
+            rows.append((t, filename, lineno))
+            total += t
+    total = total or 1.0
+    rows.sort(key=lambda r: -r[0])
     out = io.StringIO()
     print(f"{'us/step':>8} {'share':>6}  line", file=out)
-    for lineno, _hits, t in rows[:lines]:
+    for t, filename, lineno in rows[:lines]:
         per_step = t * stats.unit / (steps + 1) * 1e6
         if per_step < 0.05:
             continue
-        code = linecache.getline(source_file, lineno).strip()
+        code = linecache.getline(filename, lineno).strip()
         print(f"{per_step:8.2f} {100 * t / total:5.1f}%  {code[:80]}", file=out)
     return out.getvalue().rstrip()

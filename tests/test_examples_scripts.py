@@ -41,3 +41,18 @@ def test_custom_urdf_bad_frame_is_one_line_and_exit_2() -> None:
     assert done.returncode == 2
     assert done.stderr.strip().startswith("custom_urdf: error: frame 'nope' not in model")
     assert "Traceback" not in done.stderr
+
+
+def test_online_loop_prints_the_error_as_it_goes_and_exits_0() -> None:
+    done = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "online_loop.py"), "--duration", "0.5"],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=ROOT,
+    )
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert len([line for line in lines if line.startswith("t = ")]) == 6  # every 100 ticks
+    last = float(lines[-1].rsplit("=", 1)[1].split()[0])
+    assert 0.0 <= last < 5.0  # [mm]

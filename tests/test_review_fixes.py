@@ -34,10 +34,8 @@ from aik_pin import (
 )
 from aik_pin import trajectories as tr
 from aik_pin.controllers import base as controller_base
-from aik_pin.controllers.analysis import closed_loop_matrix
+from aik_pin.controllers.analysis import closed_loop_matrix, closed_loop_states
 from aik_pin.model.tasks import get_task
-from aik_pin.sim.loop import LoopOutputs, StepLoop
-from aik_pin.sim.loop_rk4 import RK4Loop
 from aik_pin.sim.results import jsonable
 from aik_pin.uncertainty import JacobianOffset, LinkLengths
 
@@ -122,7 +120,8 @@ def test_closed_loop_matrix_leaves_the_controller_alone():
     a1 = closed_loop_matrix(law, axis=1)
     assert law.dim == 0 and law.states == {} and law.gains == {}  # still unbound
     np.testing.assert_array_equal(a1, closed_loop_matrix(reference, axis=1))
-    assert a1[2, 2] == -500.0 / 200.0  # -Kp/Kd of axis 1
+    i = closed_loop_states(law).index("edot")
+    assert a1[i, i] == -500.0 / 200.0  # -Kp/Kd of axis 1
     np.testing.assert_array_equal(law.gains_for(2)["Kp"], [450.0, 500.0])
     assert law.gain_dim == 2
     bound = SOSMIK(450, 250, 300, 150, 600)
@@ -183,12 +182,12 @@ def test_frozen_result_still_saves_loads_and_prints_json(perturbed: TrackingResu
 
 # ----------------------------------------------------------------------- 4. sliding surface
 @pytest.mark.parametrize("law", [SOSMIK(450, 250, 300, 150, 600), CSOSMAIK(450, 200, 400, 150)])
-def test_advance_right_after_reset_moves_only_the_integral(law: SOSMIK | CSOSMAIK):
+def test_advance_right_after_reset_moves_no_state(law: SOSMIK | CSOSMAIK):
     e, edot, dt = np.array([0.1, -0.2]), np.array([0.3, 0.4]), 1e-3
     law.bind(2)
-    law.advance(e, edot, dt)  # before any task_command
-    np.testing.assert_array_equal(law.states["integral"], dt * e)
-    np.testing.assert_array_equal(law.states["s"], 0.0)
+    law.advance(e, edot, dt)  # before any task_command: every rate is still zero
+    for state in law.states.values():
+        np.testing.assert_array_equal(state, 0.0)
     law.task_command(e, edot, np.zeros(2), np.zeros(2))  # sdot != 0 now
     law.reset()
     law.advance(e, edot, dt)
@@ -309,8 +308,9 @@ def test_docstrings_match_the_code():
         "report",
         "plotting",
         "model.urdf_check",
-        "sim.loop",
-        "sim.loop_rk4",
+        "sim.closed_loop",
+        "sim.integrators",
+        "sim.tracker",
     ):
         assert f":mod:`aik_pin.{module}`" in package_doc, module
 
@@ -350,12 +350,9 @@ def test_posture_term_is_written_once():
     assert not hasattr(tik, "_q_rest")
 
 
-def test_loops_share_their_output_code():
+def test_loops_share_their_validators():
     from aik_pin import trajectories
     from aik_pin.sim import simulate
 
-    for name in ("_finish", "x_xdot_e", "states_by_name"):
-        assert getattr(StepLoop, name) is getattr(LoopOutputs, name)
-        assert getattr(RK4Loop, name) is getattr(LoopOutputs, name)
     assert simulate.positive_number is trajectories.positive_number
     assert not hasattr(simulate, "_positive") and not hasattr(trajectories, "_positive")

@@ -475,7 +475,7 @@ def test_a_time_varying_run_allocates_no_model_per_step(two: Arm, monkeypatch) -
     calls = count_models(monkeypatch)
     seen: list[tuple[int, int]] = []  # (id of plant model, id of controller model) per update
     arms: dict[str, Arm] = {}
-    original_bind_all = aik_pin.sim.simulate.bind_all
+    original_bind_all = aik_pin.sim.tracker.bind_all
 
     def spy_bind_all(uncertainty, *, plant: Arm, controller: Arm):
         arms.update(plant=plant, controller=controller)
@@ -490,7 +490,7 @@ def test_a_time_varying_run_allocates_no_model_per_step(two: Arm, monkeypatch) -
         first.update = update  # type: ignore[method-assign]
         return bound
 
-    monkeypatch.setattr(aik_pin.sim.simulate, "bind_all", spy_bind_all)
+    monkeypatch.setattr(aik_pin.sim.tracker, "bind_all", spy_bind_all)
     counts = []
     for steps in (100, 1000):
         calls[0] = 0

@@ -1,10 +1,26 @@
-"""Inverse-kinematics laws: one module per law, a shared base and damped inverse."""
+"""Inverse-kinematics laws: one module per law, their description, registry and analysis."""
 
-from .base import Controller
+from .base import Controller, LawKernel
 from .clik import CLIK
 from .csosm_aik import CSOSMAIK
+from .law import LawDescription, Term
 from .linalg import DampedInverse
+from .registry import LAWS, law_class, law_title, register_law
 from .sosmik import SOSMIK
 from .tik import TIK
 
-__all__ = ["CLIK", "CSOSMAIK", "SOSMIK", "TIK", "Controller", "DampedInverse"]
+__all__ = [
+    "CLIK",
+    "CSOSMAIK",
+    "LAWS",
+    "SOSMIK",
+    "TIK",
+    "Controller",
+    "DampedInverse",
+    "LawDescription",
+    "LawKernel",
+    "Term",
+    "law_class",
+    "law_title",
+    "register_law",
+]

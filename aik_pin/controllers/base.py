@@ -26,31 +26,25 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import InvalidGain, InvalidInput
-from .gains import check_gain, gain_vector
+from .gains import check_bandwidth, check_gain, gain_vector
+from .law import LawDescription
 from .linalg import DampedInverse
 
-#: Signals every law reads, in the order of :attr:`LawKernel.signals` (then the states).
+#: Signals of the step matrix, in the order of :attr:`LawKernel.signals` (then the states).
 #: ``ff`` is the feedforward: ``xddot_d - Jdot qdot`` (order 2) or ``xdot_d`` (order 1).
 KERNEL_SIGNALS = ("e", "edot", "ff")
-
-#: ``{signal or state name: per-axis gain}``: a sum of diagonal gains times signals.
-Terms = dict[str, Any]
 
 
 @dataclass(frozen=True)
 class LawKernel:
-    """A law's step as one matrix-vector product, for the loop of ``track()``.
+    """A law's step as one matrix-vector product, built from its :class:`LawDescription`.
 
-    Every law is linear in its signals, so one step of it is ``y = L z`` with
+    ``y = L z`` with ``z = [e, edot, ff, states...]`` (:attr:`signals`, blocks of length m)
+    and ``y = [rhs, h * state rates...]`` (:attr:`out`): the right-hand side that the
+    inverse maps to joints (``J qddot = rhs`` or ``J qdot = rhs``), then the state rates
+    scaled by the step ``h`` the kernel was built for (``h = 1`` gives the rates).
 
-    - ``z = [e, edot, ff, states...]`` (:attr:`signals`, blocks of length m), and
-    - ``y = [rhs, dt * state rates...]`` (:attr:`out`): the right-hand side that the
-      inverse maps to joints (``J qddot = rhs`` or ``J qdot = rhs``), then the Euler
-      increments of the states over one step.
-
-    SOSMIK's sign term is the one nonlinearity: ``rhs += robust_gain * sign(y[robust])``,
-    where ``y[robust]`` is ``dt * sdot`` (same sign as ``sdot``). The states are the
-    trailing blocks of ``z``, so ``z[states] += y[m:]`` advances them.
+    The robust term is the one nonlinearity: ``rhs += robust_gain * sign(y[robust])``.
 
     Attributes:
         matrix: ``L``, shape ((1 + S) m, (3 + S) m) for S states.
@@ -68,7 +62,13 @@ class LawKernel:
 
 
 class Controller(ABC):
-    """Base class of the laws. Subclasses set ``law``, ``order`` and ``state_names``.
+    """Base class of the laws.
+
+    A subclass sets ``law`` (its registry key), ``title`` (how figures name it),
+    ``order``, ``state_names``, ``gain_names`` and ``option_values``, and writes its
+    structure once in :meth:`describe`. Everything else (the readable command, the step
+    matrix, the nominal closed loop, gains from a bandwidth) is derived here or in
+    :mod:`aik_pin.controllers.analysis`.
 
     Args:
         damping: Damped inverse used for ``J``; the default damps only near singularities.
@@ -76,8 +76,12 @@ class Controller(ABC):
     """
 
     law: ClassVar[str] = ""
+    title: ClassVar[str] = ""
     order: ClassVar[int] = 2
     state_names: ClassVar[tuple[str, ...]] = ()
+    gain_names: ClassVar[tuple[str, ...]] = ()
+    #: Keyword options and their allowed values, e.g. ``{"form": ("proof", "printed")}``.
+    option_values: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     def __init__(self, *, damping: DampedInverse | None = None, posture_gain: float = 10.0):
         try:
@@ -99,6 +103,8 @@ class Controller(ABC):
         self.states: dict[str, np.ndarray] = {}
         self._raw_gains: dict[str, Any] = {}
         self.gains: dict[str, np.ndarray] = {}
+        self.description: LawDescription | None = None
+        self._rates: dict[str, np.ndarray] = {}
 
     # ------------------------------------------------------------------ set-up
     def _set_gains(self, zero_ok: tuple[str, ...] = (), **gains: Any) -> None:
@@ -131,6 +137,7 @@ class Controller(ABC):
         """
         gains = self.gains_for(dim)
         self.dim, self.gains = int(dim), gains
+        self.description = self.describe(gains)
         self.reset()
 
     def reset(self, **initial: np.ndarray) -> None:
@@ -148,6 +155,18 @@ class Controller(ABC):
             if value.shape != (self.dim,) or not np.all(np.isfinite(value)):
                 raise InvalidInput(f"expected finite state {name} of shape ({self.dim},)")
             self.states[name] = value
+        self._rates = {name: np.zeros(self.dim) for name in self.state_names}
+
+    def describe_for(self, dim: int) -> LawDescription:
+        """The law's description for a task of dimension ``dim``, without binding."""
+        return self.describe(self.gains_for(dim))
+
+    def _option(self, name: str, value: str) -> str:
+        """Check a keyword option against :attr:`option_values` and return it."""
+        allowed = self.option_values[name]
+        if value not in allowed:
+            raise InvalidInput(f"unknown {name} {value!r}; expected one of: {', '.join(allowed)}")
+        return value
 
     def options(self) -> dict[str, Any]:
         """Law name, gains and options, JSON-serialisable (recorded in results)."""
@@ -167,10 +186,41 @@ class Controller(ABC):
 
     # ------------------------------------------------------------------ the law
     @abstractmethod
+    def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
+        """The law's structure with per-axis ``gains`` (each shape (m,)): the one place
+        where its terms, signs and state rates are written."""
+
+    @classmethod
+    def matched_gains(cls, bandwidth: float) -> dict[str, float]:
+        """Gains that put every nominal closed-loop pole at ``-bandwidth`` [1/s]."""
+        raise NotImplementedError(f"{cls.__name__} has no rule for gains from a bandwidth")
+
+    @classmethod
+    def matched(cls, bandwidth: float, **options: Any) -> Controller:
+        """The law with :meth:`matched_gains`; ``options`` go to the constructor.
+
+        Raises:
+            InvalidGain: ``bandwidth`` is not a positive finite number, or outside the range
+                the law allows.
+        """
+        omega = check_bandwidth(bandwidth)
+        law: Any = cls  # a concrete law, whose constructor takes its gains
+        return law(**cls.matched_gains(omega), **options)
+
+    def _bound_description(self) -> LawDescription:
+        if self.description is None:
+            raise InvalidInput(
+                f"bind(dim) the {self.law or type(self).__name__} controller to a task first"
+            )
+        return self.description
+
     def task_command(
         self, e: np.ndarray, edot: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
     ) -> np.ndarray:
         """Task-space command: acceleration ``a`` (order 2) or velocity ``u`` (order 1).
+
+        Evaluates :meth:`describe`'s terms at the current states and keeps the state rates
+        for :meth:`advance`.
 
         Args:
             e: Task error ``x_d - x_e``, shape (m,).
@@ -178,48 +228,34 @@ class Controller(ABC):
             xdot_d: Desired task velocity, shape (m,).
             xddot_d: Desired task acceleration, shape (m,).
         """
+        law = self._bound_description()
+        self._rates = law.state_rates(e, edot, self.states)
+        ff = xddot_d if law.order == 2 else xdot_d
+        return law.command_value(ff, e, edot, self.states, self._rates)
 
     def advance(self, e: np.ndarray, edot: np.ndarray, dt: float) -> None:
-        """Integrate the internal states over one step ``dt`` [s] (explicit Euler).
+        """Integrate the states over one step ``dt`` [s] (explicit Euler) with the rates of
+        the last :meth:`task_command` (zero right after :meth:`reset`).
 
-        Uses the rates of the last :meth:`task_command`, so the states and the plant are
-        integrated with the same step.
+        ``e`` and ``edot`` are accepted for symmetry with :meth:`task_command`; the rates
+        were formed there, so the states and the plant share one step.
         """
-
-    # ------------------------------------------------------------------ the law as a matrix
-    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
-        """The law as linear terms: ``rhs - ff``, each state's rate, and a sign term.
-
-        Returns:
-            ``(rhs_terms, state_rates, robust)``: ``rhs = ff + sum(gain * signal)``; for each
-            state, ``rate = sum(gain * signal)``; ``robust`` is ``(state, gain)`` for a term
-            ``gain * sign(rate of state)`` added to ``rhs``, or ``None``. Must agree with
-            :meth:`task_command` and :meth:`advance` (the tests check it).
-        """
-        raise NotImplementedError
+        for name, rate in self._rates.items():
+            self.states[name] += dt * rate
 
     def kernel(self, dt: float) -> LawKernel:
-        """Assemble :class:`LawKernel` for a step ``dt`` [s] from the bound gains and states."""
-        m, names = self.dim, KERNEL_SIGNALS + self.state_names
-        col = {name: slice(i * m, (i + 1) * m) for i, name in enumerate(names)}
-        rhs_terms, rates, robust = self.kernel_terms()
-        matrix = np.zeros(((1 + len(self.state_names)) * m, len(names) * m))
-
-        def add(row: int, terms: Terms, scale: float) -> None:
-            block = matrix[row * m : (row + 1) * m]
-            for name, gain in terms.items():
-                block[:, col[name]] += np.diag(scale * np.broadcast_to(gain, (m,)))
-
-        add(0, {"ff": 1.0, **rhs_terms}, 1.0)
+        """:class:`LawKernel` for a step ``dt`` [s] from the bound description and states."""
+        law = self._bound_description()
+        m = self.dim
+        matrix = law.matrix()
+        matrix[m:] *= dt
+        signals = np.zeros(matrix.shape[1])
         for i, state in enumerate(self.state_names):
-            add(1 + i, rates[state], dt)
-        signals = np.zeros(len(names) * m)
-        for state in self.state_names:
-            signals[col[state]] = self.states[state]
+            signals[(3 + i) * m : (4 + i) * m] = self.states[state]
         gain, rows = None, slice(0, 0)
-        if robust is not None:
-            i = self.state_names.index(robust[0])
-            gain, rows = np.array(robust[1], dtype=float), slice((1 + i) * m, (2 + i) * m)
+        if law.robust is not None:
+            i = self.state_names.index(law.robust[0])
+            gain, rows = np.array(law.robust[1]), slice((1 + i) * m, (2 + i) * m)
         return LawKernel(matrix, signals, np.zeros(matrix.shape[0]), gain, rows)
 
     def command(

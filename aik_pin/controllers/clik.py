@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import Controller, Terms
+from .base import Controller
+from .law import LawDescription, Term
 
 
 class CLIK(Controller):
@@ -25,16 +26,18 @@ class CLIK(Controller):
     """
 
     law = "clik"
+    title = "CLIK"
     order = 1
+    gain_names = ("K",)
 
     def __init__(self, K: ArrayLike, **kwargs: Any):  # noqa: N803
         super().__init__(**kwargs)
         self._set_gains(K=K)
 
-    def task_command(
-        self, e: np.ndarray, edot: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
-    ) -> np.ndarray:
-        return xdot_d + self.gains["K"] * e
+    def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
+        return LawDescription(order=1, dim=gains["K"].size, command=(Term("e", gains["K"]),))
 
-    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], None]:
-        return {"e": self.gains["K"]}, {}, None
+    @classmethod
+    def matched_gains(cls, bandwidth: float) -> dict[str, float]:
+        """``edot = -K e``: ``K = omega``."""
+        return {"K": bandwidth}

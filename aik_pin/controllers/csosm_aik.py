@@ -2,14 +2,14 @@
 
 from __future__ import annotations
 
-from typing import Any
+import dataclasses
+from typing import Any, ClassVar
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidInput
-from .base import Terms
-from .surface import SlidingSurfaceLaw
+from .law import LawDescription, Term
+from .surface import FORMS, SlidingSurfaceLaw
 
 #: ``adaptive_gain`` values: ``Kd zeta_hat`` as in eq. (26), or ``zeta_hat`` as in eq. (40).
 ADAPTIVE_GAINS = ("eq26", "eq40")
@@ -32,8 +32,14 @@ class CSOSMAIK(SlidingSurfaceLaw):
     """
 
     law = "csosm-aik"
+    title = "CSOSM-AIK"
     order = 2
     state_names = ("integral", "s", "zeta_hat")
+    gain_names = ("Kp", "Kd", "Ki", "K1")
+    option_values: ClassVar[dict[str, tuple[str, ...]]] = {
+        "form": FORMS,
+        "adaptive_gain": ADAPTIVE_GAINS,
+    }
 
     def __init__(  # noqa: N803
         self,
@@ -48,27 +54,24 @@ class CSOSMAIK(SlidingSurfaceLaw):
     ):
         super().__init__(**kwargs)
         self._set_form(form)
-        if adaptive_gain not in ADAPTIVE_GAINS:
-            raise InvalidInput(
-                f"unknown adaptive_gain {adaptive_gain!r}; expected one of: eq26, eq40"
-            )
-        self.adaptive_gain = adaptive_gain
+        self.adaptive_gain = self._option("adaptive_gain", adaptive_gain)
         self._set_gains(Kp=Kp, Kd=Kd, Ki=Ki, K1=K1)
 
     def _extra_options(self) -> dict[str, Any]:
         return {"form": self.form, "adaptive_gain": self.adaptive_gain}
 
-    def robust_term(self, sdot: np.ndarray) -> np.ndarray:
-        zeta_hat = self.states["zeta_hat"]
-        return self.gains["Kd"] * zeta_hat if self.adaptive_gain == "eq26" else zeta_hat
+    def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
+        law = self.surface(gains)
+        # + Kd zeta_hat (eq. 26) or + zeta_hat (eq. 40) in the bracket, divided by Kd
+        c = np.ones_like(gains["Kd"]) if self.adaptive_gain == "eq26" else 1.0 / gains["Kd"]
+        return dataclasses.replace(
+            law,
+            command=(*law.command, Term("zeta_hat", self.sign * c)),
+            states=self.state_names,
+            rates=(*law.rates, law.rates[1]),  # eq. (38): d/dt zeta_hat = sdot
+        )
 
-    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
-        rhs, rates, _ = super().kernel_terms()
-        kd = self.gains["Kd"]
-        rhs["zeta_hat"] = self.sign * (1.0 if self.adaptive_gain == "eq26" else 1.0 / kd)
-        rates["zeta_hat"] = rates["s"]  # eq. (38)
-        return rhs, rates, None
-
-    def advance(self, e: np.ndarray, edot: np.ndarray, dt: float) -> None:
-        self.states["zeta_hat"] += dt * self._sdot  # eq. (38)
-        super().advance(e, edot, dt)
+    @classmethod
+    def matched_gains(cls, bandwidth: float) -> dict[str, float]:
+        """All four non-zero nominal poles at ``-omega`` (see :meth:`surface_gains`)."""
+        return cls.surface_gains(bandwidth)

@@ -48,3 +48,17 @@ def check_gain(value: object, name: str, *, allow_zero: bool = False) -> None:
         raise InvalidGain(f"gain {name} must be a scalar or a vector, got shape {shape}")
     size = np.size(value) if ndim == 1 else 1  # type: ignore[arg-type]
     gain_vector(value, size, name, allow_zero=allow_zero)
+
+
+def check_bandwidth(value: object) -> float:
+    """A closed-loop bandwidth ``omega`` [1/s]: a positive finite number.
+
+    Raises:
+        InvalidGain: Not a number, not finite, or not positive.
+    """
+    if isinstance(value, bool) or not isinstance(value, (int, float, np.floating, np.integer)):
+        raise InvalidGain(f"expected bandwidth to be a number [1/s], got {value!r}")
+    omega = float(value)
+    if not np.isfinite(omega) or omega <= 0.0:
+        raise InvalidGain(f"expected bandwidth > 0 and finite [1/s], got {value!r}")
+    return omega

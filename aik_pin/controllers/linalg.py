@@ -30,9 +30,6 @@ from ..errors import InvalidInput
 #: Relative cut-off of the pseudo-inverse fallback: singular values below it count as 0.
 RCOND = 1e-10
 
-#: ``[b | I]`` right-hand sides by task size, reused by :meth:`DampedInverse.solve_fast`.
-_RHS_AND_EYE: dict[int, np.ndarray] = {}
-
 
 @dataclass(frozen=True)
 class DampedInverse:
@@ -109,7 +106,11 @@ class DampedInverse:
         return y, lam
 
     def solve_fast(
-        self, jac: np.ndarray, rhs: np.ndarray, posture: np.ndarray | None = None
+        self,
+        jac: np.ndarray,
+        rhs: np.ndarray,
+        posture: np.ndarray | None = None,
+        work: np.ndarray | None = None,
     ) -> tuple[np.ndarray, float]:
         """:meth:`solve` with one LU factorisation per step, for ``track()``'s loops.
 
@@ -121,6 +122,10 @@ class DampedInverse:
         true ``sigma_min``). Otherwise the step goes through :meth:`solve`, which computes
         the singular values. The null-space term folds into the same solve:
         ``y = p + J^T (J J^T)^-1 (rhs - J p)``.
+
+        ``work`` is the caller's scratch buffer ``[b | I]`` of shape (m, m + 1), whose last
+        m columns hold the identity (:func:`solve_workspace`); the step loops keep one each,
+        so no buffer is shared between threads. Without it one is allocated.
         """
         m, n = jac.shape
         if n > m:
@@ -130,9 +135,7 @@ class DampedInverse:
             lhs, b = jac, rhs
         else:
             return self.solve(jac, rhs, posture)
-        rhs_and_eye = _RHS_AND_EYE.get(m)
-        if rhs_and_eye is None:
-            rhs_and_eye = _RHS_AND_EYE[m] = np.hstack([np.zeros((m, 1)), np.eye(m)])
+        rhs_and_eye = solve_workspace(m) if work is None else work
         rhs_and_eye[:, 0] = b
         _, _, sol, info = dgesv(lhs, rhs_and_eye)  # gesv copies its inputs
         if info != 0:
@@ -149,6 +152,11 @@ class DampedInverse:
         if posture is not None:
             y += posture
         return y, 0.0
+
+
+def solve_workspace(m: int) -> np.ndarray:
+    """Scratch buffer ``[b | I]`` of shape (m, m + 1) for :meth:`DampedInverse.solve_fast`."""
+    return np.hstack([np.zeros((m, 1)), np.eye(m)])
 
 
 def least_squares(

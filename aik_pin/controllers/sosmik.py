@@ -2,13 +2,18 @@
 
 from __future__ import annotations
 
+import dataclasses
 from typing import Any
 
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import Terms
+from .law import LawDescription
 from .surface import SlidingSurfaceLaw
+
+#: Table 1's ``Kr / Kd`` (600 / 250) [m/s^2], the default robust acceleration of
+#: :meth:`SOSMIK.matched_gains`.
+TABLE1_ROBUST_ACCELERATION = 2.4
 
 
 class SOSMIK(SlidingSurfaceLaw):
@@ -37,7 +42,9 @@ class SOSMIK(SlidingSurfaceLaw):
     """
 
     law = "sosmik"
+    title = "SOSMIK"
     order = 2
+    gain_names = ("Kp", "Kd", "Ki", "K1", "Kr")
 
     def __init__(  # noqa: N803
         self,
@@ -54,9 +61,21 @@ class SOSMIK(SlidingSurfaceLaw):
         self._set_form(form)
         self._set_gains(zero_ok=("Kr",), Kp=Kp, Kd=Kd, Ki=Ki, K1=K1, Kr=Kr)
 
-    def robust_term(self, sdot: np.ndarray) -> np.ndarray:
-        return self.gains["Kr"] * np.sign(sdot)
+    def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
+        # eq. (25): + Kr sign(sdot) inside the bracket, divided by Kd like the rest
+        robust = ("s", self.sign * gains["Kr"] / gains["Kd"])
+        return dataclasses.replace(self.surface(gains), robust=robust)
 
-    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
-        rhs, rates, _ = super().kernel_terms()
-        return rhs, rates, ("s", self.sign * self.gains["Kr"] / self.gains["Kd"])  # eq. (25)
+    @classmethod
+    def matched_gains(
+        cls, bandwidth: float, robust_acceleration: float = TABLE1_ROBUST_ACCELERATION
+    ) -> dict[str, float]:
+        """The surface gains of CSOSM-AIK, and ``Kr = Kd * robust_acceleration``.
+
+        With ``Kr = 0`` SOSMIK's inner loop is ``s^2 + K1 s + K1``, whose slow root tends to
+        -1 1/s for large ``K1`` and cannot be placed; ``K1 = 2 omega`` is its fastest
+        choice. The switching term is what removes that slow mode.
+        """
+        gains = cls.surface_gains(bandwidth)
+        gains["Kr"] = robust_acceleration * gains["Kd"]
+        return gains

@@ -6,8 +6,9 @@ from typing import Any, ClassVar
 
 import numpy as np
 
-from ..errors import InvalidInput
-from .base import Controller, Terms
+from ..errors import InvalidGain
+from .base import Controller
+from .law import LawDescription, Term
 
 #: ``form`` values: the sign the Lyapunov step (19) needs, or the signs as printed.
 FORMS = ("proof", "printed")
@@ -31,58 +32,56 @@ class SlidingSurfaceLaw(Controller):
     """
 
     state_names: ClassVar[tuple[str, ...]] = ("integral", "s")
+    option_values: ClassVar[dict[str, tuple[str, ...]]] = {"form": FORMS}
 
     def _set_form(self, form: str) -> None:
-        if form not in FORMS:
-            raise InvalidInput(f"unknown form {form!r}; expected one of: {', '.join(FORMS)}")
-        self.form = form
+        self.form = self._option("form", form)
         self.sign = 1.0 if form == "proof" else -1.0
 
     def _extra_options(self) -> dict[str, Any]:
         return {"form": self.form}
 
-    def reset(self, **initial: np.ndarray) -> None:
-        """Reset the states (see :meth:`Controller.reset`) and the last surface rate.
+    def surface(self, gains: dict[str, np.ndarray]) -> LawDescription:
+        """The part both laws share, with the robust term left to the subclass."""
+        g, sign = gains, self.sign
+        # The bracket of (11) is divided by Kd: (Kd J)^-1 {Kd xddot_d + B} = J^-1 (xddot_d + B/Kd).
+        command = (
+            Term("edot", g["Kp"] / g["Kd"]),
+            Term("e", g["Ki"] / g["Kd"]),
+            Term("s", sign * g["K1"] / g["Kd"]),
+        )
+        rates = (
+            (Term("e", np.ones_like(g["Kp"])),),  # d/dt integral = e
+            (  # eq. (12)
+                Term("s", -g["K1"]),
+                Term("edot", g["Kd"]),
+                Term("e", g["Kp"]),
+                Term("integral", g["Ki"]),
+            ),
+        )
+        return LawDescription(
+            order=2, dim=g["Kp"].size, command=command, states=self.state_names[:2], rates=rates
+        )
 
-        ``sdot`` is the rate :meth:`advance` integrates; it is zero until the next
-        :meth:`task_command`, so ``advance`` right after a reset moves only the integral.
+    @classmethod
+    def surface_gains(cls, bandwidth: float) -> dict[str, float]:
+        """Gains placing the surface poles and the inner loop's at ``-omega``.
+
+        CSOSM-AIK's nominal characteristic polynomial factors as
+        ``(Kd s^2 + Kp s + Ki)(s^2 + K1 s + K1 + Kd)`` times ``s`` (the conserved
+        ``zeta_hat - s``), so ``K1 = 2 omega``, ``Kd = omega^2 - 2 omega``,
+        ``Kp = 2 omega Kd``, ``Ki = omega^2 Kd`` put all four poles at ``-omega``; this
+        needs ``omega > 2`` 1/s (``Kd > 0``).
         """
-        super().reset(**initial)
-        self._sdot = np.zeros(self.dim)
-
-    def surface_rate(self, e: np.ndarray, edot: np.ndarray) -> np.ndarray:
-        """``sdot`` of eq. (12) at the current states, shape (m,)."""
-        g, st = self.gains, self.states
-        return -g["K1"] * st["s"] + g["Kd"] * edot + g["Kp"] * e + g["Ki"] * st["integral"]
-
-    def robust_term(self, sdot: np.ndarray) -> np.ndarray:
-        """The term that replaces ``u_r`` in the law, in the units of ``Kd * acceleration``."""
-        raise NotImplementedError
-
-    def task_command(
-        self, e: np.ndarray, edot: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
-    ) -> np.ndarray:
-        g, st = self.gains, self.states
-        self._sdot = self.surface_rate(e, edot)
-        bracket = g["Kp"] * edot + g["Ki"] * e
-        bracket = bracket + self.sign * (g["K1"] * st["s"] + self.robust_term(self._sdot))
-        return xddot_d + bracket / g["Kd"]
-
-    def surface_terms(self) -> Terms:
-        """``sdot`` of eq. (12) as linear terms (see :meth:`Controller.kernel_terms`)."""
-        g = self.gains
-        return {"s": -g["K1"], "edot": g["Kd"], "e": g["Kp"], "integral": g["Ki"]}
-
-    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], tuple[str, np.ndarray] | None]:
-        g = self.gains
-        rhs = {
-            "edot": g["Kp"] / g["Kd"],
-            "e": g["Ki"] / g["Kd"],
-            "s": self.sign * g["K1"] / g["Kd"],
+        if bandwidth <= 2.0:
+            raise InvalidGain(
+                f"the sliding laws need bandwidth > 2 1/s (Kd = omega^2 - 2 omega > 0), "
+                f"got {bandwidth}"
+            )
+        kd = bandwidth**2 - 2.0 * bandwidth
+        return {
+            "Kp": 2.0 * bandwidth * kd,
+            "Kd": kd,
+            "Ki": bandwidth**2 * kd,
+            "K1": 2.0 * bandwidth,
         }
-        return rhs, {"integral": {"e": 1.0}, "s": self.surface_terms()}, None
-
-    def advance(self, e: np.ndarray, edot: np.ndarray, dt: float) -> None:
-        st = self.states
-        st["integral"] += dt * e
-        st["s"] += dt * self._sdot

@@ -7,7 +7,8 @@ from typing import Any
 import numpy as np
 from numpy.typing import ArrayLike
 
-from .base import Controller, Terms
+from .base import Controller
+from .law import LawDescription, Term
 
 
 class TIK(Controller):
@@ -24,18 +25,23 @@ class TIK(Controller):
     """
 
     law = "tik"
+    title = "TIK"
     order = 2
+    gain_names = ("Kp", "Kd")
 
     def __init__(self, Kp: ArrayLike, Kd: ArrayLike, **kwargs: Any):  # noqa: N803
         super().__init__(**kwargs)
         self._set_gains(Kp=Kp, Kd=Kd)
 
-    def task_command(
-        self, e: np.ndarray, edot: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
-    ) -> np.ndarray:
-        g = self.gains
-        return xddot_d + g["Kd"] * edot + g["Kp"] * e
+    def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
+        # eq. (9): a = xddot_d + Kd edot + Kp e
+        return LawDescription(
+            order=2,
+            dim=gains["Kp"].size,
+            command=(Term("e", gains["Kp"]), Term("edot", gains["Kd"])),
+        )
 
-    def kernel_terms(self) -> tuple[Terms, dict[str, Terms], None]:
-        g = self.gains
-        return {"e": g["Kp"], "edot": g["Kd"]}, {}, None  # eq. (9)
+    @classmethod
+    def matched_gains(cls, bandwidth: float) -> dict[str, float]:
+        """``(s + omega)^2``: ``Kp = omega^2``, ``Kd = 2 omega``."""
+        return {"Kp": bandwidth**2, "Kd": 2.0 * bandwidth}

@@ -118,6 +118,29 @@ class Arm:
         return _joint_vector(v, self.nv, what)
 
     # ----------------------------------------------------------------- kinematics
+    def kinematics(
+        self, q: np.ndarray, v: np.ndarray, phi_previous: float | None = None
+    ) -> FrameKinematics:
+        """Everything a law reads about the frame, from one Pinocchio pass.
+
+        ``computeJointJacobiansTimeVariation`` computes the joint placements, velocities,
+        Jacobians and their time variation together; the frame's pose, twist, ``J`` and
+        ``Jdot v`` are then read from ``data`` without recomputation.
+        """
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
+        oMf = pin.updateFramePlacement(self.model, self.data, self.frame_id)
+        rows, nv = list(self.task.rows), self.nv
+        twist = pin.getFrameVelocity(self.model, self.data, self.frame_id, _LWA).vector
+        jac = pin.getFrameJacobian(self.model, self.data, self.frame_id, _LWA).reshape(6, nv)
+        jdot = pin.getFrameJacobianTimeVariation(self.model, self.data, self.frame_id, _LWA)
+        return FrameKinematics(
+            x=self.task.pose(oMf, phi_previous),
+            xdot=twist[rows],
+            jacobian=jac[rows],
+            drift=jdot.reshape(6, nv)[rows] @ v,
+            placement=oMf.copy(),
+        )
+
     def placement(self, q: np.ndarray) -> pin.SE3:
         """World placement ``oMf`` of the end-effector frame at ``q``."""
         pin.forwardKinematics(self.model, self.data, q)
@@ -158,14 +181,8 @@ class Arm:
         Returns:
             ``J`` of shape (m, nv) and ``Jdot v`` of shape (m,) [m/s^2, rad/s^2].
         """
-        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
-        pin.updateFramePlacement(self.model, self.data, self.frame_id)
-        rows = list(self.task.rows)
-        nv = self.nv
-        jac = pin.getFrameJacobian(self.model, self.data, self.frame_id, _LWA).reshape(6, nv)[rows]
-        jdot = pin.getFrameJacobianTimeVariation(self.model, self.data, self.frame_id, _LWA)
-        jdot = jdot.reshape(6, nv)
-        return jac, jdot[rows] @ v
+        kin = self.kinematics(q, v)
+        return kin.jacobian, kin.drift
 
     def integrate(self, q: np.ndarray, v_dt: np.ndarray) -> np.ndarray:
         """``q (+) v_dt`` on the configuration manifold (``pin.integrate``)."""
@@ -195,6 +212,25 @@ class Arm:
                     )
                 )
         return total
+
+
+@dataclass(frozen=True)
+class FrameKinematics:
+    """The end-effector frame at one ``(q, v)``: :meth:`Arm.kinematics`.
+
+    Attributes:
+        x: Task coordinates ``h(q)`` (eq. 2), shape (m,).
+        xdot: Task velocity ``J v`` [m/s, rad/s], shape (m,).
+        jacobian: Task Jacobian ``J`` (``LOCAL_WORLD_ALIGNED`` rows), shape (m, nv).
+        drift: ``Jdot v`` (eq. 5) [m/s^2, rad/s^2], shape (m,).
+        placement: World placement ``oMf`` of the frame.
+    """
+
+    x: np.ndarray
+    xdot: np.ndarray
+    jacobian: np.ndarray
+    drift: np.ndarray
+    placement: pin.SE3
 
 
 def _joint_vector(value: ArrayLike, size: int, what: str) -> np.ndarray:

@@ -15,6 +15,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 import pinocchio as pin
@@ -24,10 +25,14 @@ from ..errors import UnknownName, names_list
 
 @dataclass(frozen=True)
 class Task:
-    """A task-space map.
+    """A task-space map: which rows of the frame Jacobian, and how to read the pose.
+
+    Subclass it for a new task: set the rows, axes and units, and give :meth:`pose` (and
+    :meth:`error` when the error is not ``x_d - x``). Nothing else in aik_pin switches on
+    a task's name.
 
     Attributes:
-        name: Task name, one of :data:`TASK_NAMES`.
+        name: Task name, e.g. ``"planar"``.
         rows: Rows of the 6-row ``LOCAL_WORLD_ALIGNED`` frame Jacobian that the task uses.
         axes: Name of each task coordinate, e.g. ``("x", "y", "phi")``.
         units: Unit of each task coordinate, e.g. ``("m", "m", "rad")``.
@@ -38,53 +43,73 @@ class Task:
     axes: tuple[str, ...]
     units: tuple[str, ...]
 
+    #: True when the error is the plain difference ``x_d - x`` (the step loop then forms it
+    #: in the same subtraction as the velocity error).
+    linear_error: ClassVar[bool] = True
+
+    def __post_init__(self) -> None:
+        rows = tuple(self.rows)
+        contiguous = rows == tuple(range(rows[0], rows[0] + len(rows))) if rows else False
+        index = slice(rows[0], rows[0] + len(rows)) if contiguous else np.array(rows)
+        object.__setattr__(self, "_index", index)
+
     @property
     def dim(self) -> int:
         """Number of task coordinates ``m``."""
         return len(self.rows)
 
     @property
-    def has_log_orientation(self) -> bool:
-        """True when orientation errors need the SO(3) log map (the ``pose`` task)."""
-        return self.name == "pose"
+    def row_index(self) -> slice | np.ndarray:
+        """The task's rows of a 6-row array: a slice when contiguous (a cheap view)."""
+        return self._index  # type: ignore[attr-defined, no-any-return]
 
-    def pose(self, oMf: pin.SE3, phi_previous: float | None = None) -> np.ndarray:
-        """Task coordinates of a frame placement.
+    @property
+    def has_log_orientation(self) -> bool:
+        """True when the error is not ``x_d - x`` (the ``pose`` task's log map)."""
+        return not self.linear_error
+
+    def pose(self, oMf: pin.SE3, previous: np.ndarray | float | None = None) -> np.ndarray:
+        """Task coordinates of a frame placement, shape (m,).
 
         Args:
             oMf: Placement of the end-effector frame in the world.
-            phi_previous: For ``planar``, the previous angle [rad]; the new angle is
-                unwrapped to lie within pi of it. ``None`` gives the wrapped angle.
+            previous: The previous task coordinates (or, for ``planar``, the previous angle
+                [rad]), for tasks whose coordinates are unwrapped; ``None`` gives the
+                wrapped value.
 
-        Returns:
-            Task coordinates, shape (m,).
+        The base class reads the translation rows; a task with rotation rows overrides it.
         """
-        p = oMf.translation
-        if self.name == "planar":
-            rot = oMf.rotation
-            phi = math.atan2(rot[1, 0], rot[0, 0])
-            if phi_previous is not None:
-                phi = unwrap_angle(phi, phi_previous)
-            return np.array([p[0], p[1], phi])
-        if self.name == "planar-position":
-            return np.array([p[0], p[1]])
-        if self.name == "position":
-            return np.array(p, dtype=float)
-        return np.concatenate([p, pin.log3(oMf.rotation)])
+        return np.array(oMf.translation[self.row_index], dtype=float)
 
     def error(self, x_d: np.ndarray, x: np.ndarray) -> np.ndarray:
-        """Task error ``e = x_d - x``, with the log map for orientations of ``pose``.
+        """Task error ``e = x_d - x``, shape (m,)."""
+        return x_d - x
 
-        Args:
-            x_d: Desired task coordinates, shape (m,).
-            x: Measured task coordinates, shape (m,).
 
-        Returns:
-            Error, shape (m,). For ``pose`` the last three entries are
-            ``log3(exp3(r_d) exp3(r)^T)`` [rad], expressed in the world frame.
-        """
-        if not self.has_log_orientation:
-            return x_d - x
+@dataclass(frozen=True)
+class PlanarTask(Task):
+    """``(x, y, phi)``: ``phi`` is the continuous (unwrapped) angle about world z."""
+
+    def pose(self, oMf: pin.SE3, previous: np.ndarray | float | None = None) -> np.ndarray:
+        p, rot = oMf.translation, oMf.rotation
+        phi = math.atan2(rot[1, 0], rot[0, 0])
+        if previous is not None:
+            last = previous[2] if isinstance(previous, np.ndarray) else previous
+            phi = unwrap_angle(phi, float(last))
+        return np.array([p[0], p[1], phi])
+
+
+@dataclass(frozen=True)
+class PoseTask(Task):
+    """``(x, y, z, r_x, r_y, r_z)``: a rotation vector, with the SO(3) log-map error."""
+
+    linear_error: ClassVar[bool] = False
+
+    def pose(self, oMf: pin.SE3, previous: np.ndarray | float | None = None) -> np.ndarray:
+        return np.concatenate([oMf.translation, pin.log3(oMf.rotation)])
+
+    def error(self, x_d: np.ndarray, x: np.ndarray) -> np.ndarray:
+        """Position difference, then ``log3(exp3(r_d) exp3(r)^T)`` [rad] in the world frame."""
         rot_err = pin.exp3(x_d[3:]) @ pin.exp3(x[3:]).T
         return np.concatenate([x_d[:3] - x[:3], pin.log3(rot_err)])
 
@@ -94,11 +119,11 @@ def unwrap_angle(phi: float, phi_previous: float) -> float:
     return phi_previous + math.remainder(phi - phi_previous, 2.0 * math.pi)
 
 
-_TASKS = {
-    "planar": Task("planar", (0, 1, 5), ("x", "y", "phi"), ("m", "m", "rad")),
+_TASKS: dict[str, Task] = {
+    "planar": PlanarTask("planar", (0, 1, 5), ("x", "y", "phi"), ("m", "m", "rad")),
     "planar-position": Task("planar-position", (0, 1), ("x", "y"), ("m", "m")),
     "position": Task("position", (0, 1, 2), ("x", "y", "z"), ("m", "m", "m")),
-    "pose": Task(
+    "pose": PoseTask(
         "pose", (0, 1, 2, 3, 4, 5), ("x", "y", "z", "rx", "ry", "rz"), ("m",) * 3 + ("rad",) * 3
     ),
 }

@@ -89,14 +89,19 @@ class TrackingResult:
             plain JSON-ready dicts and lists).
         uncertainty: Records of the applied uncertainty, enough to re-run it (read-only
             like ``options``).
-        integrator: Name of the fixed-step integrator.
-        dt: Step [s].
+        integrator: Name of the fixed-step integrator (the kinematic plant's), or the
+            plant's own for another engine.
+        dt: Control step [s].
         success: False when the run stopped early on divergence.
         message: Why the run stopped, or ``"ok"``.
         metrics: ``ISE``, ``IAE``, ``ITAE``, ``max_abs``, ``RMS`` (one value per axis) and
             ``chattering`` (see :mod:`aik_pin.sim.metrics`).
         arm: Arm name; ``frame``, ``task``: end-effector frame and task name.
         label: Free label (the experiment's controller label).
+        warnings: Notes made before the run (e.g. desired samples beyond reach).
+        plant: What moved the joints: ``{"engine": "kinematic"}`` (the double integrator
+            of :func:`aik_pin.track`) or another plant's record (engine, rates, joint
+            controller, dynamic edits), read-only like ``options``.
     """
 
     t: np.ndarray
@@ -127,6 +132,7 @@ class TrackingResult:
     task: str = ""
     label: str = ""
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    plant: Mapping[str, Any] = field(default_factory=lambda: {"engine": "kinematic"})
 
     def __post_init__(self) -> None:
         for name in ARRAY_FIELDS:
@@ -139,6 +145,7 @@ class TrackingResult:
         )
         object.__setattr__(self, "options", deep_freeze(self.options))
         object.__setattr__(self, "uncertainty", deep_freeze(tuple(self.uncertainty)))
+        object.__setattr__(self, "plant", deep_freeze(self.plant))
 
     @property
     def steps(self) -> int:

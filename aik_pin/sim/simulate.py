@@ -1,15 +1,10 @@
-"""``track()``: run one inverse-kinematics law on an arm along a trajectory.
+"""``track()``: a simulated robot driving a :class:`~aik_pin.sim.tracker.Tracker`.
 
-The loop (see ``DESIGN.md``): the plant is the true arm; the controller sees the plant's
-measured task pose and velocity, and its own Jacobian from its *copy* of the arm, which the
-uncertainty may perturb. The plant is a kinematic double integrator on the joints,
-integrated at a fixed step by semi-implicit Euler::
-
-    qdot[k+1] = qdot[k] + dt * qddot[k]
-    q[k+1]    = q[k] (+) dt * qdot[k+1]        (pin.integrate)
-
-Controller states (surface, integral, adaptive estimate) are integrated by explicit Euler
-with the same step. A velocity-level law sets ``qdot[k+1]`` to its command directly.
+The plant is the true arm; the controller sees the plant's measured task pose and velocity,
+and its own Jacobian from its *copy* of the arm, which the uncertainty may perturb. By
+default the plant is a kinematic double integrator on the joints, integrated at a fixed
+step over the closed loop's rate function (:mod:`aik_pin.sim.integrators`: semi-implicit
+Euler, or RK4). ``plant=`` puts another plant under the same tracker (e.g. MuJoCo).
 """
 
 from __future__ import annotations
@@ -24,11 +19,14 @@ from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..model.arm import Arm
 from ..trajectories import Trajectory, positive_number
-from ..uncertainty import Uncertainty, bind_all
-from .loop import StepLoop, stack_desired
-from .loop_rk4 import RK4Loop
+from ..uncertainty import Uncertainty
+from .closed_loop import stack_desired
+from .desired import sample_trajectory
+from .integrators import Recorder, euler, rk4
 from .metrics import tracking_metrics
+from .plant import Plant, drive
 from .results import TrackingResult
+from .tracker import Tracker
 
 INTEGRATOR = "semi-implicit-euler"
 #: Fixed-step integrators of :func:`track` (also the values of ``[simulation] integrator``).
@@ -41,24 +39,6 @@ def time_grid(duration: float, dt: float) -> np.ndarray:
     if steps < 1:
         raise InvalidInput(f"duration {duration} s is shorter than one step dt = {dt} s")
     return np.arange(steps + 1) * dt
-
-
-def sample_trajectory(trajectory: Trajectory, t: np.ndarray, dim: int) -> tuple[np.ndarray, ...]:
-    """Sample a trajectory on a time grid and check its shape and values."""
-    if getattr(trajectory, "dim", None) != dim:
-        raise InvalidInput(
-            f"expected a trajectory of dimension {dim} for this task, "
-            f"got {getattr(trajectory, 'dim', None)}"
-        )
-    samples = trajectory.sample(t)
-    for name, arr in zip(("x_d", "xdot_d", "xddot_d"), samples, strict=True):
-        if np.shape(arr) != (t.size, dim):
-            raise InvalidInput(
-                f"trajectory {name} has shape {np.shape(arr)}, expected {(t.size, dim)}"
-            )
-        if not np.all(np.isfinite(arr)):
-            raise InvalidInput(f"trajectory {name} is not finite")
-    return tuple(np.ascontiguousarray(a, dtype=float) for a in samples)
 
 
 def unreachable_mask(arm: Arm, x_d: np.ndarray) -> np.ndarray:
@@ -84,6 +64,7 @@ def track(
     max_error: float | None = None,
     max_joint_speed: float = 1e3,
     integrator: str = INTEGRATOR,
+    plant: Plant | None = None,
     label: str = "",
 ) -> TrackingResult:
     """Track ``trajectory`` with ``controller`` on ``arm``.
@@ -94,7 +75,7 @@ def track(
         controller: An unbound or bound law; it is bound to the task and reset here.
         q0: Initial joint positions, shape (nq,).
         duration: Length of the run [s].
-        dt: Fixed step [s].
+        dt: Fixed control step [s].
         qdot0: Initial joint velocities, shape (nv,); zero by default.
         uncertainty: Perturbations of the controller's model copy or of the plant.
         initial_states: Initial controller states by name; zero otherwise.
@@ -106,7 +87,9 @@ def track(
         max_joint_speed: The run stops when ``|qdot|`` exceeds this [rad/s or m/s].
         integrator: ``"semi-implicit-euler"`` (default: a controller that holds its command
             over each step, first order in ``dt``) or ``"rk4"`` (the continuous closed loop,
-            fourth order, four evaluations per step; see :mod:`aik_pin.sim.loop_rk4`).
+            fourth order, four evaluations per step); for the built-in kinematic plant.
+        plant: Another :class:`~aik_pin.sim.plant.Plant` to move the joints (it integrates
+            itself between ticks); ``None`` is the kinematic plant.
         label: Label stored in the result.
 
     Returns:
@@ -120,82 +103,86 @@ def track(
         raise InvalidInput(
             f"unknown integrator {integrator!r}; expected one of: {', '.join(INTEGRATORS)}"
         )
+    if plant is not None and not isinstance(plant, Plant):
+        raise InvalidInput(f"expected a Plant (reset, advance, record), got {type(plant).__name__}")
+    if plant is not None and integrator != INTEGRATOR:
+        raise InvalidInput(
+            f"integrator {integrator!r} is for the kinematic plant; "
+            f"a {plant.engine} plant integrates itself"
+        )
     if not isinstance(controller, Controller):
         raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
     q = arm.check_configuration(q0, "q0").copy()
     v = np.zeros(arm.nv) if qdot0 is None else arm.check_velocity(qdot0, "qdot0").copy()
-    rest = q.copy() if q_rest is None else arm.check_configuration(q_rest, "q_rest")
+    if q_rest is not None:
+        arm.check_configuration(q_rest, "q_rest")
 
     task, m = arm.task, arm.task.dim
     t = time_grid(duration, dt)
     x_d, xdot_d, xddot_d = sample_trajectory(trajectory, t, m)
-    controller.bind(m)
-    controller.reset(**(initial_states or {}))
-
-    plant, model_copy = arm.copy(), arm.copy()
-    bound = bind_all(uncertainty, plant=plant, controller=model_copy)
-    unreachable = unreachable_mask(plant, x_d)
+    tracker = Tracker(
+        arm, controller, trajectory, uncertainty=uncertainty, q_rest=q_rest, period=dt
+    )
+    desired = stack_desired(controller.order, x_d, xdot_d, xddot_d)
+    tracker.desired.use_grid(t, desired)
+    tracker.reset(q, v, 0.0, states=initial_states)
+    loop = tracker.loop
+    assert loop is not None
+    unreachable = unreachable_mask(tracker.measured_arm, x_d)
     notes: list[str] = []
     if unreachable.any():
         first = float(t[np.argmax(unreachable)])
         notes.append(
             f"{int(unreachable.sum())} of {t.size} desired samples lie beyond the arm's reach "
-            f"({plant.reach():.3g} m), the first at t = {first:.4g} s"
+            f"({tracker.measured_arm.reach():.3g} m), the first at t = {first:.4g} s"
         )
         warnings.warn(notes[-1], RuntimeWarning, stacklevel=2)
 
-    run: StepLoop | RK4Loop
-    if integrator == "rk4":
+    rec = Recorder(t.size, loop, q, v)
+    limits = (error_bound, max_joint_speed, _divergence)
+    if plant is not None:
+        success, message, k_end = drive(tracker, plant, rec, t, dt, *limits)
+    elif integrator == "rk4":
         mid = sample_trajectory(trajectory, t[:-1] + 0.5 * dt, m)
-        run = RK4Loop(
-            plant,
-            model_copy,
-            bound,
-            controller,
-            stack_desired(controller.order, x_d, xdot_d, xddot_d),
-            stack_desired(controller.order, *mid),
-            q,
-            v,
-            rest,
-            dt,
-        )
+        desired_mid = stack_desired(controller.order, *mid)
+        success, message, k_end = rk4(loop, rec, t, desired, desired_mid, tracker.z, dt, *limits)
     else:
-        run = StepLoop(plant, model_copy, bound, controller, x_d, xdot_d, xddot_d, q, v, rest, dt)
-    success, message, k_end = run.loop(t, error_bound, max_joint_speed, _divergence)
-    out_x, out_xd, out_e = run.x_xdot_e(x_d, k_end)
-    out_q, out_v, out_qdd, out_lam = run.q, run.v[:-1], run.qdd, run.lam
-    out_states = run.states_by_name(k_end)
+        success, message, k_end = euler(loop, rec, t, desired, tracker.z, dt, *limits)
+    for name, value in rec.states_by_name(k_end).items():  # where the run left them
+        controller.states[name][:] = value[-1]
 
     sl = slice(0, k_end)
+    out_e = rec.e[sl]
     return TrackingResult(
         t=t[sl],
-        q=out_q[sl],
-        qdot=out_v[sl],
-        qddot=out_qdd[sl],
-        x=out_x[sl],
+        q=rec.q[sl],
+        qdot=rec.v[:-1][sl],
+        qddot=rec.qdd[sl],
+        x=rec.x_xdot[sl, :m],
         x_d=x_d[sl],
-        xdot=out_xd[sl],
+        xdot=rec.x_xdot[sl, m:],
         xdot_d=xdot_d[sl],
-        error=out_e[sl],
-        damping=out_lam[sl],
+        error=out_e,
+        damping=rec.lam[sl],
         unreachable=unreachable[sl],
-        states={k: v[sl] for k, v in out_states.items()},
+        states={k: v[sl] for k, v in rec.states_by_name(k_end).items()},
         axes=task.axes,
         units=task.units,
         joint_names=arm.joint_names,
         law=controller.law,
         options=controller.options(),
-        uncertainty=tuple(b.record for b in bound),
-        integrator=integrator,
+        uncertainty=tuple(b.record for b in tracker.bound),
+        integrator=integrator if plant is None else plant.engine,
         dt=dt,
         success=success,
         message=message,
-        metrics=tracking_metrics(t[sl], out_e[sl], out_qdd[sl]),
+        metrics=tracking_metrics(t[sl], out_e, rec.qdd[sl]),
         arm=arm.name,
         frame=arm.frame,
         task=task.name,
         label=label or controller.law,
         warnings=tuple(notes),
+        plant={"engine": "kinematic"} if plant is None else plant.record(),
     )
 
 

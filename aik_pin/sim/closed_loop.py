@@ -1,0 +1,199 @@
+"""The closed loop's rates at ``(t, q, qdot, z)``: the one function every loop calls.
+
+:class:`ClosedLoop` measures the task pose and velocity on the measured arm, reads the
+controller's ``J`` and ``Jdot qdot`` from its own (possibly perturbed) model copy, runs the
+law as one matrix-vector product (:class:`~aik_pin.controllers.base.LawKernel`, built
+from the law's description) and inverts it. It returns the joint command (``qddot`` for
+order 2, ``qdot`` for order 1) and leaves the controller states' rates ``zdot`` in a buffer.
+:class:`~aik_pin.sim.tracker.Tracker` calls it once per control tick, the semi-implicit
+Euler integrator once per step and RK4 four times per step
+(:mod:`aik_pin.sim.integrators`).
+
+One Pinocchio pass per model per call: ``forwardKinematics`` (q, v) on the measured arm,
+``computeJointJacobiansTimeVariation`` on the controller's copy. Without uncertainty the two
+models are equal copies, and ``computeJointJacobiansTimeVariation`` computes the joint
+placements and velocities with the same operations as ``forwardKinematics`` (Pinocchio's
+``jacobian.hxx`` and ``kinematics.hxx``), so one pass serves both.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from ..controllers.base import Controller
+from ..controllers.linalg import solve_workspace
+from ..model.arm import Arm
+from ..uncertainty import Bound
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+#: ``rates(t, desired, q, v, z, commit=True) -> (command, damping)``.
+RatesFn = Callable[..., tuple[np.ndarray, float]]
+
+
+def _as_columns(getter: Callable[..., np.ndarray]) -> Callable[..., np.ndarray]:
+    """Wrap a Pinocchio Jacobian getter so that a one-joint arm gets shape (6, 1)."""
+    return lambda *args: getter(*args).reshape(6, -1)
+
+
+def stack_desired(
+    order: int, x_d: np.ndarray, xdot_d: np.ndarray, xddot_d: np.ndarray
+) -> np.ndarray:
+    """``[x_d, xdot_d, ff]`` per sample, shape (N, 3m): the feedforward ``ff`` is ``xddot_d``
+    for an acceleration-level law (order 2) and ``xdot_d`` for a velocity-level one."""
+    return np.hstack([x_d, xdot_d, xddot_d if order == 2 else xdot_d])
+
+
+class ClosedLoop:
+    """Buffers and the rate function of one law on one arm.
+
+    Args:
+        measured: The arm whose pose and velocity are measured (the true arm of a
+            simulation; the nominal URDF on a robot). Edited only by its uncertainties.
+        model: The controller's own copy of the arm (edited by its uncertainties).
+        bound: Uncertainties bound to either arm (:func:`aik_pin.uncertainty.bind_all`).
+        controller: A law bound to the task; its states are read from ``z``, not from it.
+        rest: Rest posture ``q_rest`` of the null-space term, shape (nq,).
+
+    Attributes:
+        rates: ``rates(t, desired, q, v, z, commit=True) -> (command, damping)``, with
+            ``desired = [x_d, xdot_d, ff]`` of shape (3m,) and ``z`` the stacked states of
+            shape (S m,). ``commit=False`` (RK4's inner stages) leaves the unwrapping
+            reference of angles where it was.
+        x, xdot, error: The last call's measured pose, velocity and task error, shape (m,).
+        measured_state: ``[x, xdot]`` of the last call, shape (2m,).
+        zdot: The last call's state rates, shape (S m,).
+        z_view: The law's state block of the kernel's signal vector; a caller that keeps
+            its states there saves a copy per call.
+    """
+
+    def __init__(
+        self,
+        measured: Arm,
+        model: Arm,
+        bound: list[Bound],
+        controller: Controller,
+        rest: np.ndarray,
+    ):
+        self.measured, self.model, self.bound, self.controller = measured, model, bound, controller
+        self.m, self.nv, self.order = measured.task.dim, measured.nv, controller.order
+        self.n_states = len(controller.state_names)
+        self.rest = rest
+        self.kernel = controller.kernel(1.0)  # y[m:] are the state rates themselves
+        m = self.m
+        z, y = self.kernel.signals, self.kernel.out
+        self.measured_vector = np.zeros(3 * m)  # [x, xdot, Jdot v]
+        self.measured_state = self.measured_vector[: 2 * m]
+        self.x, self.xdot = self.measured_vector[:m], self.measured_vector[m : 2 * m]
+        self.error = z[:m]  # e = x_d - x, or the task's own error (the pose log map)
+        self.z_view, self.zdot = z[3 * m :], y[m:]
+        self.previous_x = np.zeros(m)  # unwrapping reference of angles (planar phi)
+        self.last_model = [np.zeros((m, self.nv)), np.zeros(m)]  # the last (J, Jdot v)
+        self.rates: RatesFn = self._build()
+
+    def start(self, x_d: np.ndarray) -> None:
+        """Set the unwrapping reference of angles to the desired pose at the start."""
+        self.previous_x[:] = x_d
+
+    def model_finite(self) -> bool:
+        """True when the last call's controller ``J`` and ``Jdot v`` were finite."""
+        jac, drift = self.last_model
+        return bool(np.isfinite(jac).all() and np.isfinite(drift).all())
+
+    def _build(self) -> RatesFn:
+        """The rate function, with everything it touches bound to local names (a step
+        loop pays for every attribute lookup)."""
+        plant, bound, ctrl, task = self.measured, self.bound, self.controller, self.measured.task
+        m = self.m
+        pmodel, fid = plant.model, plant.frame_id
+        cmodel, cdata = self.model.model, self.model.data
+        shared = not bound
+        pdata = cdata if shared else plant.data
+        rows = task.row_index
+        linear, task_error, pose = task.linear_error, task.error, task.pose
+        kern = self.kernel
+        z, y, gain_matrix = kern.signals, kern.out, kern.matrix
+        z_meas, e, rhs, z_states = z[: 3 * m], self.error, y[:m], self.z_view
+        robust, robust_rate = kern.robust_gain, y[kern.robust]
+        sign_buf = np.empty(m)
+        meas, meas_x, meas_xd = self.measured_vector, self.x, self.xdot
+        meas_drift, previous_x, last_model = (
+            self.measured_vector[2 * m :],
+            self.previous_x,
+            self.last_model,
+        )
+        solve, order, rest = ctrl.damping.solve_fast, ctrl.order, self.rest
+        redundant, posture_of = m < plant.nv, ctrl.posture
+        tmp_nv, work = np.empty(plant.nv), solve_workspace(m)
+        fk, jtv, ufp, gfv = (
+            pin.forwardKinematics,
+            pin.computeJointJacobiansTimeVariation,
+            pin.updateFramePlacement,
+            pin.getFrameVelocity,
+        )
+        gfj, gfjtv, difference = (
+            pin.getFrameJacobian,
+            pin.getFrameJacobianTimeVariation,
+            pin.difference,
+        )
+        if plant.nv == 1:  # Pinocchio returns a 6x1 Jacobian as a 6-vector
+            gfj, gfjtv = _as_columns(gfj), _as_columns(gfjtv)
+        dot, subtract, multiply, add, copyto = np.dot, np.subtract, np.multiply, np.add, np.copyto
+
+        def rates(
+            t: float,
+            desired: np.ndarray,
+            q: np.ndarray,
+            v: np.ndarray,
+            zs: np.ndarray,
+            commit: bool = True,
+        ) -> tuple[np.ndarray, float]:
+            # measurement: task pose and velocity of the measured arm
+            for b in bound:
+                b.update(t)
+            if shared:
+                jtv(cmodel, cdata, q, v)
+            else:
+                fk(pmodel, pdata, q, v)
+            x = pose(ufp(pmodel, pdata, fid), previous_x)
+            copyto(meas_x, x)
+            if commit:
+                copyto(previous_x, x)
+            xdot = gfv(pmodel, pdata, fid, _LWA).vector[rows]
+            for b in bound:
+                xdot = b.plant_velocity(q, xdot)
+            copyto(meas_xd, xdot)
+            # controller: its own Jacobian and drift
+            if not shared:
+                jtv(cmodel, cdata, q, v)
+            jac = gfj(cmodel, cdata, fid, _LWA)[rows]
+            if bound:
+                drift = gfjtv(cmodel, cdata, fid, _LWA)[rows] @ v
+                for b in bound:
+                    jac, drift = b.jacobian(q, v, jac, drift)
+                last_model[0], last_model[1] = jac, drift
+                if order == 2:
+                    copyto(meas_drift, drift)
+            elif order == 2:
+                dot(gfjtv(cmodel, cdata, fid, _LWA)[rows], v, out=meas_drift)
+            # the law: z = [e, edot, ff, states], y = L z = [rhs, zdot]
+            subtract(desired, meas, out=z_meas)
+            if not linear:
+                e[:] = task_error(desired[:m], x)
+            if zs is not z_states:
+                copyto(z_states, zs)
+            dot(gain_matrix, z, out=y)
+            if robust is not None:
+                add(
+                    rhs, multiply(np.sign(robust_rate, out=sign_buf), robust, out=sign_buf), out=rhs
+                )
+            posture = None
+            if redundant:
+                offset = difference(cmodel, rest, q)
+                posture = posture_of(offset, v, out=offset, work=tmp_nv)
+            return solve(jac, rhs, posture, work)
+
+        return rates

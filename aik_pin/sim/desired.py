@@ -1,0 +1,86 @@
+"""The desired signals ``[x_d, xdot_d, ff]`` at a control tick, sampled in blocks.
+
+A trajectory is vectorised (:class:`~aik_pin.trajectories.Trajectory`): sampling one time
+costs as much numpy overhead as sampling hundreds. A fixed-rate loop therefore samples a
+block of future ticks at once and reads one row per tick; a tick off that grid (a variable
+rate) is sampled on its own.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import InvalidInput
+from ..trajectories import Trajectory
+from .closed_loop import stack_desired
+
+#: Ticks sampled at once on a fixed-rate grid.
+BLOCK = 256
+
+#: A tick within this fraction of the period from a grid time is read from the block; the
+#: desired pose then differs from the exact one by at most ``|xdot_d| * GRID_TOLERANCE * period``.
+GRID_TOLERANCE = 1e-9
+
+
+def sample_trajectory(trajectory: Trajectory, t: np.ndarray, dim: int) -> tuple[np.ndarray, ...]:
+    """Sample a trajectory at the times ``t`` [s] and check its shape and values.
+
+    Raises:
+        InvalidInput: Wrong dimension or shape, or a non-finite sample.
+    """
+    if getattr(trajectory, "dim", None) != dim:
+        raise InvalidInput(
+            f"expected a trajectory of dimension {dim} for this task, "
+            f"got {getattr(trajectory, 'dim', None)}"
+        )
+    samples = trajectory.sample(t)
+    for name, arr in zip(("x_d", "xdot_d", "xddot_d"), samples, strict=True):
+        if np.shape(arr) != (t.size, dim):
+            raise InvalidInput(
+                f"trajectory {name} has shape {np.shape(arr)}, expected {(t.size, dim)}"
+            )
+        if not np.all(np.isfinite(arr)):
+            bad = float(t[np.argmax(~np.all(np.isfinite(arr), axis=1))])
+            raise InvalidInput(f"trajectory {name} is not finite (first at t = {bad:.6g} s)")
+    return tuple(np.ascontiguousarray(a, dtype=float) for a in samples)
+
+
+class DesiredSignals:
+    """``[x_d, xdot_d, ff]`` at any time, from a grid of pre-sampled ticks when it can.
+
+    Args:
+        trajectory: The desired trajectory.
+        dim: Task dimension m.
+        order: The law's order (``ff`` is ``xddot_d`` for 2, ``xdot_d`` for 1).
+        period: Tick period [s] of a fixed-rate loop, or ``None``.
+    """
+
+    def __init__(self, trajectory: Trajectory, dim: int, order: int, period: float | None):
+        self.trajectory, self.dim, self.order, self.period = trajectory, dim, order, period
+        self._origin: float | None = None
+        self._first, self._rows = 0, np.empty((0, 3 * dim))
+
+    def use_grid(self, t: np.ndarray, rows: np.ndarray) -> None:
+        """Serve the ticks ``t = t[0] + k * period`` from ``rows`` (shape (N, 3m))."""
+        self._origin, self._first, self._rows = float(t[0]), 0, rows
+
+    def reset(self, t0: float) -> None:
+        """Start the grid of ticks at ``t0`` [s]."""
+        self._origin, self._first, self._rows = float(t0), 0, np.empty((0, 3 * self.dim))
+
+    def sample(self, t: np.ndarray) -> np.ndarray:
+        """``[x_d, xdot_d, ff]`` at the times ``t``, shape (N, 3m)."""
+        return stack_desired(self.order, *sample_trajectory(self.trajectory, t, self.dim))
+
+    def at(self, t: float) -> np.ndarray:
+        """``[x_d, xdot_d, ff]`` at ``t`` [s], shape (3m,) (a row of a block: do not write)."""
+        period, origin = self.period, self._origin
+        if period is not None and origin is not None:
+            k = round((t - origin) / period)
+            if abs(origin + k * period - t) <= GRID_TOLERANCE * period and k >= 0:
+                i = k - self._first
+                if not 0 <= i < self._rows.shape[0]:
+                    self._first, i = k, 0
+                    self._rows = self.sample(origin + (k + np.arange(BLOCK)) * period)
+                return self._rows[i]  # type: ignore[no-any-return]
+        return self.sample(np.array([float(t)]))[0]  # type: ignore[no-any-return]

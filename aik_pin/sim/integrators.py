@@ -1,0 +1,185 @@
+"""Fixed-step integrators of the simulated closed loop, both over :class:`ClosedLoop`'s rates.
+
+- ``semi-implicit-euler`` (default) models a digital controller that holds its command over
+  each step::
+
+      qdot[k+1] = qdot[k] + dt * qddot[k]
+      q[k+1]    = q[k] (+) dt * qdot[k+1]        (pin.integrate)
+      z[k+1]    = z[k] + dt * zdot[k]            (the law's states, explicit Euler)
+
+  A velocity-level law sets ``qdot[k+1]`` to its command. Metrics converge at first order
+  in ``dt``.
+- ``rk4`` integrates the *continuous* closed loop ``X = (q, qdot, z)`` by classic
+  fourth-order Runge-Kutta, evaluating the rates at ``t``, twice at ``t + dt/2`` and at
+  ``t + dt``. The recorded command of sample k is the first stage's.
+
+Both record the same buffers (:class:`Recorder`) and stop a run that diverges with the
+samples up to the stop.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+
+import numpy as np
+import pinocchio as pin
+
+from .closed_loop import ClosedLoop
+
+#: Stop reason when the controller's Jacobian or drift (perturbed by an uncertainty) is not
+#: finite; replaces the plainer "non-finite joint command" it causes.
+NONFINITE_MODEL = "non-finite controller Jacobian or drift (check the uncertainty's offset)"
+
+#: ``divergence(e, v_next, max_error, max_speed) -> reason or ""``.
+Divergence = Callable[[np.ndarray, np.ndarray, np.ndarray, float], str]
+
+
+class Recorder:
+    """The samples of one run, preallocated.
+
+    Attributes:
+        q, v: Joint positions (N, nq) and velocities (N + 1, nv); ``v[k + 1]`` is written
+            by step k.
+        qdd, lam: Joint accelerations (N, nv) and damping (N,).
+        x_xdot: Measured ``[x, xdot]`` (N, 2m).
+        e: Task errors (N, m).
+        states: Controller states (N, S, m).
+    """
+
+    def __init__(self, n: int, loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray):
+        m, nv = loop.m, loop.nv
+        self.q, self.v = np.empty((n, q0.size)), np.empty((n + 1, nv))
+        self.qdd, self.lam = np.empty((n, nv)), np.zeros(n)
+        self.x_xdot, self.e = np.empty((n, 2 * m)), np.empty((n, m))
+        self.states = np.empty((n, loop.n_states, m))
+        self.q[0], self.v[0] = q0, v0
+        self.m, self.state_names = m, loop.controller.state_names
+
+    def states_by_name(self, k_end: int) -> dict[str, np.ndarray]:
+        """Recorded controller states of the first ``k_end`` samples, by name."""
+        return {name: self.states[:k_end, i] for i, name in enumerate(self.state_names)}
+
+
+def _stopped(rec: Recorder, k: int, reason: str, t: float) -> tuple[bool, str, int]:
+    rec.qdd[k] = np.where(np.isfinite(rec.qdd[k]), rec.qdd[k], 0.0)
+    return False, f"diverged at t = {t:.6g} s: {reason}", k + 1
+
+
+def euler(
+    loop: ClosedLoop,
+    rec: Recorder,
+    t: np.ndarray,
+    desired: np.ndarray,
+    z: np.ndarray,
+    dt: float,
+    max_error: np.ndarray,
+    max_speed: float,
+    divergence: Divergence,
+) -> tuple[bool, str, int]:
+    """Semi-implicit Euler steps; returns ``(success, message, recorded samples)``.
+
+    ``z`` (shape (S m,)) holds the states at the start and is advanced in place.
+    ``divergence`` is called only when a cheap bound on ``|e|`` or ``|v_next|`` is exceeded.
+    """
+    rates, pmodel, order, n = loop.rates, loop.measured.model, loop.order, t.size
+    e, zdot, meas = loop.error, loop.zdot, loop.measured_state
+    out_q, out_v, out_qdd, out_lam = rec.q, rec.v, rec.qdd, rec.lam
+    out_xm, out_states, out_e = rec.x_xdot, rec.states.reshape(n, -1), rec.e
+    # cheap test: |e|^2 below the smallest per-axis bound squared clears every axis
+    err_lim = float(np.min(max_error)) ** 2 * (1 - 1e-9)
+    speed_lim = (max_speed**2) * (1 - 1e-9)
+    tmp_nv, tmp_z = np.empty(loop.nv), np.empty_like(z)
+    integrate, dot, multiply, add = pin.integrate, np.dot, np.multiply, np.add
+    for k in range(n):
+        q, v = out_q[k], out_v[k]
+        out_states[k] = z
+        cmd, out_lam[k] = rates(t[k], desired[k], q, v, z)
+        out_xm[k], out_e[k] = meas, e
+        v_next = out_v[k + 1]
+        if order == 2:
+            out_qdd[k] = cmd
+            add(v, multiply(cmd, dt, out=v_next), out=v_next)
+        else:
+            out_qdd[k] = (cmd - v) / dt
+            v_next[:] = cmd
+        if not (dot(e, e) < err_lim and dot(v_next, v_next) < speed_lim):
+            reason = divergence(e, v_next, max_error, max_speed)
+            if reason and loop.bound and not loop.model_finite():
+                reason = NONFINITE_MODEL
+            if reason:
+                return _stopped(rec, k, reason, float(t[k]))
+        if k + 1 < n:
+            add(z, multiply(zdot, dt, out=tmp_z), out=z)
+            out_q[k + 1] = integrate(pmodel, q, multiply(v_next, dt, out=tmp_nv))
+    return True, "ok", n
+
+
+def rk4(
+    loop: ClosedLoop,
+    rec: Recorder,
+    t: np.ndarray,
+    desired: np.ndarray,
+    desired_mid: np.ndarray,
+    z: np.ndarray,
+    dt: float,
+    max_error: np.ndarray,
+    max_speed: float,
+    divergence: Divergence,
+) -> tuple[bool, str, int]:
+    """Classic RK4 steps of the continuous closed loop; returns as :func:`euler`.
+
+    Order 2 integrates ``(q, qdot, z)`` with ``qddot`` from the law; order 1 integrates
+    ``(q, z)`` with the commanded ``qdot`` (its measured velocity is that command).
+    ``desired_mid`` holds ``[x_d, xdot_d, ff]`` at the midpoints ``t_k + dt/2``.
+    """
+    rates, order, n = loop.rates, loop.order, t.size
+    pmodel, half = loop.measured.model, 0.5 * dt
+
+    def f(tk: float, d: np.ndarray, q: np.ndarray, v: np.ndarray, zs: np.ndarray):
+        cmd, _ = rates(tk, d, q, v, zs, False)
+        return cmd.copy(), loop.zdot.copy()
+
+    def integrate(q: np.ndarray, v_dt: np.ndarray) -> np.ndarray:
+        return np.asarray(pin.integrate(pmodel, q, v_dt))
+
+    z = z.copy()
+    for k in range(n):
+        tk, q, v = float(t[k]), rec.q[k], rec.v[k]
+        rec.states[k] = z.reshape(loop.n_states, loop.m)
+        c1, rec.lam[k] = rates(tk, desired[k], q, v, z)
+        c1, r1 = c1.copy(), loop.zdot.copy()
+        rec.x_xdot[k], rec.e[k] = loop.measured_state, loop.error
+        rec.qdd[k] = c1 if order == 2 else (c1 - v) / dt
+        e = rec.e[k]
+        if k + 1 < n:
+            mid, end = desired_mid[k], desired[k + 1]
+            if order == 2:
+                q2, v2, z2 = integrate(q, half * v), v + half * c1, z + half * r1
+                c2, r2 = f(tk + half, mid, q2, v2, z2)
+                q3, v3, z3 = integrate(q, half * v2), v + half * c2, z + half * r2
+                c3, r3 = f(tk + half, mid, q3, v3, z3)
+                q4, v4, z4 = integrate(q, dt * v3), v + dt * c3, z + dt * r3
+                c4, r4 = f(tk + dt, end, q4, v4, z4)
+                q_next = integrate(q, (dt / 6.0) * (v + 2.0 * v2 + 2.0 * v3 + v4))
+                v_next = v + (dt / 6.0) * (c1 + 2.0 * c2 + 2.0 * c3 + c4)
+            else:
+                c2, r2 = f(tk + half, mid, integrate(q, half * c1), c1, z + half * r1)
+                c3, r3 = f(tk + half, mid, integrate(q, half * c2), c2, z + half * r2)
+                c4, r4 = f(tk + dt, end, integrate(q, dt * c3), c3, z + dt * r3)
+                q_next = integrate(q, (dt / 6.0) * (c1 + 2.0 * c2 + 2.0 * c3 + c4))
+                v_next = c1
+            z_next = z + (dt / 6.0) * (r1 + 2.0 * r2 + 2.0 * r3 + r4)
+        else:
+            q_next, z_next = q, z
+            v_next = v + dt * c1 if order == 2 else c1
+        rec.v[k + 1] = v_next
+        reason = divergence(e, v_next, max_error, max_speed)
+        if not reason and not (np.all(np.isfinite(z_next)) and np.all(np.isfinite(q_next))):
+            reason = "non-finite state"
+        if reason and loop.bound and not loop.model_finite():
+            reason = NONFINITE_MODEL
+        if reason:
+            return _stopped(rec, k, reason, tk)
+        if k + 1 < n:
+            rec.q[k + 1], z = q_next, z_next
+    return True, "ok", n

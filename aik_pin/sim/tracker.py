@@ -1,0 +1,242 @@
+"""``Tracker``: one control tick of an inverse-kinematics law, for the user's own loop.
+
+The user's loop (a robot's 1 kHz tick, a simulator, :func:`aik_pin.track`) measures ``q``
+and ``qdot`` and calls :meth:`Tracker.step`, which returns a :class:`Command`. Between
+calls the law's states (integral, sliding surface, adaptive estimate) advance by the time
+since the previous call, with the rates of the previous tick (explicit Euler), so a
+variable tick is allowed. Each tick makes one kinematics pass per model
+(:class:`~aik_pin.sim.closed_loop.ClosedLoop`).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+from numpy.typing import ArrayLike
+
+from ..controllers.base import Controller
+from ..errors import InvalidInput
+from ..model.arm import Arm
+from ..trajectories import Trajectory, positive_number
+from ..uncertainty import Uncertainty, bind_all
+from .closed_loop import ClosedLoop
+from .desired import DesiredSignals
+
+
+@dataclass(frozen=True)
+class Command:
+    """What one tick asks of the joints.
+
+    Attributes:
+        t: Tick time [s].
+        qddot: Joint acceleration, shape (nv,) [rad/s^2 or m/s^2]; for a velocity-level
+            law, ``(qdot_ref - qdot) / h`` (0 when ``h = 0``).
+        qdot_ref: Reference joint velocity ``qdot + h qddot`` (a velocity-level law: its
+            command), shape (nv,).
+        q_ref: Reference configuration ``q (+) h qdot_ref``, shape (nq,): what a joint
+            position controller should reach by the next tick.
+        x_d: Desired task pose, shape (m,).
+        x: Measured task pose, shape (m,).
+        error: Task error ``x_d - x`` (the log map for orientations), shape (m,).
+        damping: Damping ``lambda`` of the inverse (0 away from singular configurations).
+        horizon: ``h`` [s]: the tracker's ``period``, else the time since the previous tick.
+    """
+
+    t: float
+    qddot: np.ndarray
+    qdot_ref: np.ndarray
+    q_ref: np.ndarray
+    x_d: np.ndarray
+    x: np.ndarray
+    error: np.ndarray
+    damping: float
+    horizon: float
+
+
+class Tracker:
+    """A law on an arm, along a trajectory, one control tick at a time.
+
+    Args:
+        arm: The nominal arm (its URDF). Neither it nor its model is modified: the tracker
+            measures the task pose on one copy and gives the controller another, which
+            ``uncertainty`` may perturb (``target="plant"`` edits the measured copy).
+        controller: A law; the tracker binds it to the task and resets it in :meth:`reset`.
+        trajectory: Desired task trajectory; its ``dim`` must equal the task's.
+        uncertainty: Perturbations of the controller's copy or of the measured arm.
+        q_rest: Rest posture of the null-space term of redundant tasks; the ``q`` of
+            :meth:`reset` by default.
+        period: Tick period [s] of a fixed-rate loop: the horizon of the reference in
+            :class:`Command`, and the grid on which the trajectory is sampled in blocks.
+            ``None``: the horizon is the time since the previous tick.
+    """
+
+    def __init__(
+        self,
+        arm: Arm,
+        controller: Controller,
+        trajectory: Trajectory,
+        *,
+        uncertainty: Sequence[Uncertainty] | Uncertainty | None = None,
+        q_rest: ArrayLike | None = None,
+        period: float | None = None,
+    ):
+        if not isinstance(arm, Arm):
+            raise InvalidInput(f"expected an aik_pin Arm, got {type(arm).__name__}")
+        if not isinstance(controller, Controller):
+            raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
+        self.arm, self.controller, self.trajectory = arm, controller, trajectory
+        self.period = None if period is None else positive_number(period, "period [s]")
+        self.q_rest = None if q_rest is None else arm.check_configuration(q_rest, "q_rest")
+        m = arm.task.dim
+        if getattr(trajectory, "dim", None) != m:
+            raise InvalidInput(
+                f"expected a trajectory of dimension {m} for this task, "
+                f"got {getattr(trajectory, 'dim', None)}"
+            )
+        controller.gains_for(m)  # gain shapes are checked now, not at the first tick
+        self.measured_arm, self.model_arm = arm.copy(), arm.copy()
+        self.bound = bind_all(uncertainty, plant=self.measured_arm, controller=self.model_arm)
+        self.desired = DesiredSignals(trajectory, m, controller.order, self.period)
+        self.loop: ClosedLoop | None = None
+        self.z = np.zeros(0)
+        self._zdot = np.zeros(0)
+        self._t: float | None = None
+
+    # ------------------------------------------------------------------ set-up
+    def reset(
+        self,
+        q: ArrayLike,
+        qdot: ArrayLike | None = None,
+        t: float = 0.0,
+        *,
+        states: dict[str, np.ndarray] | None = None,
+    ) -> None:
+        """Start (or restart) at ``q``, ``qdot`` and time ``t`` [s].
+
+        Binds the law to the task and sets its states (zero, or ``states`` by name).
+
+        Raises:
+            InvalidInput: Wrong shape or non-finite ``q``, ``qdot``, ``t`` or states.
+        """
+        arm, ctrl = self.arm, self.controller
+        q = arm.check_configuration(q, "q")
+        if qdot is not None:
+            arm.check_velocity(qdot, "qdot")
+        t = _finite_time(t)
+        ctrl.bind(arm.task.dim)
+        ctrl.reset(**(states or {}))
+        rest = q.copy() if self.q_rest is None else self.q_rest
+        self.loop = ClosedLoop(self.measured_arm, self.model_arm, self.bound, ctrl, rest)
+        self.z = self.loop.z_view
+        for i, name in enumerate(ctrl.state_names):
+            self.z[i * ctrl.dim : (i + 1) * ctrl.dim] = ctrl.states[name]
+        self._zdot = np.zeros_like(self.z)
+        self.desired.reset(t)
+        self.loop.start(self.desired.at(t)[: arm.task.dim])
+        self._t = None
+        self._t_reset = t
+
+    def states(self) -> dict[str, np.ndarray]:
+        """The law's states now, by name (copies), each shape (m,)."""
+        loop = self._ready()
+        m = loop.m
+        names = self.controller.state_names
+        return {name: self.z[i * m : (i + 1) * m].copy() for i, name in enumerate(names)}
+
+    def _ready(self) -> ClosedLoop:
+        if self.loop is None:
+            raise InvalidInput("call Tracker.reset(q) before step()")
+        return self.loop
+
+    # ------------------------------------------------------------------ one tick
+    def step(self, t: float, q: np.ndarray, qdot: np.ndarray) -> Command:
+        """One control tick at time ``t`` [s] with the measured ``q`` (nq,) and ``qdot`` (nv,).
+
+        Raises:
+            InvalidInput: Called before :meth:`reset`, ``t`` earlier than the previous tick,
+                or ``q``/``qdot`` of the wrong shape or not finite.
+        """
+        loop = self.loop
+        if loop is None:
+            raise InvalidInput("call Tracker.reset(q) before step()")
+        q, qdot = self._measured(q, qdot)
+        previous = self._t
+        since = 0.0 if previous is None else t - previous
+        if not since >= 0.0:
+            raise InvalidInput(f"expected t >= {previous} s (the previous tick), got {t!r}")
+        z = self.z
+        if since > 0.0:
+            z += since * self._zdot
+        desired = self.desired.at(t)
+        cmd, damping = loop.rates(t, desired, q, qdot, z)
+        np.copyto(self._zdot, loop.zdot)
+        self._t = t
+        h = self.period if self.period is not None else since
+        if loop.order == 2:
+            qddot = cmd.copy()
+            qdot_ref = qdot + h * cmd
+        else:
+            qdot_ref = cmd.copy()
+            qddot = (cmd - qdot) / h if h > 0.0 else np.zeros_like(cmd)
+        m = loop.m
+        return Command(
+            t=t,
+            qddot=qddot,
+            qdot_ref=qdot_ref,
+            q_ref=pin.integrate(loop.measured.model, q, h * qdot_ref),
+            x_d=desired[:m].copy(),
+            x=loop.x.copy(),
+            error=loop.error.copy(),
+            damping=damping,
+            horizon=h,
+        )
+
+    def rates(
+        self, t: float, q: np.ndarray, qdot: np.ndarray, z: np.ndarray
+    ) -> tuple[np.ndarray, np.ndarray]:
+        """The closed loop's rates at ``(t, q, qdot, z)``, changing nothing the next
+        :meth:`step` reads (for an integrator of the user's own, e.g. RK4).
+
+        Returns:
+            ``(command, zdot)``: ``qddot`` (order 2) or ``qdot`` (order 1), shape (nv,), and
+            the states' rates, shape (S m,).
+        """
+        loop = self._ready()
+        q, qdot = self._measured(q, qdot)
+        z = np.asarray(z, dtype=float)
+        if z.shape != self.z.shape or not np.all(np.isfinite(z)):
+            raise InvalidInput(f"expected finite states z of shape {self.z.shape}")
+        saved = self.z.copy()
+        cmd, _ = loop.rates(t, self.desired.at(t), q, qdot, z, False)
+        result = cmd.copy(), loop.zdot.copy()
+        np.copyto(self.z, saved)
+        return result
+
+    def _measured(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        arm = self.arm
+        ok = (
+            type(q) is np.ndarray
+            and type(qdot) is np.ndarray
+            and q.dtype == np.float64
+            and qdot.dtype == np.float64
+            and q.shape == (arm.nq,)
+            and qdot.shape == (arm.nv,)
+        )
+        if not ok:
+            q, qdot = arm.check_configuration(q, "q"), arm.check_velocity(qdot, "qdot")
+        if not math.isfinite(float(q @ q + qdot @ qdot)):
+            raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
+        return q, qdot
+
+
+def _finite_time(t: object) -> float:
+    if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)):
+        raise InvalidInput(f"expected t to be a number [s], got {t!r}")
+    value = float(t)
+    if not math.isfinite(value):
+        raise InvalidInput(f"expected a finite t [s], got {t!r}")
+    return value

@@ -1,0 +1,68 @@
+"""A robot's 1 kHz control loop around ``aik_pin.Tracker``: the online use of a law.
+
+Usage (from the repository root)::
+
+    python examples/online_loop.py                    # CSOSM-AIK on the UR5, 2 s
+    python examples/online_loop.py --law tik --duration 1.0
+
+The loop is what runs on a robot: read ``q`` and ``qdot``, call ``Tracker.step``, send the
+command's reference to the joint controller. Here the joints are ideal (they reach the
+command's ``q_ref`` and ``qdot_ref`` by the next tick); the controller's model has a seeded
+calibration error of 2 mm and 0.01 rad on every joint placement. It prints the task error
+every 100 ticks and exits 0 when the last error is under 5 mm, 3 otherwise.
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import time
+
+import numpy as np
+
+import aik_pin
+from aik_pin import robots, trajectories, uncertainty
+from aik_pin.controllers import LAWS
+
+RATE = 1000.0  # [Hz]
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    parser.add_argument("--law", default="csosm-aik", choices=sorted(LAWS))
+    parser.add_argument("--duration", type=float, default=2.0, help="[s] (default 2)")
+    parser.add_argument("--bandwidth", type=float, default=20.0, help="nominal poles [1/s]")
+    args = parser.parse_args(argv)
+
+    arm = robots.example("ur5")
+    q = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])
+    start = arm.task_pose(q)
+    circle = trajectories.Circle(  # 10 cm circle in the x-z plane through the start
+        center=(start[0] - 0.1, start[1], start[2]),
+        radius=0.1,
+        period=2.0,
+        u=(1, 0, 0),
+        v=(0, 0, 1),
+    )
+    law = LAWS[args.law].matched(args.bandwidth)
+    calibration = uncertainty.RandomPlacements(std_translation=2e-3, std_rotation=0.01, seed=1)
+    tracker = aik_pin.Tracker(arm, law, circle, uncertainty=calibration, period=1.0 / RATE)
+
+    qdot = np.zeros(arm.nv)
+    tracker.reset(q, qdot)
+    ticks = int(round(args.duration * RATE))
+    started = time.perf_counter()
+    for k in range(ticks + 1):
+        cmd = tracker.step(k / RATE, q, qdot)  # one control tick
+        q, qdot = cmd.q_ref, cmd.qdot_ref  # ideal joints reach the reference by the next tick
+        if k % 100 == 0:
+            print(f"t = {cmd.t:5.2f} s  |e| = {1e3 * np.linalg.norm(cmd.error):7.3f} mm")
+    per_tick = (time.perf_counter() - started) / (ticks + 1)
+    final = float(np.linalg.norm(cmd.error))
+    summary = f"{ticks + 1} ticks, {1e6 * per_tick:.0f} us per tick"
+    print(f"{args.law}: {summary}, last |e| = {1e3 * final:.3f} mm")
+    return 0 if final < 5e-3 else 3
+
+
+if __name__ == "__main__":
+    sys.exit(main())
