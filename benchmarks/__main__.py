@@ -22,6 +22,7 @@ from typing import Any, TextIO  # noqa: E402
 
 from . import env, report, scaling  # noqa: E402
 from .cases import LAWS, three_link_case, ur5_case  # noqa: E402
+from .online import baseline_rows, online_rows  # noqa: E402
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us  # noqa: E402
 
 DOCS = Path(__file__).resolve().parent.parent / "docs"
@@ -37,6 +38,8 @@ FULL: dict[str, Any] = {
     "joint_repeats": 3,
     "run_steps": [1_000, 10_000, 100_000, 1_000_000],
     "memory_steps": [10_000, 100_000, 1_000_000],
+    "online_steps": {"three-link": 20_000, "ur5": 5_000},
+    "baseline_steps": 40_000,
 }
 QUICK: dict[str, Any] = {
     "steps": {"three-link": 2_000, "ur5": 1_000},
@@ -47,6 +50,8 @@ QUICK: dict[str, Any] = {
     "joint_repeats": 1,
     "run_steps": [1_000, 10_000],
     "memory_steps": [1_000, 10_000],
+    "online_steps": {"three-link": 1_000, "ur5": 500},
+    "baseline_steps": 1_000,
 }
 
 
@@ -147,6 +152,13 @@ def main(argv: list[str] | None = None) -> int:
         primitives = env.primitive_costs()
         print("\n## Cost of the primitives of a step\n")
         print(report.primitives_table(primitives))
+        online_cases = [three_link_case(), ur5_case()]
+        online = online_rows(online_cases, cfg["online_steps"], cfg["repeats"])
+        print("\n" + "\n".join(report.online_section(online, None)))
+        baseline = baseline_rows(cfg["baseline_steps"], cfg["repeats"])
+        if baseline:
+            print("\n".join(report.online_section(online, baseline)[len(online) + 9 :]))
+        print("\n".join(report.online_targets(online, baseline)))
         profile = env.profile_excerpt()
         if profile:
             print("\n## Line profile of the step loop (ur5, CSOSM-AIK)\n")
@@ -156,7 +168,18 @@ def main(argv: list[str] | None = None) -> int:
             from .docs import write_docs
 
             write_docs(
-                args.docs_dir, COMMAND, info, rows, runs, joints, steps, memory, primitives, profile
+                args.docs_dir,
+                COMMAND,
+                info,
+                rows,
+                runs,
+                joints,
+                steps,
+                memory,
+                primitives,
+                profile,
+                online,
+                baseline,
             )
             print(f"wrote {args.docs_dir / 'PERFORMANCE.md'}", file=log)
     return 0

@@ -13,13 +13,16 @@ from .scaling import JointRow, MemoryRow, StepsRow
 NOTES = """\
 ## How a step is made, and what limits it
 
-One `track()` step does one Pinocchio pass per model. With no uncertainty bound the plant
-and the controller's copy are equal models, and one `computeJointJacobiansTimeVariation`
-pass serves both: it computes the joint placements and velocities with the same
-operations as `forwardKinematics` (Pinocchio's `jacobian.hxx` and `kinematics.hxx`), which
-`tests/test_fast_path.py` checks bit for bit. The law is one matrix-vector product
-`y = L z` over `z = [e, edot, ff, states]`, assembled once per run from the gains
-(`Controller.kernel`). The inverse is one LAPACK `gesv` that also returns the inverse of
+Every loop (a `Tracker.step`, a semi-implicit Euler step, each of RK4's four stages) calls
+one function, the closed loop's rates (`aik_pin/sim/closed_loop.py`), built once per run
+as a closure over preallocated buffers. It does one Pinocchio pass per model. With no
+uncertainty bound the plant and the controller's copy are equal models, and one
+`computeJointJacobiansTimeVariation` pass serves both: it computes the joint placements
+and velocities with the same operations as `forwardKinematics` (Pinocchio's
+`jacobian.hxx` and `kinematics.hxx`), which `tests/test_fast_path.py` checks bit for bit.
+The law is one matrix-vector product `y = L z` over `z = [e, edot, ff, states]`,
+assembled once per run from the law's description (`LawDescription.matrix`). The
+inverse is one LAPACK `gesv` that also returns the inverse of
 `J` (or of `J J^T`), whose trace bounds the smallest singular value for the damping test,
 with the null-space term folded into the same solve (`DampedInverse.solve_fast`). Results
 go into arrays preallocated for every sample.
@@ -41,8 +44,10 @@ hundred floating-point operations. In Python, what is left to gain is small, bec
 every remaining call is needed once per step. The runs with uncertainty are slower: the
 plant and the controller's copy then differ, so each needs its own Pinocchio pass, and
 eq. (45)'s `Delta J(q)` or the sinusoid's link update are evaluated in Python each step.
-The RK4 rows (what `aik-pin reproduce` runs) cost four evaluations per step, each through
-the plain path (`aik_pin/loop_rk4.py`), at a fifth of the steps.
+The RK4 rows (what `aik-pin reproduce` runs) cost four evaluations of the same rate
+function per step, at a fifth of the steps. A `Tracker.step` adds to the rate function the
+checks of the measured `q` and `qdot`, the states' advance over the time since the
+previous tick, the reference `q_ref` (one `pin.integrate`) and the `Command` it returns.
 """
 
 
@@ -57,6 +62,8 @@ def write_docs(
     memory: Sequence[MemoryRow],
     primitives: dict[str, float],
     profile: str,
+    online: Sequence[dict[str, Any]] = (),
+    baseline: Sequence[dict[str, Any]] | None = None,
 ) -> Path:
     """Write the Markdown page and the two PNG plots into ``directory``."""
     directory.mkdir(parents=True, exist_ok=True)
@@ -102,11 +109,13 @@ def write_docs(
         f"- paper three-link case, 40,000 steps, < {report.RUN_TARGET:g} s per law: slowest "
         f"{slowest[1][1]:.3f} s ({slowest[0]}).",
         "- memory: the preallocated arrays plus a constant (table below).",
+        *report.online_targets(online, baseline),
         "",
         "## Step cost against the floor and pink [us per step]",
         "",
         report.ratio_table(rows),
         "",
+        *report.online_section(online, baseline),
         "## Whole runs: the paper's 4 s three-link case (semi-implicit Euler at dt = 1e-4 s, "
         "and RK4 at dt = 5e-4 s)",
         "",

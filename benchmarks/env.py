@@ -167,5 +167,7 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
         if per_step < 0.05:
             continue
         code = linecache.getline(filename, lineno).strip()
+        if "= rates(" in code:  # the call's time is the rate function's lines below
+            continue
         print(f"{per_step:8.2f} {100 * t / total:5.1f}%  {code[:80]}", file=out)
     return out.getvalue().rstrip()

@@ -5,6 +5,7 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from pathlib import Path
+from typing import Any
 
 from .scaling import JointRow, MemoryRow, StepsRow, linear_fit
 
@@ -150,3 +151,84 @@ def plot_steps(rows: Sequence[StepsRow], path: Path) -> None:
     fig.tight_layout()
     fig.savefig(path, dpi=110)
     plt.close(fig)
+
+
+#: Goals of the online core: a tick against a step, an RK4 evaluation against a step.
+TRACKER_TARGET, RK4_TARGET = 1.3, 1.5
+
+
+def online_targets(
+    online: Sequence[dict[str, Any]], baseline: Sequence[dict[str, Any]] | None
+) -> list[str]:
+    """Target lines for the online API, the RK4 evaluation and the previous loop."""
+    if not online:
+        return []
+    tick = max(online, key=lambda r: r["tracker_us"] / r["track_us"])
+    rk4 = max(online, key=lambda r: r["rk4_eval_us"] / r["track_us"])
+    t_ratio, r_ratio = tick["tracker_us"] / tick["track_us"], rk4["rk4_eval_us"] / rk4["track_us"]
+    lines = [
+        f"- `Tracker.step` <= {TRACKER_TARGET:g}x a `track()` step: worst {t_ratio:.2f} "
+        f"({tick['case']}, {tick['law']}); " + _verdict(t_ratio <= TRACKER_TARGET),
+        f"- RK4 per evaluation <= {RK4_TARGET:g}x a semi-implicit Euler step: worst "
+        f"{r_ratio:.2f} ({rk4['case']}, {rk4['law']}); " + _verdict(r_ratio <= RK4_TARGET),
+    ]
+    if baseline:
+        worst = max(baseline, key=lambda r: r["current_us"] / r["baseline_us"])
+        ratio = worst["current_us"] / worst["baseline_us"]
+        lines.append(
+            f"- `track()` no slower than before the online core: worst {ratio:.2f} x "
+            f"({worst['law']}); " + _verdict(ratio <= 1.0, "within 10 %" if ratio <= 1.1 else "")
+        )
+    return lines
+
+
+def _verdict(ok: bool, partial: str = "") -> str:
+    return (
+        "reached." if ok else (f"**not reached** ({partial})." if partial else "**not reached**.")
+    )
+
+
+def online_section(
+    online: Sequence[dict[str, Any]], baseline: Sequence[dict[str, Any]] | None
+) -> list[str]:
+    """The tables of the online API and of the step loop before it."""
+    if not online:
+        return []
+    out = [
+        "## The online tick and the integrators [us]",
+        "",
+        "*track()* is the whole `track()` call per sample, semi-implicit Euler. *Tracker* is",
+        "a user's loop around `Tracker.step` whose ideal joints take the command's reference",
+        "(`q, qdot = cmd.q_ref, cmd.qdot_ref`), per tick. *RK4 eval* is",
+        '`track(integrator="rk4")` per step divided by its four evaluations.',
+        "",
+        "| arm | law | track() | Tracker | Tracker / track() | RK4 eval | RK4 eval / track() |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
+    ]
+    for r in online:
+        out.append(
+            f"| {r['case']} | {r['law']} | {r['track_us']:.2f} | {r['tracker_us']:.2f} | "
+            f"{r['tracker_us'] / r['track_us']:.2f} | {r['rk4_eval_us']:.2f} | "
+            f"{r['rk4_eval_us'] / r['track_us']:.2f} |"
+        )
+    out.append("")
+    if baseline:
+        from .online import BASELINE
+
+        out += [
+            f"## track() against the step loop before the online core (commit {BASELINE})",
+            "",
+            "The paper's three-link case, nominal, semi-implicit Euler at dt = 1e-4 s; each",
+            "version in its own child process (the old package extracted with `git archive`),",
+            "alternately, medians of the repeats [us per sample].",
+            "",
+            "| law | before | now | now / before |",
+            "| --- | ---: | ---: | ---: |",
+        ]
+        for r in baseline:
+            out.append(
+                f"| {r['law']} | {r['baseline_us']:.2f} | {r['current_us']:.2f} | "
+                f"{r['current_us'] / r['baseline_us']:.2f} |"
+            )
+        out.append("")
+    return out

@@ -46,6 +46,8 @@ class Task:
     #: True when the error is the plain difference ``x_d - x`` (the step loop then forms it
     #: in the same subtraction as the velocity error).
     linear_error: ClassVar[bool] = True
+    #: True when :meth:`pose` unwraps angles against the previous coordinates.
+    unwrapped: ClassVar[bool] = False
 
     def __post_init__(self) -> None:
         rows = tuple(self.rows)
@@ -81,6 +83,10 @@ class Task:
         """
         return np.array(oMf.translation[self.row_index], dtype=float)
 
+    def pose_into(self, oMf: pin.SE3, out: np.ndarray, previous: np.ndarray) -> None:
+        """:meth:`pose` written into ``out`` (shape (m,)), for the step loops."""
+        np.copyto(out, oMf.translation[self.row_index])
+
     def error(self, x_d: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Task error ``e = x_d - x``, shape (m,)."""
         return x_d - x
@@ -90,6 +96,8 @@ class Task:
 class PlanarTask(Task):
     """``(x, y, phi)``: ``phi`` is the continuous (unwrapped) angle about world z."""
 
+    unwrapped: ClassVar[bool] = True
+
     def pose(self, oMf: pin.SE3, previous: np.ndarray | float | None = None) -> np.ndarray:
         p, rot = oMf.translation, oMf.rotation
         phi = math.atan2(rot[1, 0], rot[0, 0])
@@ -97,6 +105,11 @@ class PlanarTask(Task):
             last = previous[2] if isinstance(previous, np.ndarray) else previous
             phi = unwrap_angle(phi, float(last))
         return np.array([p[0], p[1], phi])
+
+    def pose_into(self, oMf: pin.SE3, out: np.ndarray, previous: np.ndarray) -> None:
+        p, rot = oMf.translation, oMf.rotation
+        out[0], out[1] = p[0], p[1]
+        out[2] = unwrap_angle(math.atan2(rot[1, 0], rot[0, 0]), previous[2])
 
 
 @dataclass(frozen=True)
@@ -107,6 +120,9 @@ class PoseTask(Task):
 
     def pose(self, oMf: pin.SE3, previous: np.ndarray | float | None = None) -> np.ndarray:
         return np.concatenate([oMf.translation, pin.log3(oMf.rotation)])
+
+    def pose_into(self, oMf: pin.SE3, out: np.ndarray, previous: np.ndarray) -> None:
+        out[:3], out[3:] = oMf.translation, pin.log3(oMf.rotation)
 
     def error(self, x_d: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Position difference, then ``log3(exp3(r_d) exp3(r)^T)`` [rad] in the world frame."""

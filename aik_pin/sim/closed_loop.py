@@ -113,7 +113,8 @@ class ClosedLoop:
         shared = not bound
         pdata = cdata if shared else plant.data
         rows = task.row_index
-        linear, task_error, pose = task.linear_error, task.error, task.pose
+        linear, task_error, pose_into = task.linear_error, task.error, task.pose_into
+        unwrapped = task.unwrapped
         kern = self.kernel
         z, y, gain_matrix = kern.signals, kern.out, kern.matrix
         z_meas, e, rhs, z_states = z[: 3 * m], self.error, y[:m], self.z_view
@@ -158,10 +159,9 @@ class ClosedLoop:
                 jtv(cmodel, cdata, q, v)
             else:
                 fk(pmodel, pdata, q, v)
-            x = pose(ufp(pmodel, pdata, fid), previous_x)
-            copyto(meas_x, x)
-            if commit:
-                copyto(previous_x, x)
+            pose_into(ufp(pmodel, pdata, fid), meas_x, previous_x)
+            if unwrapped and commit:
+                copyto(previous_x, meas_x)
             xdot = gfv(pmodel, pdata, fid, _LWA).vector[rows]
             for b in bound:
                 xdot = b.plant_velocity(q, xdot)
@@ -182,7 +182,7 @@ class ClosedLoop:
             # the law: z = [e, edot, ff, states], y = L z = [rhs, zdot]
             subtract(desired, meas, out=z_meas)
             if not linear:
-                e[:] = task_error(desired[:m], x)
+                e[:] = task_error(desired[:m], meas_x)
             if zs is not z_states:
                 copyto(z_states, zs)
             dot(gain_matrix, z, out=y)

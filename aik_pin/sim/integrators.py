@@ -85,6 +85,7 @@ def euler(
     e, zdot, meas = loop.error, loop.zdot, loop.measured_state
     out_q, out_v, out_qdd, out_lam = rec.q, rec.v, rec.qdd, rec.lam
     out_xm, out_states, out_e = rec.x_xdot, rec.states.reshape(n, -1), rec.e
+    record_e = not loop.measured.task.linear_error  # else formed at the end, as x_d - x
     # cheap test: |e|^2 below the smallest per-axis bound squared clears every axis
     err_lim = float(np.min(max_error)) ** 2 * (1 - 1e-9)
     speed_lim = (max_speed**2) * (1 - 1e-9)
@@ -94,7 +95,9 @@ def euler(
         q, v = out_q[k], out_v[k]
         out_states[k] = z
         cmd, out_lam[k] = rates(t[k], desired[k], q, v, z)
-        out_xm[k], out_e[k] = meas, e
+        out_xm[k] = meas
+        if record_e:
+            out_e[k] = e
         v_next = out_v[k + 1]
         if order == 2:
             out_qdd[k] = cmd
@@ -107,11 +110,20 @@ def euler(
             if reason and loop.bound and not loop.model_finite():
                 reason = NONFINITE_MODEL
             if reason:
+                _linear_errors(rec, desired, k + 1, record_e)
                 return _stopped(rec, k, reason, float(t[k]))
         if k + 1 < n:
             add(z, multiply(zdot, dt, out=tmp_z), out=z)
             out_q[k + 1] = integrate(pmodel, q, multiply(v_next, dt, out=tmp_nv))
+    _linear_errors(rec, desired, n, record_e)
     return True, "ok", n
+
+
+def _linear_errors(rec: Recorder, desired: np.ndarray, k_end: int, recorded: bool) -> None:
+    """``e = x_d - x`` of the first ``k_end`` samples (the loop's own subtraction)."""
+    if not recorded:
+        m = rec.m
+        np.subtract(desired[:k_end, :m], rec.x_xdot[:k_end, :m], out=rec.e[:k_end])
 
 
 def rk4(

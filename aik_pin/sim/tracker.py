@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from typing import NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -27,9 +27,8 @@ from .closed_loop import ClosedLoop
 from .desired import DesiredSignals
 
 
-@dataclass(frozen=True)
-class Command:
-    """What one tick asks of the joints.
+class Command(NamedTuple):
+    """What one tick asks of the joints (immutable; a named tuple, cheap to make per tick).
 
     Attributes:
         t: Tick time [s].
@@ -101,9 +100,10 @@ class Tracker:
         self.measured_arm, self.model_arm = arm.copy(), arm.copy()
         self.bound = bind_all(uncertainty, plant=self.measured_arm, controller=self.model_arm)
         self.desired = DesiredSignals(trajectory, m, controller.order, self.period)
+        self._shapes = ((arm.nq,), (arm.nv,))
         self.loop: ClosedLoop | None = None
         self.z = np.zeros(0)
-        self._zdot = np.zeros(0)
+        self._zdot = self._z_step = np.zeros(0)
         self._t: float | None = None
 
     # ------------------------------------------------------------------ set-up
@@ -134,7 +134,7 @@ class Tracker:
         self.z = self.loop.z_view
         for i, name in enumerate(ctrl.state_names):
             self.z[i * ctrl.dim : (i + 1) * ctrl.dim] = ctrl.states[name]
-        self._zdot = np.zeros_like(self.z)
+        self._zdot, self._z_step = np.zeros_like(self.z), np.zeros_like(self.z)
         self.desired.reset(t)
         self.loop.start(self.desired.at(t)[: arm.task.dim])
         self._t = None
@@ -170,7 +170,7 @@ class Tracker:
             raise InvalidInput(f"expected t >= {previous} s (the previous tick), got {t!r}")
         z = self.z
         if since > 0.0:
-            z += since * self._zdot
+            np.add(z, np.multiply(self._zdot, since, out=self._z_step), out=z)
         desired = self.desired.at(t)
         cmd, damping = loop.rates(t, desired, q, qdot, z)
         np.copyto(self._zdot, loop.zdot)
@@ -217,16 +217,15 @@ class Tracker:
         return result
 
     def _measured(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        arm = self.arm
         ok = (
             type(q) is np.ndarray
             and type(qdot) is np.ndarray
             and q.dtype == np.float64
             and qdot.dtype == np.float64
-            and q.shape == (arm.nq,)
-            and qdot.shape == (arm.nv,)
+            and (q.shape, qdot.shape) == self._shapes
         )
         if not ok:
+            arm = self.arm
             q, qdot = arm.check_configuration(q, "q"), arm.check_velocity(qdot, "qdot")
         if not math.isfinite(float(q @ q + qdot @ qdot)):
             raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
