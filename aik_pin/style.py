@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .controllers.registry import LAWS
+
 #: Colour of each law, as ``#rrggbb``: the same in every figure and in the viewer.
 LAW_COLOURS = {
     "tik": "#1f77b4",
@@ -10,5 +12,5 @@ LAW_COLOURS = {
     "clik": "#9467bd",
 }
 
-#: How each law is named in figures and legends.
-LAW_NAMES = {"tik": "TIK", "sosmik": "SOSMIK", "csosm-aik": "CSOSM-AIK", "clik": "CLIK"}
+#: How each law is named in figures and legends: its ``title`` in the registry of laws.
+LAW_NAMES = {law: cls.title or law for law, cls in LAWS.items()}

@@ -311,3 +311,58 @@ def test_zeta_hat_is_s_shifted(three_link: Arm, paper_circle):
     assert np.ptp(s, axis=0).min() > 1e-3  # s moves, so the identity is not trivial
     np.testing.assert_allclose(z, s - s0 + z0, atol=1e-9, rtol=0)
     assert math.isfinite(float(np.abs(z - (s - s0 + z0)).max()))
+
+
+# ----------------------------------------------------------------------- analysis
+def _same_spectrum(a: np.ndarray, b: np.ndarray) -> None:
+    ea, eb = np.sort_complex(np.linalg.eigvals(a)), np.sort_complex(np.linalg.eigvals(b))
+    np.testing.assert_allclose(ea, eb, atol=1e-6 * max(1.0, float(np.max(np.abs(eb)))))
+
+
+@pytest.mark.parametrize("form", ["proof", "printed"])
+@pytest.mark.parametrize("table", sorted(TABLES))
+def test_analysis_poles_equal_the_hand_derived_ones(form: str, table: str) -> None:
+    """``aik_pin.controllers.analysis`` reads the loop off each law's description; its
+    poles must be the hand-derived matrices' (the state order may differ)."""
+    from aik_pin.controllers.analysis import closed_loop_matrix
+
+    g, sigma = TABLES[table], 1.0 if form == "proof" else -1.0
+    _same_spectrum(closed_loop_matrix(TIK(**g["tik"])), tik_matrix(**g["tik"]))
+    sosmik = SOSMIK(**g["sosmik"], Kr=0.0, form=form)
+    _same_spectrum(
+        closed_loop_matrix(sosmik), sliding_matrix(**g["sosmik"], sigma=sigma, robust=None)
+    )
+    for robust in ("eq26", "eq40"):
+        law = CSOSMAIK(**g["csosm-aik"], form=form, adaptive_gain=robust)
+        _same_spectrum(
+            closed_loop_matrix(law), sliding_matrix(**g["csosm-aik"], sigma=sigma, robust=robust)
+        )
+
+
+@pytest.mark.parametrize("omega", [5.0, 20.0, 60.0])
+def test_matched_gains_put_the_nominal_poles_at_minus_bandwidth(omega: float) -> None:
+    from aik_pin import CLIK
+    from aik_pin.controllers.analysis import closed_loop_poles
+
+    for cls in (TIK, CSOSMAIK, CLIK):
+        poles = closed_loop_poles(cls.matched(omega))
+        nonzero = poles[np.abs(poles) > 1e-9]  # CSOSM-AIK's conserved zeta_hat - s
+        assert nonzero.size == {TIK: 2, CSOSMAIK: 4, CLIK: 1}[cls]
+        # a pole of multiplicity k moves by eps^(1/k) under rounding: 1e-3 relative
+        np.testing.assert_allclose(nonzero, -omega, atol=2e-3 * omega)
+    # SOSMIK: the surface pair sits at -omega, the inner loop s^2 + K1 s + K1 cannot be placed
+    poles = closed_loop_poles(SOSMIK.matched(omega))
+    assert np.sum(np.abs(poles + omega) < 2e-3 * omega) == 2
+    inner = np.roots([1.0, 2.0 * omega, 2.0 * omega])
+    for root in inner:
+        assert np.min(np.abs(poles - root)) < 1e-6 * omega
+
+
+def test_bandwidth_must_be_positive_and_the_sliding_laws_need_more_than_2() -> None:
+    from aik_pin import InvalidGain
+
+    for bad in (0.0, -1.0, float("nan"), "20", True):
+        with pytest.raises(InvalidGain, match="bandwidth"):
+            TIK.matched(bad)  # type: ignore[arg-type]
+    with pytest.raises(InvalidGain, match="> 2"):
+        CSOSMAIK.matched(2.0)

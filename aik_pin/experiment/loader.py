@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
+from ..controllers import LAWS, Controller, DampedInverse
 from ..errors import AikPinError, InvalidExperiment
 from ..model import robots
 from ..model.arm import Arm
@@ -30,8 +30,6 @@ from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
 from .schema import (
-    LAW_GAINS,
-    LAW_OPTIONS,
     TOP_KEYS,
     ControllerSpec,
     RobotSpec,
@@ -46,13 +44,6 @@ from .schema import (
     parse_trajectory,
 )
 from .trajectory import trajectory_from_table
-
-_LAWS: dict[str, type[Controller]] = {
-    "tik": TIK,
-    "sosmik": SOSMIK,
-    "csosm-aik": CSOSMAIK,
-    "clik": CLIK,
-}
 
 
 @dataclass(frozen=True)
@@ -180,11 +171,12 @@ def build_controller(
     if isinstance(table, ControllerSpec):
         table = table.table
     law, _ = check_controller_table(table, where)
+    cls = LAWS[law]
     kwargs: dict[str, Any] = {}
-    for gain in LAW_GAINS[law]:
+    for gain in () if "bandwidth" in table else cls.gain_names:
         value = table[gain]
         kwargs[gain] = list(value) if isinstance(value, (list, tuple)) else float(value)
-    for option in LAW_OPTIONS[law]:
+    for option in cls.option_values:
         if option in table:
             kwargs[option] = table[option]
     if "posture_gain" in table:
@@ -192,7 +184,9 @@ def build_controller(
     if "damping" in table:
         kwargs["damping"] = DampedInverse(**{k: float(v) for k, v in table["damping"].items()})
     try:
-        return _LAWS[law](**kwargs)
+        if "bandwidth" in table:  # every nominal pole at -bandwidth (the law's own rule)
+            return cls.matched(float(table["bandwidth"]), **kwargs)
+        return cls(**kwargs)  # type: ignore[call-arg]
     except AikPinError as exc:
         raise _prefixed(exc, where) from None
 

@@ -14,6 +14,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
+from ..controllers.registry import LAWS
 from ..errors import InvalidExperiment
 from ..model.robots import BUILTINS
 from ..model.tasks import TASK_NAMES
@@ -54,15 +55,10 @@ SIMULATION_KEYS = (
     "max_joint_speed",
 )
 
-#: Gains of each law, in constructor order.
-LAW_GAINS = {
-    "tik": ("Kp", "Kd"),
-    "sosmik": ("Kp", "Kd", "Ki", "K1", "Kr"),
-    "csosm-aik": ("Kp", "Kd", "Ki", "K1"),
-    "clik": ("K",),
-}
-LAW_OPTIONS = {"tik": (), "sosmik": ("form",), "csosm-aik": ("form", "adaptive_gain"), "clik": ()}
-COMMON_CONTROLLER_KEYS = ("law", "label", "posture_gain", "damping")
+#: Gains and keyword options of each registered law (read from the registry of laws).
+LAW_GAINS = MappingProxyType({law: cls.gain_names for law, cls in LAWS.items()})
+LAW_OPTIONS = MappingProxyType({law: tuple(cls.option_values) for law, cls in LAWS.items()})
+COMMON_CONTROLLER_KEYS = ("law", "label", "posture_gain", "damping", "bandwidth")
 DAMPING_KEYS = ("threshold", "max_damping")
 
 
@@ -286,23 +282,29 @@ def check_controller_table(table: Any, where: str) -> tuple[str, str]:
     """Check the keys and types of a ``[[controller]]`` table; return ``(law, label)``."""
     table = as_table(table, where)
     if "law" not in table:
-        raise InvalidExperiment(
-            f"{where}: missing key 'law'; expected one of: {', '.join(LAW_GAINS)}"
-        )
+        raise InvalidExperiment(f"{where}: missing key 'law'; expected one of: {', '.join(LAWS)}")
     law = as_string(table["law"], "law", where)
-    if law not in LAW_GAINS:
-        raise InvalidExperiment(
-            f"{where}: unknown law {law!r}; expected one of: {', '.join(LAW_GAINS)}"
-        )
+    if law not in LAWS:
+        raise InvalidExperiment(f"{where}: unknown law {law!r}; expected one of: {', '.join(LAWS)}")
     where = f"{where} ({law})"
-    check_keys(table, (*COMMON_CONTROLLER_KEYS, *LAW_GAINS[law], *LAW_OPTIONS[law]), where)
-    for gain in LAW_GAINS[law]:
+    gains, options = LAWS[law].gain_names, tuple(LAWS[law].option_values)
+    check_keys(table, (*COMMON_CONTROLLER_KEYS, *gains, *options), where)
+    if "bandwidth" in table:
+        as_number(table["bandwidth"], "bandwidth", where, positive=True)
+        given = [g for g in gains if g in table]
+        if given:
+            raise InvalidExperiment(
+                f"{where}: give either bandwidth or the gains, not both (got bandwidth and "
+                f"{', '.join(given)})"
+            )
+    for gain in () if "bandwidth" in table else gains:
         if gain not in table:
             raise InvalidExperiment(
-                f"{where}: missing gain {gain!r}; {law} needs {', '.join(LAW_GAINS[law])}"
+                f"{where}: missing gain {gain!r}; {law} needs {', '.join(gains)} "
+                "(or bandwidth = omega [1/s] for gains with every nominal pole at -omega)"
             )
         as_gain(table[gain], gain, where)
-    for option in ("label", *LAW_OPTIONS[law]):
+    for option in ("label", *options):
         if option in table:
             as_string(table[option], option, where)
     if "posture_gain" in table:

@@ -153,10 +153,11 @@ class TrackingResult:
         return int(self.t.size)
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary: law, axes, success and metrics."""
+        """JSON-ready summary: law, gains and options, axes, success and metrics."""
         return {
             "law": self.law,
             "label": self.label or self.law,
+            "gains": jsonable(self.options.get("gains", {})),
             "axes": list(self.axes),
             "success": self.success,
             "message": self.message,
