@@ -195,6 +195,8 @@ class LimitedInverse:
         q: np.ndarray,
         qdot: np.ndarray,
         h: float,
+        work: np.ndarray | None = None,
+        ahead: bool = True,
     ) -> tuple[np.ndarray, float, np.ndarray]:
         """The command nearest the law's within the bounds.
 
@@ -205,6 +207,9 @@ class LimitedInverse:
             q: Configuration, shape (nq,).
             qdot: Joint velocity, shape (nv,).
             h: Control period [s].
+            work: Scratch buffer of :meth:`DampedInverse.solve_fast`, or ``None``.
+            ahead: Whether this call may use and set the steps cleared ahead; ``False``
+                for an evaluation off the loop's path (an RK4 stage).
 
         Returns:
             ``(y, damping, active)``: the command (``qddot`` or ``qdot``) of shape (nv,), the
@@ -212,13 +217,14 @@ class LimitedInverse:
             command sits on its bound. A non-finite ``jac`` or ``rhs`` gives a non-finite
             ``y`` (for the caller to stop), as :class:`DampedInverse` does.
         """
-        y, lam = self.damping.solve_fast(jac, rhs, posture)
-        if self._cleared > 0 and h == self._cleared_h:  # cleared ahead: only the cap binds
+        y, lam = self.damping.solve_fast(jac, rhs, posture, work)
+        if ahead and self._cleared > 0 and h == self._cleared_h:  # only the cap can bind
             self._cleared -= 1
             if float(y @ y) <= self._cap2 or bool(np.all(np.abs(y) <= self._cap)):
                 return y, lam, self._inactive
         n = y.size
-        self._cleared, self._cleared_h = max(self._clear_ahead(q, qdot, h) - 1, 0), h
+        if ahead:
+            self._cleared, self._cleared_h = max(self._clear_ahead(q, qdot, h) - 1, 0), h
         lo, hi = self.bounds(q, qdot, h)
         if not np.all(np.isfinite(y)) or (np.all(y >= lo) and np.all(y <= hi)):
             return y, lam, self._inactive

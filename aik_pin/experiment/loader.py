@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
+from ..controllers import LAWS, Controller, DampedInverse
 from ..errors import AikPinError, InvalidExperiment
 from ..model import robots
 from ..model.arm import Arm
@@ -29,10 +29,8 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
-from .limits import LimitsSpec, parse_limits
+from .limits import LimitsSpec, build_limits, parse_limits
 from .schema import (
-    LAW_GAINS,
-    LAW_OPTIONS,
     TOP_KEYS,
     ControllerSpec,
     RobotSpec,
@@ -47,13 +45,6 @@ from .schema import (
     parse_trajectory,
 )
 from .trajectory import trajectory_from_table
-
-_LAWS: dict[str, type[Controller]] = {
-    "tik": TIK,
-    "sosmik": SOSMIK,
-    "csosm-aik": CSOSMAIK,
-    "clik": CLIK,
-}
 
 
 @dataclass(frozen=True)
@@ -168,8 +159,20 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
         controllers=tuple(controllers),
         uncertainty=uncertainty,
         source=path,
-        limits=parse_limits(data["limits"]) if "limits" in data else None,
+        limits=_limits_table(data, simulation),
     )
+
+
+def _limits_table(data: Mapping[str, Any], simulation: SimulationSpec) -> LimitsSpec | None:
+    """The ``[limits]`` table, checked against the integrator (limits hold per held step)."""
+    if "limits" not in data:
+        return None
+    if simulation.integrator != "semi-implicit-euler":
+        raise InvalidExperiment(
+            '[limits]: joint limits are enforced with integrator = "semi-implicit-euler" '
+            f"(the command held over each step), not {simulation.integrator!r}"
+        )
+    return parse_limits(data["limits"])
 
 
 def build_controller(
@@ -184,11 +187,12 @@ def build_controller(
     if isinstance(table, ControllerSpec):
         table = table.table
     law, _ = check_controller_table(table, where)
+    cls = LAWS[law]
     kwargs: dict[str, Any] = {}
-    for gain in LAW_GAINS[law]:
+    for gain in () if "bandwidth" in table else cls.gain_names:
         value = table[gain]
         kwargs[gain] = list(value) if isinstance(value, (list, tuple)) else float(value)
-    for option in LAW_OPTIONS[law]:
+    for option in cls.option_values:
         if option in table:
             kwargs[option] = table[option]
     if "posture_gain" in table:
@@ -196,7 +200,9 @@ def build_controller(
     if "damping" in table:
         kwargs["damping"] = DampedInverse(**{k: float(v) for k, v in table["damping"].items()})
     try:
-        return _LAWS[law](**kwargs)
+        if "bandwidth" in table:  # every nominal pole at -bandwidth (the law's own rule)
+            return cls.matched(float(table["bandwidth"]), **kwargs)
+        return cls(**kwargs)  # type: ignore[call-arg]
     except AikPinError as exc:
         raise _prefixed(exc, where) from None
 
@@ -283,6 +289,7 @@ def run_experiment(
     q0 = initial_configuration(exp, arm)
     trajectory = build_trajectory(exp, arm, q0)
     sim = exp.simulation
+    limits = None if exp.limits is None else build_limits(exp.limits, arm)
     results = []
     for i, spec in enumerate(exp.controllers, start=1):
         where = f"[[controller]] #{i} ({spec.law})"
@@ -301,6 +308,7 @@ def run_experiment(
             max_joint_speed=sim.max_joint_speed,
             integrator=sim.integrator,
             label=spec.label,
+            limits=limits,
         )
         results.append(result)
         if progress is not None:

@@ -93,15 +93,19 @@ class TrackingResult:
             plain JSON-ready dicts and lists).
         uncertainty: Records of the applied uncertainty, enough to re-run it (read-only
             like ``options``).
-        integrator: Name of the fixed-step integrator.
-        dt: Step [s].
+        integrator: Name of the fixed-step integrator (the kinematic plant's), or the
+            plant's own for another engine.
+        dt: Control step [s].
         success: False when the run stopped early on divergence.
         message: Why the run stopped, or ``"ok"``.
         metrics: ``ISE``, ``IAE``, ``ITAE``, ``max_abs``, ``RMS`` (one value per axis) and
             ``chattering`` (see :mod:`aik_pin.sim.metrics`).
         arm: Arm name; ``frame``, ``task``: end-effector frame and task name.
         label: Free label (the experiment's controller label).
-        warnings: Notes about the run (e.g. desired samples out of reach).
+        warnings: Notes made before the run (e.g. desired samples beyond reach).
+        plant: What moved the joints: ``{"engine": "kinematic"}`` (the double integrator
+            of :func:`aik_pin.track`) or another plant's record (engine, rates, joint
+            controller, dynamic edits), read-only like ``options``.
         limits: The joint-limit report (:func:`aik_pin.sim.limits_report.limits_report`):
             per joint the largest excursion beyond the position [rad or m] and velocity
             [rad/s or m/s] limits, the fraction of time at a bound, ``within``,
@@ -138,6 +142,7 @@ class TrackingResult:
     task: str = ""
     label: str = ""
     warnings: tuple[str, ...] = field(default_factory=tuple)
+    plant: Mapping[str, Any] = field(default_factory=lambda: {"engine": "kinematic"})
     limits: Mapping[str, Any] = field(default_factory=dict)
     at_bound: np.ndarray | None = None
 
@@ -158,6 +163,7 @@ class TrackingResult:
         )
         object.__setattr__(self, "options", deep_freeze(self.options))
         object.__setattr__(self, "uncertainty", deep_freeze(tuple(self.uncertainty)))
+        object.__setattr__(self, "plant", deep_freeze(self.plant))
 
     @property
     def steps(self) -> int:
@@ -173,10 +179,12 @@ class TrackingResult:
         return bool(self.limits["within"]) if self.limits else None
 
     def summary(self) -> dict[str, Any]:
+        """JSON-ready summary: law, gains and options, axes, success and metrics."""
         """JSON-ready summary: law, axes, success, metrics and the joint-limit summary."""
         return {
             "law": self.law,
             "label": self.label or self.law,
+            "gains": jsonable(self.options.get("gains", {})),
             "axes": list(self.axes),
             "success": self.success,
             "message": self.message,
