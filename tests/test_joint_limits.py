@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import json
 import math
+import re
 import shutil
 import subprocess
 from pathlib import Path
@@ -218,3 +219,96 @@ def test_cli_reports_limits(tmp_path: Path) -> None:
     )
     assert table.returncode == 0 and "limits" in table.stdout.splitlines()[1]
     assert "pos+" in table.stdout
+
+
+# ----------------------------------------------------------------------- the [limits] table
+BASE = (Path(__file__).parents[1] / "examples" / "panda_joint_limits.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    "table, match",
+    [
+        ("[limits]\nposition = 1\n", "expected position = true or false"),
+        ("[limits]\nspeed = true\n", "unknown key 'speed'; allowed keys: position, velocity"),
+        ("[limits]\nacceleration = -1.0\n", "acceleration \\[rad/s\\^2\\] > 0"),
+        ("[limits]\nacceleration = [1.0, 2.0]\n", "one number or 7 numbers"),
+        ("[limits]\nacceleration = [1.0, 0.0, 1, 1, 1, 1, 1]\n", "acceleration > 0"),
+        ("[limits]\nmargin = -0.1\n", "margin >= 0"),
+        ("[limits]\nmargin = 3.0\n", "panda_joint1.*lower \\+ 2 margin < upper"),
+        ("[limits]\n[simulation]\nintegrator = 'rk4'\n", "semi-implicit-euler"),
+    ],
+)
+def test_bad_limits_table(table: str, match: str) -> None:
+    from aik_pin.errors import InvalidExperiment
+    from aik_pin.experiment import load_experiment, run_experiment
+
+    head, rest = BASE.split("\n[limits]", 1)
+    text = head + "\n" + table + "\n[[controller]]" + rest.split("[[controller]]", 1)[1]
+    if "integrator" in table:
+        text = text.replace("[simulation]\nintegrator = 'rk4'\n", "").replace(
+            "dt = 1e-3\n", "dt = 1e-3\nintegrator = 'rk4'\n"
+        )
+    with pytest.raises(InvalidExperiment, match=match):
+        run_experiment(load_experiment(text))
+
+
+def test_limits_table_reaches_track() -> None:
+    from aik_pin.experiment import load_experiment, run_experiment
+
+    text = re.sub(r"# acceleration = .*", "acceleration = 6.0", BASE)
+    text = re.sub(r"# margin = .*", "margin = 0.05", text)
+    exp = load_experiment(text)
+    assert exp.limits is not None and exp.limits.acceleration == 6.0
+    result = run_experiment(exp)[0]
+    record = result.limits["limits"]
+    assert result.limits["enforced"] and record["margin"] == 0.05
+    assert list(record["acceleration"]) == [6.0] * 7
+    assert result.q[:, 0].max() <= 2.8973 - 0.05 + 1e-9  # the margin is kept
+    assert np.abs(result.qddot).max() <= 6.0 * (1 + 1e-9)
+
+
+def test_track_and_tracker_check_their_limits(panda_position: aik_pin.Arm) -> None:
+    q0 = np.array([2.8, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    circle = trajectory_from_table(
+        {"type": "circle-relative", "radius": 0.15, "period": 3.0}, panda_position, q0
+    )
+    law = aik_pin.TIK(Kp=400.0, Kd=40.0)
+    with pytest.raises(InvalidInput, match="semi-implicit Euler"):
+        aik_pin.track(
+            panda_position, circle, law, q0=q0, duration=0.1, dt=1e-3, limits=True, integrator="rk4"
+        )
+    with pytest.raises(InvalidInput, match="JointLimits for 7 joints, got 1"):
+        aik_pin.Tracker(
+            panda_position, law, circle, limits=JointLimits([-1.0], [1.0], [1.0], [1.0])
+        )
+    with pytest.raises(InvalidInput, match="JointLimits or True"):
+        aik_pin.Tracker(panda_position, law, circle, limits="urdf")  # type: ignore[arg-type]
+
+
+def test_online_tracker_keeps_the_limits_with_a_variable_tick(
+    panda_position: aik_pin.Arm,
+) -> None:
+    """The user's own loop: no period (h = time since the previous tick), jittered ticks,
+    the joints following q_ref and qdot_ref."""
+    q0 = np.array([2.8, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    circle = trajectory_from_table(
+        {"type": "circle-relative", "radius": 0.15, "period": 3.0}, panda_position, q0
+    )
+    limits = JointLimits.from_model(panda_position.model)
+    tracker = aik_pin.Tracker(panda_position, aik_pin.TIK(Kp=400.0, Kd=40.0), circle, limits=True)
+    rng = np.random.default_rng(0)
+    q, qdot, t = q0.copy(), np.zeros(7), 0.0
+    tracker.reset(q, qdot)
+    cmd = tracker.step(t, q, qdot)
+    worst, top = 0.0, -np.inf
+    while t < 3.0:
+        t += 1e-3 * rng.uniform(0.8, 1.2)
+        q, qdot = cmd.q_ref, cmd.qdot_ref  # the joints reach the reference of the last tick
+        cmd = tracker.step(t, q, qdot)
+        top = max(top, float(q[0]))
+        if t > 0.5:
+            worst = max(worst, float(np.linalg.norm(cmd.error)))
+    # the horizon is the previous interval; the next one may be 20 % longer: the bound is
+    # kept to the distance covered in that difference
+    assert top <= limits.upper[0] + 0.25e-3 * limits.velocity[0]
+    assert worst < 2e-3

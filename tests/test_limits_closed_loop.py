@@ -61,7 +61,7 @@ def _sample_excursions(limits: JointLimits, result: aik_pin.TrackingResult) -> t
 
 
 # ----------------------------------------------------------------------- random chains
-@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@settings(max_examples=20, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(
     st.integers(0, 10**6),
     st.integers(2, 6),

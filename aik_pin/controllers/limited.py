@@ -66,8 +66,9 @@ from .linalg import DampedInverse
 #: of the distance to a bound.
 CONFIGURATION_GAIN = 0.5
 
-#: Steps a full check may clear ahead (see :meth:`LimitedInverse.solve`).
-LOOKAHEAD = 32
+#: Most steps a full check may clear ahead (see :meth:`LimitedInverse.solve`); the check
+#: tries this, then a quarter of it, then a sixteenth.
+LOOKAHEAD = 256
 
 #: DAQP's stand-in for an infinite bound.
 _INF = 1e30
@@ -124,8 +125,9 @@ class LimitedInverse:
         self._cap = limits.acceleration if order == 2 else self._velocity
         self._cap2 = float(np.min(self._cap)) ** 2
         self._half_inv_accel = 0.5 / limits.acceleration
-        self._inactive = np.zeros(limits.nv, dtype=bool)
-        self._inactive.setflags(write=False)
+        #: The ``active`` of every command no bound holds (read-only; compare by identity).
+        self.none_active = np.zeros(limits.nv, dtype=bool)
+        self.none_active.setflags(write=False)
         self.reset()
 
     def reset(self) -> None:
@@ -142,20 +144,22 @@ class LimitedInverse:
         the farthest such state). Order 1: ``|qdot| <= velocity``, so the configuration
         limit cannot bind while each distance exceeds ``(N + 1 / g) h velocity``.
         """
-        n = self.lookahead
-        if n == 0 or h <= 0.0:
+        if h <= 0.0:
             return 0
-        p = self.limits.positions(q)
+        p, speed0 = self.limits.positions(q), np.abs(qdot)
+        n = self.lookahead
         with np.errstate(invalid="ignore"):
-            if self.order == 2:
-                speed = np.abs(qdot) + (n * h) * self.limits.acceleration
-                if not np.all(speed <= self._velocity):
-                    return 0
-                need = speed * ((n + 1) * h + speed * self._half_inv_accel)
-            else:
-                need = (n + 1.0 / self.configuration_gain) * h * self._velocity
-            if np.all(p + need <= self._upper) and np.all(p - need >= self._lower):
-                return n
+            while n > 0:
+                if self.order == 2:
+                    speed = speed0 + (n * h) * self.limits.acceleration
+                    need = speed * ((n + 1) * h + speed * self._half_inv_accel)
+                    fits = bool(np.all(speed <= self._velocity))
+                else:
+                    need = (n + 1.0 / self.configuration_gain) * h * self._velocity
+                    fits = True
+                if fits and np.all(p + need <= self._upper) and np.all(p - need >= self._lower):
+                    return n
+                n //= 4
         return 0
 
     def bounds(self, q: np.ndarray, qdot: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
@@ -221,13 +225,13 @@ class LimitedInverse:
         if ahead and self._cleared > 0 and h == self._cleared_h:  # only the cap can bind
             self._cleared -= 1
             if float(y @ y) <= self._cap2 or bool(np.all(np.abs(y) <= self._cap)):
-                return y, lam, self._inactive
+                return y, lam, self.none_active
         n = y.size
         if ahead:
             self._cleared, self._cleared_h = max(self._clear_ahead(q, qdot, h) - 1, 0), h
         lo, hi = self.bounds(q, qdot, h)
         if not np.all(np.isfinite(y)) or (np.all(y >= lo) and np.all(y <= hi)):
-            return y, lam, self._inactive
+            return y, lam, self.none_active
         mu2 = lam * lam if lam > 0.0 else self.regularization * (np.vdot(jac, jac) / n + 1e-12)
         hessian = jac.T @ jac
         hessian.flat[:: n + 1] += mu2

@@ -159,6 +159,7 @@ class ClosedLoop:
         dot, subtract, multiply, add, copyto = np.dot, np.subtract, np.multiply, np.add, np.copyto
         # joint limits: the limited solve, and the anti-windup on the state rates
         limited = None if self.limits is None else self.limits.solve
+        none_active = None if self.limits is None else self.limits.none_active
         hold_back, zdot_block = self.anti_windup and self.n_states > 0, self.zdot.reshape(-1, m)
         this = self
 
@@ -216,7 +217,7 @@ class ClosedLoop:
                 return solve(jac, rhs, posture, work)
             cmd, lam, active = limited(jac, rhs, posture, q, v, this.horizon, work, commit)
             this.active = active
-            if hold_back and active.any():
+            if hold_back and active is not none_active and active.any():
                 copyto(zdot_block, freeze_windup(zdot_block, rhs, jac @ cmd))
             return cmd, lam
 
