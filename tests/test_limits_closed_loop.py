@@ -169,9 +169,15 @@ def test_panda_example_on_the_command_line(tmp_path: Path) -> None:
     """The README's command, with the installed console script, outside the checkout."""
     exe = shutil.which("aik-pin")
     assert exe is not None
-    shutil.copy(EXAMPLES / "panda_joint_limits.toml", tmp_path / "case.toml")
+    example = str(EXAMPLES / "panda_joint_limits.toml")
+    table = subprocess.run(
+        [exe, "run", example], capture_output=True, text=True, cwd=tmp_path, timeout=300
+    )
+    assert table.returncode == 0, table.stderr
+    rows = [line for line in table.stdout.splitlines() if line.split()[:1] in (["tik"], ["clik"])]
+    assert len(rows) == 2 and all(row.rstrip().endswith("ok") for row in rows)
     proc = subprocess.run(
-        [exe, "run", "case.toml", "--json", "--quiet"],
+        [exe, "run", example, "--json", "--quiet"],
         capture_output=True,
         text=True,
         cwd=tmp_path,
