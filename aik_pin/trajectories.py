@@ -17,6 +17,7 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 
+from .checks import finite_vector, number_array, positive_number
 from .errors import InvalidInput, UnknownName, names_list
 
 Samples = tuple[np.ndarray, np.ndarray, np.ndarray]
@@ -42,43 +43,6 @@ def evaluate(trajectory: Trajectory, t: float) -> tuple[np.ndarray, np.ndarray, 
     return x[0], xd[0], xdd[0]
 
 
-def _numbers(value: object, what: str) -> np.ndarray:
-    """``value`` as a float array; strings and non-numbers raise :class:`InvalidInput`."""
-    if isinstance(value, (str, bytes)) or (
-        isinstance(value, (list, tuple)) and any(isinstance(v, (str, bytes)) for v in value)
-    ):
-        raise InvalidInput(f"expected {what} as numbers, got {value!r}")
-    try:
-        return np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"expected {what} as numbers, got {value!r}") from None
-
-
-def _as_vector(value: object, what: str, size: int | None = None) -> np.ndarray:
-    arr = _numbers(value, what).reshape(-1)
-    if size is not None and arr.shape != (size,):
-        raise InvalidInput(f"expected {what} of shape ({size},), got {arr.shape}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"expected finite {what}, got {value!r}")
-    return arr
-
-
-def positive_number(value: object, what: str) -> float:
-    """``value`` as a float that is > 0 and finite, or raise :class:`InvalidInput`.
-
-    Shared by the trajectories and :func:`aik_pin.track` (``dt``, ``duration``, ...).
-    """
-    if isinstance(value, (str, bytes, bool)):
-        raise InvalidInput(f"expected {what} to be a number, got {value!r}")
-    try:
-        val = float(value)  # type: ignore[arg-type]
-    except (TypeError, ValueError):
-        raise InvalidInput(f"expected {what} to be a number, got {value!r}") from None
-    if not math.isfinite(val) or val <= 0.0:
-        raise InvalidInput(f"expected {what} > 0 and finite, got {value!r}")
-    return val
-
-
 @dataclass(frozen=True)
 class Circle:
     """Circle in a plane of 2-D or 3-D space.
@@ -100,11 +64,11 @@ class Circle:
     phase: float = 0.0
 
     def __post_init__(self) -> None:
-        c = _as_vector(self.center, "circle center")
+        c = finite_vector(self.center, "circle center")
         if c.size not in (2, 3):
             raise InvalidInput(f"expected a circle center of 2 or 3 coordinates, got {c.size}")
-        u = _as_vector(self.u, "circle u", c.size)
-        v = _as_vector(self.v, "circle v", c.size)
+        u = finite_vector(self.u, "circle u", c.size)
+        v = finite_vector(self.v, "circle v", c.size)
         if abs(np.linalg.norm(u) - 1) > 1e-9 or abs(np.linalg.norm(v) - 1) > 1e-9:
             raise InvalidInput(
                 "circle u and v must be unit vectors, "
@@ -114,7 +78,7 @@ class Circle:
             raise InvalidInput(f"circle u and v must be orthogonal, got u.v={float(u @ v)}")
         radius = positive_number(self.radius, "circle radius")
         period = positive_number(self.period, "circle period")
-        (phase,) = _as_vector(self.phase, "circle phase", 1).tolist()
+        (phase,) = finite_vector(self.phase, "circle phase", 1).tolist()
         object.__setattr__(self, "radius", radius)
         object.__setattr__(self, "period", period)
         object.__setattr__(self, "phase", phase)
@@ -155,7 +119,7 @@ class Sinusoid:
 
     def __post_init__(self) -> None:
         for name in ("amplitude", "frequency", "offset", "phase"):
-            (value,) = _as_vector(getattr(self, name), f"sinusoid {name}", 1).tolist()
+            (value,) = finite_vector(getattr(self, name), f"sinusoid {name}", 1).tolist()
             object.__setattr__(self, name, value)
 
     dim = 1
@@ -215,10 +179,10 @@ class PoseTrajectory:
             )
         if not isinstance(self.angle, Sinusoid):
             raise InvalidInput(f"expected angle to be a Sinusoid, got {self.angle!r}")
-        rot = _numbers(self.rotation0, "rotation0")
+        rot = number_array(self.rotation0, "rotation0")
         if rot.shape != (3, 3) or not np.allclose(rot @ rot.T, np.eye(3), atol=1e-8):
             raise InvalidInput("rotation0 must be a 3x3 rotation matrix")
-        axis = _as_vector(self.axis, "rotation axis", 3)
+        axis = finite_vector(self.axis, "rotation axis", 3)
         if np.linalg.norm(axis) < 1e-12:
             raise InvalidInput("rotation axis must be non-zero")
         object.__setattr__(self, "axis", tuple((axis / np.linalg.norm(axis)).tolist()))

@@ -25,6 +25,7 @@ from typing import Any, ClassVar
 
 import numpy as np
 
+from ..checks import nonnegative_number
 from ..errors import InvalidGain, InvalidInput
 from .gains import check_bandwidth, check_gain, gain_vector
 from .law import LawDescription
@@ -84,14 +85,7 @@ class Controller(ABC):
     option_values: ClassVar[dict[str, tuple[str, ...]]] = {}
 
     def __init__(self, *, damping: DampedInverse | None = None, posture_gain: float = 10.0):
-        try:
-            gain = float(posture_gain)
-        except (TypeError, ValueError):
-            raise InvalidGain(
-                f"expected posture_gain to be a number, got {posture_gain!r}"
-            ) from None
-        if isinstance(posture_gain, bool) or not math.isfinite(gain) or gain < 0.0:
-            raise InvalidGain(f"expected posture_gain >= 0 and finite, got {posture_gain!r}")
+        gain = nonnegative_number(posture_gain, "posture_gain", InvalidGain)
         if damping is not None and not isinstance(damping, DampedInverse):
             raise InvalidInput(
                 f"expected damping to be a DampedInverse, got {type(damping).__name__}"

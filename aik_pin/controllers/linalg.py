@@ -25,7 +25,7 @@ from dataclasses import dataclass
 import numpy as np
 from scipy.linalg.lapack import dgesv
 
-from ..errors import InvalidInput
+from ..checks import nonnegative_number
 
 #: Relative cut-off of the pseudo-inverse fallback: singular values below it count as 0.
 RCOND = 1e-10
@@ -49,14 +49,7 @@ class DampedInverse:
 
     def __post_init__(self) -> None:
         for name in ("threshold", "max_damping"):
-            value = getattr(self, name)
-            try:
-                number = float(value)
-            except (TypeError, ValueError):
-                raise InvalidInput(f"expected {name} to be a number, got {value!r}") from None
-            if isinstance(value, bool) or not math.isfinite(number) or number < 0.0:
-                raise InvalidInput(f"expected {name} >= 0 and finite, got {value!r}")
-            object.__setattr__(self, name, number)
+            object.__setattr__(self, name, nonnegative_number(getattr(self, name), name))
 
     def damping(self, jac: np.ndarray) -> float:
         """Damping factor ``lambda`` for a Jacobian of shape (m, n)."""

@@ -16,7 +16,8 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidInput, InvalidURDF, UnknownName, names_list
+from ..checks import joint_vector
+from ..errors import InvalidURDF, UnknownName, names_list
 from .tasks import Task, get_task
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -111,11 +112,11 @@ class Arm:
 
     def check_configuration(self, q: ArrayLike, what: str = "q") -> np.ndarray:
         """Return ``q`` as a float array of shape (nq,), or raise :class:`InvalidInput`."""
-        return _joint_vector(q, self.nq, what)
+        return joint_vector(q, self.nq, what)
 
     def check_velocity(self, v: ArrayLike, what: str = "qdot") -> np.ndarray:
         """Return ``v`` as a float array of shape (nv,), or raise :class:`InvalidInput`."""
-        return _joint_vector(v, self.nv, what)
+        return joint_vector(v, self.nv, what)
 
     # ----------------------------------------------------------------- kinematics
     def kinematics(
@@ -231,20 +232,3 @@ class FrameKinematics:
     jacobian: np.ndarray
     drift: np.ndarray
     placement: pin.SE3
-
-
-def _joint_vector(value: ArrayLike, size: int, what: str) -> np.ndarray:
-    """``value`` as a finite float vector of shape (size,), or :class:`InvalidInput`."""
-    if isinstance(value, (str, bytes)):
-        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}")
-    try:
-        arr = np.asarray(value, dtype=float)
-    except (TypeError, ValueError):
-        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}") from None
-    if arr.ndim <= 1:
-        arr = arr.reshape(-1)
-    if arr.shape != (size,):
-        raise InvalidInput(f"expected {what} of shape ({size},), got {np.shape(value)}")
-    if not np.all(np.isfinite(arr)):
-        raise InvalidInput(f"{what} must be finite, got {arr.tolist()}")
-    return arr

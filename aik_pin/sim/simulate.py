@@ -15,10 +15,11 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from ..checks import positive_number
 from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..model.arm import Arm
-from ..trajectories import Trajectory, positive_number
+from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty
 from .closed_loop import stack_desired
 from .desired import sample_trajectory

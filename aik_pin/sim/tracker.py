@@ -18,10 +18,11 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..checks import positive_number, real_number
 from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..model.arm import Arm
-from ..trajectories import Trajectory, positive_number
+from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, bind_all
 from .closed_loop import ClosedLoop
 from .desired import DesiredSignals
@@ -126,7 +127,7 @@ class Tracker:
         q = arm.check_configuration(q, "q")
         if qdot is not None:
             arm.check_velocity(qdot, "qdot")
-        t = _finite_time(t)
+        t = real_number(t, "t [s]")
         ctrl.bind(arm.task.dim)
         ctrl.reset(**(states or {}))
         rest = q.copy() if self.q_rest is None else self.q_rest
@@ -230,12 +231,3 @@ class Tracker:
         if not math.isfinite(float(q @ q + qdot @ qdot)):
             raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
         return q, qdot
-
-
-def _finite_time(t: object) -> float:
-    if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)):
-        raise InvalidInput(f"expected t to be a number [s], got {t!r}")
-    value = float(t)
-    if not math.isfinite(value):
-        raise InvalidInput(f"expected a finite t [s], got {t!r}")
-    return value

@@ -25,38 +25,17 @@ share a link with another length edit (one would silently override the other).
 
 from __future__ import annotations
 
-import math
-import numbers
 from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
 
+from ..checks import real_number
 from ..errors import InvalidInput
 from ..model.arm import Arm
 
 TARGETS = ("controller", "plant")
-
-
-def real_number(value: Any, what: str) -> float:
-    """``value`` as a finite float; bools and non-numbers raise :class:`InvalidInput`."""
-    if isinstance(value, bool) or not isinstance(value, numbers.Real):
-        raise InvalidInput(f"expected {what} to be a number, got {value!r}")
-    val = float(value)
-    if not math.isfinite(val):
-        raise InvalidInput(f"expected a finite {what}, got {value!r}")
-    return val
-
-
-def float_vector(value: Any, what: str) -> np.ndarray:
-    """``value`` (a number or a flat sequence of numbers) as a finite 1-D float array."""
-    items = [value] if isinstance(value, numbers.Number) else value
-    if isinstance(items, (str, bytes)) or not isinstance(items, (Sequence, np.ndarray)):
-        raise InvalidInput(f"expected {what} as a number or a list of numbers, got {value!r}")
-    if isinstance(items, np.ndarray) and items.ndim > 1:
-        raise InvalidInput(f"expected {what} as a flat list of numbers, got shape {items.shape}")
-    return np.array([real_number(x, what) for x in items], dtype=float)
 
 
 def per_link(value: np.ndarray, count: int, what: str, *, broadcast: bool) -> np.ndarray:

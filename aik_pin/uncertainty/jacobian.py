@@ -8,9 +8,10 @@ from typing import Any
 
 import numpy as np
 
+from ..checks import real_number
 from ..errors import InvalidInput
 from ..model.arm import Arm
-from .base import Bound, Uncertainty, real_number
+from .base import Bound, Uncertainty
 from .offsets import (
     BUILTIN_OFFSETS,
     OffsetWithRate,

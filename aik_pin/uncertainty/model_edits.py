@@ -10,9 +10,10 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..checks import float_vector, real_number
 from ..errors import InvalidInput
 from ..model.arm import Arm
-from .base import Bound, Uncertainty, float_vector, per_link, real_number
+from .base import Bound, Uncertainty, per_link
 from .geometry import PlacementEdit, Slot, link_lengths, link_slots
 
 #: Below this length [m] a link has no direction, so it cannot be given a length.

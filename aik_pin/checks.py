@@ -1,0 +1,102 @@
+"""Validators of numeric input, shared by every public entry point.
+
+Each returns the value in the form the code uses (a float, a float array) or raises an
+:class:`~aik_pin.errors.AikPinError` subclass that says what was expected and what came.
+Gains have their own error class and live in :mod:`aik_pin.controllers.gains`; the TOML
+schema and the URDF check prefix their messages with where the value was read.
+"""
+
+from __future__ import annotations
+
+import math
+import numbers
+from collections.abc import Sequence
+from typing import Any
+
+import numpy as np
+
+from .errors import AikPinError, InvalidInput
+
+
+def real_number(value: Any, what: str) -> float:
+    """``value`` as a finite float; bools and non-numbers raise :class:`InvalidInput`."""
+    if isinstance(value, bool) or not isinstance(value, numbers.Real):
+        raise InvalidInput(f"expected {what} to be a number, got {value!r}")
+    val = float(value)
+    if not math.isfinite(val):
+        raise InvalidInput(f"expected a finite {what}, got {value!r}")
+    return val
+
+
+def positive_number(value: object, what: str) -> float:
+    """``value`` as a float that is > 0 and finite, or raise :class:`InvalidInput`."""
+    val = _float(value, what, InvalidInput)
+    if not math.isfinite(val) or val <= 0.0:
+        raise InvalidInput(f"expected {what} > 0 and finite, got {value!r}")
+    return val
+
+
+def nonnegative_number(value: object, what: str, error: type[AikPinError] = InvalidInput) -> float:
+    """``value`` as a float that is >= 0 and finite, or raise ``error``."""
+    val = _float(value, what, error)
+    if not math.isfinite(val) or val < 0.0:
+        raise error(f"expected {what} >= 0 and finite, got {value!r}")
+    return val
+
+
+def _float(value: object, what: str, error: type[AikPinError]) -> float:
+    if isinstance(value, (str, bytes, bool)):
+        raise error(f"expected {what} to be a number, got {value!r}")
+    try:
+        return float(value)  # type: ignore[arg-type]
+    except (TypeError, ValueError):
+        raise error(f"expected {what} to be a number, got {value!r}") from None
+
+
+def number_array(value: object, what: str) -> np.ndarray:
+    """``value`` as a float array; strings and non-numbers raise :class:`InvalidInput`."""
+    if isinstance(value, (str, bytes)) or (
+        isinstance(value, (list, tuple)) and any(isinstance(v, (str, bytes)) for v in value)
+    ):
+        raise InvalidInput(f"expected {what} as numbers, got {value!r}")
+    try:
+        return np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"expected {what} as numbers, got {value!r}") from None
+
+
+def finite_vector(value: object, what: str, size: int | None = None) -> np.ndarray:
+    """``value`` flattened to a finite 1-D float array, of ``size`` entries when given."""
+    arr = number_array(value, what).reshape(-1)
+    if size is not None and arr.shape != (size,):
+        raise InvalidInput(f"expected {what} of shape ({size},), got {arr.shape}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"expected finite {what}, got {value!r}")
+    return arr
+
+
+def float_vector(value: Any, what: str) -> np.ndarray:
+    """``value`` (a number or a flat sequence of numbers) as a finite 1-D float array."""
+    items = [value] if isinstance(value, numbers.Number) else value
+    if isinstance(items, (str, bytes)) or not isinstance(items, (Sequence, np.ndarray)):
+        raise InvalidInput(f"expected {what} as a number or a list of numbers, got {value!r}")
+    if isinstance(items, np.ndarray) and items.ndim > 1:
+        raise InvalidInput(f"expected {what} as a flat list of numbers, got shape {items.shape}")
+    return np.array([real_number(x, what) for x in items], dtype=float)
+
+
+def joint_vector(value: Any, size: int, what: str) -> np.ndarray:
+    """``value`` as a finite float vector of shape (size,), or :class:`InvalidInput`."""
+    if isinstance(value, (str, bytes)):
+        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}")
+    try:
+        arr = np.asarray(value, dtype=float)
+    except (TypeError, ValueError):
+        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}") from None
+    if arr.ndim <= 1:
+        arr = arr.reshape(-1)
+    if arr.shape != (size,):
+        raise InvalidInput(f"expected {what} of shape ({size},), got {np.shape(value)}")
+    if not np.all(np.isfinite(arr)):
+        raise InvalidInput(f"{what} must be finite, got {arr.tolist()}")
+    return arr
