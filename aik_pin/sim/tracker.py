@@ -18,12 +18,13 @@ import numpy as np
 import pinocchio as pin
 from numpy.typing import ArrayLike
 
+from ..checks import positive_number, real_number
 from ..controllers.base import Controller
 from ..controllers.limited import LimitedInverse
 from ..errors import InvalidInput
 from ..model.arm import Arm
 from ..model.limits import JointLimits
-from ..trajectories import Trajectory, positive_number
+from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, bind_all
 from .closed_loop import ClosedLoop
 from .desired import DesiredSignals
@@ -138,7 +139,7 @@ class Tracker:
         q = arm.check_configuration(q, "q")
         if qdot is not None:
             arm.check_velocity(qdot, "qdot")
-        t = _finite_time(t)
+        t = real_number(t, "t [s]")
         ctrl.bind(arm.task.dim)
         ctrl.reset(**(states or {}))
         rest = q.copy() if self.q_rest is None else self.q_rest
@@ -267,11 +268,3 @@ def enforced_limits(arm: Arm, limits: JointLimits | bool | None) -> JointLimits 
         raise InvalidInput(f"expected JointLimits for {arm.nv} joints, got {limits.nv}")
     return limits
 
-
-def _finite_time(t: object) -> float:
-    if isinstance(t, bool) or not isinstance(t, (int, float, np.floating, np.integer)):
-        raise InvalidInput(f"expected t to be a number [s], got {t!r}")
-    value = float(t)
-    if not math.isfinite(value):
-        raise InvalidInput(f"expected a finite t [s], got {t!r}")
-    return value
