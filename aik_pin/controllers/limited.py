@@ -222,6 +222,20 @@ class LimitedInverse:
             ``y`` (for the caller to stop), as :class:`DampedInverse` does.
         """
         y, lam = self.damping.solve_fast(jac, rhs, posture, work)
+        return self.limit(y, lam, jac, q, qdot, h, ahead)
+
+    def limit(
+        self,
+        y: np.ndarray,
+        lam: float,
+        jac: np.ndarray,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        h: float,
+        ahead: bool = True,
+    ) -> tuple[np.ndarray, float, np.ndarray]:
+        """:meth:`solve` from the damped inverse's command ``y`` (damping ``lam``) on: the
+        box test and, when a bound holds, the QP. ``y`` is returned itself when it fits."""
         if ahead and self._cleared > 0 and h == self._cleared_h:  # only the cap can bind
             self._cleared -= 1
             if float(y @ y) <= self._cap2 or bool(np.all(np.abs(y) <= self._cap)):

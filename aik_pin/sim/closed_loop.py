@@ -24,11 +24,13 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers.antiwindup import freeze_windup
-from ..controllers.base import Controller
+from ..controllers.base import Controller, LawKernel
 from ..controllers.limited import LimitedInverse
 from ..controllers.linalg import solve_workspace
 from ..model.arm import Arm
 from ..uncertainty import Bound
+from . import compiled
+from .compiled import CompiledStep
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
@@ -94,19 +96,49 @@ class ClosedLoop:
         self.active = np.zeros(measured.nv, dtype=bool)
         self.measured, self.model, self.bound, self.controller = measured, model, bound, controller
         self.m, self.nv, self.order = measured.task.dim, measured.nv, controller.order
+        self.nq = measured.nq
         self.n_states = len(controller.state_names)
         self.rest = rest
-        self.kernel = controller.kernel(1.0)  # y[m:] are the state rates themselves
-        m = self.m
-        z, y = self.kernel.signals, self.kernel.out
-        self.measured_vector = np.zeros(3 * m)  # [x, xdot, Jdot v]
+        m, nv, s = self.m, self.nv, self.n_states
+        # one working vector for both paths: the compiled step reads and writes these views
+        sizes = {
+            "z": (3 + s) * m,  # the kernel's signals [e, edot, ff, states]
+            "y": (1 + s) * m,  # its output [rhs, state rates]
+            "meas": 3 * m,  # [x, xdot, Jdot v]
+            "prev": m,  # unwrapping reference of angles (planar phi)
+            "q": self.nq,
+            "v": nv,
+            "cmd": nv,
+            "post": nv,
+            "lam": 1,
+            "zdot": s * m,  # a tracker's rates of the previous tick
+            "work": m * (2 * m + 1),  # the compiled solve's [G | b | I]
+        }
+        offsets, end = {}, 0
+        for name, size in sizes.items():
+            offsets[name], end = end, end + size
+        self.buffer = np.zeros(end)
+        buf = self.buffer
+
+        def view(name: str) -> np.ndarray:
+            return buf[offsets[name] : offsets[name] + sizes[name]]
+
+        kern = controller.kernel(1.0)  # y[m:] are the state rates themselves
+        z, y = view("z"), view("y")
+        z[:] = kern.signals
+        self.kernel = LawKernel(kern.matrix, z, y, kern.robust_gain, kern.robust)
+        self.measured_vector = view("meas")  # [x, xdot, Jdot v]
         self.measured_state = self.measured_vector[: 2 * m]
         self.x, self.xdot = self.measured_vector[:m], self.measured_vector[m : 2 * m]
         self.error = z[:m]  # e = x_d - x, or the task's own error (the pose log map)
         self.z_view, self.zdot = z[3 * m :], y[m:]
-        self.previous_x = np.zeros(m)  # unwrapping reference of angles (planar phi)
+        self.previous_x = view("prev")
         self.last_model = [np.zeros((m, self.nv)), np.zeros(m)]  # the last (J, Jdot v)
         self.rates: RatesFn = self._build()
+        #: The compiled path (:mod:`aik_pin.sim.compiled`), or ``None`` for the readable one.
+        self.compiled: CompiledStep | None = None
+        if compiled.enabled() and not compiled.unsupported(self):
+            self.compiled = CompiledStep(self, offsets)
 
     def start(self, x_d: np.ndarray) -> None:
         """Set the unwrapping reference of angles to the desired pose at the start."""

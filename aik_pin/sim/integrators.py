@@ -47,11 +47,21 @@ class Recorder:
     """
 
     def __init__(self, n: int, loop: ClosedLoop, q0: np.ndarray, v0: np.ndarray):
-        m, nv = loop.m, loop.nv
-        self.q, self.v = np.empty((n, q0.size)), np.empty((n + 1, nv))
-        self.qdd, self.lam = np.empty((n, nv)), np.zeros(n)
-        self.x_xdot, self.e = np.empty((n, 2 * m)), np.empty((n, m))
-        self.states = np.empty((n, loop.n_states, m))
+        m, nv, nq, s = loop.m, loop.nv, q0.size, loop.n_states
+        widths = {"q": nq, "v": nv, "qdd": nv, "lam": 1, "x_xdot": 2 * m, "e": m, "st": s * m}
+        #: Column where each block starts in :attr:`table` (the compiled step writes it).
+        self.columns: dict[str, int] = {}
+        end = 0
+        for name, width in widths.items():
+            self.columns[name], end = end, end + width
+        #: Every sample in one array (N + 1, width): row k is sample k (and ``v[k]``).
+        self.table = np.zeros((n + 1, end))
+        cols = {name: slice(self.columns[name], self.columns[name] + w) for name, w in widths.items()}
+        table = self.table
+        self.q, self.v = table[:n, cols["q"]], table[:, cols["v"]]
+        self.qdd, self.lam = table[:n, cols["qdd"]], table[:n, self.columns["lam"]]
+        self.x_xdot, self.e = table[:n, cols["x_xdot"]], table[:n, cols["e"]]
+        self.states = table[:n, cols["st"]].reshape(n, s, m)
         self.q[0], self.v[0] = q0, v0
         self.m, self.state_names = m, loop.controller.state_names
 
@@ -81,6 +91,8 @@ def euler(
     ``z`` (shape (S m,)) holds the states at the start and is advanced in place.
     ``divergence`` is called only when a cheap bound on ``|e|`` or ``|v_next|`` is exceeded.
     """
+    if loop.compiled is not None:
+        return _euler_compiled(loop, rec, t, desired, dt, max_error, max_speed, divergence)
     rates, pmodel, order, n = loop.rates, loop.measured.model, loop.order, t.size
     e, zdot, meas = loop.error, loop.zdot, loop.measured_state
     out_q, out_v, out_qdd, out_lam = rec.q, rec.v, rec.qdd, rec.lam
@@ -116,6 +128,47 @@ def euler(
             add(z, multiply(zdot, dt, out=tmp_z), out=z)
             out_q[k + 1] = integrate(pmodel, q, multiply(v_next, dt, out=tmp_nv))
     _linear_errors(rec, desired, n, record_e)
+    return True, "ok", n
+
+
+def _euler_compiled(
+    loop: ClosedLoop,
+    rec: Recorder,
+    t: np.ndarray,
+    desired: np.ndarray,
+    dt: float,
+    max_error: np.ndarray,
+    max_speed: float,
+    divergence: Divergence,
+) -> tuple[bool, str, int]:
+    """:func:`euler` with one compiled call per step (:mod:`aik_pin.sim.kernels`); the
+    states are the loop's own (``loop.z_view``)."""
+    c, n = loop.compiled, t.size
+    assert c is not None
+    k_ = c.k
+    c.set_step(dt, float(np.min(max_error)) ** 2 * (1 - 1e-9), (max_speed**2) * (1 - 1e-9), rec.columns)
+    q, v, table, par, buf = c.q, c.v, rec.table, c.par, c.buf
+    q[:], v[:] = rec.q[0], rec.v[0]
+    step, kinematics, vector = k_.euler_step, c.kinematics, c.vector
+    ok, check, pmodel = k_.OK, k_.CHECK_DIVERGENCE, loop.measured.model
+    for k in range(n):
+        placement, jac, jdot = kinematics(t[k], q, v)
+        code = step(k, 0, table, par, buf, desired, placement, jac, jdot)
+        while code != ok:
+            if code == check:
+                v_next = rec.v[k + 1]
+                reason = divergence(rec.e[k], v_next, max_error, max_speed)
+                if reason and loop.bound and not loop.model_finite():
+                    reason = NONFINITE_MODEL
+                if reason:
+                    return _stopped(rec, k, reason, float(t[k]))
+                code = step(k, 2, table, par, buf, desired, placement, jac, jdot)
+            else:
+                c.finish_in_python(code, jac, q, v)
+                code = step(k, 1, table, par, buf, desired, placement, jac, jdot)
+        if not vector and k + 1 < n:
+            q[:] = pin.integrate(pmodel, q, v * dt)
+            rec.q[k + 1] = q
     return True, "ok", n
 
 

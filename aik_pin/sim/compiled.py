@@ -1,0 +1,233 @@
+"""The compiled path of a closed loop: its parameter array, the Pinocchio calls around each
+compiled step (:mod:`aik_pin.sim.kernels`), and the rare parts left to Python.
+
+The readable path (:class:`~aik_pin.sim.closed_loop.ClosedLoop`'s ``rates``) is the
+reference; this one computes the same numbers (``tests/test_compiled.py`` keeps them equal)
+in one compiled call per step. It is used unless ``AIK_PIN_COMPILED=0`` is set, numba is
+missing, or the loop is one it does not cover (:func:`unsupported`): a task with its own
+pose or error (``pose``, whose error is the SO(3) log map) or a one-joint arm.
+
+What stays in Python, per step: the Pinocchio calls; with an uncertainty, its update and
+edits of the velocity, ``J`` and ``Jdot v``; with joint limits, the limited solve's box
+test and QP (:meth:`~aik_pin.controllers.limited.LimitedInverse.limit`) and the
+anti-windup; the damped or singular solve (:meth:`DampedInverse.solve`, counted in
+:attr:`CompiledStep.python_solves`); and, on arms that are not a vector space (continuous
+or free joints), ``pin.integrate``.
+"""
+
+from __future__ import annotations
+
+import os
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..controllers.antiwindup import freeze_windup
+from ..model.tasks import PlanarTask, Task
+
+if TYPE_CHECKING:
+    from .closed_loop import ClosedLoop
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+#: Joints whose ``integrate`` is ``q + v`` (nq = nv = 1).
+VECTOR_JOINTS = frozenset(
+    "JointModel" + name
+    for name in ("RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned")
+)
+
+#: Environment variable: ``0`` selects the readable Python path everywhere.
+SWITCH = "AIK_PIN_COMPILED"
+
+
+def kernels() -> Any:
+    """The compiled functions (imported, hence compiled or read from the cache, on first use)."""
+    from . import kernels as module
+
+    return module
+
+
+def enabled() -> bool:
+    """Whether the compiled path is selected (``AIK_PIN_COMPILED`` is not ``0``) and numba
+    imports."""
+    if os.environ.get(SWITCH, "1").strip() == "0":
+        return False
+    try:
+        import numba  # noqa: F401
+    except ImportError:
+        return False
+    return True
+
+
+def unsupported(loop: ClosedLoop) -> str:
+    """Why the compiled path does not cover ``loop``, or ``""``."""
+    task = loop.measured.task
+    if type(task) not in (Task, PlanarTask):
+        return f"the {task.name!r} task has its own pose or error"
+    if loop.nv < 2:
+        return "a one-joint arm"
+    return ""
+
+
+def vector_space(model: pin.Model) -> bool:
+    """True when ``pin.integrate(model, q, v)`` is ``q + v`` (revolute and prismatic joints)."""
+    return all(j.shortname() in VECTOR_JOINTS for j in list(model.joints)[1:])
+
+
+class CompiledStep:
+    """The compiled path of one :class:`ClosedLoop`: parameters, and the Python around it.
+
+    Attributes:
+        par: Parameter array: the law's matrix ``L``, then the integers, floats, robust gain
+            and rest posture rows (:mod:`aik_pin.sim.kernels`).
+        q, v, cmd: Views of the loop's buffer: the joint state the step reads, the command.
+        python_solves: Steps whose solve went through :meth:`DampedInverse.solve` (damped,
+            singular or non-finite).
+        vector: Whether the kernel integrates ``q`` itself (see :func:`vector_space`).
+    """
+
+    def __init__(self, loop: ClosedLoop, offsets: dict[str, int]):
+        from . import kernels as k
+
+        self.loop, self.k = loop, k
+        ctrl, task, m, nv, nq = loop.controller, loop.measured.task, loop.m, loop.nv, loop.nq
+        kern = loop.kernel
+        rows_l, cols_l = kern.matrix.shape
+        width = max(cols_l, k.N_INTS + 2 * m, 7, nq, m)
+        par = np.zeros((rows_l + 4, width))
+        par[:rows_l, :cols_l] = kern.matrix
+        ints, floats = par[rows_l], par[rows_l + 1]
+        self.given = bool(loop.bound)
+        self.vector = vector_space(loop.measured.model)
+        ints[k.I_M], ints[k.I_NV], ints[k.I_NQ], ints[k.I_ORDER] = m, nv, nq, loop.order
+        ints[k.I_S] = loop.n_states
+        ints[k.I_ROBUST] = -1 if kern.robust_gain is None else kern.robust.start
+        ints[k.I_REDUNDANT] = m < nv
+        ints[k.I_VECTOR], ints[k.I_UNWRAP] = self.vector, task.unwrapped
+        ints[k.I_GIVEN], ints[k.I_LIMITED] = self.given, loop.limits is not None
+        for name, index in (
+            ("z", k.I_OZ),
+            ("y", k.I_OY),
+            ("meas", k.I_OMEAS),
+            ("prev", k.I_OPREV),
+            ("q", k.I_OQ),
+            ("v", k.I_OV),
+            ("cmd", k.I_OCMD),
+            ("post", k.I_OPOST),
+            ("lam", k.I_OLAM),
+            ("zdot", k.I_OZDOT),
+            ("work", k.I_OWORK),
+        ):
+            ints[index] = offsets[name]
+        rows = list(task.rows)
+        ints[k.I_ROWS : k.I_ROWS + m] = rows
+        ints[k.I_ROWS + m : k.I_ROWS + 2 * m] = range(m) if self.given else rows
+        floats[k.F_THRESHOLD] = ctrl.damping.threshold
+        floats[k.F_MAX_DAMPING] = ctrl.damping.max_damping
+        floats[k.F_KN], floats[k.F_DN] = ctrl.posture_gain, ctrl.posture_damping
+        if kern.robust_gain is not None:
+            par[rows_l + 2, :m] = kern.robust_gain
+        par[rows_l + 3, :nq] = loop.rest
+        self.par, self.buf = par, loop.buffer
+        self.q = self.buf[offsets["q"] : offsets["q"] + nq]
+        self.v = self.buf[offsets["v"] : offsets["v"] + nv]
+        self.cmd = self.buf[offsets["cmd"] : offsets["cmd"] + nv]
+        self.lam_index = offsets["lam"]
+        self.posture = self.buf[offsets["post"] : offsets["post"] + nv] if m < nv else None
+        self.python_solves = 0
+        self.kinematics = self._given_kinematics if self.given else self._shared_kinematics()
+
+    def set_step(
+        self, dt: float, err_lim: float, speed_lim: float, columns: dict[str, int]
+    ) -> None:
+        """The Euler step [s], the squared bounds of the cheap divergence test, and where
+        each block of the recorder's table starts (:attr:`Recorder.columns`)."""
+        k, ints, floats = self.k, self.par[-4], self.par[-3]
+        floats[k.F_DT], floats[k.F_ERR], floats[k.F_SPEED] = dt, err_lim, speed_lim
+        for name, index in (
+            ("q", k.I_RQ),
+            ("v", k.I_RV),
+            ("qdd", k.I_RQDD),
+            ("lam", k.I_RLAM),
+            ("x_xdot", k.I_RXM),
+            ("e", k.I_RE),
+            ("st", k.I_RST),
+        ):
+            ints[index] = columns[name]
+
+    def _shared_kinematics(self) -> Any:
+        """``kinematics(t, q, v) -> (H, J, Jdot)``: one pass when plant and model are equal."""
+        loop = self.loop
+        model, data, fid = loop.model.model, loop.model.data, loop.measured.frame_id
+        jtv, ufp = pin.computeJointJacobiansTimeVariation, pin.updateFramePlacement
+        gfj, gfjtv = pin.getFrameJacobian, pin.getFrameJacobianTimeVariation
+        if loop.order == 2:
+
+            def kinematics(t: float, q: np.ndarray, v: np.ndarray) -> tuple[Any, Any, Any]:
+                jtv(model, data, q, v)
+                jac = gfj(model, data, fid, _LWA)
+                return ufp(model, data, fid).homogeneous, jac, gfjtv(model, data, fid, _LWA)
+
+        else:
+
+            def kinematics(t: float, q: np.ndarray, v: np.ndarray) -> tuple[Any, Any, Any]:
+                jtv(model, data, q, v)
+                jac = gfj(model, data, fid, _LWA)
+                return ufp(model, data, fid).homogeneous, jac, jac
+
+        return kinematics
+
+    def _given_kinematics(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Any, Any, Any]:
+        """The measurement and model of the readable path, edited by the uncertainties;
+        writes ``xdot`` and ``Jdot v`` into the buffer and returns ``(H, J, J)``."""
+        loop = self.loop
+        plant, model = loop.measured, loop.model
+        pmodel, pdata, fid, rows = plant.model, plant.data, plant.frame_id, plant.task.row_index
+        for b in loop.bound:
+            b.update(t)
+        pin.forwardKinematics(pmodel, pdata, q, v)
+        placement = pin.updateFramePlacement(pmodel, pdata, fid).homogeneous
+        xdot = pin.getFrameVelocity(pmodel, pdata, fid, _LWA).vector[rows]
+        for b in loop.bound:
+            xdot = b.plant_velocity(q, xdot)
+        np.copyto(loop.xdot, xdot)
+        pin.computeJointJacobiansTimeVariation(model.model, model.data, q, v)
+        jac = pin.getFrameJacobian(model.model, model.data, fid, _LWA)[rows]
+        drift = pin.getFrameJacobianTimeVariation(model.model, model.data, fid, _LWA)[rows] @ v
+        for b in loop.bound:
+            jac, drift = b.jacobian(q, v, jac, drift)
+        loop.last_model[0], loop.last_model[1] = jac, drift
+        if loop.order == 2:
+            np.copyto(loop.measured_vector[2 * loop.m :], drift)
+        jac = np.ascontiguousarray(jac, dtype=float)
+        return placement, jac, jac
+
+    def task_jacobian(self, jac: np.ndarray) -> np.ndarray:
+        """The task's rows of what :attr:`kinematics` returned, shape (m, nv)."""
+        return jac if self.given else jac[self.loop.measured.task.row_index]
+
+    def finish_in_python(self, code: int, jac: np.ndarray, q: np.ndarray, v: np.ndarray,
+                         commit: bool = True) -> None:
+        """The parts of a step the kernel handed back (``code``): the damped or singular
+        solve, then with joint limits the limited solve and the anti-windup."""
+        loop, k = self.loop, self.k
+        rows = self.task_jacobian(jac)
+        rhs = loop.kernel.out[: loop.m]
+        if code == k.SOLVE_IN_PYTHON:
+            cmd, lam = loop.controller.damping.solve(rows, rhs, self.posture)
+            self.python_solves += 1
+            self.cmd[:] = cmd
+            self.buf[self.lam_index] = lam
+        limits = loop.limits
+        if limits is None:
+            return
+        y, lam, active = limits.limit(
+            self.cmd, float(self.buf[self.lam_index]), rows, q, v, loop.horizon, commit
+        )
+        loop.active = active
+        if y is not self.cmd:
+            self.cmd[:] = y
+        if loop.anti_windup and loop.n_states and active is not limits.none_active and active.any():
+            block = loop.zdot.reshape(-1, loop.m)
+            np.copyto(block, freeze_windup(block, rhs, rows @ self.cmd))

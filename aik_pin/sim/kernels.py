@@ -1,0 +1,286 @@
+"""The compiled step: everything between one kinematics pass and the next, in one call.
+
+numba functions (compiled on first use, cached on disk) over the buffers that
+:mod:`aik_pin.sim.compiled` lays out. The Pinocchio calls stay in Python; these functions
+take their results (the frame placement as a 4x4 matrix, the full 6xN frame Jacobian and
+its time variation) and do the rest of a step with the arithmetic of the readable path
+(:mod:`aik_pin.sim.closed_loop`, :mod:`aik_pin.sim.integrators`):
+
+- the measured task pose (translation rows; ``planar``'s unwrapped angle about z) and
+  velocity ``J v``, and the drift ``Jdot v`` (or both given, when an uncertainty edits them);
+- ``z = [e, edot, ff, states]``, the law ``y = L z`` and the robust sign term;
+- the posture term and the damped solve with the trace bound of
+  :meth:`~aik_pin.controllers.linalg.DampedInverse.solve_fast` (a return code hands the
+  rare damped or singular step back to Python);
+- the semi-implicit Euler update and the recorded sample row, or a tracker tick's command.
+
+Every function reads its sizes, offsets and constants from one parameter array ``par``
+whose last four rows are: the integers (indices ``I_*``), the floats (``F_*``), the robust
+gain, the rest posture. ``buf`` is the loop's one working vector (offsets ``I_O*``).
+"""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+from numba import njit
+
+# integer row of ``par``
+I_M, I_NV, I_NQ, I_ORDER, I_S, I_ROBUST, I_REDUNDANT, I_VECTOR, I_UNWRAP, I_GIVEN = range(10)
+I_LIMITED, I_OZ, I_OY, I_OMEAS, I_OPREV, I_OQ, I_OV, I_OCMD, I_OPOST, I_OLAM = range(10, 20)
+I_OZDOT, I_OWORK, I_RQ, I_RV, I_RQDD, I_RLAM, I_RXM, I_RE, I_RST, I_ROWS = range(20, 30)
+N_INTS = 30  # then the task rows (m), then the rows of J to read (m)
+# float row of ``par``
+F_DT, F_THRESHOLD, F_MAX_DAMPING, F_KN, F_DN, F_ERR, F_SPEED = range(7)
+
+#: Return codes.
+OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, NOT_FINITE = 0, 1, 2, 3, 4
+
+_TWO_PI = 2.0 * math.pi
+
+
+@njit(cache=True)
+def _law(par, buf, q, v, d, H, J, Jd, commit):  # noqa: N803 (H, J as in the docs)
+    """Measure, form the law and solve; the command lands in ``buf[OCMD:]``. Returns OK,
+    SOLVE_IN_PYTHON (damping needed, singular or non-finite) or LIMIT_IN_PYTHON."""
+    ip = par.shape[0] - 4
+    m, nv, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_ORDER])
+    oz, oy, om = int(par[ip, I_OZ]), int(par[ip, I_OY]), int(par[ip, I_OMEAS])
+    op, oc, opo = int(par[ip, I_OPREV]), int(par[ip, I_OCMD]), int(par[ip, I_OPOST])
+    ow = int(par[ip, I_OWORK])
+    rows, jrows = I_ROWS, I_ROWS + m
+    # measured pose: translation rows, or planar's angle unwrapped against the previous one
+    for i in range(m):
+        r = int(par[ip, rows + i])
+        if r < 3:
+            buf[om + i] = H[r, 3]
+        else:
+            phi = math.atan2(H[1, 0], H[0, 0])
+            last = buf[op + i]
+            delta = phi - last
+            buf[om + i] = last + (delta - _TWO_PI * np.rint(delta / _TWO_PI))
+    if par[ip, I_UNWRAP] > 0 and commit:
+        for i in range(m):
+            buf[op + i] = buf[om + i]
+    # velocity J v and drift Jdot v, unless the caller wrote them (an uncertainty's edits)
+    if par[ip, I_GIVEN] == 0:
+        for i in range(m):
+            r = int(par[ip, jrows + i])
+            acc = 0.0
+            for j in range(nv):
+                acc += J[r, j] * v[j]
+            buf[om + m + i] = acc
+            if order == 2:
+                acc = 0.0
+                for j in range(nv):
+                    acc += Jd[r, j] * v[j]
+                buf[om + 2 * m + i] = acc
+    # z = [x_d, xdot_d, ff] - [x, xdot, Jdot v] (then the states), y = L z
+    for i in range(3 * m):
+        buf[oz + i] = d[i] - buf[om + i]
+    n_out, n_in = par.shape[0] - 4, (3 + int(par[ip, I_S])) * m
+    for i in range(n_out):
+        acc = 0.0
+        for j in range(n_in):
+            acc += par[i, j] * buf[oz + j]
+        buf[oy + i] = acc
+    robust = int(par[ip, I_ROBUST])
+    if robust >= 0:
+        for i in range(m):
+            buf[oy + i] += par[ip + 2, i] * np.sign(buf[oy + robust + i])
+    # posture term of a redundant task: -K_n (q - q_rest) [- D_n qdot]
+    redundant = par[ip, I_REDUNDANT] > 0
+    if redundant:
+        kn, dn = par[ip + 1, F_KN], par[ip + 1, F_DN]
+        for j in range(nv):
+            p = (q[j] - par[ip + 3, j]) * -kn
+            if order == 2:
+                p = p - v[j] * dn
+            buf[opo + j] = p
+    code = _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant)
+    if code == OK and par[ip, I_LIMITED] > 0:
+        return LIMIT_IN_PYTHON
+    return code
+
+
+@njit(cache=True)
+def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: N803
+    """``J y = rhs`` by one LU with partial pivoting of ``[G | b | I]`` (``G = J`` or
+    ``J J^T``); the trace of ``G^-1`` bounds ``sigma_min`` as in ``solve_fast``."""
+    if nv < m:
+        return SOLVE_IN_PYTHON
+    width = 2 * m + 1
+    for i in range(m):
+        r = int(par[ip, jrows + i])
+        b = buf[oy + i]
+        if not math.isfinite(b):
+            return SOLVE_IN_PYTHON
+        for j in range(nv):
+            if not math.isfinite(J[r, j]):
+                return SOLVE_IN_PYTHON
+        for c in range(m):
+            if nv == m:
+                g = J[r, c]
+            else:
+                rc = int(par[ip, jrows + c])
+                g = 0.0
+                for j in range(nv):
+                    g += J[r, j] * J[rc, j]
+            buf[ow + i * width + c] = g
+        if redundant:
+            for j in range(nv):
+                b -= J[r, j] * buf[opo + j]
+        buf[ow + i * width + m] = b
+        for c in range(m):
+            buf[ow + i * width + m + 1 + c] = 1.0 if c == i else 0.0
+    for col in range(m):  # forward elimination
+        best, pivot = -1.0, col
+        for i in range(col, m):
+            a = abs(buf[ow + i * width + col])
+            if a > best:
+                best, pivot = a, i
+        if best == 0.0:
+            return SOLVE_IN_PYTHON
+        if pivot != col:
+            for c in range(width):
+                a = buf[ow + col * width + c]
+                buf[ow + col * width + c] = buf[ow + pivot * width + c]
+                buf[ow + pivot * width + c] = a
+        diag = buf[ow + col * width + col]
+        for i in range(col + 1, m):
+            f = buf[ow + i * width + col] / diag
+            if f != 0.0:
+                for c in range(col, width):
+                    buf[ow + i * width + c] -= f * buf[ow + col * width + c]
+    for col in range(m, width):  # back substitution, every right-hand side
+        for i in range(m - 1, -1, -1):
+            acc = buf[ow + i * width + col]
+            for c in range(i + 1, m):
+                acc -= buf[ow + i * width + c] * buf[ow + c * width + col]
+            buf[ow + i * width + col] = acc / buf[ow + i * width + i]
+    trace = 0.0  # trace((J J^T)^-1): ||J^-1||_F^2 for a square J
+    for i in range(m):
+        if nv == m:
+            for c in range(m):
+                a = buf[ow + i * width + m + 1 + c]
+                trace += a * a
+        else:
+            trace += buf[ow + i * width + m + 1 + i]
+    threshold, max_damping = par[ip + 1, F_THRESHOLD], par[ip + 1, F_MAX_DAMPING]
+    if max_damping > 0.0 and trace * threshold * threshold > 1.0:
+        return SOLVE_IN_PYTHON
+    if nv == m:
+        for i in range(m):
+            buf[oc + i] = buf[ow + i * width + m]
+    else:
+        for j in range(nv):
+            acc = 0.0
+            for i in range(m):
+                acc += J[int(par[ip, jrows + i]), j] * buf[ow + i * width + m]
+            buf[oc + j] = acc + buf[opo + j]
+    buf[int(par[ip, I_OLAM])] = 0.0
+    return OK
+
+
+@njit(cache=True)
+def euler_step(k, stage, rec, par, buf, desired, H, J, Jd):  # noqa: N803
+    """Semi-implicit Euler step k of ``track()``, from ``stage`` 0 (the start), 1 (the
+    command is in ``buf``) or 2 (the divergence check passed). Returns OK or the code of
+    the part Python must do before calling again with the next stage."""
+    ip = par.shape[0] - 4
+    m, nv, nq, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_NQ]), par[ip, I_ORDER]
+    oq, ov, oc, oz = int(par[ip, I_OQ]), int(par[ip, I_OV]), int(par[ip, I_OCMD]), int(par[ip, I_OZ])
+    rv, dt = int(par[ip, I_RV]), par[ip + 1, F_DT]
+    q, v = buf[oq : oq + nq], buf[ov : ov + nv]
+    if stage == 0:
+        code = _law(par, buf, q, v, desired[k], H, J, Jd, True)
+        if code != OK:
+            return code
+    if stage <= 1:
+        s_m = int(par[ip, I_S]) * m
+        rec[k, int(par[ip, I_RLAM])] = buf[int(par[ip, I_OLAM])]
+        rxm, re, rst, rqdd = (
+            int(par[ip, I_RXM]),
+            int(par[ip, I_RE]),
+            int(par[ip, I_RST]),
+            int(par[ip, I_RQDD]),
+        )
+        om = int(par[ip, I_OMEAS])
+        for i in range(2 * m):
+            rec[k, rxm + i] = buf[om + i]
+        for i in range(m):
+            rec[k, re + i] = buf[oz + i]
+        for i in range(s_m):
+            rec[k, rst + i] = buf[oz + 3 * m + i]
+        ee, vv = 0.0, 0.0
+        for j in range(nv):
+            c = buf[oc + j]
+            if order == 2:
+                rec[k, rqdd + j] = c
+                w = v[j] + c * dt
+            else:
+                rec[k, rqdd + j] = (c - v[j]) / dt
+                w = c
+            rec[k + 1, rv + j] = w
+            vv += w * w
+        for i in range(m):
+            ee += buf[oz + i] * buf[oz + i]
+        if not (ee < par[ip + 1, F_ERR] and vv < par[ip + 1, F_SPEED]):
+            return CHECK_DIVERGENCE
+    if k + 1 < rec.shape[0] - 1:
+        oy, rq = int(par[ip, I_OY]), int(par[ip, I_RQ])
+        for i in range(int(par[ip, I_S]) * m):
+            buf[oz + 3 * m + i] += buf[oy + m + i] * dt
+        for j in range(nv):
+            v[j] = rec[k + 1, rv + j]
+        if par[ip, I_VECTOR] > 0:
+            for j in range(nq):
+                q[j] = q[j] + v[j] * dt
+                rec[k + 1, rq + j] = q[j]
+    return OK
+
+
+@njit(cache=True)
+def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
+    """One tracker tick: advance the states by ``since`` [s] with the previous rates, form
+    the command and write ``[qddot, qdot_ref, q_ref, x_d, x, error]`` into ``out``.
+    With ``since < 0`` only the part after a Python solve runs (``buf`` holds the
+    command). Returns OK, NOT_FINITE (q or qdot), SOLVE_IN_PYTHON or LIMIT_IN_PYTHON."""
+    ip = par.shape[0] - 4
+    m, nv, nq, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_NQ]), par[ip, I_ORDER]
+    oz, oy, oc, ozd = int(par[ip, I_OZ]), int(par[ip, I_OY]), int(par[ip, I_OCMD]), int(par[ip, I_OZDOT])
+    s_m = int(par[ip, I_S]) * m
+    if since >= 0.0:
+        acc = 0.0
+        for j in range(nq):
+            acc += q[j] * q[j]
+        for j in range(nv):
+            acc += v[j] * v[j]
+        if not math.isfinite(acc):
+            return NOT_FINITE
+        if since > 0.0:
+            for i in range(s_m):
+                buf[oz + 3 * m + i] += buf[ozd + i] * since
+        code = _law(par, buf, q, v, d, H, J, Jd, True)
+        if code != OK:
+            return code
+    for i in range(s_m):
+        buf[ozd + i] = buf[oy + m + i]
+    for j in range(nv):
+        c = buf[oc + j]
+        if order == 2:
+            out[j] = c
+            out[nv + j] = v[j] + h * c
+        else:
+            out[j] = (c - v[j]) / h if h > 0.0 else 0.0
+            out[nv + j] = c
+    if par[ip, I_VECTOR] > 0:
+        for j in range(nq):
+            out[2 * nv + j] = q[j] + h * out[nv + j]
+    base, om = 2 * nv + nq, int(par[ip, I_OMEAS])
+    for i in range(m):
+        out[base + i] = d[i]
+        out[base + m + i] = buf[om + i]
+        out[base + 2 * m + i] = buf[oz + i]
+    return OK
