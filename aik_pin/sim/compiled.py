@@ -136,6 +136,9 @@ class CompiledStep:
         self.lam_index = offsets["lam"]
         self.posture = self.buf[offsets["post"] : offsets["post"] + nv] if m < nv else None
         self.python_solves = 0
+        #: A tick's output ``[qddot, qdot_ref, q_ref, x_d, x, error]`` and where each ends.
+        self.tick_size = 2 * nv + nq + 3 * m
+        self.tick_slices = (nv, 2 * nv, 2 * nv + nq, 2 * nv + nq + m, 2 * nv + nq + 2 * m)
         self.kinematics = self._given_kinematics if self.given else self._shared_kinematics()
 
     def set_step(

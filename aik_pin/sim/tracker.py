@@ -27,6 +27,7 @@ from ..model.limits import JointLimits
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, bind_all
 from .closed_loop import ClosedLoop
+from .compiled import CompiledStep
 from .desired import DesiredSignals
 
 
@@ -182,6 +183,8 @@ class Tracker:
         loop = self.loop
         if loop is None:
             raise InvalidInput("call Tracker.reset(q) before step()")
+        if loop.compiled is not None:
+            return self._compiled_step(loop.compiled, t, q, qdot)
         q, qdot = self._measured(q, qdot)
         previous = self._t
         since = 0.0 if previous is None else t - previous
@@ -215,6 +218,38 @@ class Tracker:
             horizon=h,
         )
 
+    def _compiled_step(self, c: CompiledStep, t: float, q: np.ndarray, qdot: np.ndarray) -> Command:
+        """:meth:`step` in one compiled call after the kinematics (:func:`kernels.tick`)."""
+        if not self._plain(q, qdot):
+            q, qdot = self._measured(q, qdot)
+        previous = self._t
+        since = 0.0 if previous is None else t - previous
+        if not since >= 0.0:
+            raise InvalidInput(f"expected t >= {previous} s (the previous tick), got {t!r}")
+        desired = self.desired.at(t)
+        since = float(since)
+        h = self.period if self.period is not None else since
+        loop = c.loop
+        loop.horizon = h
+        placement, jac, jdot = c.kinematics(t, q, qdot)
+        out = np.empty(c.tick_size)
+        k = c.k
+        code = k.tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
+        if code != k.OK:
+            if code == k.NOT_FINITE:
+                raise InvalidInput(
+                    f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}"
+                )
+            c.finish_in_python(code, jac, q, qdot)
+            k.tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
+        self._t = t
+        a, b, d, e, f = c.tick_slices
+        if not c.vector:
+            out[b:d] = pin.integrate(loop.measured.model, q, h * out[a:b])
+        return Command(
+            t, out[:a], out[a:b], out[b:d], out[d:e], out[e:f], out[f:], c.buf[c.lam_index], h
+        )
+
     def rates(
         self, t: float, q: np.ndarray, qdot: np.ndarray, z: np.ndarray
     ) -> tuple[np.ndarray, np.ndarray]:
@@ -236,15 +271,18 @@ class Tracker:
         np.copyto(self.z, saved)
         return result
 
-    def _measured(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
-        ok = (
+    def _plain(self, q: object, qdot: object) -> bool:
+        """True for float64 arrays of the arm's shapes (no conversion needed)."""
+        return (
             type(q) is np.ndarray
             and type(qdot) is np.ndarray
             and q.dtype == np.float64
             and qdot.dtype == np.float64
             and (q.shape, qdot.shape) == self._shapes
         )
-        if not ok:
+
+    def _measured(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if not self._plain(q, qdot):
             arm = self.arm
             q, qdot = arm.check_configuration(q, "q"), arm.check_velocity(qdot, "qdot")
         if not math.isfinite(float(q @ q + qdot @ qdot)):

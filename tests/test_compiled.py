@@ -1,0 +1,253 @@
+"""The compiled step (aik_pin/sim/kernels.py) against the readable Python path.
+
+Every law, task, integrator, uncertainty kind, joint limits on, ``track()`` and
+``Tracker.step``: the two paths agree to 1e-12 relative to each recorded signal's size.
+The readable path is selected with ``AIK_PIN_COMPILED=0``.
+"""
+
+from __future__ import annotations
+
+import dataclasses
+import math
+import warnings
+from collections.abc import Callable
+from typing import Any
+
+import numpy as np
+import pytest
+
+import aik_pin
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK
+from aik_pin.model import robots
+from aik_pin.model.limits import JointLimits
+from aik_pin.sim import compiled
+from aik_pin.trajectories import Circle, PoseTrajectory, preset
+from aik_pin.uncertainty import (
+    JacobianOffset,
+    JointOffsets,
+    LinkLengths,
+    LinkScale,
+    RandomPlacements,
+    SinusoidLinks,
+)
+
+TOL = 1e-12
+FIELDS = ("q", "qdot", "qddot", "x", "xdot", "error", "damping")
+LAWS: dict[str, Callable[[], Any]] = {
+    "tik": lambda: TIK(Kp=450.0, Kd=450.0),
+    "sosmik": lambda: SOSMIK(Kp=450.0, Kd=250.0, Ki=300.0, K1=150.0, Kr=600.0),
+    "csosm-aik": lambda: CSOSMAIK(Kp=450.0, Kd=200.0, Ki=400.0, K1=150.0),
+    "clik": lambda: CLIK(K=50.0),
+}
+_BOUND = {"qddot": "acceleration", "qdot": "velocity"}
+Q3 = np.array([math.pi, -math.pi / 2, -math.pi / 2])
+Q5 = np.array([0.0, -1.2, 1.5, -1.8, -1.57, 0.3])
+
+
+def _callable_offset(q: np.ndarray) -> np.ndarray:
+    """A user's ``Delta J(q)`` (its rate by finite differences)."""
+    s, c = math.sin(q[0]), math.cos(q[0])
+    return 0.05 * np.array([[s, 0.0, 0.0], [0.0, c, 0.0], [0.0, 0.0, s * c]])
+
+
+UNCERTAINTIES: dict[str, Callable[[], Any]] = {
+    "none": lambda: None,
+    "lengths": lambda: LinkLengths([0.55, 0.5, 0.45], at=0.05),
+    "lengths-plant": lambda: LinkLengths([0.55, 0.5, 0.45], at=0.05, target="plant"),
+    "scale": lambda: LinkScale(1.1, at=0.05),
+    "joint-offsets": lambda: JointOffsets([0.05, -0.05, 0.02], at=0.05),
+    "random": lambda: RandomPlacements(std_translation=0.01, std_rotation=0.02, seed=1),
+    "sinusoid-plant": lambda: SinusoidLinks(
+        base=[0.5, 0.5, 0.5], amplitude=[0.05, 0.02, 0.0], frequency=2.0, target="plant"
+    ),
+    "eq45": lambda: JacobianOffset(builtin="paper-eq45", at=0.05),
+    "callable": lambda: JacobianOffset(function=_callable_offset, at=0.05),
+}
+
+
+def _ur5_circle(task: str) -> tuple[aik_pin.Arm, Any]:
+    arm = robots.example("ur5", task="position")
+    x0 = arm.task_pose(Q5)
+    circle = Circle(tuple(x0 - [0.1, 0, 0]), 0.1, 2.0, u=(1.0, 0, 0), v=(0, 1.0, 0))
+    if task == "pose":
+        return robots.example("ur5", task="pose"), PoseTrajectory(circle)
+    return arm, circle
+
+
+def _case(task: str) -> tuple[aik_pin.Arm, Any, np.ndarray]:
+    if task == "planar":
+        return robots.three_link(), preset("paper-three-link"), Q3
+    if task == "planar-position":
+        return robots.two_link(), preset("paper-two-link"), np.array([0.3, 1.2])
+    arm, trajectory = _ur5_circle(task)
+    return arm, trajectory, Q5
+
+
+def _both(monkeypatch: pytest.MonkeyPatch, run: Callable[[], Any]) -> tuple[Any, Any]:
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    reference = run()
+    monkeypatch.setenv(compiled.SWITCH, "1")
+    return reference, run()
+
+
+def _assert_equal(reference: Any, fast: Any) -> None:
+    assert fast.success == reference.success and fast.message == reference.message
+    for field in FIELDS:
+        a, b = np.asarray(getattr(reference, field)), np.asarray(getattr(fast, field))
+        assert a.shape == b.shape, field
+        scale = max(1.0, float(np.max(np.abs(a), initial=0.0)))
+        assert float(np.max(np.abs(a - b), initial=0.0)) <= TOL * scale, field
+    for name, value in reference.states.items():
+        np.testing.assert_allclose(fast.states[name], value, rtol=0, atol=TOL * 10)
+
+
+def _track(arm: aik_pin.Arm, trajectory: Any, q0: np.ndarray, law: str, **kw: Any) -> Any:
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        return aik_pin.track(
+            arm, trajectory, LAWS[law](), q0=q0, duration=kw.pop("duration", 0.2), dt=1e-3, **kw
+        )
+
+
+@pytest.mark.parametrize("integrator", ["semi-implicit-euler", "rk4"])
+@pytest.mark.parametrize("task", ["planar", "planar-position", "position", "pose"])
+@pytest.mark.parametrize("law", list(LAWS))
+def test_track_equals_the_readable_path(
+    monkeypatch: pytest.MonkeyPatch, law: str, task: str, integrator: str
+) -> None:
+    arm, trajectory, q0 = _case(task)
+    reference, fast = _both(
+        monkeypatch, lambda: _track(arm, trajectory, q0, law, integrator=integrator)
+    )
+    assert reference.steps > 100
+    _assert_equal(reference, fast)
+
+
+@pytest.mark.parametrize("kind", list(UNCERTAINTIES))
+@pytest.mark.parametrize("law", list(LAWS))
+def test_uncertainties_equal_the_readable_path(
+    monkeypatch: pytest.MonkeyPatch, law: str, kind: str
+) -> None:
+    arm, trajectory, q0 = _case("planar")
+    for integrator in ("semi-implicit-euler", "rk4"):
+        reference, fast = _both(
+            monkeypatch,
+            lambda i=integrator: _track(  # type: ignore[misc]
+                arm, trajectory, q0, law, integrator=i, uncertainty=UNCERTAINTIES[kind]()
+            ),
+        )
+        _assert_equal(reference, fast)
+
+
+@pytest.mark.parametrize("law", list(LAWS))
+def test_untouched_joint_limits_equal_the_readable_path(
+    monkeypatch: pytest.MonkeyPatch, law: str
+) -> None:
+    """Limits on, none reached: both paths go through the limited solve's box test."""
+    arm, trajectory = _ur5_circle("position")
+    limits = JointLimits.from_model(arm.model, acceleration=1e4)
+    reference, fast = _both(
+        monkeypatch, lambda: _track(arm, trajectory, Q5, law, limits=limits, duration=0.5)
+    )
+    _assert_equal(reference, fast)
+
+
+@pytest.mark.parametrize("law", list(LAWS))
+def test_joint_limits_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, law: str) -> None:
+    """Joints at half the acceleration (CLIK: speed) the UR5 circle asks for, so that the limited solve's QP engages.
+
+    Its Hessian ``J^T J + mu^2 I`` has ``mu^2 = 1e-6 |J|_F^2 / nv``: a condition number near
+    1e7, so the readable path itself moves by about 1e-9 when its start moves by 1e-15.
+    The compiled path must stay within ten times that spread of the reference.
+    """
+    arm, trajectory = _ur5_circle("position")
+    free = _track(arm, trajectory, Q5, law, duration=0.5)
+    held = "qddot" if LAWS[law]().order == 2 else "qdot"  # what the law commands
+    bound = 0.5 * float(np.max(np.abs(getattr(free, held))))
+    limits = dataclasses.replace(JointLimits.from_model(arm.model), **{_BOUND[held]: bound})
+
+    def run(q0: np.ndarray = Q5) -> Any:
+        return _track(arm, trajectory, q0, law, limits=limits, duration=0.5)
+
+    reference, fast = _both(monkeypatch, run)
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    nudged = run(Q5 + 1e-15)
+    assert np.max(np.abs(getattr(reference, held))) <= bound + 1e-6
+    assert fast.success == reference.success
+    for field in FIELDS:
+        a, b, c = (np.asarray(getattr(r, field)) for r in (reference, fast, nudged))
+        spread = float(np.max(np.abs(a - c), initial=0.0))
+        assert float(np.max(np.abs(a - b), initial=0.0)) <= 10.0 * spread + TOL, field
+
+
+def _ticks(tracker: aik_pin.Tracker, q: np.ndarray, dt: float, jitter: bool) -> np.ndarray:
+    rows = []
+    v = np.zeros(tracker.arm.nv)
+    tracker.reset(q, v)
+    t = 0.0
+    for k in range(200):
+        cmd = tracker.step(t, q, v)
+        q, v = cmd.q_ref, cmd.qdot_ref
+        parts = (cmd.qddot, cmd.qdot_ref, cmd.q_ref, cmd.x_d, cmd.x, cmd.error)
+        rows.append(np.concatenate([*parts, [cmd.damping, cmd.horizon]]))
+        t += dt * (1.0 + 0.3 * math.sin(k)) if jitter else dt
+    return np.array(rows)
+
+
+@pytest.mark.parametrize("jitter", [False, True])
+@pytest.mark.parametrize("task", ["planar", "position", "pose"])
+@pytest.mark.parametrize("law", list(LAWS))
+def test_tracker_step_equals_the_readable_path(
+    monkeypatch: pytest.MonkeyPatch, law: str, task: str, jitter: bool
+) -> None:
+    arm, trajectory, q0 = _case(task)
+    untouched = JointLimits.from_model(arm.model, acceleration=1e4)  # the QP: see above
+    for kind, limits in (("none", None), ("eq45" if task == "planar" else "none", untouched)):
+        dt = 1e-3
+
+        def run(kind: str = kind, limits: Any = limits) -> np.ndarray:
+            tracker = aik_pin.Tracker(
+                arm,
+                LAWS[law](),
+                trajectory,
+                uncertainty=UNCERTAINTIES[kind](),
+                period=None if jitter else dt,
+                limits=limits,
+            )
+            return _ticks(tracker, q0.copy(), dt, jitter)
+
+        reference, fast = _both(monkeypatch, run)
+        scale = np.maximum(1.0, np.max(np.abs(reference), axis=0))
+        assert np.all(np.abs(reference - fast) <= TOL * scale)
+
+
+def test_python_solves_are_counted(monkeypatch: pytest.MonkeyPatch) -> None:
+    """A square task driven through a singular configuration damps: those steps go
+    through DampedInverse.solve on both paths, and the compiled loop counts them."""
+    monkeypatch.setenv(compiled.SWITCH, "1")
+    arm = robots.two_link()
+    q, v = np.array([0.0, 0.02]), np.zeros(2)  # stretched out: sigma_min ~ 0.026 m/rad
+    x0 = arm.task_pose(q)
+    inward = Circle((x0[0] - 0.3, x0[1]), 0.3, 2.0)
+    tracker = aik_pin.Tracker(arm, LAWS["tik"](), inward, period=1e-3)
+    tracker.reset(q, v)
+    damped = 0
+    for k in range(600):
+        cmd = tracker.step(k * 1e-3, q, v)
+        q, v = cmd.q_ref, cmd.qdot_ref
+        damped += cmd.damping > 0.0
+    assert tracker.loop is not None and tracker.loop.compiled is not None
+    assert damped > 0 and tracker.loop.compiled.python_solves >= damped
+
+
+def test_reference_path_is_selected_by_the_switch(monkeypatch: pytest.MonkeyPatch) -> None:
+    arm, trajectory, q0 = _case("planar")
+    for value, expected in (("0", False), ("1", True)):
+        monkeypatch.setenv(compiled.SWITCH, value)
+        tracker = aik_pin.Tracker(arm, LAWS["tik"](), trajectory, period=1e-3)
+        tracker.reset(q0)
+        assert (tracker.loop is not None and tracker.loop.compiled is not None) == expected
+    pose_arm, pose_trajectory, _ = _case("pose")
+    tracker = aik_pin.Tracker(pose_arm, LAWS["tik"](), pose_trajectory)
+    tracker.reset(Q5)
+    assert tracker.loop is not None and tracker.loop.compiled is None
