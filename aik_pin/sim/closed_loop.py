@@ -113,6 +113,7 @@ class ClosedLoop:
             "lam": 1,
             "zdot": s * m,  # a tracker's rates of the previous tick
             "work": m * (2 * m + 1),  # the compiled solve's [G | b | I]
+            "rk": self.nq + 4 * nv + 2 * s * m,  # RK4: base (q, v, z), sums, first command
         }
         offsets, end = {}, 0
         for name, size in sizes.items():

@@ -118,6 +118,7 @@ class CompiledStep:
             ("lam", k.I_OLAM),
             ("zdot", k.I_OZDOT),
             ("work", k.I_OWORK),
+            ("rk", k.I_ORK),
         ):
             ints[index] = offsets[name]
         rows = list(task.rows)
@@ -134,6 +135,8 @@ class CompiledStep:
         self.v = self.buf[offsets["v"] : offsets["v"] + nv]
         self.cmd = self.buf[offsets["cmd"] : offsets["cmd"] + nv]
         self.lam_index = offsets["lam"]
+        #: RK4's base state ``(q, v, z)`` at the start of a step, then its sums.
+        self.rk4_base = self.buf[offsets["rk"] :]
         self.posture = self.buf[offsets["post"] : offsets["post"] + nv] if m < nv else None
         self.python_solves = 0
         #: A tick's output ``[qddot, qdot_ref, q_ref, x_d, x, error]`` and where each ends.
@@ -210,8 +213,9 @@ class CompiledStep:
         """The task's rows of what :attr:`kinematics` returned, shape (m, nv)."""
         return jac if self.given else jac[self.loop.measured.task.row_index]
 
-    def finish_in_python(self, code: int, jac: np.ndarray, q: np.ndarray, v: np.ndarray,
-                         commit: bool = True) -> None:
+    def finish_in_python(
+        self, code: int, jac: np.ndarray, q: np.ndarray, v: np.ndarray, commit: bool = True
+    ) -> None:
         """The parts of a step the kernel handed back (``code``): the damped or singular
         solve, then with joint limits the limited solve and the anti-windup."""
         loop, k = self.loop, self.k

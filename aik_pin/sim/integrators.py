@@ -56,7 +56,9 @@ class Recorder:
             self.columns[name], end = end, end + width
         #: Every sample in one array (N + 1, width): row k is sample k (and ``v[k]``).
         self.table = np.zeros((n + 1, end))
-        cols = {name: slice(self.columns[name], self.columns[name] + w) for name, w in widths.items()}
+        cols = {
+            name: slice(self.columns[name], self.columns[name] + w) for name, w in widths.items()
+        }
         table = self.table
         self.q, self.v = table[:n, cols["q"]], table[:, cols["v"]]
         self.qdd, self.lam = table[:n, cols["qdd"]], table[:n, self.columns["lam"]]
@@ -146,7 +148,9 @@ def _euler_compiled(
     c, n = loop.compiled, t.size
     assert c is not None
     k_ = c.k
-    c.set_step(dt, float(np.min(max_error)) ** 2 * (1 - 1e-9), (max_speed**2) * (1 - 1e-9), rec.columns)
+    c.set_step(
+        dt, float(np.min(max_error)) ** 2 * (1 - 1e-9), (max_speed**2) * (1 - 1e-9), rec.columns
+    )
     q, v, table, par, buf = c.q, c.v, rec.table, c.par, c.buf
     q[:], v[:] = rec.q[0], rec.v[0]
     step, kinematics, vector = k_.euler_step, c.kinematics, c.vector
@@ -197,6 +201,10 @@ def rk4(
     ``(q, z)`` with the commanded ``qdot`` (its measured velocity is that command).
     ``desired_mid`` holds ``[x_d, xdot_d, ff]`` at the midpoints ``t_k + dt/2``.
     """
+    if loop.compiled is not None and loop.compiled.vector:
+        return _rk4_compiled(
+            loop, rec, t, desired, desired_mid, z, dt, max_error, max_speed, divergence
+        )
     rates, order, n = loop.rates, loop.order, t.size
     pmodel, half = loop.measured.model, 0.5 * dt
 
@@ -247,4 +255,57 @@ def rk4(
             return _stopped(rec, k, reason, tk)
         if k + 1 < n:
             rec.q[k + 1], z = q_next, z_next
+    return True, "ok", n
+
+
+def _rk4_compiled(
+    loop: ClosedLoop,
+    rec: Recorder,
+    t: np.ndarray,
+    desired: np.ndarray,
+    desired_mid: np.ndarray,
+    z: np.ndarray,
+    dt: float,
+    max_error: np.ndarray,
+    max_speed: float,
+    divergence: Divergence,
+) -> tuple[bool, str, int]:
+    """:func:`rk4` with one compiled call per evaluation (:func:`kernels.rk4_stage`), on
+    arms whose ``integrate`` is ``q + v``."""
+    c, n = loop.compiled, t.size
+    assert c is not None
+    k_ = c.k
+    c.set_step(
+        dt, float(np.min(max_error)) ** 2 * (1 - 1e-9), (max_speed**2) * (1 - 1e-9), rec.columns
+    )
+    q, v, zs, table, par, buf = c.q, c.v, loop.z_view, rec.table, c.par, c.buf
+    q[:], v[:], zs[:] = rec.q[0], rec.v[0], z
+    stage_fn, kinematics, ok, check = k_.rk4_stage, c.kinematics, k_.OK, k_.CHECK_DIVERGENCE
+    nq, nv = q.size, v.size
+    base = c.rk4_base
+    base[:nq], base[nq : nq + nv], base[nq + nv : nq + nv + z.size] = q, v, z
+    half = 0.5 * dt
+    for k in range(n):
+        tk = float(t[k])
+        for stage, ts in ((1, tk), (2, tk + half), (3, tk + half), (4, tk + dt)):
+            placement, jac, jdot = kinematics(ts, q, v)
+            code = stage_fn(k, stage, table, par, buf, desired, desired_mid, placement, jac, jdot)
+            if code == k_.SOLVE_IN_PYTHON:
+                c.finish_in_python(code, jac, q, v, commit=stage == 1)
+                code = stage_fn(
+                    k, stage + 10, table, par, buf, desired, desired_mid, placement, jac, jdot
+                )
+            if code == check:
+                reason = divergence(rec.e[k], rec.v[k + 1], max_error, max_speed)
+                if not reason and not (np.all(np.isfinite(zs)) and np.all(np.isfinite(q))):
+                    reason = "non-finite state"
+                if reason and loop.bound and not loop.model_finite():
+                    reason = NONFINITE_MODEL
+                if reason:
+                    return _stopped(rec, k, reason, tk)
+                if stage == 1:  # the last sample: no step follows
+                    return True, "ok", n
+                stage_fn(k, 5, table, par, buf, desired, desired_mid, placement, jac, jdot)
+            elif code != ok:
+                raise RuntimeError(f"unexpected code {code} from the compiled RK4 stage")
     return True, "ok", n

@@ -29,8 +29,9 @@ from numba import njit
 # integer row of ``par``
 I_M, I_NV, I_NQ, I_ORDER, I_S, I_ROBUST, I_REDUNDANT, I_VECTOR, I_UNWRAP, I_GIVEN = range(10)
 I_LIMITED, I_OZ, I_OY, I_OMEAS, I_OPREV, I_OQ, I_OV, I_OCMD, I_OPOST, I_OLAM = range(10, 20)
-I_OZDOT, I_OWORK, I_RQ, I_RV, I_RQDD, I_RLAM, I_RXM, I_RE, I_RST, I_ROWS = range(20, 30)
-N_INTS = 30  # then the task rows (m), then the rows of J to read (m)
+I_OZDOT, I_OWORK, I_RQ, I_RV, I_RQDD, I_RLAM, I_RXM, I_RE, I_RST, I_ORK = range(20, 30)
+I_ROWS = 30
+N_INTS = 31  # then the task rows (m), then the rows of J to read (m)
 # float row of ``par``
 F_DT, F_THRESHOLD, F_MAX_DAMPING, F_KN, F_DN, F_ERR, F_SPEED = range(7)
 
@@ -190,7 +191,12 @@ def euler_step(k, stage, rec, par, buf, desired, H, J, Jd):  # noqa: N803
     the part Python must do before calling again with the next stage."""
     ip = par.shape[0] - 4
     m, nv, nq, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_NQ]), par[ip, I_ORDER]
-    oq, ov, oc, oz = int(par[ip, I_OQ]), int(par[ip, I_OV]), int(par[ip, I_OCMD]), int(par[ip, I_OZ])
+    oq, ov, oc, oz = (
+        int(par[ip, I_OQ]),
+        int(par[ip, I_OV]),
+        int(par[ip, I_OCMD]),
+        int(par[ip, I_OZ]),
+    )
     rv, dt = int(par[ip, I_RV]), par[ip + 1, F_DT]
     q, v = buf[oq : oq + nq], buf[ov : ov + nv]
     if stage == 0:
@@ -249,7 +255,12 @@ def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
     command). Returns OK, NOT_FINITE (q or qdot), SOLVE_IN_PYTHON or LIMIT_IN_PYTHON."""
     ip = par.shape[0] - 4
     m, nv, nq, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_NQ]), par[ip, I_ORDER]
-    oz, oy, oc, ozd = int(par[ip, I_OZ]), int(par[ip, I_OY]), int(par[ip, I_OCMD]), int(par[ip, I_OZDOT])
+    oz, oy, oc, ozd = (
+        int(par[ip, I_OZ]),
+        int(par[ip, I_OY]),
+        int(par[ip, I_OCMD]),
+        int(par[ip, I_OZDOT]),
+    )
     s_m = int(par[ip, I_S]) * m
     if since >= 0.0:
         acc = 0.0
@@ -284,3 +295,114 @@ def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
         out[base + m + i] = buf[om + i]
         out[base + 2 * m + i] = buf[oz + i]
     return OK
+
+
+@njit(cache=True)
+def rk4_stage(k, stage, rec, par, buf, desired, desired_mid, H, J, Jd):  # noqa: N803
+    """Stage 1-4 of RK4 step k (``stage + 10``: after a Python solve), then the next
+    stage's ``(q, qdot, z)`` in ``buf``; 5 commits step k after Python's divergence check.
+    Returns OK, SOLVE_IN_PYTHON or CHECK_DIVERGENCE (after stage 4, or stage 1 of the
+    last step; ``buf`` then holds the next state)."""
+    ip = par.shape[0] - 4
+    m, nv, nq, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_NQ]), par[ip, I_ORDER]
+    oq, ov, oc, oz = (
+        int(par[ip, I_OQ]),
+        int(par[ip, I_OV]),
+        int(par[ip, I_OCMD]),
+        int(par[ip, I_OZ]),
+    )
+    oy, s_m, dt = int(par[ip, I_OY]), int(par[ip, I_S]) * m, par[ip + 1, F_DT]
+    rq = int(par[ip, I_ORK])  # base q, v, z, then the sums dq, dv, dz, then c1
+    rv, rz = rq + nq, rq + nq + nv
+    sq, sv = rz + s_m, rz + s_m + nv
+    sz, c1 = sv + nv, sv + nv + s_m
+    q, v, zs = buf[oq : oq + nq], buf[ov : ov + nv], buf[oz + 3 * m : oz + 3 * m + s_m]
+    last = k + 1 >= rec.shape[0] - 1
+    if stage == 5:
+        _rk4_commit(k, rec, par, buf, q, v, zs, rq, rv, rz)
+        return OK
+    s = stage % 10
+    if stage < 10:
+        if s == 1:
+            for i in range(s_m):
+                zs[i] = buf[rz + i]
+        d = desired[k] if s == 1 else (desired_mid[k] if s < 4 else desired[k + 1])
+        code = _law(par, buf, q, v, d, H, J, Jd, s == 1)
+        if code != OK:
+            return code
+    half = 0.5 * dt
+    weight = 1.0 if s == 1 or s == 4 else 2.0
+    if s == 1:
+        rec[k, int(par[ip, I_RLAM])] = buf[int(par[ip, I_OLAM])]
+        rxm, re, rst = int(par[ip, I_RXM]), int(par[ip, I_RE]), int(par[ip, I_RST])
+        om, rqdd = int(par[ip, I_OMEAS]), int(par[ip, I_RQDD])
+        for i in range(2 * m):
+            rec[k, rxm + i] = buf[om + i]
+        for i in range(m):
+            rec[k, re + i] = buf[oz + i]
+        for i in range(s_m):
+            rec[k, rst + i] = buf[rz + i]
+        for j in range(nv):
+            c = buf[oc + j]
+            rec[k, rqdd + j] = c if order == 2 else (c - v[j]) / dt
+            buf[c1 + j] = c
+            buf[sv + j], buf[sq + j] = 0.0, 0.0
+        for i in range(s_m):
+            buf[sz + i] = 0.0
+        if last:
+            rvv = int(par[ip, I_RV])
+            for j in range(nv):
+                w = v[j] + dt * buf[c1 + j] if order == 2 else buf[c1 + j]
+                rec[k + 1, rvv + j] = w
+            return CHECK_DIVERGENCE
+    # accumulate this stage: dq += w v (order 1: w c), dv += w c, dz += w r
+    for j in range(nv):
+        c = buf[oc + j]
+        buf[sq + j] += weight * v[j] if order == 2 else weight * c
+        buf[sv + j] += weight * c
+    for i in range(s_m):
+        buf[sz + i] += weight * buf[oy + m + i]
+    if s < 4:  # the next stage's state from the base one
+        h = half if s < 3 else dt
+        for j in range(nq):
+            q[j] = buf[rq + j] + h * (v[j] if order == 2 else buf[oc + j])
+        for j in range(nv):
+            c = buf[oc + j]
+            v[j] = buf[rv + j] + h * c if order == 2 else c
+        for i in range(s_m):
+            zs[i] = buf[rz + i] + h * buf[oy + m + i]
+        return OK
+    sixth = dt / 6.0
+    finite = True
+    for j in range(nq):
+        q[j] = buf[rq + j] + sixth * buf[sq + j]
+        finite = finite and math.isfinite(q[j])
+    rvv, vv = int(par[ip, I_RV]), 0.0
+    for j in range(nv):
+        w = buf[rv + j] + sixth * buf[sv + j] if order == 2 else buf[c1 + j]
+        v[j] = w
+        rec[k + 1, rvv + j] = w
+        vv += w * w
+    for i in range(s_m):
+        zs[i] = buf[rz + i] + sixth * buf[sz + i]
+        finite = finite and math.isfinite(zs[i])
+    ee = 0.0
+    for i in range(m):
+        ee += rec[k, int(par[ip, I_RE]) + i] ** 2
+    if finite and ee < par[ip + 1, F_ERR] and vv < par[ip + 1, F_SPEED]:
+        _rk4_commit(k, rec, par, buf, q, v, zs, rq, rv, rz)
+        return OK
+    return CHECK_DIVERGENCE
+
+
+@njit(cache=True)
+def _rk4_commit(k, rec, par, buf, q, v, zs, rq, rv, rz):
+    """The next state becomes the base of step k + 1 (and sample k + 1's q)."""
+    ip = par.shape[0] - 4
+    for j in range(q.size):
+        buf[rq + j] = q[j]
+        rec[k + 1, int(par[ip, I_RQ]) + j] = q[j]
+    for j in range(v.size):
+        buf[rv + j] = v[j]
+    for i in range(zs.size):
+        buf[rz + i] = zs[i]

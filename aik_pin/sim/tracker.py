@@ -237,9 +237,7 @@ class Tracker:
         code = k.tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
         if code != k.OK:
             if code == k.NOT_FINITE:
-                raise InvalidInput(
-                    f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}"
-                )
+                raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
             c.finish_in_python(code, jac, q, qdot)
             k.tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
         self._t = t
@@ -305,4 +303,3 @@ def enforced_limits(arm: Arm, limits: JointLimits | bool | None) -> JointLimits 
     if limits.nv != arm.nv:
         raise InvalidInput(f"expected JointLimits for {arm.nv} joints, got {limits.nv}")
     return limits
-
