@@ -4,8 +4,10 @@ Each subcommand is registered by a small ``_add_<name>(subparsers)`` function th
 ``func``, the callable that runs it. ``reproduce``, ``view`` and ``bench`` live in other
 modules and are imported only when used.
 
-Exit codes: 0 success; 2 bad input (an :class:`~aik_pin.errors.AikPinError`, printed as one
-``aik-pin: error: ...`` line) or a usage error; 1 an unexpected failure (with a traceback).
+Exit codes (:data:`EXIT_CODES`): 0 success; 2 bad input (an
+:class:`~aik_pin.errors.AikPinError`, printed as one ``aik-pin: error: ...`` line) or a
+usage error; 3 a run failed (``success = False``; the table or JSON is still printed in
+full); 1 an unexpected failure (with a traceback).
 """
 
 from __future__ import annotations
@@ -14,7 +16,6 @@ import argparse
 import importlib
 import importlib.util
 import json
-import math
 import sys
 import time
 import traceback
@@ -26,6 +27,13 @@ from typing import Any
 from .errors import AikPinError
 
 PROG = "aik-pin"
+#: Exit status of ``aik-pin run`` when any controller's run failed.
+RUN_FAILED = 3
+EXIT_CODES = """exit status:
+  0  every run succeeded
+  1  internal error (a bug; a traceback follows)
+  2  bad input: unknown key, wrong type, missing file, broken URDF, usage error
+  3  a run failed (success = false); the table or JSON is still printed in full"""
 
 
 class UnavailableCommand(AikPinError):
@@ -47,34 +55,29 @@ def _lazy(module: str, function: str) -> Callable[..., Any]:
 
 
 # ----------------------------------------------------------------------- run
-def _finite(values: Any) -> Any:
-    """Metrics as JSON numbers; non-finite values become ``null``."""
-    if isinstance(values, list):
-        return [_finite(v) for v in values]
-    value = float(values)
-    return value if math.isfinite(value) else None
-
-
-def _summary(result: Any) -> dict[str, Any]:
-    out: dict[str, Any] = result.summary()
-    out["metrics"] = {k: _finite(v) for k, v in out["metrics"].items()}
-    return out
-
-
 def _fmt(values: Sequence[float]) -> str:
     return " ".join(f"{v:9.3g}" for v in values)
 
 
 def metrics_table(results: Sequence[Any]) -> str:
-    """A text table: one row per result, per-axis values side by side in each column."""
-    axes = " ".join(f"{a:>9}" for a in results[0].axes) if results else ""
+    """A text table: one row per result, per-axis values side by side in each column.
+
+    Three header lines: the metric, the task axis, and the unit of each column.
+    """
+    from .sim.metrics import CHATTERING_UNIT, metric_units
+
     names = ("ISE", "IAE", "ITAE", "max_abs")
-    width = len(axes)
+    axes = list(results[0].axes) if results else []
+    units = metric_units(list(results[0].units)) if results else {}
+    width = 10 * len(axes) - 1
     label_w = max([5, *(len(r.label) for r in results)])
     law_w = max([3, *(len(r.law) for r in results)])
+    lead = " " * (label_w + law_w + 9)
     head = f"{'label':<{label_w}}  {'law':<{law_w}}  {'ok':<3}  "
-    head += "  ".join(f"{n + ' [' + ' '.join(results[0].axes) + ']':<{width}}" for n in names)
-    lines = [head + "  chattering", " " * (label_w + law_w + 9) + "  ".join([axes] * len(names))]
+    head += "  ".join(f"{n:<{width}}" for n in names) + "  chattering"
+    axis_line = lead + "  ".join(" ".join(f"{a:>9}" for a in axes) for _ in names)
+    unit_line = lead + "  ".join(" ".join(f"{'[' + u + ']':>9}" for u in units[n]) for n in names)
+    lines = [head, axis_line, unit_line + f"  {'[' + CHATTERING_UNIT + ']':>10}"]
     for r in results:
         row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
         row += "  ".join(_fmt(list(r.metrics[n])) for n in names)
@@ -85,9 +88,29 @@ def metrics_table(results: Sequence[Any]) -> str:
     return "\n".join(lines)
 
 
+def _warnings(results: Sequence[Any]) -> list[str]:
+    """Warning lines: a note every run shares once, the others with their run's label."""
+    shared = set(results[0].warnings).intersection(*(r.warnings for r in results[1:]))
+    lines = [f"{PROG}: warning: {note}" for note in results[0].warnings if note in shared]
+    for r in results:
+        lines += [f"{PROG}: warning: {r.label}: {n}" for n in r.warnings if n not in shared]
+    return lines
+
+
 def run_command(args: argparse.Namespace) -> int:
-    """``aik-pin run FILE``: run every controller of an experiment file."""
-    from .experiment import load_experiment, result_stem, run_experiment
+    """``aik-pin run FILE``: run every controller of an experiment file.
+
+    Returns:
+        0 when every run succeeded, 3 when any run failed (``success = False``).
+    """
+    from .experiment import (
+        build_arm,
+        initial_configuration,
+        load_experiment,
+        result_stem,
+        run_experiment,
+    )
+    from .experiment.record import experiment_record
 
     exp = load_experiment(Path(args.file))
 
@@ -100,9 +123,8 @@ def run_command(args: argparse.Namespace) -> int:
         warnings.simplefilter("ignore", RuntimeWarning)  # reported from the results below
         results = run_experiment(exp, progress=progress)
     if not args.quiet:
-        for r in results:
-            for note in r.warnings:
-                print(f"{PROG}: warning: {r.label}: {note}", file=sys.stderr)
+        for line in _warnings(results) if results else []:
+            print(line, file=sys.stderr)
         print(
             f"{exp.name}: {len(results)} runs in {time.perf_counter() - start:.1f} s",
             file=sys.stderr,
@@ -114,20 +136,24 @@ def run_command(args: argparse.Namespace) -> int:
             if not args.quiet:
                 print(f"{PROG}: saved {npz.with_suffix('')}.{{npz,json}}", file=sys.stderr)
     if args.json:
-        payload = {"experiment": exp.name, "controllers": [_summary(r) for r in results]}
-        print(json.dumps(payload, allow_nan=False))
+        arm = build_arm(exp)
+        record = experiment_record(exp, results, initial_configuration(exp, arm))
+        print(json.dumps(record, allow_nan=False))
     else:
         print(f"{exp.name}" + (f": {exp.description}" if exp.description else ""))
         print(metrics_table(results))
     if args.view:
-        from .experiment import build_arm
-
         _lazy("aik_pin.viewer", "serve")(results, build_arm(exp))
-    return 0
+    return 0 if all(r.success for r in results) else RUN_FAILED
 
 
 def _add_run(subparsers: Any) -> None:
-    p = subparsers.add_parser("run", help="run an experiment file (TOML)")
+    p = subparsers.add_parser(
+        "run",
+        help="run an experiment file (TOML)",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
+    )
     p.add_argument("file", help="experiment file, e.g. examples/three_link_eq45.toml")
     p.add_argument("--json", action="store_true", help="print one JSON object instead")
     p.add_argument("--out", metavar="DIR", help="save each result as DIR/<experiment>_<label>")
@@ -164,7 +190,8 @@ def _add_view(subparsers: Any) -> None:
     p.add_argument(
         "--result", metavar="NPZ", action="append", default=[], help="saved result (repeatable)"
     )
-    p.add_argument("--html", metavar="OUT", help="write a static HTML page")
+    p.add_argument("--html", metavar="OUT", help="write a self-contained HTML page and exit")
+    p.add_argument("--serve", action="store_true", help="serve on 127.0.0.1 even with --html")
     p.add_argument("--port", type=int, help="meshcat server port")
     p.add_argument("--no-serve", action="store_true", help="do not start a server")
     p.set_defaults(func=lambda a: _lazy("aik_pin.viewer", "view_command")(a))
@@ -186,7 +213,10 @@ def build_parser() -> argparse.ArgumentParser:
     from . import __version__
 
     parser = argparse.ArgumentParser(
-        prog=PROG, description="Inverse kinematics under model uncertainty, on Pinocchio."
+        prog=PROG,
+        description="Inverse kinematics under model uncertainty, on Pinocchio.",
+        epilog=EXIT_CODES,
+        formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")

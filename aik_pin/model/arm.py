@@ -77,6 +77,13 @@ class Arm:
                 )
         self.data = self.model.createData()
 
+    def __repr__(self) -> str:
+        """One line: name, joints, frame, task and reach."""
+        return (
+            f"Arm({self.name!r}, {self.nv} joints, frame {self.frame!r}, "
+            f"task {self.task.name!r} ({', '.join(self.task.axes)}), reach {self.reach():.3g} m)"
+        )
+
     # ----------------------------------------------------------------- sizes and names
     @property
     def nq(self) -> int:

@@ -2,10 +2,29 @@
 
 from __future__ import annotations
 
+from collections.abc import Sequence
+
 import numpy as np
 
 #: Metrics with one value per task axis.
 AXIS_METRICS = ("ISE", "IAE", "ITAE", "max_abs", "RMS")
+#: Unit of each axis metric, from the unit ``{u}`` of its axis.
+_AXIS_UNITS = {"ISE": "{u}^2 s", "IAE": "{u} s", "ITAE": "{u} s^2", "max_abs": "{u}", "RMS": "{u}"}
+#: Unit of the chattering index (joint accelerations per second).
+CHATTERING_UNIT = "rad/s^3"
+
+
+def metric_units(units: Sequence[str]) -> dict[str, list[str] | str]:
+    """Unit of every metric: a list (one per task axis, from ``units``) or one string.
+
+    >>> metric_units(["m", "rad"])["ISE"]
+    ['m^2 s', 'rad^2 s']
+    """
+    out: dict[str, list[str] | str] = {
+        name: [unit.format(u=u) for u in units] for name, unit in _AXIS_UNITS.items()
+    }
+    out["chattering"] = CHATTERING_UNIT
+    return out
 
 
 def _integral(t: np.ndarray, values: np.ndarray) -> np.ndarray:

@@ -3,7 +3,7 @@
 A result is saved as two files side by side: ``NAME.npz`` with the arrays and
 ``NAME.json`` with everything else (law, gains, uncertainty, metrics, messages). Both are
 written to a temporary file first and renamed, so an interrupted save never leaves a
-half-written file.
+half-written file; the files get the mode ``open()`` would give them (0644 under umask 022).
 """
 
 from __future__ import annotations
@@ -22,6 +22,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ResultFileError
+from .metrics import metric_units
 
 FORMAT = "aik_pin.result/1"
 
@@ -146,14 +147,27 @@ class TrackingResult:
         return int(self.t.size)
 
     def summary(self) -> dict[str, Any]:
-        """JSON-ready summary: law, axes, success and metrics."""
+        """JSON-ready summary: what ran (arm, frame, task, integrator, dt [s], last time t_end
+        [s], gains and options, uncertainty) and how well (success, metrics with units)."""
+        options = jsonable(self.options)
         return {
             "law": self.law,
             "label": self.label or self.law,
+            "arm": self.arm,
+            "frame": self.frame,
+            "task": self.task,
             "axes": list(self.axes),
+            "units": list(self.units),
+            "integrator": self.integrator,
+            "dt": self.dt,
+            "t_end": float(self.t[-1]) if self.steps else 0.0,
+            "gains": options.get("gains", {}),
+            "options": options,
+            "uncertainty": jsonable(self.uncertainty),
             "success": self.success,
             "message": self.message,
             "metrics": {k: np.asarray(v).tolist() for k, v in self.metrics.items()},
+            "metric_units": metric_units(self.units),
         }
 
     # ------------------------------------------------------------------ files
@@ -188,6 +202,11 @@ class TrackingResult:
             ResultFileError: A file is missing, truncated or not an aik_pin result.
         """
         npz_path, json_path = result_paths(path)
+        named = Path(path)
+        if named.suffix in (".npz", ".json") and not named.is_file():
+            raise ResultFileError(f"result file {named} not found")
+        if not npz_path.is_file() and not json_path.is_file():
+            raise ResultFileError(f"result {named} not found (looked for {npz_path.name})")
         try:
             meta = json.loads(json_path.read_text())
         except FileNotFoundError:
@@ -249,6 +268,13 @@ def jsonable(value: Any) -> Any:
     return value
 
 
+def current_umask() -> int:
+    """The process's file-mode creation mask (read by setting it and setting it back)."""
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 def _atomic_write(path: Path, write: Any) -> None:
     """Write through a temporary file in the same folder, then rename over ``path``.
 
@@ -261,6 +287,7 @@ def _atomic_write(path: Path, write: Any) -> None:
     except OSError as exc:
         raise ResultFileError(f"cannot write result file {path}: {exc}") from exc
     try:
+        os.fchmod(fd, 0o666 & ~current_umask())  # mkstemp makes 0600; use open()'s mode
         with os.fdopen(fd, "wb") as fh:
             write(fh)
             fh.flush()

@@ -162,6 +162,7 @@ def track(
     else:
         run = StepLoop(plant, model_copy, bound, controller, x_d, xdot_d, xddot_d, q, v, rest, dt)
     success, message, k_end = run.loop(t, error_bound, max_joint_speed, _divergence)
+    message = unreachable_message(success, message, unreachable[: max(k_end, 1)], notes)
     out_x, out_xd, out_e = run.x_xdot_e(x_d, k_end)
     out_q, out_v, out_qdd, out_lam = run.q, run.v[:-1], run.qdd, run.lam
     out_states = run.states_by_name(k_end)
@@ -197,6 +198,17 @@ def track(
         label=label or controller.law,
         warnings=tuple(notes),
     )
+
+
+def unreachable_message(
+    success: bool, message: str, unreachable: np.ndarray, notes: Sequence[str]
+) -> str:
+    """The stop message, led by ``unreachable: ...`` when the run failed after samples
+    flagged beyond reach before the run (``unreachable`` up to the stop, ``notes[0]`` the
+    reach warning)."""
+    if success or not unreachable.any() or not notes:
+        return message
+    return f"unreachable: {notes[0]}; {message}"
 
 
 def error_bounds(arm: Arm, max_error: float | None) -> np.ndarray:

@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import signal
-import sys
 import tempfile
 import time
 from collections.abc import Sequence
@@ -18,7 +17,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import AikPinError, InvalidInput
+from ..errors import InvalidInput
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
 from .playback import play, to_html
@@ -71,18 +70,30 @@ def _load(args: Any) -> tuple[list[TrackingResult], Arm | list[Arm] | None]:
     return results, (arms or None)
 
 
+def serves(args: Any) -> bool:
+    """Whether ``aik-pin view`` starts a server: without ``--html`` (unless ``--no-serve``),
+    or with ``--serve``."""
+    if getattr(args, "serve", False):
+        return True
+    return not getattr(args, "html", None) and not getattr(args, "no_serve", False)
+
+
 def view_command(args: Any) -> int:
-    """``aik-pin view [FILE] [--result NPZ]... [--html OUT] [--port N] [--no-serve]``."""
-    try:
-        results, arms = _load(args)
-        if getattr(args, "html", None):
-            out = to_html(results, args.html, arms)
-            print(f"aik-pin view: wrote {out}")
-        if not getattr(args, "no_serve", False):
-            serve(results, arms, port=getattr(args, "port", None))
-    except AikPinError as exc:
-        print(f"aik-pin view: error: {exc}", file=sys.stderr)
-        return 2
+    """``aik-pin view [FILE] [--result NPZ]... [--html OUT] [--serve] [--port N]``.
+
+    ``--html OUT`` writes the page and returns; the server runs when no ``--html`` is
+    given, or with ``--serve``.
+
+    Raises:
+        AikPinError: Bad input (no results, a missing or broken result file, a bad
+            experiment); ``aik-pin`` prints it as one ``aik-pin: error: ...`` line.
+    """
+    results, arms = _load(args)
+    if getattr(args, "html", None):
+        out = to_html(results, args.html, arms)
+        print(f"aik-pin view: wrote {out}")
+    if serves(args):
+        serve(results, arms, port=getattr(args, "port", None))
     return 0
 
 

@@ -3,7 +3,9 @@
 from __future__ import annotations
 
 import base64
+import contextlib
 import html
+import io
 import os
 import re
 from collections.abc import Sequence
@@ -122,7 +124,7 @@ def play(
     port: int | None = None,
     focus: str | None = None,
 ) -> Player:
-    """Load results into a meshcat viewer served on 127.0.0.1 and print its URL.
+    """Load results into a meshcat viewer served on 127.0.0.1 (its URL is ``Player.url``).
 
     Args:
         results: One result or several; several play in sync, one translucent arm each.
@@ -149,7 +151,8 @@ def play(
     else:
         probe(zmq_url)
     try:
-        viewer = meshcat.Visualizer(zmq_url=zmq_url)
+        with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
+            viewer = meshcat.Visualizer(zmq_url=zmq_url)
         entries = scene.make_entries(res, arms)
         scene.build(viewer, entries, rate=float(rate), focus=focus)
     except BaseException:
