@@ -204,7 +204,7 @@ def _add_bench(subparsers: Any) -> None:
 
 
 def _bench_command(args: argparse.Namespace) -> int:
-    code = _lazy("benchmarks.__main__", "main")(list(args.args))
+    code = _lazy("aik_pin.bench.__main__", "main")(list(args.args))
     return int(code) if code is not None else 0
 
 

@@ -46,12 +46,12 @@ def test_quick_benchmark_prints_the_ratio_table(tmp_path: Path) -> None:
     assert (tmp_path / "performance_joints.png").stat().st_size > 0
 
 
-def test_main_is_callable_with_an_argv(monkeypatch: pytest.MonkeyPatch) -> None:
-    """``aik-pin bench`` calls ``benchmarks.__main__.main(argv)``."""
+def test_main_is_callable_with_an_argv() -> None:
+    """``aik-pin bench`` calls ``aik_pin.bench.__main__.main(argv)``, installed with the
+    package; ``python -m benchmarks`` in a checkout runs the same function."""
     import inspect
 
-    monkeypatch.syspath_prepend(str(ROOT))
-
-    from benchmarks.__main__ import main
+    from aik_pin.bench.__main__ import main
 
     assert list(inspect.signature(main).parameters) == ["argv"]
+    assert "from aik_pin.bench.__main__ import main" in (ROOT / "benchmarks" / "__main__.py").read_text()

@@ -163,7 +163,7 @@ def test_missing_extension_modules_are_one_line_errors(
     real = importlib.util.find_spec
 
     def absent(name: str, *args: object) -> object:
-        if name in ("aik_pin.report", "aik_pin.viewer", "benchmarks.__main__"):
+        if name in ("aik_pin.report", "aik_pin.viewer", "aik_pin.bench.__main__"):
             return None
         return real(name, *args)  # type: ignore[arg-type]
 

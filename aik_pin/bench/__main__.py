@@ -1,0 +1,161 @@
+"""``aik-pin bench``: step costs against the Pinocchio floor and pink, scaling, memory.
+
+BLAS is pinned to one thread: ``python -m benchmarks`` (the checkout's entry point) sets
+the environment variables before numpy is imported, and threadpoolctl (the ``bench``
+extra) limits an already loaded BLAS when ``main`` is called from ``aik-pin bench``.
+"""
+
+from __future__ import annotations
+
+import argparse
+import statistics
+import sys
+import time
+from contextlib import ExitStack
+from pathlib import Path
+from typing import Any, TextIO
+
+from . import env, report, scaling
+from .cases import LAWS, three_link_case, ur5_case
+from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
+
+DOCS = Path(__file__).resolve().parents[2] / "docs"
+COMMAND = "python -m benchmarks --write-docs"
+
+#: Sizes of a full and a quick run.
+FULL: dict[str, Any] = {
+    "steps": {"three-link": 40_000, "ur5": 10_000},
+    "repeats": 5,
+    "pink_steps": 2_000,
+    "joints": list(range(2, 31)),
+    "joint_steps": 2_000,
+    "joint_repeats": 3,
+    "run_steps": [1_000, 10_000, 100_000, 1_000_000],
+    "memory_steps": [10_000, 100_000, 1_000_000],
+}
+QUICK: dict[str, Any] = {
+    "steps": {"three-link": 2_000, "ur5": 1_000},
+    "repeats": 1,
+    "pink_steps": 200,
+    "joints": [3, 12],
+    "joint_steps": 300,
+    "joint_repeats": 1,
+    "run_steps": [1_000, 10_000],
+    "memory_steps": [1_000, 10_000],
+}
+
+
+def ratio_rows(cfg: dict[str, Any], log: TextIO) -> list[report.RatioRow]:
+    """Medians over repeats of floor, aik_pin and (ur5) pink, interleaved per repeat."""
+    rows = []
+    with_pink = pink_available()
+    for case in (three_link_case(), ur5_case()):
+        steps = cfg["steps"][case.name]
+        for law in LAWS:
+            floors, aiks, pinks, bares = [], [], [], []
+            for _ in range(cfg["repeats"]):
+                us, result = aik_step_us(case, law, steps)
+                aiks.append(us)
+                floors.append(floor_step_us(case, result))
+                if with_pink and case.name == "ur5":
+                    pinks.append(pink_step_us(case, cfg["pink_steps"]))
+                    bares.append(pink_step_us(case, cfg["pink_steps"], limits=False))
+            row = report.RatioRow(
+                case.name,
+                law,
+                statistics.median(floors),
+                statistics.median(aiks),
+                statistics.median(pinks) if pinks else None,
+                statistics.median(bares) if bares else None,
+            )
+            print(
+                f"  {case.name:10s} {law:10s} floor {row.floor_us:6.2f} us  aik_pin "
+                f"{row.aik_us:6.2f} us  ratio {row.ratio:5.2f}",
+                file=log,
+                flush=True,
+            )
+            rows.append(row)
+    return rows
+
+
+def paper_runs(cfg: dict[str, Any]) -> dict[str, tuple[int, float]]:
+    """The paper's 4 s three-link case per law: at dt = 1e-4 with semi-implicit Euler, nominal,
+    with eq. (45) and with time-varying (plant) link lengths; and as the reproduction runs it
+    (RK4 at dt = 5e-4, a quarter of the steps, four evaluations each)."""
+    from aik_pin.uncertainty import JacobianOffset, SinusoidLinks
+
+    from .timing import _timed, track_case
+
+    case = three_link_case()
+    steps = cfg["steps"]["three-link"]
+    variants: list[tuple[str, dict[str, Any], int]] = [
+        ("", {}, steps),
+        (" + eq. (45) at 2 s", {"uncertainty": "eq45"}, steps),
+        (" + sinusoidal links (plant)", {"uncertainty": "sinusoid"}, steps),
+        (" RK4 at dt = 5e-4 s", {"integrator": "rk4", "dt": 5e-4}, max(steps // 5, 10)),
+    ]
+    out = {}
+    for law in LAWS:
+        for label, options, n in variants:
+            kwargs: dict[str, Any] = dict(options)
+            if kwargs.get("uncertainty") == "eq45":
+                kwargs["uncertainty"] = JacobianOffset(builtin="paper-eq45", at=2.0)
+            elif kwargs.get("uncertainty") == "sinusoid":
+                kwargs["uncertainty"] = SinusoidLinks(amplitude=0.05, frequency=1.0, target="plant")
+            times = [_timed(track_case, case, law, n, **kwargs)[0] for _ in range(3)]
+            out[f"three-link {law}{label}"] = (n, statistics.median(times))
+    return out
+
+
+def main(argv: list[str] | None = None) -> int:
+    """Run the benchmark; print the tables; with ``--write-docs`` regenerate the docs."""
+    parser = argparse.ArgumentParser(prog="aik-pin bench", description=__doc__)
+    parser.add_argument("--quick", action="store_true", help="short run (CI), < 30 s")
+    parser.add_argument("--write-docs", action="store_true", help="write docs/PERFORMANCE.md")
+    parser.add_argument("--docs-dir", type=Path, default=DOCS, help="where the docs go")
+    args = parser.parse_args(argv)
+    cfg = QUICK if args.quick else FULL
+    log = sys.stderr
+    with ExitStack() as stack:
+        stack.enter_context(env.one_blas_thread())
+        start = time.perf_counter()
+        info = env.environment()
+        print(env.environment_text(info))
+        print("step cost (medians):", file=log)
+        rows = ratio_rows(cfg, log)
+        print("\n## Step cost against the floor and pink\n")
+        print(report.ratio_table(rows))
+        runs = paper_runs(cfg)
+        print("\n## Whole runs\n")
+        print(report.runs_table(runs))
+        joints = scaling.joints_table(
+            cfg["joints"], "csosm-aik", cfg["joint_steps"], cfg["joint_repeats"]
+        )
+        print("\n## Step cost against joints (CSOSM-AIK, position task)\n")
+        print(report.joints_table(joints))
+        steps = scaling.steps_table(cfg["run_steps"], "csosm-aik")
+        print("\n## Whole-run time against steps (ur5, CSOSM-AIK)\n")
+        print(report.steps_table(steps))
+        memory = scaling.memory_table(cfg["memory_steps"], "csosm-aik")
+        print("\n## Peak memory (tracemalloc, ur5, CSOSM-AIK)\n")
+        print(report.memory_table(memory))
+        primitives = env.primitive_costs()
+        print("\n## Cost of the primitives of a step\n")
+        print(report.primitives_table(primitives))
+        profile = env.profile_excerpt()
+        if profile:
+            print("\n## Line profile of the step loop (ur5, CSOSM-AIK)\n")
+            print(profile)
+        print(f"\nbenchmark time {time.perf_counter() - start:.1f} s", file=log)
+        if args.write_docs:
+            from .docs import write_docs
+
+            write_docs(
+                args.docs_dir, COMMAND, info, rows, runs, joints, steps, memory, primitives, profile
+            )
+            print(f"wrote {args.docs_dir / 'PERFORMANCE.md'}", file=log)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())
