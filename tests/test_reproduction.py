@@ -9,12 +9,18 @@ fails here until the report is regenerated with
 from __future__ import annotations
 
 import re
+import subprocess
+import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
 
-from aik_pin.report import DOCS, reproduce
+from aik_pin.report import DOCS
+
+ROOT = Path(__file__).resolve().parent.parent
+#: The README's bound on what ``aik-pin reproduce all`` writes by default [bytes].
+MAX_OUTPUT = 20 * 1024 * 1024
 
 NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
 # Version strings differ between machines and are not results.
@@ -30,7 +36,25 @@ def numbers(text: str) -> list[float]:
 
 @pytest.fixture(scope="module")
 def fresh_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    return reproduce("all", tmp_path_factory.mktemp("reproduction"), progress=False)
+    """``aik-pin reproduce all --out reproduction`` as the README runs it: the installed
+    console script, from a folder outside the checkout."""
+    cwd = tmp_path_factory.mktemp("user")
+    script = Path(sys.executable).with_name("aik-pin")
+    proc = subprocess.run(
+        [str(script), "reproduce", "all", "--out", "reproduction"],
+        cwd=cwd,
+        capture_output=True,
+        text=True,
+        timeout=1200,
+        check=False,
+    )
+    assert proc.returncode == 0, proc.stderr[-2000:]
+    assert proc.stdout.strip() == str(Path("reproduction") / "REPORT.md")
+    return cwd / "reproduction" / "REPORT.md"
+
+
+def _size(folder: Path) -> int:
+    return sum(f.stat().st_size for f in folder.rglob("*") if f.is_file())
 
 
 @pytest.mark.slow
@@ -46,11 +70,27 @@ def test_committed_report_is_not_stale(fresh_report: Path) -> None:
 
 
 @pytest.mark.slow
-def test_report_has_every_figure_and_result(fresh_report: Path) -> None:
+def test_report_has_every_figure_and_fits_the_stated_size(fresh_report: Path) -> None:
     out = fresh_report.parent
     text = fresh_report.read_text()
     for link in re.findall(r"\]\(([^)]+\.png)\)", text):
         assert (out / link).is_file(), link
-    for law in ("tik", "sosmik", "csosm-aik"):
-        assert (out / "results" / f"three_link_eq45__{law}.npz").is_file()
-        assert (out / "results" / f"anthropomorphic_eq50__{law}.json").is_file()
+    assert not (out / "results").exists()  # raw results only with --keep-results
+    size = _size(out)
+    assert size <= MAX_OUTPUT
+    # README states the size in MB, as measured: it must match this run to 0.5 MB
+    stated = re.search(r"writes about ([\d.]+) MB", (ROOT / "README.md").read_text())
+    assert stated is not None, "README does not state the size of reproduce's output"
+    assert abs(float(stated.group(1)) - size / 1e6) <= 0.5, size / 1e6
+
+
+@pytest.mark.slow
+def test_keep_results_keeps_every_raw_result(tmp_path: Path) -> None:
+    from aik_pin.report import reproduce
+    from aik_pin.sim.results import TrackingResult
+
+    report = reproduce("two-link", tmp_path / "rep", progress=False, keep_results=True)
+    results = sorted((report.parent / "results").glob("*.npz"))
+    assert results and all(p.with_suffix(".json").is_file() for p in results)
+    loaded = TrackingResult.load(report.parent / "results" / "two_link_sinusoid__tik.npz")
+    assert loaded.law == "tik" and loaded.steps > 1

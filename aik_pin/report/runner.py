@@ -1,16 +1,20 @@
-"""``aik-pin reproduce``: run every study and write ``REPORT.md``, figures and raw results.
+"""``aik-pin reproduce``: run every study and write ``REPORT.md`` and its figures.
 
-``aik-pin reproduce all --out DIR`` writes ``DIR/REPORT.md``, ``DIR/figures/*.png`` and
-``DIR/results/*.npz|json``. With ``--update-docs`` it also copies the report to
-``docs/REPRODUCTION.md`` and the figures to ``docs/figures/``; a test regenerates the
-numbers and fails when the committed report has gone stale.
+``aik-pin reproduce all --out DIR`` writes ``DIR/REPORT.md`` and ``DIR/figures/*.png``
+(about 3.5 MB); the raw results go to a temporary folder that is removed at the end,
+unless ``--keep-results`` keeps them in ``DIR/results/*.npz|json`` (about 180 MB). With
+``--update-docs`` it also copies the report to ``docs/REPRODUCTION.md`` and the figures
+to ``docs/figures/``; a test regenerates the numbers and fails when the committed report
+has gone stale.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -42,14 +46,24 @@ def reproduce(
     *,
     workers: int | None = None,
     progress: bool = True,
+    keep_results: bool = False,
 ) -> Path:
-    """Run the studies of ``which`` (a group of :data:`GROUPS` or ``"all"``); returns REPORT.md."""
+    """Run the studies of ``which`` (a group of :data:`GROUPS` or ``"all"``); returns REPORT.md.
+
+    Args:
+        which: ``"all"`` or a group name.
+        out: Output folder: ``REPORT.md`` and ``figures/``.
+        workers: Processes (default: up to 2).
+        progress: Print progress lines on stderr.
+        keep_results: Also keep every raw result in ``out/results/`` (npz + JSON).
+    """
     if which != "all" and which not in GROUPS:
         raise InvalidInput(f"unknown group {which!r}; expected one of: all, {', '.join(GROUPS)}")
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise InvalidInput(f"expected workers >= 1, got {workers!r}")
     groups = list(GROUPS) if which == "all" else [which]
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     figures = out / "figures"
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else None
     start = time.perf_counter()
@@ -60,7 +74,12 @@ def reproduce(
         cases += [c for c in fair_cases() if c["experiment"] in GROUPS[which]]
     if say:
         say(f"aik-pin reproduce {which}: {len(cases)} runs on {workers or 2} worker(s)")
-    runs = run_cases(cases, out / "results", workers=workers, progress=say)
+    with contextlib.ExitStack() as stack:
+        if keep_results:
+            results_dir = out / "results"
+        else:
+            results_dir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="aik-pin-")))
+        runs = run_cases(cases, results_dir, workers=workers, progress=say)
 
     sections = [text.header(which, runs)]
     sections.append(text.choices())
@@ -148,7 +167,12 @@ def update_docs(report: Path, docs: Path = DOCS) -> Path:
 
 def reproduce_command(args: argparse.Namespace) -> int:
     """Entry point of ``aik-pin reproduce``."""
-    report = reproduce(args.which, args.out, workers=getattr(args, "workers", None))
+    report = reproduce(
+        args.which,
+        args.out,
+        workers=getattr(args, "workers", None),
+        keep_results=getattr(args, "keep_results", False),
+    )
     if getattr(args, "update_docs", False):
         print(f"updated {update_docs(report)}", file=sys.stderr)
     print(report)
