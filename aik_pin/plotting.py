@@ -9,6 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Sequence
 from pathlib import Path
+from typing import Any
 
 import matplotlib
 
@@ -18,9 +19,23 @@ import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
 
 from .sim.results import TrackingResult  # noqa: E402
-from .style import LAW_COLOURS, LAW_NAMES  # noqa: E402
+from .style import LAW_COLOURS, LAW_NAMES, law_rank  # noqa: E402
 
 _EXTRA = ["#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
+#: The desired trajectory: a wide light band under the laws' lines, so a law that tracks
+#: it closely does not hide it.
+_DESIRED: dict[str, Any] = {
+    "color": "0.55",
+    "lw": 4.5,
+    "alpha": 0.45,
+    "solid_capstyle": "round",
+    "zorder": 1,
+}
+
+
+def ordered(results: Sequence[TrackingResult]) -> list[TrackingResult]:
+    """Results in the legend order of :data:`~aik_pin.style.LAW_ORDER` (stable)."""
+    return sorted(results, key=lambda r: law_rank(r.law))
 
 
 def colours(results: Sequence[TrackingResult]) -> list[str]:
@@ -57,8 +72,9 @@ def time_series(
 ) -> Figure:
     """One subplot per coordinate of ``what`` (``"q"``, ``"error"``, ``"x"``), all laws overlaid.
 
-    For ``"x"`` the desired trajectory is drawn in black.
+    For ``"x"`` the desired trajectory is drawn as a grey band under the laws.
     """
+    results = ordered(results)
     first = results[0]
     data0 = getattr(first, what)
     n = data0.shape[1]
@@ -72,9 +88,9 @@ def time_series(
     onsets = onset_times(results)
     for i, ax in enumerate(axs[:, 0]):
         if what == "x":
-            ax.plot(first.t, first.x_d[:, i], color="k", lw=1.2, ls=":", label="desired")
+            ax.plot(first.t, first.x_d[:, i], label="desired", **_DESIRED)
         for r, colour in zip(results, colours(results), strict=True):
-            ax.plot(r.t, getattr(r, what)[:, i], color=colour, lw=1.1, label=_label(r))
+            ax.plot(r.t, getattr(r, what)[:, i], color=colour, lw=1.1, label=_label(r), zorder=2)
         _mark_onsets(ax, onsets)
         prefix = "error " if what == "error" else ""
         ax.set_ylabel(f"{prefix}{names[i]} [{units[i]}]")
@@ -88,14 +104,15 @@ def time_series(
 
 def path_figure(results: Sequence[TrackingResult], title: str) -> Figure:
     """End-effector path against the desired circle (x-y plane; 3-D for spatial tasks)."""
+    results = ordered(results)
     first = results[0]
     spatial = first.task in ("position", "pose")
     fig = plt.figure(figsize=(5.6, 5.2))
     ax = fig.add_subplot(projection="3d") if spatial else fig.add_subplot()
     coords = (0, 1, 2) if spatial else (0, 1)
-    ax.plot(*(first.x_d[:, c] for c in coords), color="k", ls=":", lw=1.4, label="desired")
+    ax.plot(*(first.x_d[:, c] for c in coords), label="desired", **_DESIRED)
     for r, colour in zip(results, colours(results), strict=True):
-        ax.plot(*(r.x[:, c] for c in coords), color=colour, lw=1.1, label=_label(r))
+        ax.plot(*(r.x[:, c] for c in coords), color=colour, lw=1.1, label=_label(r), zorder=2)
         for t0 in onset_times([r]):
             k = int(np.searchsorted(r.t, t0))
             if k < r.t.size:
@@ -103,7 +120,9 @@ def path_figure(results: Sequence[TrackingResult], title: str) -> Figure:
     ax.set_xlabel("x [m]")
     ax.set_ylabel("y [m]")
     if spatial:
-        ax.set_zlabel("z [m]")  # type: ignore[union-attr]
+        ax.set_zlabel("z [m]", labelpad=12)  # type: ignore[union-attr]
+        # a smaller box keeps the tick and axis labels of the 3-D axes inside the figure
+        ax.set_box_aspect(None, zoom=0.85)  # type: ignore[arg-type]
     else:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)
@@ -114,19 +133,28 @@ def path_figure(results: Sequence[TrackingResult], title: str) -> Figure:
 
 
 def sweep_figure(
-    sweeps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]], metric_label: str
+    sweeps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]],
+    metric_label: str,
+    *,
+    xlabels: Sequence[str] = (),
+    title: str = "",
 ) -> Figure:
-    """Robustness sweeps: ``{sweep title: {law: (sizes, metric)}}``, one panel per sweep."""
-    fig, axs = plt.subplots(1, len(sweeps), figsize=(5.2 * len(sweeps), 4.0), squeeze=False)
-    for ax, (title, curves) in zip(axs[0], sweeps.items(), strict=True):
-        for law, (sizes, values) in curves.items():
-            colour, name = LAW_COLOURS.get(law, "k"), LAW_NAMES.get(law, law)
-            ax.semilogy(sizes, values, "o-", color=colour, label=name, ms=4)
-        ax.set_title(title)
-        ax.set_xlabel(title.split(":")[-1].strip())
+    """Robustness sweeps: ``{panel title: {law: (sizes, metric)}}``, one panel per sweep,
+    ``xlabels`` naming each panel's size, ``title`` above all panels."""
+    fig, axs = plt.subplots(1, len(sweeps), figsize=(5.2 * len(sweeps), 4.2), squeeze=False)
+    labels = list(xlabels) or ["size"] * len(sweeps)
+    for ax, (name, curves), xlabel in zip(axs[0], sweeps.items(), labels, strict=True):
+        for law in sorted(curves, key=law_rank):
+            sizes, values = curves[law]
+            colour, shown = LAW_COLOURS.get(law, "k"), LAW_NAMES.get(law, law)
+            ax.semilogy(sizes, values, "o-", color=colour, label=shown, ms=4)
+        ax.set_title(name, fontsize=10)
+        ax.set_xlabel(xlabel)
         ax.set_ylabel(metric_label)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
+    if title:
+        fig.suptitle(title, fontsize=11)
     fig.tight_layout()
     return fig
 

@@ -14,7 +14,7 @@ import re
 from collections.abc import Callable, Iterable, Mapping, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
-from typing import Any
+from typing import Any, NamedTuple
 
 from ..controllers.tuning import matched_gains
 from ..experiment.loader import load_experiment, run_experiment
@@ -184,15 +184,26 @@ def fair_cases() -> list[Case]:
     ]
 
 
-#: Robustness sweeps on the three-link arm at matched gains: (title, sizes, table builder).
-SWEEPS: dict[str, tuple[tuple[float, ...], Callable[[float], dict[str, Any]]]] = {
-    "controller's links scaled from t = 0: scale factor": (
+class Sweep(NamedTuple):
+    """One robustness sweep: the sizes tried, the ``[[uncertainty]]`` table of a size, and
+    what the size is (the figure's x label)."""
+
+    sizes: tuple[float, ...]
+    table: Callable[[float], dict[str, Any]]
+    xlabel: str
+
+
+#: Robustness sweeps on the three-link arm at matched gains, by panel title.
+SWEEPS: dict[str, Sweep] = {
+    "Controller's link lengths scaled from t = 0": Sweep(
         (0.5, 0.67, 0.8, 1.0, 1.25, 1.5, 2.0),
         lambda f: {"kind": "link-scale", "factor": f, "target": "controller"},
+        "scale factor of the controller's links",
     ),
-    "eq. (45) from t = 2 s, scaled: scale": (
+    "Jacobian offset of eq. (45) from t = 2 s, scaled": Sweep(
         (0.0, 0.5, 1.0, 1.5, 2.0),
         lambda k: {"kind": "jacobian-offset", "builtin": "paper-eq45", "at": 2.0, "scale": k},
+        "scale of the offset (1: as printed)",
     ),
 }
 SWEEP_DT = 1e-3
@@ -201,15 +212,15 @@ SWEEP_DT = 1e-3
 def sweep_cases() -> list[Case]:
     """Every law at matched poles for each size of each sweep."""
     out = []
-    for title, (sizes, table) in SWEEPS.items():
-        for size in sizes:
+    for title, sweep in SWEEPS.items():
+        for size in sweep.sizes:
             for law in FAIR_LAWS:
                 out.append(
                     case(
                         "three_link_eq45",
                         f"sweep:{title}:{size}:{law}",
                         controller=fair_controller(law),
-                        uncertainty=[table(size)],
+                        uncertainty=[sweep.table(size)],
                         simulation={"dt": SWEEP_DT},
                         label=law,
                     )

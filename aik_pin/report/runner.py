@@ -27,7 +27,9 @@ from ..experiment.loader import build_controller
 from ..sim.results import TrackingResult
 from . import sections as text
 from .cases import (
+    FAIR_OMEGA,
     GROUPS,
+    SWEEP_DT,
     SWEEPS,
     fair_cases,
     paper_cases,
@@ -95,7 +97,13 @@ def reproduce(
         sections.append(text.fair_section(fair))
     if "three-link" in groups:
         sweep_path = plotting.save(
-            plotting.sweep_figure(_sweep_curves(runs), "IAE, x + y [m s]"),
+            plotting.sweep_figure(
+                _sweep_curves(runs),
+                "IAE, x + y [m s]",
+                xlabels=[s.xlabel for s in SWEEPS.values()],
+                title="Three-link circle, every law at matched gains "
+                f"(nominal poles at -{FAIR_OMEGA:g} 1/s), dt = {SWEEP_DT:g} s",
+            ),
             figures / "robustness_sweeps.png",
         )
         sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
@@ -142,9 +150,9 @@ def _sweep_curves(
     runs: dict[str, list[TrackingResult]],
 ) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
     curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
-    for title, (sizes, _) in SWEEPS.items():
+    for title, sweep in SWEEPS.items():
         per_law: dict[str, tuple[list[float], list[float]]] = {}
-        for size in sizes:
+        for size in sweep.sizes:
             for key, results in runs.items():
                 if key.startswith(f"sweep:{title}:{size}:"):
                     r = results[0]

@@ -222,26 +222,26 @@ def _workspace(results: list[TrackingResult]) -> str:
 def _two_link(results: list[TrackingResult], matched: Sequence[TrackingResult] = ()) -> str:
     rows = []
     tagged = [(r, "Table 3 gains") for r in results] + [(r, "matched poles") for r in matched]
+    at_start = True  # every run's largest error is its error at t = 0
     for r, gains in tagged:
         band = np.abs(r.error[r.t >= TWO_LINK_SETTLED]).max(axis=0)
-        rows.append(
-            [
-                f"{r.law} ({gains})",
-                fmt(float(band[0])),
-                fmt(float(band[1])),
-                fmt(float(r.metrics["max_abs"].max())),
-            ]
-        )
+        start = float(np.abs(r.error[0]).max())
+        at_start &= bool(np.isclose(float(r.metrics["max_abs"].max()), start, rtol=1e-6))
+        rows.append([f"{r.law} ({gains})", fmt(float(band[0])), fmt(float(band[1])), fmt(start)])
     for law, band in paper_data.TWO_LINK_BAND.items():
         rows.append([f"{law} (paper, read from figures)", fmt(band), fmt(band), "-"])
-    return "\n\n".join(
-        [
-            f"Error band after t = {TWO_LINK_SETTLED:g} s, past the initial transient:",
-            table(
-                ("law", "max abs(e_x) [m]", "max abs(e_y) [m]", "max abs(e) whole run [m]"), rows
-            ),
-        ]
-    )
+    parts = [
+        f"Error band after t = {TWO_LINK_SETTLED:g} s, past the initial transient, and the "
+        "start offset (the error at t = 0):",
+        table(("law", "max abs(e_x) [m]", "max abs(e_y) [m]", "start offset abs(e(0)) [m]"), rows),
+    ]
+    if at_start:
+        parts.append(
+            "Every run's largest error is its start offset: q0 does not put the tool on the "
+            "circle, so the maximum position error of the whole run (next table) is that "
+            "offset, not a tracking error."
+        )
+    return "\n\n".join(parts)
 
 
 def fair_section(fair: Runs) -> str:
