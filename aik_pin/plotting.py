@@ -122,7 +122,7 @@ def path_figure(results: Sequence[TrackingResult], title: str) -> Figure:
     if spatial:
         ax.set_zlabel("z [m]", labelpad=12)  # type: ignore[union-attr]
         # a smaller box keeps the tick and axis labels of the 3-D axes inside the figure
-        ax.set_box_aspect(None, zoom=0.85)  # type: ignore[arg-type]
+        ax.set_box_aspect(None, zoom=0.85)  # type: ignore[call-arg]
     else:
         ax.set_aspect("equal", adjustable="datalim")
         ax.grid(alpha=0.3)

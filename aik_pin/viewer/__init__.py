@@ -9,7 +9,8 @@
   each (see :mod:`aik_pin.viewer.scene`).
 - :func:`screenshot` renders an exported page in headless Chromium (system ``chromium``).
 
-Regenerate the screenshots ``docs/viewer_three_link.png`` and ``docs/viewer_ur5.png``::
+Regenerate the screenshots ``docs/viewer_*.png`` (three-link, anthropomorphic, two-link,
+UR5, Panda)::
 
     python -m aik_pin.viewer docs
 """

@@ -1,6 +1,7 @@
 """``aik-pin view`` and the regeneration of the viewer screenshots in ``docs/``.
 
-Regenerate ``docs/viewer_three_link.png`` and ``docs/viewer_ur5.png`` with::
+Regenerate the screenshots ``docs/viewer_*.png`` (the three paper arms, the UR5 and the
+Panda) with::
 
     python -m aik_pin.viewer docs            # needs chromium on PATH
 """
@@ -11,7 +12,7 @@ import argparse
 import signal
 import tempfile
 import time
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -21,6 +22,8 @@ from ..errors import InvalidInput
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
 from .playback import play, to_html
+
+EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
 
 def serve(
@@ -131,19 +134,38 @@ def ur5_result(duration: float = 4.0, dt: float = 1e-3) -> TrackingResult:
     return track(arm, circle, law, q0=q0, duration=duration, dt=dt, label="CSOSM-AIK")
 
 
-def docs(out_dir: str | Path = "docs") -> list[Path]:
-    """Write the two viewer screenshots of the docs; returns their paths."""
+def experiment_results(name: str, dt: float | None = None) -> list[TrackingResult]:
+    """Every controller of ``examples/<name>.toml`` (with step ``dt`` [s] when given)."""
+    from ..experiment.loader import load_experiment, run_experiment, with_simulation
+
+    exp = load_experiment(EXAMPLES / f"{name}.toml")
+    return run_experiment(exp if dt is None else with_simulation(exp, dt=dt))
+
+
+def docs_cases() -> list[tuple[str, Callable[[], list[TrackingResult]], str | None, float]]:
+    """The screenshots of the docs: (file stem, results, opaque arm, time [s])."""
+    return [
+        ("viewer_three_link", three_link_results, "CSOSM-AIK", 3.1),
+        ("viewer_anthropomorphic", lambda: experiment_results("anthropomorphic_eq50", 2e-3),
+         "CSOSM-AIK", 6.0),
+        ("viewer_two_link", lambda: experiment_results("two_link_sinusoid_on_circle", 2e-3),
+         "CSOSM-AIK", 7.0),
+        ("viewer_ur5", lambda: [ur5_result()], None, 1.3),
+        ("viewer_panda", lambda: experiment_results("panda_circle"), "CSOSM-AIK", 2.5),
+    ]  # fmt: skip
+
+
+def docs(out_dir: str | Path = "docs", only: Sequence[str] = ()) -> list[Path]:
+    """Write the viewer screenshots of the docs (those named in ``only``, or all)."""
     from .browser import screenshot
 
     out = Path(out_dir)
     written = []
     with tempfile.TemporaryDirectory() as tmp:
-        cases = [
-            ("viewer_three_link", three_link_results(), "CSOSM-AIK", 3.1),
-            ("viewer_ur5", [ur5_result()], None, 1.3),
-        ]
-        for name, results, focus, at in cases:
-            page = to_html(results, Path(tmp) / f"{name}.html", focus=focus)
+        for name, results, focus, at in docs_cases():
+            if only and name not in only:
+                continue
+            page = to_html(results(), Path(tmp) / f"{name}.html", focus=focus)
             written.append(screenshot(page, out / f"{name}.png", time=at))
     return written
 
@@ -154,7 +176,8 @@ def main(argv: list[str] | None = None) -> int:
     sub = parser.add_subparsers(dest="what", required=True)
     p = sub.add_parser("docs", help="regenerate the viewer screenshots")
     p.add_argument("--out", default="docs", help="output folder (default: docs)")
+    p.add_argument("only", nargs="*", help="file stems to write (default: every one)")
     args = parser.parse_args(argv)
-    for path in docs(args.out):
+    for path in docs(args.out, args.only):
         print(f"wrote {path}")
     return 0

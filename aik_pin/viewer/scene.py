@@ -28,6 +28,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
+from ..style import LAW_NAMES
 from . import shapes, staging
 
 
@@ -47,7 +48,8 @@ def make_entries(results: list[TrackingResult], arms: list[Arm]) -> list[Entry]:
     colors = shapes.assign_colors([r.law for r in results])
     entries, slugs = [], set()
     for i, (res, arm, color) in enumerate(zip(results, arms, colors, strict=True)):
-        label = res.label or res.law.upper() or f"result {i + 1}"
+        label = res.label or res.law or f"result {i + 1}"
+        label = LAW_NAMES.get(label, label)  # a law's id as the figures name it
         slug = re.sub(r"[^A-Za-z0-9_-]+", "_", label).strip("_").lower() or "result"
         if slug in slugs:
             slug = f"{slug}_{i + 1}"
@@ -118,11 +120,12 @@ def build(
     play: bool = True,
 ) -> staging.View:
     """Draw every entry and load the synchronised animation; returns the camera view."""
-    size = max([e.arm.reach() for e in entries] + [1e-3])
+    drawn_paths = [paths(e) for e in entries]
+    task = np.vstack([p for desired, traced, _ in drawn_paths for p in (desired, traced)])
+    size = line_scale(max([e.arm.reach() for e in entries] + [1e-3]), task)
     points = _animate(vis, entries, rate=rate, focus=focus, size=size, play=play)
     drawn: list[np.ndarray] = []
-    for entry in entries:
-        desired, traced, idx = paths(entry)
+    for entry, (desired, traced, idx) in zip(entries, drawn_paths, strict=True):
         points += [desired, traced]
         if not any(d.shape == desired.shape and np.allclose(d, desired) for d in drawn):
             vis[f"aik/desired/{len(drawn)}"].set_object(
@@ -142,10 +145,18 @@ def build(
             node["after"].set_object(shapes.tube(traced[k:], radius), shapes.flat(entry.color))
             node["onset"].set_object(mg.Sphere(4 * radius), mg.MeshPhongMaterial(color=entry.color))
             node["onset"].set_transform(_translation(traced[k]))
-    view = staging.view(np.vstack(points))
+    view = staging.view(np.vstack(points), task)
     staging.stage(vis, view)
     staging.labels(vis, [(e.label, e.color) for e in entries], view)
     return view
+
+
+def line_scale(reach: float, task: np.ndarray, ratio: float = 4.0) -> float:
+    """Length [m] the widths of tubes and markers are drawn from: the arm's reach, or
+    ``ratio`` times the size of the task (``task``: path points, shape (n, 3)) when that is
+    smaller, so a small circle on a long arm is not drawn as a blob."""
+    span = float(np.linalg.norm(np.ptp(task, axis=0))) if len(task) else reach
+    return max(min(reach, ratio * span), 1e-3)
 
 
 def _animate(

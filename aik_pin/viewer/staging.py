@@ -37,8 +37,22 @@ class View:
     half_height: float
 
 
-def view(points: np.ndarray) -> View:
-    """A camera that frames ``points``, shape (n, 3): from above for a planar scene."""
+#: Below this ratio of the task's size to the whole scene's, the camera looks from beyond
+#: the task back at the arm, so that a small circle at the tip of a long arm is seen large.
+SMALL_TASK = 0.1
+#: Share of the view's half width and half height that the scene may fill, and that
+#: the task fills at most (so the camera never sits inside a small circle).
+_FILL, _TASK_FILL = 0.9, 0.45
+
+
+def view(points: np.ndarray, task: np.ndarray | None = None) -> View:
+    """A camera that frames ``points``, shape (n, 3): from above for a planar scene.
+
+    ``task`` (shape (k, 3), the desired and traced paths) is what the view is about: a
+    spatial scene is centred on it, and when it is small beside everything else (the
+    circle of a long arm) the camera looks from beyond it back at the arm, as close as
+    keeps every point in view.
+    """
     lo, hi = points.min(axis=0), points.max(axis=0)
     target = (lo + hi) / 2
     planar = bool(hi[2] - lo[2] < 1e-6 * max(float(np.max(hi - lo)), 1e-3))
@@ -46,11 +60,45 @@ def view(points: np.ndarray) -> View:
     if planar:
         half = 0.62 * max(extent[1], extent[0] / _ASPECT)
         direction = np.array([0.0, -0.03, 1.0])
-    else:
-        half = 0.55 * float(np.linalg.norm(extent))
-        direction = np.array([1.0, -1.2, 0.7])
+        direction /= np.linalg.norm(direction)
+        return View(target, direction * half / math.tan(_HALF_FOV), planar, half)
+    direction = np.array([1.0, -1.2, 0.7])
+    if task is not None and len(task):
+        t_lo, t_hi = task.min(axis=0), task.max(axis=0)
+        middle = (t_lo + t_hi) / 2
+        out = (middle - target) * np.array([1.0, 1.0, 0.0])
+        small = float(np.linalg.norm(t_hi - t_lo)) < SMALL_TASK * float(np.linalg.norm(extent))
+        if small and np.linalg.norm(out) > 1e-9:
+            out /= np.linalg.norm(out)
+            side = np.cross([0.0, 0.0, 1.0], out)
+            direction = 0.7 * out + side + np.array([0.0, 0.0, 0.7])
+        target = middle
     direction /= np.linalg.norm(direction)
-    return View(target, direction * half / math.tan(_HALF_FOV), planar, half)
+    distance = fit_distance(points, target, direction)
+    if task is not None and len(task):
+        distance = max(distance, fit_distance(task, target, direction, _TASK_FILL))
+    return View(target, direction * distance, planar, distance * math.tan(_HALF_FOV))
+
+
+def fit_distance(
+    points: np.ndarray, target: np.ndarray, direction: np.ndarray, fill: float = _FILL
+) -> float:
+    """The smallest camera distance from ``target`` along ``direction`` (world frame) that
+    keeps every point in front of the camera and within ``fill`` of the view.
+
+    With the camera at ``target + d * direction`` a point at depth ``d - b`` and offsets
+    ``x`` (right), ``y`` (up) is in view when ``|y| <= fill (d - b) tan(fov / 2)`` and
+    ``|x| <= fill (d - b) tan(fov / 2) aspect``: a bound on ``d`` per point.
+    """
+    back = direction / np.linalg.norm(direction)
+    right = np.cross([0.0, 0.0, 1.0], back)
+    right /= np.linalg.norm(right)
+    up = np.cross(back, right)
+    rel = points - target
+    b, x, y = rel @ back, np.abs(rel @ right), np.abs(rel @ up)
+    tan = fill * math.tan(_HALF_FOV)
+    need = b + np.maximum(y / tan, x / (tan * _ASPECT))
+    return float(max(np.max(need), 1e-3))
 
 
 def camera_axes(v: View) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
