@@ -28,7 +28,7 @@ from pinocchio.visualize import MeshcatVisualizer
 
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
-from ..style import LAW_NAMES
+from ..style import LAW_NAMES, law_rank
 from . import shapes, staging
 
 
@@ -44,7 +44,10 @@ class Entry:
 
 
 def make_entries(results: list[TrackingResult], arms: list[Arm]) -> list[Entry]:
-    """Pair results with arms, colours and unique, path-safe names."""
+    """Pair results with arms, colours and unique, path-safe names, in the legend order
+    of :data:`~aik_pin.style.LAW_ORDER`."""
+    pairs = sorted(zip(results, arms, strict=True), key=lambda pair: law_rank(pair[0].law))
+    results, arms = [r for r, _ in pairs], [a for _, a in pairs]
     colors = shapes.assign_colors([r.law for r in results])
     entries, slugs = [], set()
     for i, (res, arm, color) in enumerate(zip(results, arms, colors, strict=True)):

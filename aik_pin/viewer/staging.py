@@ -42,16 +42,16 @@ class View:
 SMALL_TASK = 0.1
 #: Share of the view's half width and half height that the scene may fill, and that
 #: the task fills at most (so the camera never sits inside a small circle).
-_FILL, _TASK_FILL = 0.9, 0.45
+_FILL, _TASK_FILL = 0.8, 0.45
 
 
 def view(points: np.ndarray, task: np.ndarray | None = None) -> View:
     """A camera that frames ``points``, shape (n, 3): from above for a planar scene.
 
-    ``task`` (shape (k, 3), the desired and traced paths) is what the view is about: a
-    spatial scene is centred on it, and when it is small beside everything else (the
-    circle of a long arm) the camera looks from beyond it back at the arm, as close as
-    keeps every point in view.
+    ``task`` (shape (k, 3), the desired and traced paths) is what the view is about: when
+    it is small beside everything else (the circle of a long arm) the camera is centred on
+    it and looks from beyond it back at the arm, as close as keeps every point in view and
+    the task within :data:`_TASK_FILL` of it. Otherwise the view frames everything.
     """
     lo, hi = points.min(axis=0), points.max(axis=0)
     target = (lo + hi) / 2
@@ -63,6 +63,9 @@ def view(points: np.ndarray, task: np.ndarray | None = None) -> View:
         direction /= np.linalg.norm(direction)
         return View(target, direction * half / math.tan(_HALF_FOV), planar, half)
     direction = np.array([1.0, -1.2, 0.7])
+    direction /= np.linalg.norm(direction)
+    half = 0.55 * float(np.linalg.norm(extent))
+    distance = half / math.tan(_HALF_FOV)
     if task is not None and len(task):
         t_lo, t_hi = task.min(axis=0), task.max(axis=0)
         middle = (t_lo + t_hi) / 2
@@ -72,11 +75,12 @@ def view(points: np.ndarray, task: np.ndarray | None = None) -> View:
             out /= np.linalg.norm(out)
             side = np.cross([0.0, 0.0, 1.0], out)
             direction = 0.7 * out + side + np.array([0.0, 0.0, 0.7])
-        target = middle
-    direction /= np.linalg.norm(direction)
-    distance = fit_distance(points, target, direction)
-    if task is not None and len(task):
-        distance = max(distance, fit_distance(task, target, direction, _TASK_FILL))
+            direction /= np.linalg.norm(direction)
+            target = middle
+            distance = max(
+                fit_distance(points, target, direction),
+                fit_distance(task, target, direction, _TASK_FILL),
+            )
     return View(target, direction * distance, planar, distance * math.tan(_HALF_FOV))
 
 
