@@ -54,4 +54,5 @@ def test_main_is_callable_with_an_argv() -> None:
     from aik_pin.bench.__main__ import main
 
     assert list(inspect.signature(main).parameters) == ["argv"]
-    assert "from aik_pin.bench.__main__ import main" in (ROOT / "benchmarks" / "__main__.py").read_text()
+    shim = (ROOT / "benchmarks" / "__main__.py").read_text()
+    assert "from aik_pin.bench.__main__ import main" in shim

@@ -29,6 +29,7 @@ import umsgpack
 
 import aik_pin as ap
 from aik_pin import robots, trajectories, uncertainty, viewer
+from aik_pin.errors import InvalidInput
 from aik_pin.viewer import scene, shapes
 
 RATE = 30.0
@@ -163,7 +164,8 @@ def test_view_command_writes_html_from_saved_results(
     assert "/meshcat/aik/arms/csosm-aik/visuals/ee_0" in {
         c["path"] for c in _commands(out.read_text())
     }
-    assert viewer.view_command(types.SimpleNamespace(file=None, result=[], no_serve=True)) == 2
+    with pytest.raises(InvalidInput, match="got neither"):  # aik-pin prints it, exit 2
+        viewer.view_command(types.SimpleNamespace(file=None, result=[], no_serve=True))
 
 
 # ------------------------------------------------------------------------------ live server
