@@ -206,7 +206,8 @@ def test_run_exits_3_on_an_unreachable_case_with_full_json(user: Path) -> None:
         assert "beyond the arm's reach" in c["message"] and "diverged at t =" in c["message"]
         assert len(c["metrics"]["IAE"]) == 3
     # the reach warning once for the experiment, not once per law
-    assert proc.stderr.count("beyond the arm's reach") == 1
+    warnings = [line for line in proc.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and warnings[0].startswith("aik-pin: warning: 270 of 401 desired")
 
 
 def test_run_exits_3_and_prints_the_whole_table(user: Path) -> None:

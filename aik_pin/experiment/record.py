@@ -20,6 +20,11 @@ from .loader import Experiment
 FORMAT = "aik_pin.run/1"
 
 
+def _fields(spec: Any) -> dict[str, Any]:
+    """A parsed table (a dataclass of plain values and read-only mappings) as JSON data."""
+    return jsonable({f.name: getattr(spec, f.name) for f in dataclasses.fields(spec)})  # type: ignore[no-any-return]
+
+
 def experiment_record(
     exp: Experiment, results: Sequence[TrackingResult], q0: np.ndarray | None = None
 ) -> dict[str, Any]:
@@ -30,7 +35,7 @@ def experiment_record(
         results: One result per controller, in file order.
         q0: The start configuration used [rad, m] (``[simulation] q0`` or the neutral one).
     """
-    sim = jsonable(dataclasses.asdict(exp.simulation))
+    sim = _fields(exp.simulation)
     if q0 is not None:
         sim["q0"] = np.asarray(q0, dtype=float).tolist()
     first = results[0] if results else None
@@ -39,7 +44,7 @@ def experiment_record(
         "experiment": exp.name,
         "description": exp.description,
         "source": str(exp.source) if exp.source is not None else None,
-        "robot": jsonable(dataclasses.asdict(exp.robot)),
+        "robot": _fields(exp.robot),
         "arm": first.arm if first else None,
         "frame": first.frame if first else None,
         "task": first.task if first else exp.robot.task,
