@@ -202,6 +202,9 @@ def _honest(result: aik_pin.TrackingResult) -> None:
         assert np.all(np.isfinite(getattr(result, field))), field
     if result.success:
         assert result.message == "ok"
+    elif result.message.startswith("unreachable: "):  # flagged beyond reach before the run
+        assert result.unreachable.any()
+        assert result.message.split("; ")[-1].startswith("diverged at t = ")
     else:
         assert result.message.startswith("diverged at t = ")
 
