@@ -184,7 +184,7 @@ def _add_reproduce(subparsers: Any) -> None:
     p.add_argument(
         "--keep-results",
         action="store_true",
-        help="also keep every raw result in OUT/results/ (about 180 MB for all)",
+        help="also keep every raw result in OUT/results/ (about 190 MB for all)",
     )
     p.set_defaults(func=lambda a: _lazy("aik_pin.report", "reproduce_command")(a))
 

@@ -520,6 +520,8 @@ def test_pytest_reports_skip_reasons() -> None:
 def test_q0_as_printed_section_says_what_its_maximum_is() -> None:
     text = (ROOT / "docs" / "REPRODUCTION.md").read_text()
     section = text[text.index("q0 as printed\n") :].split("\n## ")[0]
-    assert "whole run [m] |" not in section
-    assert "start offset abs(e(0)) [m]" in section
+    assert "| start offset max abs(e(0)) [m] |" in section
     assert re.search(r"largest error is its start offset", section)
+    rows = [line.split("|")[1:-1] for line in section.splitlines() if "Table 3 gains" in line]
+    for row in rows:  # the whole-run maximum is the start offset; the band is far smaller
+        assert float(row[3]) == float(row[4]) > 10 * max(float(row[1]), float(row[2]))

@@ -79,7 +79,7 @@ def test_report_has_every_figure_and_fits_the_stated_size(fresh_report: Path) ->
     size = _size(out)
     assert size <= MAX_OUTPUT
     # README states the size in MB, as measured: it must match this run to 0.5 MB
-    stated = re.search(r"writes about ([\d.]+) MB", (ROOT / "README.md").read_text())
+    stated = re.search(r"writes about\s+([\d.]+) MB", (ROOT / "README.md").read_text())
     assert stated is not None, "README does not state the size of reproduce's output"
     assert abs(float(stated.group(1)) - size / 1e6) <= 0.5, size / 1e6
 

@@ -1,8 +1,8 @@
 """``aik-pin reproduce``: run every study and write ``REPORT.md`` and its figures.
 
 ``aik-pin reproduce all --out DIR`` writes ``DIR/REPORT.md`` and ``DIR/figures/*.png``
-(about 3.5 MB); the raw results go to a temporary folder that is removed at the end,
-unless ``--keep-results`` keeps them in ``DIR/results/*.npz|json`` (about 180 MB). With
+(about 3.4 MB); the raw results go to a temporary folder that is removed at the end,
+unless ``--keep-results`` keeps them in ``DIR/results/*.npz|json`` (about 190 MB). With
 ``--update-docs`` it also copies the report to ``docs/REPRODUCTION.md`` and the figures
 to ``docs/figures/``; a test regenerates the numbers and fails when the committed report
 has gone stale.

@@ -227,19 +227,23 @@ def _two_link(results: list[TrackingResult], matched: Sequence[TrackingResult] =
         band = np.abs(r.error[r.t >= TWO_LINK_SETTLED]).max(axis=0)
         start = float(np.abs(r.error[0]).max())
         at_start &= bool(np.isclose(float(r.metrics["max_abs"].max()), start, rtol=1e-6))
-        rows.append([f"{r.law} ({gains})", fmt(float(band[0])), fmt(float(band[1])), fmt(start)])
+        whole = float(r.metrics["max_abs"].max())
+        rows.append(
+            [f"{r.law} ({gains})", fmt(float(band[0])), fmt(float(band[1])), fmt(whole), fmt(start)]
+        )
     for law, band in paper_data.TWO_LINK_BAND.items():
-        rows.append([f"{law} (paper, read from figures)", fmt(band), fmt(band), "-"])
+        rows.append([f"{law} (paper, read from figures)", fmt(band), fmt(band), "-", "-"])
+    head = ("law", "max abs(e_x) [m]", "max abs(e_y) [m]", "max abs(e) whole run [m]")
     parts = [
-        f"Error band after t = {TWO_LINK_SETTLED:g} s, past the initial transient, and the "
-        "start offset (the error at t = 0):",
-        table(("law", "max abs(e_x) [m]", "max abs(e_y) [m]", "start offset abs(e(0)) [m]"), rows),
+        f"Error band after t = {TWO_LINK_SETTLED:g} s, past the initial transient; the whole "
+        "run's largest error, and the start offset (the error at t = 0):",
+        table((*head, "start offset max abs(e(0)) [m]"), rows),
     ]
     if at_start:
         parts.append(
             "Every run's largest error is its start offset: q0 does not put the tool on the "
-            "circle, so the maximum position error of the whole run (next table) is that "
-            "offset, not a tracking error."
+            "circle, so the whole-run maxima here and in the next table are that offset, not "
+            "a tracking error; the band past the transient is the tracking error."
         )
     return "\n\n".join(parts)
 
