@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from .controllers.registry import LAWS
+
 #: Colour of each law, as ``#rrggbb``: the same in every figure and in the viewer.
 LAW_COLOURS = {
     "tik": "#1f77b4",
@@ -10,13 +12,12 @@ LAW_COLOURS = {
     "clik": "#9467bd",
 }
 
-#: How each law is named in figures and legends.
-LAW_NAMES = {"tik": "TIK", "sosmik": "SOSMIK", "csosm-aik": "CSOSM-AIK", "clik": "CLIK"}
-
-#: The order of the laws in every legend, table of figures and viewer legend.
-LAW_ORDER = ("tik", "sosmik", "csosm-aik", "clik")
+#: How each law is named in figures and legends: its ``title`` in the registry of laws.
+LAW_NAMES = {law: cls.title or law for law, cls in LAWS.items()}
 
 
 def law_rank(law: str) -> int:
-    """Position of ``law`` in :data:`LAW_ORDER`; other laws come after, in their order."""
-    return LAW_ORDER.index(law) if law in LAW_ORDER else len(LAW_ORDER)
+    """Position of ``law`` in the legends of every figure and of the viewer: the order of
+    the registry of laws (TIK, SOSMIK, CSOSM-AIK, CLIK, then registered ones)."""
+    order = list(LAWS)
+    return order.index(law) if law in order else len(order)
