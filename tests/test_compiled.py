@@ -154,7 +154,8 @@ def test_untouched_joint_limits_equal_the_readable_path(
 
 @pytest.mark.parametrize("law", list(LAWS))
 def test_joint_limits_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, law: str) -> None:
-    """Joints at half the acceleration (CLIK: speed) the UR5 circle asks for, so that the limited solve's QP engages.
+    """Joints at half the acceleration (CLIK: speed) that the UR5 circle asks for, so that
+    the limited solve's QP engages.
 
     Its Hessian ``J^T J + mu^2 I`` has ``mu^2 = 1e-6 |J|_F^2 / nv``: a condition number near
     1e7, so the readable path itself moves by about 1e-9 when its start moves by 1e-15.
@@ -202,8 +203,8 @@ def test_tracker_step_equals_the_readable_path(
 ) -> None:
     arm, trajectory, q0 = _case(task)
     untouched = JointLimits.from_model(arm.model, acceleration=1e4)  # the QP: see above
+    dt = 1e-3
     for kind, limits in (("none", None), ("eq45" if task == "planar" else "none", untouched)):
-        dt = 1e-3
 
         def run(kind: str = kind, limits: Any = limits) -> np.ndarray:
             tracker = aik_pin.Tracker(
