@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import dataclasses
 import math
+import sys
 import warnings
 from collections.abc import Callable
 from typing import Any
@@ -252,3 +253,41 @@ def test_reference_path_is_selected_by_the_switch(monkeypatch: pytest.MonkeyPatc
     tracker = aik_pin.Tracker(pose_arm, LAWS["tik"](), pose_trajectory)
     tracker.reset(Q5)
     assert tracker.loop is not None and tracker.loop.compiled is None
+
+
+def test_automatic_choice(monkeypatch: pytest.MonkeyPatch) -> None:
+    """Unset: short runs stay readable while the kernels are not loaded (importing numba
+    and loading them costs more than a short run saves), long runs go compiled."""
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    monkeypatch.delitem(sys.modules, "aik_pin.sim.kernels", raising=False)
+    assert not compiled.wanted(compiled.AUTO_EVALUATIONS - 1)
+    assert compiled.wanted(compiled.AUTO_EVALUATIONS)
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    assert not compiled.wanted(1e9)
+    monkeypatch.setenv(compiled.SWITCH, "1")
+    assert compiled.wanted(1)
+
+
+@pytest.mark.parametrize("law", list(LAWS))
+def test_tracker_switches_path_mid_run(monkeypatch: pytest.MonkeyPatch, law: str) -> None:
+    """A tracker starts readable and goes compiled after AUTO_EVALUATIONS ticks; both paths
+    keep their state in one buffer, so the run equals a readable one throughout."""
+    arm, trajectory, q0 = _case("planar")
+
+    def run() -> np.ndarray:
+        tracker = aik_pin.Tracker(arm, LAWS[law](), trajectory, period=1e-3)
+        rows = _ticks(tracker, q0.copy(), 1e-3, False)
+        assert tracker.loop is not None
+        switched.append(tracker.loop.compiled is not None)
+        return rows
+
+    switched: list[bool] = []
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    reference = run()
+    monkeypatch.setenv(compiled.SWITCH, "auto")
+    monkeypatch.setattr(compiled, "AUTO_EVALUATIONS", 50)
+    monkeypatch.delitem(sys.modules, "aik_pin.sim.kernels", raising=False)
+    mixed = run()
+    assert switched == [False, True]
+    scale = np.maximum(1.0, np.max(np.abs(reference), axis=0))
+    assert np.all(np.abs(reference - mixed) <= TOL * scale)

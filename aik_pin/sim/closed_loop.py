@@ -136,10 +136,20 @@ class ClosedLoop:
         self.previous_x = view("prev")
         self.last_model = [np.zeros((m, self.nv)), np.zeros(m)]  # the last (J, Jdot v)
         self.rates: RatesFn = self._build()
+        self.zdot_previous = view("zdot")  # a tracker's state rates of the previous tick
         #: The compiled path (:mod:`aik_pin.sim.compiled`), or ``None`` for the readable one.
         self.compiled: CompiledStep | None = None
-        if compiled.enabled() and not compiled.unsupported(self):
-            self.compiled = CompiledStep(self, offsets)
+        self._offsets = offsets
+
+    def use_compiled(self, evaluations: float) -> bool:
+        """Take the compiled path for (about) ``evaluations`` more rate evaluations when
+        :func:`aik_pin.sim.compiled.wanted` says so and it covers this loop; True if taken.
+        Both paths keep their state in the same buffer, so a loop may switch between calls.
+        """
+        if self.compiled is None and not compiled.unsupported(self):
+            if compiled.wanted(evaluations):
+                self.compiled = CompiledStep(self, self._offsets)
+        return self.compiled is not None
 
     def start(self, x_d: np.ndarray) -> None:
         """Set the unwrapping reference of angles to the desired pose at the start."""

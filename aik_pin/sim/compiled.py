@@ -18,6 +18,7 @@ or free joints), ``pin.integrate``.
 from __future__ import annotations
 
 import os
+import sys
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -37,8 +38,16 @@ VECTOR_JOINTS = frozenset(
     for name in ("RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned")
 )
 
-#: Environment variable: ``0`` selects the readable Python path everywhere.
+#: Environment variable: ``0`` the readable Python path, ``1`` the compiled one whenever it
+#: covers the loop, unset (or ``auto``) the compiled one for long runs (:func:`wanted`).
 SWITCH = "AIK_PIN_COMPILED"
+
+#: Automatic choice: a run of at least this many rate evaluations (steps, four per RK4
+#: step), or a tracker after this many ticks, goes compiled. Importing numba and loading the
+#: cached kernels costs about 0.3-0.4 s once per process, and a step saves 10-20 us, so a
+#: shorter first run in a process would end later (a later run in the same process, the
+#: kernels loaded, goes compiled at once).
+AUTO_EVALUATIONS = 20_000
 
 
 def kernels() -> Any:
@@ -48,11 +57,24 @@ def kernels() -> Any:
     return module
 
 
-def enabled() -> bool:
-    """Whether the compiled path is selected (``AIK_PIN_COMPILED`` is not ``0``) and numba
-    imports."""
-    if os.environ.get(SWITCH, "1").strip() == "0":
+def mode() -> str:
+    """``"0"``, ``"1"`` or ``"auto"``: the value of :data:`SWITCH`."""
+    value = os.environ.get(SWITCH, "auto").strip().lower()
+    return value if value in ("0", "1") else "auto"
+
+
+def wanted(evaluations: float) -> bool:
+    """Whether a loop of ``evaluations`` rate evaluations should take the compiled path:
+    never with ``AIK_PIN_COMPILED=0`` or without numba; always with ``1``; otherwise when
+    the kernels are loaded already or ``evaluations >= AUTO_EVALUATIONS``."""
+    choice = mode()
+    if choice == "0":
         return False
+    loaded = f"{__package__}.kernels" in sys.modules
+    if choice == "auto" and not loaded and evaluations < AUTO_EVALUATIONS:
+        return False
+    if loaded:
+        return True
     try:
         import numba  # noqa: F401
     except ImportError:

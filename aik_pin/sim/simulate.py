@@ -152,6 +152,7 @@ def track(
     tracker.reset(q, v, 0.0, states=initial_states)
     loop = tracker.loop
     assert loop is not None
+    loop.use_compiled(t.size * (4 if integrator == "rk4" and plant is None else 1))
     unreachable = unreachable_mask(tracker.measured_arm, x_d)
     notes: list[str] = []
     if unreachable.any():

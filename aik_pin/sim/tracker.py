@@ -26,6 +26,7 @@ from ..model.arm import Arm
 from ..model.limits import JointLimits
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, bind_all
+from . import compiled
 from .closed_loop import ClosedLoop
 from .compiled import CompiledStep
 from .desired import DesiredSignals
@@ -154,7 +155,10 @@ class Tracker:
         self.z = self.loop.z_view
         for i, name in enumerate(ctrl.state_names):
             self.z[i * ctrl.dim : (i + 1) * ctrl.dim] = ctrl.states[name]
-        self._zdot, self._z_step = np.zeros_like(self.z), np.zeros_like(self.z)
+        self._zdot, self._z_step = self.loop.zdot_previous, np.zeros_like(self.z)
+        # the compiled path now if it is selected or loaded, else after AUTO_EVALUATIONS ticks
+        self.loop.use_compiled(0)
+        self._ticks_to_compile = compiled.AUTO_EVALUATIONS
         self.desired.reset(t)
         self.loop.start(self.desired.at(t)[: arm.task.dim])
         self._t = None
@@ -185,6 +189,9 @@ class Tracker:
             raise InvalidInput("call Tracker.reset(q) before step()")
         if loop.compiled is not None:
             return self._compiled_step(loop.compiled, t, q, qdot)
+        self._ticks_to_compile -= 1
+        if self._ticks_to_compile == 0:
+            loop.use_compiled(math.inf)
         q, qdot = self._measured(q, qdot)
         previous = self._t
         since = 0.0 if previous is None else t - previous
