@@ -15,7 +15,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
-from . import env, limits, report, scaling
+from . import env, limits, paths, report, scaling
 from .cases import LAWS, three_link_case, ur5_case
 from .online import baseline_rows, online_rows
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
@@ -35,6 +35,8 @@ FULL: dict[str, Any] = {
     "memory_steps": [10_000, 100_000, 1_000_000],
     "online_steps": {"three-link": 20_000, "ur5": 5_000},
     "baseline_steps": 40_000,
+    "path_steps": 10_000,
+    "sweep": {"runs": 1_000, "workers": 2, "blocks": 4},
 }
 QUICK: dict[str, Any] = {
     "steps": {"three-link": 2_000, "ur5": 1_000},
@@ -47,6 +49,8 @@ QUICK: dict[str, Any] = {
     "memory_steps": [1_000, 10_000],
     "online_steps": {"three-link": 1_000, "ur5": 500},
     "baseline_steps": 1_000,
+    "path_steps": 1_000,
+    "sweep": {"runs": 8, "workers": 2, "blocks": 2},
 }
 
 
@@ -57,11 +61,13 @@ def ratio_rows(cfg: dict[str, Any], log: TextIO) -> list[report.RatioRow]:
     for case in (three_link_case(), ur5_case()):
         steps = cfg["steps"][case.name]
         for law in LAWS:
-            floors, aiks, pinks, bares = [], [], [], []
+            floors, aiks, pinks, bares, slow = [], [], [], [], []
             for _ in range(cfg["repeats"]):
                 us, result = aik_step_us(case, law, steps)
                 aiks.append(us)
                 floors.append(floor_step_us(case, result))
+                with paths.readable_path(True):
+                    slow.append(aik_step_us(case, law, steps)[0])
                 if with_pink and case.name == "ur5":
                     pinks.append(pink_step_us(case, cfg["pink_steps"]))
                     bares.append(pink_step_us(case, cfg["pink_steps"], limits=False))
@@ -72,6 +78,7 @@ def ratio_rows(cfg: dict[str, Any], log: TextIO) -> list[report.RatioRow]:
                 statistics.median(aiks),
                 statistics.median(pinks) if pinks else None,
                 statistics.median(bares) if bares else None,
+                statistics.median(slow),
             )
             print(
                 f"  {case.name:10s} {law:10s} floor {row.floor_us:6.2f} us  aik_pin "
@@ -126,6 +133,10 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         info = env.environment()
         print(env.environment_text(info))
+        first = paths.first_call()
+        print("\n## First call (fresh processes)\n")
+        print("\n".join(paths.first_call_lines(first)))
+        paths.warm_up()
         print("step cost (medians):", file=log)
         rows = ratio_rows(cfg, log)
         print("\n## Step cost against the floor and pink\n")
@@ -134,6 +145,9 @@ def main(argv: list[str] | None = None) -> int:
         with_limits = limits.limits_rows(cfg, log)
         print("\n## Step cost with joint limits\n")
         print(limits.limits_table(with_limits))
+        by_path = paths.path_rows(cfg["path_steps"], cfg["repeats"])
+        print("\n## Compiled and readable paths\n")
+        print(paths.path_table(by_path))
         runs = paper_runs(cfg)
         print("\n## Whole runs\n")
         print(report.runs_table(runs))
@@ -158,6 +172,10 @@ def main(argv: list[str] | None = None) -> int:
         if baseline:
             print("\n".join(report.online_section(online, baseline)[len(online) + 9 :]))
         print("\n".join(report.online_targets(online, baseline)))
+        print("sweep:", file=log, flush=True)
+        sweep = paths.sweep_rows(**cfg["sweep"])
+        print("\n## Sweep\n")
+        print("\n".join(paths.sweep_lines(sweep)))
         profile = env.profile_excerpt()
         if profile:
             print("\n## Line profile of the step loop (ur5, CSOSM-AIK)\n")
@@ -180,6 +198,9 @@ def main(argv: list[str] | None = None) -> int:
                 online,
                 baseline,
                 with_limits=with_limits,
+                by_path=by_path,
+                sweep=sweep,
+                first=first,
             )
             print(f"wrote {args.docs_dir / 'PERFORMANCE.md'}", file=log)
     return 0

@@ -6,49 +6,58 @@ from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
 
-from . import report
+from . import paths, report
 from .env import environment_text
 from .limits import LIMITS_TARGET, LimitsRow, limits_table
+from .paths import PathRow
 from .scaling import JointRow, MemoryRow, StepsRow
 
 NOTES = """\
 ## How a step is made, and what limits it
 
-Every loop (a `Tracker.step`, a semi-implicit Euler step, each of RK4's four stages) calls
-one function, the closed loop's rates (`aik_pin/sim/closed_loop.py`), built once per run
-as a closure over preallocated buffers. It does one Pinocchio pass per model. With no
-uncertainty bound the plant and the controller's copy are equal models, and one
-`computeJointJacobiansTimeVariation` pass serves both: it computes the joint placements
-and velocities with the same operations as `forwardKinematics` (Pinocchio's
-`jacobian.hxx` and `kinematics.hxx`), which `tests/test_fast_path.py` checks bit for bit.
-The law is one matrix-vector product `y = L z` over `z = [e, edot, ff, states]`,
-assembled once per run from the law's description (`LawDescription.matrix`). The
-inverse is one LAPACK `gesv` that also returns the inverse of
-`J` (or of `J J^T`), whose trace bounds the smallest singular value for the damping test,
-with the null-space term folded into the same solve (`DampedInverse.solve_fast`). Results
-go into arrays preallocated for every sample.
+Every loop (a `Tracker.step`, a semi-implicit Euler step, each of RK4's four stages) makes
+the same Pinocchio calls from Python: with no uncertainty bound the plant and the
+controller's copy are equal models and one `computeJointJacobiansTimeVariation` pass
+serves both (it computes the joint placements and velocities with the same operations as
+`forwardKinematics`, which `tests/test_fast_path.py` checks), then
+`updateFramePlacement(...).homogeneous`, `getFrameJacobian` and, for an
+acceleration-level law, `getFrameJacobianTimeVariation`, the full 6xN matrices.
+Everything between these calls and the next ones is one call of a numba function
+(`aik_pin/sim/kernels.py`, compiled on first use and cached on disk): the task pose
+from the 4x4 placement and its velocity `J v` on the task's rows, the drift `Jdot v`,
+`z = [e, edot, ff, states]`, the law `y = L z` with the matrix of
+`LawDescription.matrix` and the robust sign term, the posture term, one LU with
+partial pivoting of `[G | b | I]` (`G = J`, or `J J^T` for a redundant task) whose
+inverse's trace bounds the smallest singular value exactly as
+`DampedInverse.solve_fast` does, then the state and joint updates and the sample row,
+written into one preallocated table (`Recorder.table`). The buffers are packed into a
+few 2-D arrays because numba's dispatcher pays per argument.
 
-What is left is the fixed price of each call from Python into C. Every Pinocchio call,
-numpy ufunc or row store on 3- to 6-vectors costs 0.2-1 us whatever its size (see the
-primitives table), and a step still makes about 25 of them: the measurement copies, the
-error signals, the law product, the solve, the divergence test and the integration. A
-redundant arm (ur5 position: 3 rows, 6 joints) adds the posture term and the Gram matrix.
-The floor is seven Pinocchio calls of about 0.4 us each, most of which is binding
-overhead too. So the ratio counts calls, not arithmetic, and the line profile shows no
-single line to remove: the largest is the solve (gesv plus the damping test), then the
-Pinocchio getters.
+A step whose damping test fails (near a singularity), whose system is singular or not
+finite, returns a code and goes through the readable `DampedInverse.solve` in Python
+(counted in `CompiledStep.python_solves`). With an uncertainty bound its update and its
+edits of the velocity, `J` and `Jdot v` stay in Python, with a second kinematics pass;
+with joint limits the limited solve's box test and DAQP stay in Python; the `pose`
+task (its log map) and one-joint arms take the readable path throughout (the table of
+the two paths above measures each). Each remaining Python-to-C call costs 0.2-1 us
+whatever its size (the primitives table), so a step costs its kinematics calls, one
+kernel call and the loop's own bookkeeping.
 
-Reaching 3x the floor on every arm, and 10x below pink, needs the step loop in compiled
-code: a small C++ loop over Pinocchio's C++ API, or a numba loop over the kernel matrix
-with a hand-written 3x3 or 6x6 solve. A step would then cost the kinematics plus a few
-hundred floating-point operations. In Python, what is left to gain is small, because
-every remaining call is needed once per step. The runs with uncertainty are slower: the
-plant and the controller's copy then differ, so each needs its own Pinocchio pass, and
-eq. (45)'s `Delta J(q)` or the sinusoid's link update are evaluated in Python each step.
-The RK4 rows (what `aik-pin reproduce` runs) cost four evaluations of the same rate
-function per step, at a fifth of the steps. A `Tracker.step` adds to the rate function the
-checks of the measured `q` and `qdot`, the states' advance over the time since the
-previous tick, the reference `q_ref` (one `pin.integrate`) and the `Command` it returns.
+The readable path (`ClosedLoop.rates`, the loops of `aik_pin/sim/integrators.py`) is
+the reference: `AIK_PIN_COMPILED=0` selects it, `AIK_PIN_COMPILED=1` the compiled one
+whenever it covers the loop. Unset, a run of at least `AUTO_EVALUATIONS` rate
+evaluations, or any run once the kernels are loaded in the process, goes compiled, and a
+tracker switches after that many ticks (both paths keep their state in one buffer),
+because importing numba and loading the cache costs more than a short run saves (the
+first-call table). `tests/test_compiled.py` keeps the two paths equal to 1e-12 for every
+law, task, integrator, uncertainty kind and with joint limits; where the limited solve's
+QP engages, to ten times the spread of the readable path itself under a 1e-15 change of
+the start (the QP's Hessian is nearly singular by design).
+
+numba writes its cache next to the source, in `aik_pin/sim/__pycache__/`, when that
+folder is writable (an editable install, or a user's own site-packages); a read-only
+install falls back to numba's per-user cache folder, and `NUMBA_CACHE_DIR` overrides both.
+The cache is keyed by the source file's time stamp, so an upgrade recompiles once.
 """
 
 
@@ -67,6 +76,9 @@ def write_docs(
     baseline: Sequence[dict[str, Any]] | None = None,
     *,
     with_limits: Sequence[LimitsRow] = (),
+    by_path: Sequence[PathRow] = (),
+    sweep: dict[str, Any] | None = None,
+    first: dict[str, float] | None = None,
 ) -> Path:
     """Write the Markdown page and the two PNG plots into ``directory``."""
     directory.mkdir(parents=True, exist_ok=True)
@@ -89,7 +101,8 @@ def write_docs(
         "`computeJointJacobiansTimeVariation`, `getFrameJacobian`,",
         "`getFrameJacobianTimeVariation`; `integrate`), timed over the states of the",
         "aik_pin run. *aik_pin* is the whole `track()` call (set-up, loop, result and",
-        "metrics) divided by its samples. *pink* is `solve_ik` (daqp) plus",
+        "metrics) divided by its samples, on the compiled path; *readable path* is the same",
+        "call with `AIK_PIN_COMPILED=0`. *pink* is `solve_ik` (daqp) plus",
         "`Configuration.integrate_inplace` with a position-only `FrameTask` on the same ur5",
         "circle, with pink's default limits; *no limits* passes `limits=[]`.",
         "",
@@ -99,11 +112,13 @@ def write_docs(
         f"({worst.arm}, {worst.law}); "
         + ("reached." if worst.ratio <= report.FLOOR_TARGET else "**not reached** (see below)."),
     ]
+    pink_rows = [r for r in pink_rows if r.pink_bare_us is not None]
     if pink_rows:
-        low = min(pink_rows, key=lambda r: r.pink_us / r.aik_us)  # type: ignore[operator]
-        ratio = low.pink_us / low.aik_us  # type: ignore[operator]
+        low = min(pink_rows, key=lambda r: r.pink_bare_us / r.aik_us)  # type: ignore[operator]
+        ratio = low.pink_bare_us / low.aik_us  # type: ignore[operator]
         parts.append(
-            f"- pink / aik_pin >= {report.PINK_TARGET:g}: lowest {ratio:.1f} ({low.law}); "
+            f"- pink / aik_pin >= {report.PINK_TARGET:g}, both without limits: lowest "
+            f"{ratio:.1f} ({low.law}); "
             + ("reached." if ratio >= report.PINK_TARGET else "**not reached**.")
         )
     if with_limits and all(r.pink_us is not None for r in with_limits):
@@ -139,6 +154,7 @@ def write_docs(
             limits_table(list(with_limits)),
             "",
         ]
+    parts += paths.section(by_path, sweep, first)
     parts += [
         *report.online_section(online, baseline),
         "## Whole runs: the paper's 4 s three-link case (semi-implicit Euler at dt = 1e-4 s, "

@@ -130,27 +130,32 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
     import io
     import linecache
 
-    from aik_pin.sim import integrators
-    from aik_pin.sim.closed_loop import ClosedLoop
+    from aik_pin.sim import compiled, integrators
 
     from .cases import three_link_case, ur5_case
     from .timing import track_case
 
     case = ur5_case() if case_name == "ur5" else three_link_case()
     profiler = LineProfiler()
-    profiler.add_function(integrators.euler)
-    build = ClosedLoop._build
+    profiler.add_function(integrators._euler_compiled)
+    make = compiled.CompiledStep._shared_kinematics
 
-    def build_profiled(self: ClosedLoop):  # type: ignore[no-untyped-def]
-        rates = build(self)
-        profiler.add_function(rates)  # the rate function is a closure made per run
-        return rates
+    def make_profiled(self: compiled.CompiledStep):  # type: ignore[no-untyped-def]
+        kinematics = make(self)
+        profiler.add_function(kinematics)  # the Pinocchio calls: a closure made per run
+        return kinematics
 
-    ClosedLoop._build = build_profiled  # type: ignore[method-assign]
+    compiled.CompiledStep._shared_kinematics = make_profiled  # type: ignore[method-assign]
+    old = os.environ.get(compiled.SWITCH)
+    os.environ[compiled.SWITCH] = "1"
     try:
         profiler.runcall(track_case, case, "csosm-aik", steps)
     finally:
-        ClosedLoop._build = build  # type: ignore[method-assign]
+        compiled.CompiledStep._shared_kinematics = make  # type: ignore[method-assign]
+        if old is None:
+            os.environ.pop(compiled.SWITCH)
+        else:
+            os.environ[compiled.SWITCH] = old
     stats = profiler.get_stats()
     rows = []
     total = 0.0
@@ -167,7 +172,7 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
         if per_step < 0.05:
             continue
         code = linecache.getline(filename, lineno).strip()
-        if "= rates(" in code:  # the call's time is the rate function's lines below
+        if "= kinematics(" in code:  # the call's time is the closure's lines below
             continue
         print(f"{per_step:8.2f} {100 * t / total:5.1f}%  {code[:80]}", file=out)
     return out.getvalue().rstrip()

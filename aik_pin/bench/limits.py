@@ -17,7 +17,7 @@ from .report import _opt, _table
 from .timing import aik_step_us, pink_available, pink_step_us
 
 #: With limits on, aik_pin should stay at least this many times faster per step than pink.
-LIMITS_TARGET = 3.0
+LIMITS_TARGET = 5.0
 
 
 @dataclass(frozen=True)

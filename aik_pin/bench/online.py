@@ -27,7 +27,7 @@ import numpy as np
 import aik_pin
 
 from .cases import LAWS, Case
-from .timing import _timed, aik_step_us, track_case
+from .timing import _timed, aik_step_us, floor_step_us, track_case
 
 #: The last commit of the step loop before ``Tracker`` (``aik_pin/loop.py``).
 BASELINE = "5aa85d1"
@@ -63,15 +63,18 @@ def online_rows(cases: list[Case], steps: dict[str, int], repeats: int) -> list[
     for case in cases:
         n = steps[case.name]
         for law in LAWS:
-            tracks, ticks, evals = [], [], []
+            tracks, ticks, evals, floors = [], [], [], []
             for _ in range(repeats):
-                tracks.append(aik_step_us(case, law, n)[0])
+                us, result = aik_step_us(case, law, n)
+                tracks.append(us)
+                floors.append(floor_step_us(case, result))
                 ticks.append(tracker_loop_us(case, law, n))
                 evals.append(rk4_eval_us(case, law, max(n // 4, 100)))
             rows.append(
                 {
                     "case": case.name,
                     "law": law,
+                    "floor_us": statistics.median(floors),
                     "track_us": statistics.median(tracks),
                     "tracker_us": statistics.median(ticks),
                     "rk4_eval_us": statistics.median(evals),

@@ -19,7 +19,7 @@ import subprocess
 import sys
 import tempfile
 import time
-from collections.abc import Iterator
+from collections.abc import Iterator, Sequence
 from concurrent.futures import ProcessPoolExecutor
 from contextlib import contextmanager
 from dataclasses import dataclass
@@ -222,8 +222,8 @@ def first_call() -> dict[str, float]:
     with tempfile.TemporaryDirectory() as cache:
         base = {**os.environ, "NUMBA_CACHE_DIR": cache}
         for name, extra in (
-            ("empty cache", {}),
-            ("cache written", {}),
+            ("empty cache", {SWITCH: "1"}),
+            ("cache written", {SWITCH: "1"}),
             ("readable path", {SWITCH: "0"}),
         ):
             done = subprocess.run(
@@ -246,3 +246,53 @@ def first_call_lines(first: dict[str, float]) -> list[str]:
         "| --- | ---: |",
         *(f"| {name} | {seconds:.2f} |" for name, seconds in first.items()),
     ]
+
+
+def warm_up() -> None:
+    """Load the compiled kernels in this process before anything is timed."""
+    case = three_link_case()
+    with readable_path(False):
+        for integrator in ("semi-implicit-euler", "rk4"):
+            track_case(case, "tik", 10, integrator=integrator)
+
+
+def section(
+    rows: Sequence[PathRow], sweep: dict[str, Any] | None, first: dict[str, float] | None
+) -> list[str]:
+    """The page's lines on the two paths, the sweep and the first call."""
+    out: list[str] = []
+    if rows:
+        out += [
+            "## Compiled and readable paths [us per step]",
+            "",
+            "`track()` per step on the compiled path and with `AIK_PIN_COMPILED=0`,",
+            "interleaved, for the cases that keep part of a step in Python.",
+            "",
+            path_table(list(rows)),
+            "",
+        ]
+    if sweep:
+        out += [
+            f"## A sweep: {sweep['runs']:,} runs of the paper's 4 s three-link case",
+            "",
+            f"dt = 1e-4 s ({sweep['steps']:,} steps a run), the four laws in turn, each run's",
+            "start turned by up to 0.01 rad; a `ProcessPoolExecutor` of "
+            f"{sweep['workers']} workers,",
+            "the two paths in alternating blocks (pool start-up included).",
+            "",
+            *sweep_lines(sweep),
+            "",
+        ]
+    if first:
+        out += [
+            "## First call",
+            "",
+            "A fresh process imports aik_pin and runs `track()` (semi-implicit Euler, RK4) and",
+            "one `Tracker.step` on the three-link arm with `AIK_PIN_COMPILED=1` (so the",
+            "kernels load): first with an empty numba cache (the compile), then with the",
+            "cache that run wrote, then on the readable path.",
+            "",
+            *first_call_lines(first),
+            "",
+        ]
+    return out

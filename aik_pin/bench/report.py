@@ -22,6 +22,7 @@ class RatioRow:
     aik_us: float
     pink_us: float | None = None
     pink_bare_us: float | None = None
+    readable_us: float | None = None
 
     @property
     def ratio(self) -> float:
@@ -39,7 +40,7 @@ def _opt(value: float | None, fmt: str = "{:.1f}") -> str:
 
 
 def ratio_table(rows: Sequence[RatioRow]) -> str:
-    """The main table: floor, aik_pin, pink and the ratios of both targets."""
+    """The main table: floor, aik_pin, its readable path, pink and the targets' ratios."""
     body = []
     for r in rows:
         pink_ratio = None if r.pink_us is None else r.pink_us / r.aik_us
@@ -51,7 +52,7 @@ def ratio_table(rows: Sequence[RatioRow]) -> str:
                 f"{r.floor_us:.2f}",
                 f"{r.aik_us:.2f}",
                 f"{r.ratio:.2f}",
-                _opt(r.pink_us),
+                _opt(r.readable_us, "{:.2f}"),
                 _opt(pink_ratio),
                 _opt(bare_ratio),
             ]
@@ -62,9 +63,9 @@ def ratio_table(rows: Sequence[RatioRow]) -> str:
         "floor [us]",
         "aik_pin [us]",
         f"aik_pin / floor (target <= {FLOOR_TARGET:g})",
-        "pink [us]",
-        f"pink / aik_pin (target >= {PINK_TARGET:g})",
-        "pink, no limits / aik_pin",
+        "readable path [us]",
+        "pink / aik_pin",
+        f"pink, no limits / aik_pin (target >= {PINK_TARGET:g})",
     ]
     return _table(header, body)
 
@@ -153,8 +154,9 @@ def plot_steps(rows: Sequence[StepsRow], path: Path) -> None:
     plt.close(fig)
 
 
-#: Goals of the online core: a tick against a step, an RK4 evaluation against a step.
-TRACKER_TARGET, RK4_TARGET = 1.3, 1.5
+#: Goals of the online core: a tick against a step, an RK4 evaluation against a step; a
+#: tick against the floor (the bare Pinocchio calls of a step).
+TRACKER_TARGET, RK4_TARGET, TRACKER_FLOOR_TARGET = 1.3, 1.5, 3.5
 
 
 def online_targets(
@@ -166,7 +168,11 @@ def online_targets(
     tick = max(online, key=lambda r: r["tracker_us"] / r["track_us"])
     rk4 = max(online, key=lambda r: r["rk4_eval_us"] / r["track_us"])
     t_ratio, r_ratio = tick["tracker_us"] / tick["track_us"], rk4["rk4_eval_us"] / rk4["track_us"]
+    floor = max(online, key=lambda r: r["tracker_us"] / r["floor_us"])
+    f_ratio = floor["tracker_us"] / floor["floor_us"]
     lines = [
+        f"- `Tracker.step` <= {TRACKER_FLOOR_TARGET:g}x the floor: worst {f_ratio:.2f} "
+        f"({floor['case']}, {floor['law']}); " + _verdict(f_ratio <= TRACKER_FLOOR_TARGET),
         f"- `Tracker.step` <= {TRACKER_TARGET:g}x a `track()` step: worst {t_ratio:.2f} "
         f"({tick['case']}, {tick['law']}); " + _verdict(t_ratio <= TRACKER_TARGET),
         f"- RK4 per evaluation <= {RK4_TARGET:g}x a semi-implicit Euler step: worst "
@@ -202,12 +208,14 @@ def online_section(
         "(`q, qdot = cmd.q_ref, cmd.qdot_ref`), per tick. *RK4 eval* is",
         '`track(integrator="rk4")` per step divided by its four evaluations.',
         "",
-        "| arm | law | track() | Tracker | Tracker / track() | RK4 eval | RK4 eval / track() |",
-        "| --- | --- | ---: | ---: | ---: | ---: | ---: |",
+        "| arm | law | floor | track() | Tracker | Tracker / floor | Tracker / track() "
+        "| RK4 eval | RK4 eval / track() |",
+        "| --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in online:
         out.append(
-            f"| {r['case']} | {r['law']} | {r['track_us']:.2f} | {r['tracker_us']:.2f} | "
+            f"| {r['case']} | {r['law']} | {r['floor_us']:.2f} | {r['track_us']:.2f} | "
+            f"{r['tracker_us']:.2f} | {r['tracker_us'] / r['floor_us']:.2f} | "
             f"{r['tracker_us'] / r['track_us']:.2f} | {r['rk4_eval_us']:.2f} | "
             f"{r['rk4_eval_us'] / r['track_us']:.2f} |"
         )

@@ -161,10 +161,24 @@ class CompiledStep:
         self.rk4_base = self.buf[offsets["rk"] :]
         self.posture = self.buf[offsets["post"] : offsets["post"] + nv] if m < nv else None
         self.python_solves = 0
+        #: :func:`kernels.tick` without the dispatcher, once a tick has fixed its types.
+        self.tick_entry: Any = None
         #: A tick's output ``[qddot, qdot_ref, q_ref, x_d, x, error]`` and where each ends.
         self.tick_size = 2 * nv + nq + 3 * m
         self.tick_slices = (nv, 2 * nv, 2 * nv + nq, 2 * nv + nq + m, 2 * nv + nq + 2 * m)
         self.kinematics = self._given_kinematics if self.given else self._shared_kinematics()
+
+    def entry(self, name: str, *args: Any) -> Any:
+        """The compiled kernel ``name`` for exactly the types of ``args``, without numba's
+        dispatcher (which costs about 0.1 us per argument and call): only for arguments
+        whose types stay those of ``args`` (the loop's own arrays, Pinocchio's C-ordered
+        matrices), since the entry point does not check them."""
+        from numba import typeof
+
+        kernel = getattr(self.k, name)
+        signature = tuple(typeof(a) for a in args)
+        kernel.compile(signature)
+        return kernel.overloads[signature].entry_point
 
     def set_step(
         self, dt: float, err_lim: float, speed_lim: float, columns: dict[str, int]

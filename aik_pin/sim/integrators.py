@@ -153,10 +153,13 @@ def _euler_compiled(
     )
     q, v, table, par, buf = c.q, c.v, rec.table, c.par, c.buf
     q[:], v[:] = rec.q[0], rec.v[0]
-    step, kinematics, vector = k_.euler_step, c.kinematics, c.vector
+    kinematics, vector = c.kinematics, c.vector
     ok, check, pmodel = k_.OK, k_.CHECK_DIVERGENCE, loop.measured.model
+    step = None
     for k in range(n):
         placement, jac, jdot = kinematics(t[k], q, v)
+        if step is None:  # the kernel for these types (the same every step)
+            step = c.entry("euler_step", k, 0, table, par, buf, desired, placement, jac, jdot)
         code = step(k, 0, table, par, buf, desired, placement, jac, jdot)
         while code != ok:
             if code == check:
@@ -280,15 +283,19 @@ def _rk4_compiled(
     )
     q, v, zs, table, par, buf = c.q, c.v, loop.z_view, rec.table, c.par, c.buf
     q[:], v[:], zs[:] = rec.q[0], rec.v[0], z
-    stage_fn, kinematics, ok, check = k_.rk4_stage, c.kinematics, k_.OK, k_.CHECK_DIVERGENCE
+    kinematics, ok, check = c.kinematics, k_.OK, k_.CHECK_DIVERGENCE
     nq, nv = q.size, v.size
     base = c.rk4_base
     base[:nq], base[nq : nq + nv], base[nq + nv : nq + nv + z.size] = q, v, z
     half = 0.5 * dt
+    stage_fn = None
     for k in range(n):
         tk = float(t[k])
         for stage, ts in ((1, tk), (2, tk + half), (3, tk + half), (4, tk + dt)):
             placement, jac, jdot = kinematics(ts, q, v)
+            if stage_fn is None:  # the kernel for these types (the same every stage)
+                args = (table, par, buf, desired, desired_mid, placement, jac, jdot)
+                stage_fn = c.entry("rk4_stage", k, stage, *args)
             code = stage_fn(k, stage, table, par, buf, desired, desired_mid, placement, jac, jdot)
             if code == k_.SOLVE_IN_PYTHON:
                 c.finish_in_python(code, jac, q, v, commit=stage == 1)

@@ -17,6 +17,10 @@ its time variation) and do the rest of a step with the arithmetic of the readabl
 Every function reads its sizes, offsets and constants from one parameter array ``par``
 whose last four rows are: the integers (indices ``I_*``), the floats (``F_*``), the robust
 gain, the rest posture. ``buf`` is the loop's one working vector (offsets ``I_O*``).
+
+No kernel calls itself: numba's on-disk cache of a self-recursive function crashes the
+process that loads it. The error model is numpy's (no zero-division checks; every
+division here has a nonzero divisor).
 """
 
 from __future__ import annotations
@@ -41,7 +45,7 @@ OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, NOT_FINITE = 0, 1, 2, 3,
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _law(par, buf, q, v, d, H, J, Jd, commit):  # noqa: N803 (H, J as in the docs)
     """Measure, form the law and solve; the command lands in ``buf[OCMD:]``. Returns OK,
     SOLVE_IN_PYTHON (damping needed, singular or non-finite) or LIMIT_IN_PYTHON."""
@@ -105,7 +109,7 @@ def _law(par, buf, q, v, d, H, J, Jd, commit):  # noqa: N803 (H, J as in the doc
     return code
 
 
-@njit(cache=True)
+@njit(cache=True, inline="always", error_model="numpy")
 def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: N803
     """``J y = rhs`` by one LU with partial pivoting of ``[G | b | I]`` (``G = J`` or
     ``J J^T``); the trace of ``G^-1`` bounds ``sigma_min`` as in ``solve_fast``."""
@@ -184,7 +188,7 @@ def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: 
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def euler_step(k, stage, rec, par, buf, desired, H, J, Jd):  # noqa: N803
     """Semi-implicit Euler step k of ``track()``, from ``stage`` 0 (the start), 1 (the
     command is in ``buf``) or 2 (the divergence check passed). Returns OK or the code of
@@ -247,7 +251,7 @@ def euler_step(k, stage, rec, par, buf, desired, H, J, Jd):  # noqa: N803
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
     """One tracker tick: advance the states by ``since`` [s] with the previous rates, form
     the command and write ``[qddot, qdot_ref, q_ref, x_d, x, error]`` into ``out``.
@@ -297,7 +301,7 @@ def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
     return OK
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def rk4_stage(k, stage, rec, par, buf, desired, desired_mid, H, J, Jd):  # noqa: N803
     """Stage 1-4 of RK4 step k (``stage + 10``: after a Python solve), then the next
     stage's ``(q, qdot, z)`` in ``buf``; 5 commits step k after Python's divergence check.
@@ -395,7 +399,7 @@ def rk4_stage(k, stage, rec, par, buf, desired, desired_mid, H, J, Jd):  # noqa:
     return CHECK_DIVERGENCE
 
 
-@njit(cache=True)
+@njit(cache=True, error_model="numpy")
 def _rk4_commit(k, rec, par, buf, q, v, zs, rq, rv, rz):
     """The next state becomes the base of step k + 1 (and sample k + 1's q)."""
     ip = par.shape[0] - 4

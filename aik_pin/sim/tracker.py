@@ -31,6 +31,8 @@ from .closed_loop import ClosedLoop
 from .compiled import CompiledStep
 from .desired import DesiredSignals
 
+_UNIT = (8,)  # the strides of a C-ordered float64 vector
+
 
 class Command(NamedTuple):
     """What one tick asks of the joints (immutable; a named tuple, cheap to make per tick).
@@ -241,12 +243,18 @@ class Tracker:
         placement, jac, jdot = c.kinematics(t, q, qdot)
         out = np.empty(c.tick_size)
         k = c.k
-        code = k.tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
+        tick = c.tick_entry
+        if tick is None or q.strides != _UNIT or qdot.strides != _UNIT:  # C-ordered only
+            tick = k.tick
+            if q.strides == _UNIT and qdot.strides == _UNIT:
+                args = (c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
+                c.tick_entry = c.entry("tick", *args)
+        code = tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
         if code != k.OK:
             if code == k.NOT_FINITE:
                 raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
             c.finish_in_python(code, jac, q, qdot)
-            k.tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
+            tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
         self._t = t
         a, b, d, e, f = c.tick_slices
         if not c.vector:
