@@ -25,6 +25,7 @@ from typing import Any
 import numpy as np
 
 import aik_pin
+from aik_pin.sim.compiled import SWITCH
 
 from .cases import LAWS, Case
 from .timing import _timed, aik_step_us, floor_step_us, track_case
@@ -97,6 +98,8 @@ laws = {"tik": lambda: TIK(Kp=450.0, Kd=450.0),
 arm, steps, dt = robots.three_link(), int(sys.argv[2]), 1e-4
 circle = trajectories.preset("paper-three-link")
 q0 = np.array([np.pi, -np.pi / 2, -np.pi / 2])
+for make in laws.values():  # warm-up: imports, and the compiled kernels where they exist
+    aik_pin.track(arm, circle, make(), q0=q0, duration=10 * dt, dt=dt)
 out = {}
 for law, make in laws.items():
     gc.collect(); gc.disable()
@@ -139,6 +142,7 @@ def baseline_rows(steps: int, repeats: int) -> list[dict[str, Any]] | None:
         if not _extract(BASELINE, base):
             return None
         env = {**os.environ, "OPENBLAS_NUM_THREADS": "1", "OMP_NUM_THREADS": "1"}
+        env[SWITCH] = "1"  # the current code's compiled path from the warm-up on
         runs: dict[str, list[dict[str, float]]] = {"baseline": [], "current": []}
         for _ in range(repeats):
             for name, path in (("baseline", base), ("current", ROOT)):
