@@ -45,7 +45,7 @@ OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, NOT_FINITE = 0, 1, 2, 3,
 _TWO_PI = 2.0 * math.pi
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _law(par, buf, q, v, d, H, J, Jd, commit):  # noqa: N803 (H, J as in the docs)
     """Measure, form the law and solve; the command lands in ``buf[OCMD:]``. Returns OK,
     SOLVE_IN_PYTHON (damping needed, singular or non-finite) or LIMIT_IN_PYTHON."""
@@ -109,7 +109,7 @@ def _law(par, buf, q, v, d, H, J, Jd, commit):  # noqa: N803 (H, J as in the doc
     return code
 
 
-@njit(cache=True, inline="always", error_model="numpy")
+@njit(cache=True, error_model="numpy")
 def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: N803
     """``J y = rhs`` by one LU with partial pivoting of ``[G | b | I]`` (``G = J`` or
     ``J J^T``); the trace of ``G^-1`` bounds ``sigma_min`` as in ``solve_fast``."""
