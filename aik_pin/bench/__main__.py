@@ -37,6 +37,7 @@ FULL: dict[str, Any] = {
     "baseline_steps": 40_000,
     "path_steps": 10_000,
     "sweep": {"runs": 1_000, "workers": 2, "blocks": 4},
+    "fresh_compile": True,
 }
 QUICK: dict[str, Any] = {
     "steps": {"three-link": 2_000, "ur5": 1_000},
@@ -51,6 +52,7 @@ QUICK: dict[str, Any] = {
     "baseline_steps": 1_000,
     "path_steps": 1_000,
     "sweep": {"runs": 8, "workers": 2, "blocks": 2},
+    "fresh_compile": False,
 }
 
 
@@ -133,7 +135,7 @@ def main(argv: list[str] | None = None) -> int:
         start = time.perf_counter()
         info = env.environment()
         print(env.environment_text(info))
-        first = paths.first_call()
+        first = paths.first_call(cfg["fresh_compile"])
         print("\n## First call (fresh processes)\n")
         print("\n".join(paths.first_call_lines(first)))
         paths.warm_up()

@@ -130,14 +130,14 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
     import io
     import linecache
 
-    from aik_pin.sim import compiled, integrators
+    from aik_pin.sim import compiled, compiled_loops
 
     from .cases import three_link_case, ur5_case
     from .timing import track_case
 
     case = ur5_case() if case_name == "ur5" else three_link_case()
     profiler = LineProfiler()
-    profiler.add_function(integrators._euler_compiled)
+    profiler.add_function(compiled_loops.euler_compiled)
     make = compiled.CompiledStep._shared_kinematics
 
     def make_profiled(self: compiled.CompiledStep):  # type: ignore[no-untyped-def]

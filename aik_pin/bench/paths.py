@@ -215,15 +215,17 @@ print(imported - start, time.perf_counter() - imported)
 """
 
 
-def first_call() -> dict[str, float]:
+def first_call(fresh: bool = True) -> dict[str, float]:
     """Import and first runs (Euler, RK4, one tick) in fresh processes [s]: with an empty
-    numba cache, with the cache it wrote, and on the readable path."""
+    numba cache (when ``fresh``: the compile), with the cache it wrote (else the one in
+    place), and on the readable path."""
     out: dict[str, float] = {}
     with tempfile.TemporaryDirectory() as cache:
-        base = {**os.environ, "NUMBA_CACHE_DIR": cache}
+        base = {**os.environ, "NUMBA_CACHE_DIR": cache} if fresh else dict(os.environ)
+        cases = [("empty cache", {SWITCH: "1"})] if fresh else []
         for name, extra in (
-            ("empty cache", {SWITCH: "1"}),
-            ("cache written", {SWITCH: "1"}),
+            *cases,
+            ("cache written" if fresh else "cache in place", {SWITCH: "1"}),
             ("readable path", {SWITCH: "0"}),
         ):
             done = subprocess.run(

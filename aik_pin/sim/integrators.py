@@ -94,7 +94,9 @@ def euler(
     ``divergence`` is called only when a cheap bound on ``|e|`` or ``|v_next|`` is exceeded.
     """
     if loop.compiled is not None:
-        return _euler_compiled(loop, rec, t, desired, dt, max_error, max_speed, divergence)
+        from .compiled_loops import euler_compiled
+
+        return euler_compiled(loop, rec, t, desired, dt, max_error, max_speed, divergence)
     rates, pmodel, order, n = loop.rates, loop.measured.model, loop.order, t.size
     e, zdot, meas = loop.error, loop.zdot, loop.measured_state
     out_q, out_v, out_qdd, out_lam = rec.q, rec.v, rec.qdd, rec.lam
@@ -133,52 +135,6 @@ def euler(
     return True, "ok", n
 
 
-def _euler_compiled(
-    loop: ClosedLoop,
-    rec: Recorder,
-    t: np.ndarray,
-    desired: np.ndarray,
-    dt: float,
-    max_error: np.ndarray,
-    max_speed: float,
-    divergence: Divergence,
-) -> tuple[bool, str, int]:
-    """:func:`euler` with one compiled call per step (:mod:`aik_pin.sim.kernels`); the
-    states are the loop's own (``loop.z_view``)."""
-    c, n = loop.compiled, t.size
-    assert c is not None
-    k_ = c.k
-    c.set_step(
-        dt, float(np.min(max_error)) ** 2 * (1 - 1e-9), (max_speed**2) * (1 - 1e-9), rec.columns
-    )
-    q, v, table, par, buf = c.q, c.v, rec.table, c.par, c.buf
-    q[:], v[:] = rec.q[0], rec.v[0]
-    kinematics, vector = c.kinematics, c.vector
-    ok, check, pmodel = k_.OK, k_.CHECK_DIVERGENCE, loop.measured.model
-    step = None
-    for k in range(n):
-        placement, jac, jdot = kinematics(t[k], q, v)
-        if step is None:  # the kernel for these types (the same every step)
-            step = c.entry("euler_step", k, 0, table, par, buf, desired, placement, jac, jdot)
-        code = step(k, 0, table, par, buf, desired, placement, jac, jdot)
-        while code != ok:
-            if code == check:
-                v_next = rec.v[k + 1]
-                reason = divergence(rec.e[k], v_next, max_error, max_speed)
-                if reason and loop.bound and not loop.model_finite():
-                    reason = NONFINITE_MODEL
-                if reason:
-                    return _stopped(rec, k, reason, float(t[k]))
-                code = step(k, 2, table, par, buf, desired, placement, jac, jdot)
-            else:
-                c.finish_in_python(code, jac, q, v)
-                code = step(k, 1, table, par, buf, desired, placement, jac, jdot)
-        if not vector and k + 1 < n:
-            q[:] = pin.integrate(pmodel, q, v * dt)
-            rec.q[k + 1] = q
-    return True, "ok", n
-
-
 def _linear_errors(rec: Recorder, desired: np.ndarray, k_end: int, recorded: bool) -> None:
     """``e = x_d - x`` of the first ``k_end`` samples (the loop's own subtraction)."""
     if not recorded:
@@ -205,9 +161,10 @@ def rk4(
     ``desired_mid`` holds ``[x_d, xdot_d, ff]`` at the midpoints ``t_k + dt/2``.
     """
     if loop.compiled is not None and loop.compiled.vector:
-        return _rk4_compiled(
-            loop, rec, t, desired, desired_mid, z, dt, max_error, max_speed, divergence
-        )
+        from .compiled_loops import rk4_compiled
+
+        stops = (max_error, max_speed, divergence)
+        return rk4_compiled(loop, rec, t, desired, desired_mid, z, dt, *stops)
     rates, order, n = loop.rates, loop.order, t.size
     pmodel, half = loop.measured.model, 0.5 * dt
 
@@ -258,61 +215,4 @@ def rk4(
             return _stopped(rec, k, reason, tk)
         if k + 1 < n:
             rec.q[k + 1], z = q_next, z_next
-    return True, "ok", n
-
-
-def _rk4_compiled(
-    loop: ClosedLoop,
-    rec: Recorder,
-    t: np.ndarray,
-    desired: np.ndarray,
-    desired_mid: np.ndarray,
-    z: np.ndarray,
-    dt: float,
-    max_error: np.ndarray,
-    max_speed: float,
-    divergence: Divergence,
-) -> tuple[bool, str, int]:
-    """:func:`rk4` with one compiled call per evaluation (:func:`kernels.rk4_stage`), on
-    arms whose ``integrate`` is ``q + v``."""
-    c, n = loop.compiled, t.size
-    assert c is not None
-    k_ = c.k
-    c.set_step(
-        dt, float(np.min(max_error)) ** 2 * (1 - 1e-9), (max_speed**2) * (1 - 1e-9), rec.columns
-    )
-    q, v, zs, table, par, buf = c.q, c.v, loop.z_view, rec.table, c.par, c.buf
-    q[:], v[:], zs[:] = rec.q[0], rec.v[0], z
-    kinematics, ok, check = c.kinematics, k_.OK, k_.CHECK_DIVERGENCE
-    nq, nv = q.size, v.size
-    base = c.rk4_base
-    base[:nq], base[nq : nq + nv], base[nq + nv : nq + nv + z.size] = q, v, z
-    half = 0.5 * dt
-    stage_fn = None
-    for k in range(n):
-        tk = float(t[k])
-        for stage, ts in ((1, tk), (2, tk + half), (3, tk + half), (4, tk + dt)):
-            placement, jac, jdot = kinematics(ts, q, v)
-            if stage_fn is None:  # the kernel for these types (the same every stage)
-                args = (table, par, buf, desired, desired_mid, placement, jac, jdot)
-                stage_fn = c.entry("rk4_stage", k, stage, *args)
-            code = stage_fn(k, stage, table, par, buf, desired, desired_mid, placement, jac, jdot)
-            if code == k_.SOLVE_IN_PYTHON:
-                c.finish_in_python(code, jac, q, v, commit=stage == 1)
-                code = stage_fn(
-                    k, stage + 10, table, par, buf, desired, desired_mid, placement, jac, jdot
-                )
-            if code == check:
-                reason = divergence(rec.e[k], rec.v[k + 1], max_error, max_speed)
-                if not reason and not (np.all(np.isfinite(zs)) and np.all(np.isfinite(q))):
-                    reason = "non-finite state"
-                if reason and loop.bound and not loop.model_finite():
-                    reason = NONFINITE_MODEL
-                if reason:
-                    return _stopped(rec, k, reason, tk)
-                if stage == 1:  # the last sample: no step follows
-                    return True, "ok", n
-                stage_fn(k, 5, table, par, buf, desired, desired_mid, placement, jac, jdot)
-            elif code != ok:
-                raise RuntimeError(f"unexpected code {code} from the compiled RK4 stage")
     return True, "ok", n

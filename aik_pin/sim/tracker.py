@@ -28,10 +28,8 @@ from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, bind_all
 from . import compiled
 from .closed_loop import ClosedLoop
-from .compiled import CompiledStep
+from .compiled_loops import compiled_tick
 from .desired import DesiredSignals
-
-_UNIT = (8,)  # the strides of a C-ordered float64 vector
 
 
 class Command(NamedTuple):
@@ -190,7 +188,7 @@ class Tracker:
         if loop is None:
             raise InvalidInput("call Tracker.reset(q) before step()")
         if loop.compiled is not None:
-            return self._compiled_step(loop.compiled, t, q, qdot)
+            return compiled_tick(self, loop.compiled, t, q, qdot)
         self._ticks_to_compile -= 1
         if self._ticks_to_compile == 0:
             loop.use_compiled(math.inf)
@@ -225,42 +223,6 @@ class Tracker:
             error=loop.error.copy(),
             damping=damping,
             horizon=h,
-        )
-
-    def _compiled_step(self, c: CompiledStep, t: float, q: np.ndarray, qdot: np.ndarray) -> Command:
-        """:meth:`step` in one compiled call after the kinematics (:func:`kernels.tick`)."""
-        if not self._plain(q, qdot):
-            q, qdot = self._measured(q, qdot)
-        previous = self._t
-        since = 0.0 if previous is None else t - previous
-        if not since >= 0.0:
-            raise InvalidInput(f"expected t >= {previous} s (the previous tick), got {t!r}")
-        desired = self.desired.at(t)
-        since = float(since)
-        h = self.period if self.period is not None else since
-        loop = c.loop
-        loop.horizon = h
-        placement, jac, jdot = c.kinematics(t, q, qdot)
-        out = np.empty(c.tick_size)
-        k = c.k
-        tick = c.tick_entry
-        if tick is None or q.strides != _UNIT or qdot.strides != _UNIT:  # C-ordered only
-            tick = k.tick
-            if q.strides == _UNIT and qdot.strides == _UNIT:
-                args = (c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
-                c.tick_entry = c.entry("tick", *args)
-        code = tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
-        if code != k.OK:
-            if code == k.NOT_FINITE:
-                raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
-            c.finish_in_python(code, jac, q, qdot)
-            tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
-        self._t = t
-        a, b, d, e, f = c.tick_slices
-        if not c.vector:
-            out[b:d] = pin.integrate(loop.measured.model, q, h * out[a:b])
-        return Command(
-            t, out[:a], out[a:b], out[b:d], out[d:e], out[e:f], out[f:], c.buf[c.lam_index], h
         )
 
     def rates(
