@@ -81,7 +81,7 @@ def limits_section(runs: Runs, figures: Path, out: Path) -> str:
         "q1 excursion [rad]",
         "velocity excursion [rad/s]",
         "within limits",
-        "q1 at a bound",
+        "q1 at or past a bound",
         "success",
     )
     return "\n\n".join(
