@@ -144,11 +144,14 @@ class LimitedInverse:
         the farthest such state). Order 1: ``|qdot| <= velocity``, so the configuration
         limit cannot bind while each distance exceeds ``(N + 1 / g) h velocity``.
         """
-        if h <= 0.0:
+        if h <= 0.0 or self.lookahead == 0:
             return 0
         p, speed0 = self.limits.positions(q), np.abs(qdot)
         n = self.lookahead
-        with np.errstate(invalid="ignore"):
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.order == 2:  # the most steps the velocity bound allows, to start with
+                room = float(np.min((self._velocity - speed0) / (h * self.limits.acceleration)))
+                n = int(min(room, n)) if room >= 1.0 else 0
             while n > 0:
                 if self.order == 2:
                     speed = speed0 + (n * h) * self.limits.acceleration
@@ -228,7 +231,10 @@ class LimitedInverse:
                 return y, lam, self.none_active
         n = y.size
         if ahead:
-            self._cleared, self._cleared_h = max(self._clear_ahead(q, qdot, h) - 1, 0), h
+            cleared = self._clear_ahead(q, qdot, h)
+            self._cleared, self._cleared_h = max(cleared - 1, 0), h
+            if cleared and bool(np.all(np.abs(y) <= self._cap)):  # the box is +-cap now
+                return y, lam, self.none_active
         lo, hi = self.bounds(q, qdot, h)
         if not np.all(np.isfinite(y)) or (np.all(y >= lo) and np.all(y <= hi)):
             return y, lam, self.none_active
