@@ -24,6 +24,15 @@ class InvalidURDF(AikPinError, ValueError):
     """A URDF is missing, not XML, or not a serial chain to the requested frame."""
 
 
+class InvalidDynamics(InvalidURDF):
+    """A URDF a physics plant cannot use: a moving link without mass or inertia, or a
+    model the physics engine refuses (the message names the link)."""
+
+
+class MissingExtra(AikPinError, ImportError):
+    """An optional dependency is not installed; the message says which extra to install."""
+
+
 class UnknownName(AikPinError, LookupError):
     """A frame, robot, law, task or uncertainty kind that does not exist."""
 

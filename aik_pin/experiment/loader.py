@@ -221,6 +221,7 @@ def build_arm(spec: RobotSpec | Experiment) -> Arm:
         visual_model=arm.visual_model,
         collision_model=arm.collision_model,
         source=arm.source,
+        urdf=arm.urdf,
     )
 
 

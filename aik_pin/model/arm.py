@@ -50,6 +50,8 @@ class Arm:
         visual_model: Visual geometry, or ``None`` when the URDF has none.
         collision_model: Collision geometry, or ``None``.
         source: Where the arm came from (a path, ``"<xml>"``, ``"builtin:three-link"``...).
+        urdf: The URDF text the model was built from, or ``""`` (a physics plant such as
+            :class:`aik_pin.plants.MuJoCoPlant` builds its own model from it).
     """
 
     model: pin.Model
@@ -59,6 +61,7 @@ class Arm:
     visual_model: pin.GeometryModel | None = None
     collision_model: pin.GeometryModel | None = None
     source: str = ""
+    urdf: str = field(default="", repr=False)
     data: pin.Data = field(init=False, repr=False)
     frame_id: int = field(init=False)
 
@@ -107,6 +110,7 @@ class Arm:
             visual_model=None if self.visual_model is None else self.visual_model.copy(),
             collision_model=None if self.collision_model is None else self.collision_model.copy(),
             source=self.source,
+            urdf=self.urdf,
         )
 
     def check_configuration(self, q: ArrayLike, what: str = "q") -> np.ndarray:

@@ -107,10 +107,12 @@ def arm_from_model(
     visual_model: pin.GeometryModel | None = None,
     collision_model: pin.GeometryModel | None = None,
     source: str = "",
+    urdf: str = "",
 ) -> Arm:
     """Wrap a Pinocchio model into an :class:`Arm`, keeping only the chain to ``frame``.
 
-    ``frame=None`` picks the last frame of the model (for most URDFs, the tool).
+    ``frame=None`` picks the last frame of the model (for most URDFs, the tool). ``urdf`` is
+    the text the model was built from, kept on the arm for physics plants.
     """
     if model.nv == 0:
         raise InvalidURDF(f"{source or name}: the model has no moving joint")
@@ -132,6 +134,7 @@ def arm_from_model(
         visual_model=visual_model,
         collision_model=collision_model,
         source=source,
+        urdf=urdf,
     )
 
 
@@ -172,6 +175,7 @@ def load_arm(
         visual_model=visual,
         collision_model=collision,
         source=path or "<xml>",
+        urdf=text,
     )
 
 
@@ -214,12 +218,17 @@ def builtin(name: str) -> Arm:
 
 
 @functools.lru_cache(maxsize=8)
-def _example_models(name: str) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel]:
-    """example-robot-data's models of ``name``, loaded (meshes included) once per process."""
+def _example_models(
+    name: str,
+) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, str]:
+    """example-robot-data's models of ``name`` (meshes included) and its URDF text, loaded
+    once per process."""
     import example_robot_data as erd
 
     robot = erd.load(name)
-    return robot.model, robot.visual_model, robot.collision_model
+    urdf_path = erd.robots_loader.ROBOTS[name]().df_path
+    text = Path(urdf_path).read_text(encoding="utf-8") if urdf_path.endswith(".urdf") else ""
+    return robot.model, robot.visual_model, robot.collision_model, text
 
 
 def example(name: str, frame: str | None = None, task: str | Task = "position") -> Arm:
@@ -237,7 +246,7 @@ def example(name: str, frame: str | None = None, task: str | Task = "position") 
     available = sorted(erd.robots_loader.ROBOTS)
     if not isinstance(name, str) or name not in available:
         raise UnknownName(f"unknown example robot {name!r}; available: {names_list(available)}")
-    model, visual, collision = _example_models(name)
+    model, visual, collision, text = _example_models(name)
     return arm_from_model(
         model.copy(),
         frame if frame is not None else EXAMPLE_FRAMES.get(name),
@@ -246,6 +255,7 @@ def example(name: str, frame: str | None = None, task: str | Task = "position") 
         visual_model=visual.copy(),
         collision_model=collision.copy(),
         source=f"example-robot-data:{name}",
+        urdf=text,
     )
 
 

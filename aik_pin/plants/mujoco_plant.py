@@ -1,0 +1,253 @@
+"""``MuJoCoPlant``: the arm as a rigid-body system in MuJoCo, driven by joint torques.
+
+The IK law runs at the control period ``dt`` (one :meth:`MuJoCoPlant.advance` per tick).
+Inside a tick MuJoCo integrates at its own ``timestep`` (semi-implicit Euler, ``n =
+ceil(dt / timestep)`` steps of ``dt / n``), and the joint controller
+(:mod:`aik_pin.plants.joint_control`) computes new torques at every one of them, following
+the reference the tick's command defines from the state measured at the tick
+``(q_k, qdot_k)``: constant acceleration ``a = command.qddot`` over the period,
+
+    qdot_r(s) = qdot_k + s a,    q_r(s) = q_k (+) (s qdot_k + s^2 a / 2),   0 <= s < dt.
+
+MuJoCo's model comes from the arm's own URDF (:mod:`aik_pin.plants.mujoco_urdf`: meshes
+dropped, inertias kept), with contacts and joint limits off (the kinematic plant has
+neither), gravity from the Pinocchio model, and the URDF's joint damping and friction
+replaced by the plant's (``0`` by default; the nominal controller knows none).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any, Protocol
+
+import numpy as np
+
+from ..errors import InvalidInput
+from ..model.arm import Arm
+from ..model.robots import random_configurations
+from .edits import DynamicEdits
+from .joint_control import JointController
+from .joint_control import joint_controller as make_joint_controller
+from .mujoco_urdf import import_mujoco, load_model, mujoco_urdf
+
+#: Default MuJoCo timestep [s] (the joint servo's rate, 4 kHz).
+TIMESTEP = 2.5e-4
+
+
+class JointCommand(Protocol):
+    """What the plant reads from a tick's command (:class:`aik_pin.Command`)."""
+
+    @property
+    def qddot(self) -> np.ndarray: ...
+
+
+class MuJoCoPlant:
+    """A MuJoCo arm under a joint-level controller, following the IK's commands.
+
+    Args:
+        joint_controller: ``"computed-torque"`` (default), ``"pd-feedforward"``, or a
+            :class:`~aik_pin.plants.joint_control.JointController`.
+        timestep: MuJoCo's integration step [s], at most the control period.
+        bandwidth: Joint servo bandwidth ``omega`` [rad/s] of a controller given by name.
+        payload: End-effector payload [kg] (plant only; see :mod:`aik_pin.plants.edits`).
+        mass_scale: Factor on the plant's link masses and inertias.
+        damping: Plant joint damping [N m s/rad], one value or one per joint.
+        friction: Plant Coulomb joint friction [N m], one value or one per joint.
+        urdf: URDF text to build from; the arm's own (``Arm.urdf``) by default.
+
+    Raises:
+        MissingExtra: The ``mujoco`` package is not installed.
+    """
+
+    engine = "mujoco"
+
+    def __init__(
+        self,
+        joint_controller: str | JointController = "computed-torque",
+        *,
+        timestep: float = TIMESTEP,
+        bandwidth: float = 100.0,
+        payload: float = 0.0,
+        mass_scale: float = 1.0,
+        damping: float | tuple[float, ...] = 0.0,
+        friction: float | tuple[float, ...] = 0.0,
+        urdf: str | None = None,
+    ):
+        self._mujoco = import_mujoco()
+        if isinstance(timestep, bool) or not (
+            isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0
+        ):
+            raise InvalidInput(f"expected a MuJoCo timestep > 0 [s], got {timestep!r}")
+        self.timestep = float(timestep)
+        self.controller = make_joint_controller(joint_controller, bandwidth)
+        self.edits = DynamicEdits(
+            payload=payload, mass_scale=mass_scale, damping=damping, friction=friction
+        )
+        self.urdf = urdf
+        self.model: Any = None
+        self.data: Any = None
+        self.meshes_dropped = 0
+        self.control_period: float | None = None
+        self.substeps = 0
+
+    # ----------------------------------------------------------------- the protocol
+    def reset(self, arm: Arm, q: np.ndarray, qdot: np.ndarray) -> None:
+        """Build MuJoCo's model for ``arm`` and start it at ``(q, qdot)``.
+
+        Raises:
+            InvalidDynamics: The URDF has a moving link without mass, or MuJoCo refuses it.
+            InvalidInput: MuJoCo's kinematics differ from the arm's (e.g. a plant-side
+                geometry uncertainty, which a MuJoCo plant cannot apply).
+        """
+        mj = self._mujoco
+        q = arm.check_configuration(q, "q")
+        qdot = arm.check_velocity(qdot, "qdot")
+        text, self.meshes_dropped = mujoco_urdf(arm, self.edits, self.urdf)
+        model = load_model(text, arm.name)
+        model.opt.disableflags |= int(
+            mj.mjtDisableBit.mjDSBL_CONTACT
+            | mj.mjtDisableBit.mjDSBL_LIMIT
+            | mj.mjtDisableBit.mjDSBL_AUTORESET
+        )
+        model.opt.gravity[:] = np.asarray(arm.model.gravity.linear)
+        model.opt.integrator = int(mj.mjtIntegrator.mjINT_EULER)
+        self._index(arm, model)
+        model.dof_damping[self._dofs] = self.edits.per_joint("damping", arm.nv)
+        model.dof_frictionloss[self._dofs] = self.edits.per_joint("friction", arm.nv)
+        self.model, self.data = model, mj.MjData(model)
+        self.arm = arm
+        self._check_kinematics(arm, q)
+        self.data.qpos[self._qpos] = self._angles(q)
+        self.data.qvel[self._dofs] = qdot
+        mj.mj_forward(self.model, self.data)
+        self.controller.bind(arm, q)
+        self.control_period = None
+
+    def advance(self, command: JointCommand, dt: float) -> tuple[np.ndarray, np.ndarray]:
+        """Follow ``command`` for one control period ``dt`` [s]; return the measured state.
+
+        Returns:
+            ``(q, qdot)`` after the period, shapes (nq,), (nv,); non-finite when MuJoCo's
+            state blew up.
+        """
+        if self.model is None:
+            raise InvalidInput("MuJoCoPlant.advance() before reset()")
+        if not (math.isfinite(dt) and dt > 0.0):
+            raise InvalidInput(f"expected a control period dt > 0 [s], got {dt!r}")
+        mj, model, data = self._mujoco, self.model, self.data
+        n = max(1, math.ceil(dt / self.timestep - 1e-9))
+        h = dt / n
+        model.opt.timestep = h
+        self.control_period, self.substeps = float(dt), n
+        a = np.asarray(command.qddot, dtype=float)
+        theta0, v0 = data.qpos[self._qpos].copy(), data.qvel[self._dofs].copy()
+        for i in range(n):
+            s = i * h
+            theta_r = theta0 + s * v0 + 0.5 * s * s * a
+            v_r = v0 + s * a
+            theta, v = data.qpos[self._qpos], data.qvel[self._dofs]
+            tau = self.controller.torque(
+                self._configuration(theta), v, self._configuration(theta_r), v_r, a, theta_r - theta
+            )
+            data.qfrc_applied[self._dofs] = tau
+            mj.mj_step(model, data)
+        return self.state()
+
+    def record(self) -> dict[str, Any]:
+        """Engine, rates, joint controller and plant-side edits (JSON-able)."""
+        mj = self._mujoco
+        rate = None if self.control_period is None else self.control_period / self.substeps
+        return {
+            "engine": self.engine,
+            "mujoco_version": str(mj.__version__),
+            "integrator": "semi-implicit-euler",
+            "timestep": self.timestep,
+            "mujoco_timestep": rate,
+            "control_period": self.control_period,
+            "substeps": self.substeps,
+            "joint_controller": self.controller.record(),
+            "uncertainty": self.edits.record(),
+            "meshes_dropped": self.meshes_dropped,
+            "contacts": False,
+            "joint_limits": False,
+        }
+
+    # ----------------------------------------------------------------- state
+    def state(self) -> tuple[np.ndarray, np.ndarray]:
+        """Measured ``(q, qdot)`` in Pinocchio's coordinates, shapes (nq,), (nv,)."""
+        theta = self.data.qpos[self._qpos]
+        return self._configuration(theta), self.data.qvel[self._dofs].copy()
+
+    def mass_matrix(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """MuJoCo's joint-space inertia ``M(q)`` and bias forces ``C(q, qdot) qdot + g(q)``.
+
+        Computed by ``mj_fullM`` and ``qfrc_bias`` on a scratch state, in the arm's joint
+        order: shapes (nv, nv), (nv,) [kg m^2, N m]. Used to check MuJoCo against Pinocchio.
+        """
+        mj = self._mujoco
+        data = mj.MjData(self.model)
+        data.qpos[self._qpos] = self._angles(q)
+        data.qvel[self._dofs] = qdot
+        mj.mj_forward(self.model, data)
+        full = np.zeros((self.model.nv, self.model.nv))
+        mj.mj_fullM(self.model, data, full)
+        return full[np.ix_(self._dofs, self._dofs)], data.qfrc_bias[self._dofs].copy()
+
+    def frame_position(self, q: np.ndarray) -> np.ndarray:
+        """MuJoCo's position of the end-effector frame at ``q`` [m], shape (3,)."""
+        mj = self._mujoco
+        data = mj.MjData(self.model)
+        data.qpos[self._qpos] = self._angles(q)
+        mj.mj_kinematics(self.model, data)
+        body = self._ee_body
+        rotation = data.xmat[body].reshape(3, 3)
+        return np.asarray(data.xpos[body] + rotation @ self._ee_offset)
+
+    # ----------------------------------------------------------------- coordinates
+    def _index(self, arm: Arm, model: Any) -> None:
+        """Map the arm's joints to MuJoCo's qpos and dof addresses by name."""
+        mj = self._mujoco
+        if model.nv != arm.nv:
+            raise InvalidInput(f"MuJoCo's model has {model.nv} joints, the arm {arm.nv}")
+        qpos, dofs, simple, cont = [], [], [], []
+        for j in range(1, arm.model.njoints):
+            jid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, arm.model.names[j])
+            qpos.append(int(model.jnt_qposadr[jid]))
+            dofs.append(int(model.jnt_dofadr[jid]))
+            joint = arm.model.joints[j]
+            (cont if joint.nq == 2 else simple).append((joint.idx_q, joint.idx_v))
+        self._qpos, self._dofs = np.array(qpos), np.array(dofs)
+        self._simple = np.array(simple, dtype=int).reshape(-1, 2).T
+        self._cont = np.array(cont, dtype=int).reshape(-1, 2).T
+        frame = arm.model.frames[arm.frame_id]
+        name = arm.model.names[frame.parentJoint]
+        self._ee_body = int(model.jnt_bodyid[mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, name)])
+        self._ee_offset = np.asarray(frame.placement.translation).copy()
+        self._nq = arm.nq
+
+    def _configuration(self, theta: np.ndarray) -> np.ndarray:
+        """Pinocchio configuration from joint angles (continuous joints: cos, sin)."""
+        q = np.empty(self._nq)
+        q[self._simple[0]] = theta[self._simple[1]]
+        q[self._cont[0]] = np.cos(theta[self._cont[1]])
+        q[self._cont[0] + 1] = np.sin(theta[self._cont[1]])
+        return q
+
+    def _angles(self, q: np.ndarray) -> np.ndarray:
+        """Joint angles from a Pinocchio configuration, shape (nv,)."""
+        theta = np.empty(self._qpos.size)
+        theta[self._simple[1]] = q[self._simple[0]]
+        theta[self._cont[1]] = np.arctan2(q[self._cont[0] + 1], q[self._cont[0]])
+        return theta
+
+    def _check_kinematics(self, arm: Arm, q: np.ndarray) -> None:
+        """MuJoCo and the arm must put the end effector at the same place."""
+        tolerance = 1e-6 * max(1.0, arm.reach())
+        for config in (q, *random_configurations(arm, 2, seed=7)):
+            gap = float(np.linalg.norm(self.frame_position(config) - arm.placement(config).translation))
+            if gap > tolerance:
+                raise InvalidInput(
+                    f"MuJoCo's model of {arm.name!r} puts frame {arm.frame!r} {gap:.3g} m away "
+                    "from the arm's: the URDF and the arm differ (a plant-side geometry "
+                    "uncertainty cannot apply to a MuJoCo plant)"
+                )
