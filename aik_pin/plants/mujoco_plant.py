@@ -209,7 +209,10 @@ class MuJoCoPlant:
         mj = self._mujoco
         if model.nv != arm.nv:
             raise InvalidInput(f"MuJoCo's model has {model.nv} joints, the arm {arm.nv}")
-        qpos, dofs, simple, cont = [], [], [], []
+        qpos: list[int] = []
+        dofs: list[int] = []
+        simple: list[tuple[int, int]] = []
+        cont: list[tuple[int, int]] = []
         for j in range(1, arm.model.njoints):
             jid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, arm.model.names[j])
             qpos.append(int(model.jnt_qposadr[jid]))
@@ -217,8 +220,8 @@ class MuJoCoPlant:
             joint = arm.model.joints[j]
             (cont if joint.nq == 2 else simple).append((joint.idx_q, joint.idx_v))
         self._qpos, self._dofs = np.array(qpos), np.array(dofs)
-        self._simple = np.array(simple, dtype=int).reshape(-1, 2).T
-        self._cont = np.array(cont, dtype=int).reshape(-1, 2).T
+        self._simple = np.array(simple, dtype=np.intp).reshape(-1, 2).T
+        self._cont = np.array(cont, dtype=np.intp).reshape(-1, 2).T
         frame = arm.model.frames[arm.frame_id]
         name = arm.model.names[frame.parentJoint]
         self._ee_body = int(model.jnt_bodyid[mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, name)])
@@ -244,7 +247,9 @@ class MuJoCoPlant:
         """MuJoCo and the arm must put the end effector at the same place."""
         tolerance = 1e-6 * max(1.0, arm.reach())
         for config in (q, *random_configurations(arm, 2, seed=7)):
-            gap = float(np.linalg.norm(self.frame_position(config) - arm.placement(config).translation))
+            gap = float(
+                np.linalg.norm(self.frame_position(config) - arm.placement(config).translation)
+            )
             if gap > tolerance:
                 raise InvalidInput(
                     f"MuJoCo's model of {arm.name!r} puts frame {arm.frame!r} {gap:.3g} m away "

@@ -130,7 +130,9 @@ def load_model(text: str, arm_name: str) -> Any:
         first = message.splitlines()[0].removeprefix("Error: ") if message else "unknown error"
         named = re.search(r"Element name '([^']*)'", message)
         where = f"link {named.group(1)!r}: " if named else ""
-        raise InvalidDynamics(f"MuJoCo cannot load the URDF of {arm_name!r}: {where}{first}") from None
+        raise InvalidDynamics(
+            f"MuJoCo cannot load the URDF of {arm_name!r}: {where}{first}"
+        ) from None
 
 
 def _drop_meshes(root: ET.Element) -> int:
