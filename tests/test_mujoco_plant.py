@@ -119,8 +119,8 @@ def test_damping_and_friction_replace_the_urdf_values():
 
 
 def _follow(arm, plant: MuJoCoPlant, seconds: float = 1.5, dt: float = 1e-3):
-    """A joint-space PD loop on a sinusoidal reference, on the plant and on an exact double
-    integrator (constant acceleration over each period); the largest gap between them."""
+    """A joint-space PD loop on a sinusoidal reference, on the plant and on the kinematic
+    plant of ``track()`` (semi-implicit Euler); the largest gap between them [rad]."""
     q0 = robots.random_configurations(arm, 1, seed=3)[0]
     amplitude, omega = 0.3, 3.0
     v0 = np.full(arm.nv, amplitude * omega)
@@ -136,24 +136,32 @@ def _follow(arm, plant: MuJoCoPlant, seconds: float = 1.5, dt: float = 1e-3):
         acc = aref + 40.0 * (vref - v) + 400.0 * (ref - plant._angles(q))
         acc_k = aref + 40.0 * (vref - v_k) + 400.0 * (ref - theta_k)
         q, v = plant.advance(SimpleNamespace(qddot=acc), dt)
-        theta_k, v_k = theta_k + dt * v_k + 0.5 * dt * dt * acc_k, v_k + dt * acc_k
+        v_k = v_k + dt * acc_k
+        theta_k = theta_k + dt * v_k
         gap = max(gap, float(np.max(np.abs(plant._angles(q) - theta_k))))
     return gap
 
 
-@pytest.mark.parametrize("law", ["computed-torque", "pd-feedforward"])
 @pytest.mark.parametrize("name", ["panda", "continuous"])
-def test_exact_inertias_follow_a_joint_reference_like_a_double_integrator(name, law):
-    # measured: 3.0e-5 rad (computed torque) and 4.1e-5 rad (PD) on the Panda at the
-    # default 0.25 ms timestep; the gap is the joint servo's hold over each MuJoCo step
-    assert _follow(ARMS[name](), MuJoCoPlant(law)) < 1e-4
+def test_computed_torque_with_exact_inertias_lands_on_the_kinematic_plant(name):
+    # the servo's reference is MuJoCo's own discrete trajectory to the kinematic plant's
+    # next state, and MuJoCo's M and bias equal Pinocchio's: the gap is round-off
+    # (measured 4.4e-15 rad on both arms)
+    assert _follow(ARMS[name](), MuJoCoPlant()) < 1e-10
+
+
+def test_independent_joint_pd_leaves_the_coupling_to_the_feedback():
+    # exact inertias, but the PD servo ignores the off-diagonal inertia and the Coriolis
+    # torques (measured 0.028 rad on the Panda): worse than computed torque, still bounded
+    gap = _follow(robots.example("panda"), MuJoCoPlant("pd-feedforward"))
+    assert 1e-3 < gap < 0.1
 
 
 def test_payload_makes_computed_torque_wrong():
     arm = robots.example("ur5")
     exact = _follow(arm, MuJoCoPlant())
-    heavy = _follow(arm, MuJoCoPlant(payload=0.5))
-    assert heavy > 1e-3 > 10 * exact
+    heavy = _follow(arm, MuJoCoPlant(payload=0.5))  # measured 0.013 rad
+    assert heavy > 1e-3 > 1e6 * exact
 
 
 def test_record_states_both_rates():

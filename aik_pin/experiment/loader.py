@@ -29,6 +29,7 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
+from .plant import PlantSpec, build_plant, parse_plant
 from .schema import (
     LAW_GAINS,
     LAW_OPTIONS,
@@ -68,6 +69,7 @@ class Experiment:
         controllers: One spec per ``[[controller]]``, in file order.
         uncertainty: One description per ``[[uncertainty]]``, in file order.
         source: The TOML file, or ``None`` for text.
+        plant: The ``[plant]`` table: the engine the laws drive (kinematic by default).
     """
 
     name: str
@@ -78,6 +80,7 @@ class Experiment:
     controllers: tuple[ControllerSpec, ...]
     uncertainty: tuple[Uncertainty, ...]
     source: Path | None = None
+    plant: PlantSpec = PlantSpec()
 
 
 def _read(path_or_text: str | os.PathLike[str]) -> tuple[str, Path | None]:
@@ -126,6 +129,7 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
     robot = parse_robot(data["robot"], path.parent if path is not None else Path.cwd())
     trajectory = parse_trajectory(data["trajectory"], robot.task)
     simulation = parse_simulation(data["simulation"])
+    plant = parse_plant(data.get("plant", {}))
 
     tables = data.get("controller")
     if not isinstance(tables, list) or not tables:
@@ -165,6 +169,7 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
         controllers=tuple(controllers),
         uncertainty=uncertainty,
         source=path,
+        plant=plant,
     )
 
 

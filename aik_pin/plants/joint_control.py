@@ -8,10 +8,12 @@ plant-side dynamic uncertainty (:mod:`aik_pin.plants.edits`) makes them wrong. W
   ``tau = M(q) (a + K_d edot + K_p e) + C(q, qdot) qdot + g(q)``, evaluated as one
   recursive Newton-Euler pass ``pin.rnea(q, qdot, a + K_d edot + K_p e)``. With exact
   inertias every joint error then obeys ``eddot + K_d edot + K_p e = 0``.
-- :class:`PDFeedForward` adds a decentralised PD to the nominal inverse dynamics of the
-  *reference*, ``tau = rnea(q_r, qdot_r, a) + Mbar (K_p e + K_d edot)``, where ``Mbar`` is
-  the diagonal of ``pin.crba`` at the reset configuration (constant gains, the usual joint
-  servo); the feedback no longer cancels the arm's coupling.
+- :class:`PDFeedForward` is the independent-joint servo: each joint has its own PD and
+  acceleration feed-forward through a constant inertia, plus the nominal gravity,
+  ``tau = Mbar (a + K_d edot + K_p e) + g(q)``, where ``Mbar`` is the diagonal of the
+  nominal ``M(q)`` (``pin.crba``) at the reset configuration. The coupling between joints
+  (off-diagonal inertia, Coriolis and centrifugal torques, the change of ``M`` with ``q``)
+  is left to the feedback, as a disturbance.
 
 The gains come from one bandwidth ``omega`` [rad/s]: ``K_p = omega^2``, ``K_d = 2 omega``
 (critically damped).
@@ -101,7 +103,7 @@ class ComputedTorque(JointController):
 
 
 class PDFeedForward(JointController):
-    """Decentralised PD plus the nominal inverse dynamics of the reference (see the module)."""
+    """Independent-joint PD with feed-forward on the nominal model (see the module)."""
 
     name = "pd-feedforward"
 
@@ -120,8 +122,9 @@ class PDFeedForward(JointController):
         error: np.ndarray,
     ) -> np.ndarray:
         assert self.model is not None and self.data is not None, "bind() first"
-        feedforward = np.asarray(pin.rnea(self.model, self.data, q_ref, qdot_ref, qddot_ref))
-        return feedforward + self.inertia * (self.kp * error + self.kd * (qdot_ref - qdot))
+        gravity = np.asarray(pin.computeGeneralizedGravity(self.model, self.data, q))
+        a = qddot_ref + self.kd * (qdot_ref - qdot) + self.kp * error
+        return self.inertia * a + gravity
 
 
 #: Joint controllers by name (the values of ``[plant] joint_controller``).

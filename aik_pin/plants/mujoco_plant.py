@@ -3,11 +3,10 @@
 The IK law runs at the control period ``dt`` (one :meth:`MuJoCoPlant.advance` per tick).
 Inside a tick MuJoCo integrates at its own ``timestep`` (semi-implicit Euler, ``n =
 ceil(dt / timestep)`` steps of ``dt / n``), and the joint controller
-(:mod:`aik_pin.plants.joint_control`) computes new torques at every one of them, following
-the reference the tick's command defines from the state measured at the tick
-``(q_k, qdot_k)``: constant acceleration ``a = command.qddot`` over the period,
-
-    qdot_r(s) = qdot_k + s a,    q_r(s) = q_k (+) (s qdot_k + s^2 a / 2),   0 <= s < dt.
+(:mod:`aik_pin.plants.joint_control`) computes new torques at every one of them. Its
+reference (:mod:`aik_pin.plants.reference`) runs, in MuJoCo's own steps, from the state
+measured at the tick to the state the kinematic plant would reach under ``command.qddot``
+at the next tick, so with exact dynamics the two plants agree at every tick.
 
 MuJoCo's model comes from the arm's own URDF (:mod:`aik_pin.plants.mujoco_urdf`: meshes
 dropped, inertias kept), with contacts and joint limits off (the kinematic plant has
@@ -29,6 +28,7 @@ from .edits import DynamicEdits
 from .joint_control import JointController
 from .joint_control import joint_controller as make_joint_controller
 from .mujoco_urdf import import_mujoco, load_model, mujoco_urdf
+from .reference import substep_reference
 
 #: Default MuJoCo timestep [s] (the joint servo's rate, 4 kHz).
 TIMESTEP = 2.5e-4
@@ -140,16 +140,19 @@ class MuJoCoPlant:
         model.opt.timestep = h
         self.control_period, self.substeps = float(dt), n
         a = np.asarray(command.qddot, dtype=float)
-        theta0, v0 = data.qpos[self._qpos].copy(), data.qvel[self._dofs].copy()
+        ref_theta, ref_v, ref_a = substep_reference(
+            data.qpos[self._qpos].copy(), data.qvel[self._dofs].copy(), a, n, h
+        )
         for i in range(n):
-            s = i * h
-            theta_r = theta0 + s * v0 + 0.5 * s * s * a
-            v_r = v0 + s * a
             theta, v = data.qpos[self._qpos], data.qvel[self._dofs]
-            tau = self.controller.torque(
-                self._configuration(theta), v, self._configuration(theta_r), v_r, a, theta_r - theta
+            data.qfrc_applied[self._dofs] = self.controller.torque(
+                self._configuration(theta),
+                v,
+                self._configuration(ref_theta[i]),
+                ref_v[i],
+                ref_a[i],
+                ref_theta[i] - theta,
             )
-            data.qfrc_applied[self._dofs] = tau
             mj.mj_step(model, data)
         return self.state()
 
