@@ -32,6 +32,8 @@ from .reference import substep_reference
 
 #: Default MuJoCo timestep [s] (the joint servo's rate, 4 kHz).
 TIMESTEP = 2.5e-4
+#: A joint torque beyond this [N m] means the closed loop has blown up.
+_HUGE = 1e9
 
 
 class JointCommand(Protocol):
@@ -89,6 +91,7 @@ class MuJoCoPlant:
         self.meshes_dropped = 0
         self.control_period: float | None = None
         self.substeps = 0
+        self._blown = False
 
     # ----------------------------------------------------------------- the protocol
     def reset(self, arm: Arm, q: np.ndarray, qdot: np.ndarray) -> None:
@@ -122,6 +125,7 @@ class MuJoCoPlant:
         mj.mj_forward(self.model, self.data)
         self.controller.bind(arm, q)
         self.control_period = None
+        self._blown = False
 
     def advance(self, command: JointCommand, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Follow ``command`` for one control period ``dt`` [s]; return the measured state.
@@ -145,7 +149,7 @@ class MuJoCoPlant:
         )
         for i in range(n):
             theta, v = data.qpos[self._qpos], data.qvel[self._dofs]
-            data.qfrc_applied[self._dofs] = self.controller.torque(
+            tau = self.controller.torque(
                 self._configuration(theta),
                 v,
                 self._configuration(ref_theta[i]),
@@ -153,6 +157,10 @@ class MuJoCoPlant:
                 ref_a[i],
                 ref_theta[i] - theta,
             )
+            if not np.all(np.abs(tau) < _HUGE):  # blown up: stop before MuJoCo does
+                self._blown = True
+                break
+            data.qfrc_applied[self._dofs] = tau
             mj.mj_step(model, data)
         return self.state()
 
@@ -178,6 +186,8 @@ class MuJoCoPlant:
     # ----------------------------------------------------------------- state
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured ``(q, qdot)`` in Pinocchio's coordinates, shapes (nq,), (nv,)."""
+        if self._blown:
+            return np.full(self._nq, np.nan), np.full(self._qpos.size, np.nan)
         theta = self.data.qpos[self._qpos]
         return self._configuration(theta), self.data.qvel[self._dofs].copy()
 

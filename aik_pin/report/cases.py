@@ -18,6 +18,7 @@ from typing import Any
 
 from ..controllers.tuning import matched_gains
 from ..experiment.loader import load_experiment, run_experiment
+from ..experiment.plant import parse_plant
 from ..experiment.schema import ControllerSpec
 from ..sim.results import TrackingResult
 from ..uncertainty import from_table
@@ -50,9 +51,11 @@ def case(
     simulation: Mapping[str, Any] | None = None,
     uncertainty: Sequence[Mapping[str, Any]] | None = None,
     label: str | None = None,
+    plant: Mapping[str, Any] | None = None,
 ) -> Case:
-    """Describe one run; ``key`` names its result file."""
+    """Describe one run; ``key`` names its result file; ``plant`` replaces ``[plant]``."""
     return {
+        "plant": None if plant is None else dict(plant),
         "experiment": experiment,
         "key": key,
         "controller": dict(controller) if controller is not None else None,
@@ -81,6 +84,8 @@ def run_case(item: Case, results_dir: str, examples: str) -> list[str]:
         exp = dataclasses.replace(
             exp, uncertainty=tuple(from_table(u) for u in item["uncertainty"])
         )
+    if item.get("plant") is not None:
+        exp = dataclasses.replace(exp, plant=parse_plant(item["plant"]))
     stems = []
     for result in run_experiment(exp):
         stem = file_stem(f"{item['key']}__{result.label}")

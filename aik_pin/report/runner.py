@@ -18,8 +18,9 @@ import numpy as np
 
 from .. import plotting
 from ..controllers.analysis import closed_loop_poles
-from ..errors import InvalidInput
+from ..errors import InvalidInput, MissingExtra
 from ..experiment.loader import build_controller
+from ..plants.mujoco_urdf import INSTALL_HINT, import_mujoco
 from ..sim.results import TrackingResult
 from . import sections as text
 from .cases import (
@@ -32,6 +33,7 @@ from .cases import (
     sweep_cases,
 )
 from .conclusions import conclusions
+from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
@@ -54,8 +56,13 @@ def reproduce(
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else None
     start = time.perf_counter()
     cases = paper_cases(groups)
+    dynamic = which == "all" and _has_mujoco()
     if "three-link" in groups:
         cases += printed_cases() + fair_cases() + sweep_cases()
+    if dynamic:
+        cases += dynamic_cases()
+    elif which == "all" and say:
+        say(f"aik-pin reproduce: the dynamic-plant study needs {INSTALL_HINT}; skipped")
     elif which != "all":
         cases += [c for c in fair_cases() if c["experiment"] in GROUPS[which]]
     if say:
@@ -80,6 +87,12 @@ def reproduce(
             figures / "robustness_sweeps.png",
         )
         sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
+    if dynamic:
+        sections.append(dynamics_section(runs, dynamics_figure(runs, figures), out))
+    elif which == "all":
+        sections.append(
+            f"## A dynamic plant: the laws drive the arm in MuJoCo\n\nNot run: {INSTALL_HINT}."
+        )
     sections.append(text.convergence_section(runs))
     sections.append(conclusions(runs))
     report = out / "REPORT.md"
@@ -87,6 +100,14 @@ def reproduce(
     if say:
         say(f"wrote {report} ({time.perf_counter() - start:.0f} s)")
     return report
+
+
+def _has_mujoco() -> bool:
+    try:
+        import_mujoco()
+    except MissingExtra:
+        return False
+    return True
 
 
 def _poles_table() -> list[tuple[str, str, complex]]:
