@@ -29,7 +29,7 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
-from .plant import PlantSpec, build_plant, parse_plant
+from .plant import PlantSpec, parse_plant
 from .schema import (
     LAW_GAINS,
     LAW_OPTIONS,

@@ -144,9 +144,8 @@ def _payload_text(runs: Runs) -> str:
         results = {law: runs[_key(servo, HEAVY, law)][0] for law in LAWS}
         tik, cs = results["tik"], results["csosm-aik"]
         if not cs.success:
-            verdict = (
-                f"no: CSOSM-AIK diverges ({cs.message}) while TIK "
-                + ("tracks" if tik.success else "diverges too")
+            verdict = f"no: CSOSM-AIK diverges ({cs.message}) while TIK " + (
+                "tracks" if tik.success else "diverges too"
             )
         elif not tik.success:
             verdict = "yes: TIK diverges and CSOSM-AIK does not"
