@@ -229,3 +229,25 @@ def test_without_the_extra_says_how_to_install(monkeypatch):
     with pytest.raises(MissingExtra, match=r'pip install "aik_pin\[mujoco\]"') as info:
         MuJoCoPlant()
     assert isinstance(info.value, ImportError)
+
+
+@pytest.mark.parametrize(
+    ("edit", "expected", "tolerance"),
+    [
+        # joint 3 of the three-link arm: inertia 0.001 kg m^2, the servo asks 2 rad/s^2,
+        # i.e. 0.002 N m; its velocity after 50 ms [rad/s]:
+        ({}, 0.1, 1e-9),  # no loss: 2 * 0.05
+        ({"friction": 0.0005}, 0.075, 0.0075),  # Coulomb: (0.002 - 0.0005) / 0.001 * 0.05
+        ({"friction": 0.05}, 0.0, 0.005),  # friction above the torque: it sticks
+        ({"damping": 0.5}, 0.004, 0.0006),  # time constant 2 ms: v -> 0.002 / 0.5
+    ],
+)
+def test_friction_and_damping_act_on_the_mujoco_arm(edit, expected, tolerance):
+    arm = robots.three_link()
+    plant = MuJoCoPlant(**edit)
+    _reset(plant, arm, np.array([0.3, 0.5, -0.4]))
+    for _ in range(50):
+        _, v = plant.advance(SimpleNamespace(qddot=np.array([0.0, 0.0, 2.0])), 1e-3)
+    # the servo's feedback (restarted at every tick) adds a few percent; MuJoCo's dry
+    # friction is a soft constraint, so a stuck joint creeps slightly
+    assert abs(v[2] - expected) <= tolerance
