@@ -4,12 +4,17 @@ Usage (from the repository root)::
 
     python examples/online_loop.py                    # CSOSM-AIK on the UR5, 2 s
     python examples/online_loop.py --law tik --duration 1.0
+    python examples/online_loop.py --mujoco --payload 0.5   # the UR5 simulated in MuJoCo
 
 The loop is what runs on a robot: read ``q`` and ``qdot``, call ``Tracker.step``, send the
 command's reference to the joint controller. Here the joints are ideal (they reach the
 command's ``q_ref`` and ``qdot_ref`` by the next tick); the controller's model has a seeded
 calibration error of 2 mm and 0.01 rad on every joint placement. It prints the task error
 every 100 ticks and exits 0 when the last error is under 5 mm, 3 otherwise.
+
+With ``--mujoco`` (``pip install "aik_pin[mujoco]"``) the joints are a MuJoCo simulation of
+the UR5 instead, under a computed-torque servo on the nominal model that follows each
+command for one tick; ``--payload`` adds a mass at the tool that only MuJoCo knows.
 """
 
 from __future__ import annotations
@@ -32,6 +37,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--law", default="csosm-aik", choices=sorted(LAWS))
     parser.add_argument("--duration", type=float, default=2.0, help="[s] (default 2)")
     parser.add_argument("--bandwidth", type=float, default=20.0, help="nominal poles [1/s]")
+    parser.add_argument("--mujoco", action="store_true", help="simulate the joints in MuJoCo")
+    parser.add_argument("--payload", type=float, default=0.0, help="[kg] at the tool (MuJoCo)")
     args = parser.parse_args(argv)
 
     arm = robots.example("ur5")
@@ -50,16 +57,36 @@ def main(argv: list[str] | None = None) -> int:
 
     qdot = np.zeros(arm.nv)
     tracker.reset(q, qdot)
+    plant = None
+    if args.mujoco:
+        from aik_pin.errors import MissingExtra
+        from aik_pin.plants import MuJoCoPlant
+
+        try:
+            plant = MuJoCoPlant(payload=args.payload)
+        except MissingExtra as exc:
+            print(f"online_loop.py: {exc}", file=sys.stderr)
+            return 2
+        plant.reset(arm, q, qdot)
     ticks = int(round(args.duration * RATE))
     started = time.perf_counter()
     for k in range(ticks + 1):
         cmd = tracker.step(k / RATE, q, qdot)  # one control tick
-        q, qdot = cmd.q_ref, cmd.qdot_ref  # ideal joints reach the reference by the next tick
+        if plant is None:
+            q, qdot = cmd.q_ref, cmd.qdot_ref  # ideal joints reach the reference by the next tick
+        else:
+            q, qdot = plant.advance(cmd, 1.0 / RATE)  # torques in MuJoCo for one tick
         if k % 100 == 0:
             print(f"t = {cmd.t:5.2f} s  |e| = {1e3 * np.linalg.norm(cmd.error):7.3f} mm")
     per_tick = (time.perf_counter() - started) / (ticks + 1)
     final = float(np.linalg.norm(cmd.error))
     summary = f"{ticks + 1} ticks, {1e6 * per_tick:.0f} us per tick"
+    if plant is not None:
+        record = plant.record()
+        summary += (
+            f" (MuJoCo: {record['substeps']} steps of {1e3 * record['mujoco_timestep']:.3g} ms "
+            f"per tick, {record['joint_controller']['law']}, payload {args.payload:g} kg)"
+        )
     print(f"{args.law}: {summary}, last |e| = {1e3 * final:.3f} mm")
     return 0 if final < 5e-3 else 3
 

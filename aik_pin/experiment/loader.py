@@ -29,7 +29,7 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
-from .plant import PlantSpec, parse_plant
+from .plant import PlantSpec, build_plant, parse_plant
 from .schema import (
     LAW_GAINS,
     LAW_OPTIONS,
@@ -130,6 +130,11 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
     trajectory = parse_trajectory(data["trajectory"], robot.task)
     simulation = parse_simulation(data["simulation"])
     plant = parse_plant(data.get("plant", {}))
+    if plant.engine != "kinematic" and simulation.integrator != "semi-implicit-euler":
+        raise InvalidExperiment(
+            f"{shown}: [simulation] integrator = {simulation.integrator!r} is for the "
+            f'kinematic plant; engine = "{plant.engine}" integrates itself'
+        )
 
     tables = data.get("controller")
     if not isinstance(tables, list) or not tables:
@@ -302,6 +307,7 @@ def run_experiment(
             max_error=sim.max_error,
             max_joint_speed=sim.max_joint_speed,
             integrator=sim.integrator,
+            plant=build_plant(exp.plant),  # a fresh plant per law
             label=spec.label,
         )
         results.append(result)
