@@ -114,11 +114,16 @@ def path_figure(results: Sequence[TrackingResult], title: str) -> Figure:
 
 
 def sweep_figure(
-    sweeps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]], metric_label: str
+    sweeps: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]],
+    metric_label: str,
+    columns: int | None = None,
 ) -> Figure:
-    """Robustness sweeps: ``{sweep title: {law: (sizes, metric)}}``, one panel per sweep."""
-    fig, axs = plt.subplots(1, len(sweeps), figsize=(5.2 * len(sweeps), 4.0), squeeze=False)
-    for ax, (title, curves) in zip(axs[0], sweeps.items(), strict=True):
+    """Robustness sweeps: ``{sweep title: {law: (sizes, metric)}}``, one panel per sweep
+    (``columns`` panels per row; all in one row by default)."""
+    cols = columns or len(sweeps)
+    rows = -(-len(sweeps) // cols)
+    fig, axs = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.0 * rows), squeeze=False)
+    for ax, (title, curves) in zip(axs.flat, sweeps.items(), strict=False):
         for law, (sizes, values) in curves.items():
             colour, name = LAW_COLOURS.get(law, "k"), LAW_NAMES.get(law, law)
             ax.semilogy(sizes, values, "o-", color=colour, label=name, ms=4)
@@ -127,6 +132,8 @@ def sweep_figure(
         ax.set_ylabel(metric_label)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
+    for ax in list(axs.flat)[len(sweeps) :]:
+        ax.set_visible(False)
     fig.tight_layout()
     return fig
 

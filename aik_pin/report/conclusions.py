@@ -7,6 +7,7 @@ from collections.abc import Sequence
 from ..sim.results import TrackingResult
 from . import paper_data
 from .cases import FAIR_SCENARIOS
+from .dynamics import dynamics_conclusion
 from .format import TWO_LINK_SETTLED, Runs, fmt, position_iae, scenario_results, settled_band
 
 
@@ -100,4 +101,6 @@ def conclusions(runs: Runs) -> str:
                 f"and TIK within {fmt(settled_band(matched['tik']))} m."
             )
         out.append(text)
+    if any(key.startswith("dyn:") for key in runs):
+        out.append(dynamics_conclusion(runs))
     return "\n".join(out)

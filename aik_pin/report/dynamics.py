@@ -3,9 +3,8 @@
 Every law at matched poles tracks its circle on the kinematic plant, then in MuJoCo under a
 computed-torque servo and under an independent-joint PD servo, with end-effector payloads
 that the servo's model does not know. The three-link arm (``three_link_mujoco.toml``, the
-paper's circle, in a horizontal plane) gets a payload sweep; the UR5 (``ur5_circle.toml``
-with an exact kinematic model), which lifts its payload against gravity, gets 0 and
-0.5 kg.
+paper's circle, in a horizontal plane) and the UR5 (``ur5_circle.toml`` with an exact
+kinematic model), which lifts its payload against gravity, each get a payload sweep.
 """
 
 from __future__ import annotations
@@ -39,8 +38,8 @@ class Study:
 
 
 STUDIES = (
-    Study("three-link", "three_link_mujoco", 2.0, (0.0, 0.05, 0.1, 0.2, 0.5)),
-    Study("UR5", "ur5_circle", 2.0, (0.0, 0.5), ()),
+    Study("three-link", "three_link_mujoco", 2.0, (0.0, 0.05, 0.2, 0.5)),
+    Study("UR5", "ur5_circle", 1.0, (0.0, 0.25, 0.5), ()),
 )
 
 
@@ -75,24 +74,24 @@ def dynamic_cases() -> list[Case]:
 
 
 def dynamic_curves(runs: Runs) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
-    """Three-link payload sweep, ``{panel title: {law: (payloads, IAE)}}``; diverged runs
-    are left out."""
-    study = STUDIES[0]
+    """``{panel title: {law: (payloads, IAE)}}``, one panel per study and servo; diverged
+    runs are left out."""
     curves = {}
-    for servo, name in SERVOS.items():
-        per_law = {}
-        for law in LAWS:
-            results = [(p, runs[_key(study, servo, p, law)][0]) for p in study.payloads]
-            points = [(p, position_iae(r)) for p, r in results if r.success]
-            per_law[law] = (np.array([x for x, _ in points]), np.array([y for _, y in points]))
-        curves[f"three-link, {name}: payload [kg]"] = per_law
+    for study in STUDIES:
+        for servo, name in SERVOS.items():
+            per_law = {}
+            for law in LAWS:
+                results = [(p, runs[_key(study, servo, p, law)][0]) for p in study.payloads]
+                points = [(p, position_iae(r)) for p, r in results if r.success]
+                per_law[law] = (np.array([x for x, _ in points]), np.array([y for _, y in points]))
+            curves[f"{study.name}, {name}: payload [kg]"] = per_law
     return curves
 
 
 def dynamics_figure(runs: Runs, directory: Path) -> Path:
-    """The three-link payload sweep, one panel per servo."""
+    """The payload sweeps, one panel per arm and servo."""
     return plotting.save(
-        plotting.sweep_figure(dynamic_curves(runs), "IAE, x + y [m s]"),
+        plotting.sweep_figure(dynamic_curves(runs), "IAE, position axes [m s]", columns=2),
         directory / "mujoco_payload.png",
     )
 
@@ -109,7 +108,7 @@ def _joint_inertia(payload: float) -> float:
 def _cell(runs: Runs, key: str, reference: float) -> str:
     r = runs[key][0]
     if not r.success:
-        return f"diverged ({r.message})"
+        return r.message
     iae = position_iae(r)
     return f"{fmt(iae)} ({iae / reference:.3g}x)"
 
@@ -131,19 +130,45 @@ def _study_table(runs: Runs, study: Study) -> tuple[str, float]:
     return table(header, rows), gap
 
 
+def _ratio(runs: Runs, study: Study, servo: str) -> float | None:
+    """CSOSM-AIK's IAE over TIK's with the heavy payload; ``None`` when either diverged."""
+    tik = runs[_key(study, servo, HEAVY, "tik")][0]
+    cs = runs[_key(study, servo, HEAVY, "csosm-aik")][0]
+    return position_iae(cs) / position_iae(tik) if tik.success and cs.success else None
+
+
 def _verdict(runs: Runs, study: Study, servo: str) -> str:
     tik = runs[_key(study, servo, HEAVY, "tik")][0]
     cs = runs[_key(study, servo, HEAVY, "csosm-aik")][0]
-    if not cs.success:
-        answer = f"no: CSOSM-AIK diverges ({cs.message})" + (
-            ", TIK does not" if tik.success else ", and so does TIK"
-        )
-    elif not tik.success:
-        answer = "yes: TIK diverges and CSOSM-AIK does not"
-    else:
-        ratio = position_iae(cs) / position_iae(tik)
+    ratio = _ratio(runs, study, servo)
+    if ratio is not None:
         answer = f"{'yes' if ratio < 0.95 else 'no'}: CSOSM-AIK's IAE is {ratio:.3g} times TIK's"
+    elif not cs.success:
+        answer = f"no: CSOSM-AIK {cs.message}" + (", TIK does not" if tik.success else ", TIK too")
+    else:
+        answer = "yes: TIK diverges and CSOSM-AIK does not"
     return f"- {study.name}, {SERVOS[servo]}: {answer}."
+
+
+def dynamics_conclusion(runs: Runs) -> str:
+    """One line for the report's conclusions."""
+    helps = {study.name: [_ratio(runs, study, servo) for servo in SERVOS] for study in STUDIES}
+    shown = "; ".join(
+        f"{name} " + ", ".join("diverged" if r is None else f"{r:.3g}" for r in ratios)
+        for name, ratios in helps.items()
+    )
+    line = (
+        f"- **On a dynamic plant (MuJoCo) with an unknown {HEAVY:g} kg payload**, CSOSM-AIK's "
+        f"IAE over TIK's (computed torque, independent-joint PD): {shown}."
+    )
+    three, ur5 = helps["three-link"], helps["UR5"]
+    if all(r is not None and r < 0.95 for r in ur5) and all(r is None or r >= 0.95 for r in three):
+        line += (
+            " Its integral and adaptive states help where the payload is a persistent torque "
+            "(gravity on the UR5), not where it takes most of a joint's loop gain away (the "
+            "three-link arm)."
+        )
+    return line
 
 
 def dynamics_section(runs: Runs, path: Path, out: Path) -> str:
@@ -167,8 +192,9 @@ def dynamics_section(runs: Runs, path: Path, out: Path) -> str:
         )
     nominal, heavy = _joint_inertia(0.0), _joint_inertia(HEAVY)
     parts += [
-        f"**An independent engine agrees:** with exact inertias and computed torque, every "
-        f"law's IAE is within {100 * max(gaps):.2g} % of the kinematic plant's on both arms. "
+        "**An independent engine agrees:** with exact inertias and computed torque, every "
+        "law's IAE equals the kinematic plant's on both arms (largest relative gap "
+        f"{max(gaps):.2g}). "
         "The servo's reference is MuJoCo's own discrete path to the state the kinematic "
         "plant reaches at the next tick, and MuJoCo's mass matrix and bias forces equal "
         "Pinocchio's (`tests/test_mujoco_plant.py`), so only round-off separates the two. "
@@ -179,11 +205,13 @@ def dynamics_section(runs: Runs, path: Path, out: Path) -> str:
         f"{HEAVY:g} kg at the tip makes it {fmt(heavy)} kg m^2 ({heavy / nominal:.3g} times), "
         "and its plane is horizontal: the servo then delivers a small fraction of the "
         "acceleration the law asks of that joint, a loss of loop gain. The UR5 lifts its "
-        "payload against gravity, which the nominal servo does not compensate: a persistent "
-        "torque error, which the IK sees as a persistent disturbance.",
+        "payload against gravity, and the nominal servo compensates the arm's weight, not the "
+        "payload's: a persistent torque error, which the IK sees as a persistent "
+        "disturbance.",
         f"**Does CSOSM-AIK's adaptive term help with {HEAVY:g} kg?** At matched poles TIK has "
         "neither its integral nor its adaptive state, so the ratio of their errors answers:",
         "\n".join(_verdict(runs, study, servo) for study in STUDIES for servo in SERVOS),
-        f"![dynamic plant: payload sweep]({rel(path, out)})",
+        f"![dynamic plant: payload sweeps]({rel(path, out)})",
+        "Runs that diverge (the tables say when) are left out of the figure.",
     ]
     return "\n\n".join(parts)
