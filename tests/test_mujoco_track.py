@@ -13,6 +13,7 @@ import shutil
 import subprocess
 import sys
 from pathlib import Path
+from types import SimpleNamespace
 
 import numpy as np
 import pytest
@@ -86,16 +87,20 @@ def test_example_arms_track_the_10_cm_circle_in_mujoco_with_every_law(name):
 
 
 def test_results_with_a_plant_are_ordinary_results(tmp_path):
-    from aik_pin import plotting
+    from aik_pin import plotting, viewer
 
     result = _paper_circle("csosm-aik", MuJoCoPlant("pd-feedforward", payload=0.05), 0.3)
-    result.save(tmp_path / "run")
+    npz, _ = result.save(tmp_path / "run")
     loaded = TrackingResult.load(tmp_path / "run")
     assert loaded.plant == result.plant
     assert loaded.plant["uncertainty"]["payload"] == 0.05
     np.testing.assert_array_equal(loaded.error, result.error)
     paths = plotting.experiment_figures([result, loaded], "mj", tmp_path, "MuJoCo")
     assert all(p.stat().st_size > 0 for p in paths)
+    page = tmp_path / "page.html"
+    args = SimpleNamespace(file=None, result=[str(npz)], html=str(page), port=None, no_serve=True)
+    assert viewer.view_command(args) == 0
+    assert "meshcat" in page.read_text()
 
 
 def test_rk4_is_refused_with_a_plant():
