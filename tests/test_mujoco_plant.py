@@ -125,7 +125,7 @@ def _follow(arm, plant: MuJoCoPlant, seconds: float = 1.5, dt: float = 1e-3):
     amplitude, omega = 0.3, 3.0
     v0 = np.full(arm.nv, amplitude * omega)
     _reset(plant, arm, q0, v0)
-    theta0 = plant._angles(q0)
+    theta0 = plant.joints.angles(q0)
     q, v, theta_k, v_k = q0, v0, theta0.copy(), v0.copy()
     gap = 0.0
     for k in range(int(round(seconds / dt))):
@@ -133,12 +133,12 @@ def _follow(arm, plant: MuJoCoPlant, seconds: float = 1.5, dt: float = 1e-3):
         ref = theta0 + amplitude * np.sin(omega * t)
         vref = amplitude * omega * np.cos(omega * t)
         aref = -amplitude * omega**2 * np.sin(omega * t)
-        acc = aref + 40.0 * (vref - v) + 400.0 * (ref - plant._angles(q))
+        acc = aref + 40.0 * (vref - v) + 400.0 * (ref - plant.joints.angles(q))
         acc_k = aref + 40.0 * (vref - v_k) + 400.0 * (ref - theta_k)
         q, v = plant.advance(SimpleNamespace(qddot=acc), dt)
         v_k = v_k + dt * acc_k
         theta_k = theta_k + dt * v_k
-        gap = max(gap, float(np.max(np.abs(plant._angles(q) - theta_k))))
+        gap = max(gap, float(np.max(np.abs(plant.joints.angles(q) - theta_k))))
     return gap
 
 

@@ -27,6 +27,7 @@ from ..model.robots import random_configurations
 from .edits import DynamicEdits
 from .joint_control import JointController
 from .joint_control import joint_controller as make_joint_controller
+from .joint_map import JointMap
 from .mujoco_urdf import import_mujoco, load_model, mujoco_urdf
 from .reference import substep_reference
 
@@ -114,14 +115,14 @@ class MuJoCoPlant:
         )
         model.opt.gravity[:] = np.asarray(arm.model.gravity.linear)
         model.opt.integrator = int(mj.mjtIntegrator.mjINT_EULER)
-        self._index(arm, model)
-        model.dof_damping[self._dofs] = self.edits.per_joint("damping", arm.nv)
-        model.dof_frictionloss[self._dofs] = self.edits.per_joint("friction", arm.nv)
+        self.joints = joints = JointMap(arm, model, mj)
+        model.dof_damping[joints.dofs] = self.edits.per_joint("damping", arm.nv)
+        model.dof_frictionloss[joints.dofs] = self.edits.per_joint("friction", arm.nv)
         self.model, self.data = model, mj.MjData(model)
         self.arm = arm
         self._check_kinematics(arm, q)
-        self.data.qpos[self._qpos] = self._angles(q)
-        self.data.qvel[self._dofs] = qdot
+        self.data.qpos[joints.qpos] = joints.angles(q)
+        self.data.qvel[joints.dofs] = qdot
         mj.mj_forward(self.model, self.data)
         self.controller.bind(arm, q)
         self.control_period = None
@@ -138,21 +139,21 @@ class MuJoCoPlant:
             raise InvalidInput("MuJoCoPlant.advance() before reset()")
         if not (math.isfinite(dt) and dt > 0.0):
             raise InvalidInput(f"expected a control period dt > 0 [s], got {dt!r}")
-        mj, model, data = self._mujoco, self.model, self.data
+        mj, model, data, joints = self._mujoco, self.model, self.data, self.joints
         n = max(1, math.ceil(dt / self.timestep - 1e-9))
         h = dt / n
         model.opt.timestep = h
         self.control_period, self.substeps = float(dt), n
         a = np.asarray(command.qddot, dtype=float)
         ref_theta, ref_v, ref_a = substep_reference(
-            data.qpos[self._qpos].copy(), data.qvel[self._dofs].copy(), a, n, h
+            data.qpos[joints.qpos].copy(), data.qvel[joints.dofs].copy(), a, n, h
         )
         for i in range(n):
-            theta, v = data.qpos[self._qpos], data.qvel[self._dofs]
+            theta, v = data.qpos[joints.qpos], data.qvel[joints.dofs]
             tau = self.controller.torque(
-                self._configuration(theta),
+                joints.configuration(theta),
                 v,
-                self._configuration(ref_theta[i]),
+                joints.configuration(ref_theta[i]),
                 ref_v[i],
                 ref_a[i],
                 ref_theta[i] - theta,
@@ -160,7 +161,7 @@ class MuJoCoPlant:
             if not np.all(np.abs(tau) < _HUGE):  # blown up: stop before MuJoCo does
                 self._blown = True
                 break
-            data.qfrc_applied[self._dofs] = tau
+            data.qfrc_applied[joints.dofs] = tau
             mj.mj_step(model, data)
         return self.state()
 
@@ -186,10 +187,11 @@ class MuJoCoPlant:
     # ----------------------------------------------------------------- state
     def state(self) -> tuple[np.ndarray, np.ndarray]:
         """Measured ``(q, qdot)`` in Pinocchio's coordinates, shapes (nq,), (nv,)."""
+        joints = self.joints
         if self._blown:
-            return np.full(self._nq, np.nan), np.full(self._qpos.size, np.nan)
-        theta = self.data.qpos[self._qpos]
-        return self._configuration(theta), self.data.qvel[self._dofs].copy()
+            return np.full(joints.nq, np.nan), np.full(joints.qpos.size, np.nan)
+        theta = self.data.qpos[joints.qpos]
+        return joints.configuration(theta), self.data.qvel[joints.dofs].copy()
 
     def mass_matrix(self, q: np.ndarray, qdot: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """MuJoCo's joint-space inertia ``M(q)`` and bias forces ``C(q, qdot) qdot + g(q)``.
@@ -197,64 +199,23 @@ class MuJoCoPlant:
         Computed by ``mj_fullM`` and ``qfrc_bias`` on a scratch state, in the arm's joint
         order: shapes (nv, nv), (nv,) [kg m^2, N m]. Used to check MuJoCo against Pinocchio.
         """
-        mj = self._mujoco
+        mj, joints = self._mujoco, self.joints
         data = mj.MjData(self.model)
-        data.qpos[self._qpos] = self._angles(q)
-        data.qvel[self._dofs] = qdot
+        data.qpos[joints.qpos] = joints.angles(q)
+        data.qvel[joints.dofs] = qdot
         mj.mj_forward(self.model, data)
         full = np.zeros((self.model.nv, self.model.nv))
         mj.mj_fullM(self.model, data, full)
-        return full[np.ix_(self._dofs, self._dofs)], data.qfrc_bias[self._dofs].copy()
+        return full[np.ix_(joints.dofs, joints.dofs)], data.qfrc_bias[joints.dofs].copy()
 
     def frame_position(self, q: np.ndarray) -> np.ndarray:
         """MuJoCo's position of the end-effector frame at ``q`` [m], shape (3,)."""
-        mj = self._mujoco
+        mj, joints = self._mujoco, self.joints
         data = mj.MjData(self.model)
-        data.qpos[self._qpos] = self._angles(q)
+        data.qpos[joints.qpos] = joints.angles(q)
         mj.mj_kinematics(self.model, data)
-        body = self._ee_body
-        rotation = data.xmat[body].reshape(3, 3)
-        return np.asarray(data.xpos[body] + rotation @ self._ee_offset)
-
-    # ----------------------------------------------------------------- coordinates
-    def _index(self, arm: Arm, model: Any) -> None:
-        """Map the arm's joints to MuJoCo's qpos and dof addresses by name."""
-        mj = self._mujoco
-        if model.nv != arm.nv:
-            raise InvalidInput(f"MuJoCo's model has {model.nv} joints, the arm {arm.nv}")
-        qpos: list[int] = []
-        dofs: list[int] = []
-        simple: list[tuple[int, int]] = []
-        cont: list[tuple[int, int]] = []
-        for j in range(1, arm.model.njoints):
-            jid = mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, arm.model.names[j])
-            qpos.append(int(model.jnt_qposadr[jid]))
-            dofs.append(int(model.jnt_dofadr[jid]))
-            joint = arm.model.joints[j]
-            (cont if joint.nq == 2 else simple).append((joint.idx_q, joint.idx_v))
-        self._qpos, self._dofs = np.array(qpos), np.array(dofs)
-        self._simple = np.array(simple, dtype=np.intp).reshape(-1, 2).T
-        self._cont = np.array(cont, dtype=np.intp).reshape(-1, 2).T
-        frame = arm.model.frames[arm.frame_id]
-        name = arm.model.names[frame.parentJoint]
-        self._ee_body = int(model.jnt_bodyid[mj.mj_name2id(model, mj.mjtObj.mjOBJ_JOINT, name)])
-        self._ee_offset = np.asarray(frame.placement.translation).copy()
-        self._nq = arm.nq
-
-    def _configuration(self, theta: np.ndarray) -> np.ndarray:
-        """Pinocchio configuration from joint angles (continuous joints: cos, sin)."""
-        q = np.empty(self._nq)
-        q[self._simple[0]] = theta[self._simple[1]]
-        q[self._cont[0]] = np.cos(theta[self._cont[1]])
-        q[self._cont[0] + 1] = np.sin(theta[self._cont[1]])
-        return q
-
-    def _angles(self, q: np.ndarray) -> np.ndarray:
-        """Joint angles from a Pinocchio configuration, shape (nv,)."""
-        theta = np.empty(self._qpos.size)
-        theta[self._simple[1]] = q[self._simple[0]]
-        theta[self._cont[1]] = np.arctan2(q[self._cont[0] + 1], q[self._cont[0]])
-        return theta
+        rotation = data.xmat[joints.ee_body].reshape(3, 3)
+        return np.asarray(data.xpos[joints.ee_body] + rotation @ joints.ee_offset)
 
     def _check_kinematics(self, arm: Arm, q: np.ndarray) -> None:
         """MuJoCo and the arm must put the end effector at the same place."""
