@@ -2,7 +2,9 @@
 
 from __future__ import annotations
 
+import importlib.util
 import math
+import os
 from pathlib import Path
 
 import numpy as np
@@ -25,7 +27,17 @@ from aik_pin.trajectories import evaluate
 from aik_pin.uncertainty import JacobianOffset, LinkLengths, RandomPlacements, SinusoidLinks
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-EXAMPLE_FILES = sorted(EXAMPLES.glob("*.toml"))
+# examples on a MuJoCo plant need the [mujoco] extra (CI installs it, so there they run)
+NO_MUJOCO = importlib.util.find_spec("mujoco") is None and not os.environ.get("CI")
+EXAMPLE_FILES = [
+    pytest.param(
+        p,
+        marks=pytest.mark.skipif(
+            NO_MUJOCO and 'engine = "mujoco"' in p.read_text(), reason="needs aik_pin[mujoco]"
+        ),
+    )
+    for p in sorted(EXAMPLES.glob("*.toml"))
+]
 Q0_THREE = [math.pi, -math.pi / 2, -math.pi / 2]
 
 BASE = """\
@@ -58,7 +70,7 @@ def eq45() -> Experiment:
 
 # ----------------------------------------------------------------------- shipped examples
 def test_the_paper_examples_are_shipped() -> None:
-    names = {p.name for p in EXAMPLE_FILES}
+    names = {p.name for p in EXAMPLES.glob("*.toml")}
     for name in (
         "three_link_eq45.toml",
         "three_link_length_step_plant.toml",

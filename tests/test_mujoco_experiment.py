@@ -114,3 +114,27 @@ def test_cli_without_the_extra_is_one_line_and_exit_2(tmp_path):
         "aik-pin: error: the MuJoCo plant needs the mujoco package; install it with: "
         'pip install "aik_pin[mujoco]"'
     )
+
+
+def test_cli_names_the_link_without_inertia(tmp_path):
+    from aik_pin.model import urdfgen
+
+    text = urdfgen.three_link_urdf((0.5, 0.5, 0.5))
+    start = text.index('<link name="link2">')
+    inertial = text.index("<inertial>", start)
+    end = text.index("</inertial>", inertial) + len("</inertial>")
+    (tmp_path / "arm.urdf").write_text(text[:inertial] + text[end:])
+    experiment = BASE.replace('builtin = "three-link"', 'urdf = "arm.urdf"\nframe = "ee"')
+    (tmp_path / "exp.toml").write_text(experiment + '[plant]\nengine = "mujoco"\n')
+    proc = subprocess.run(
+        [_console_script(), "run", "exp.toml"],
+        capture_output=True,
+        text=True,
+        cwd=tmp_path,
+        timeout=300,
+    )
+    assert proc.returncode == 2
+    assert proc.stderr.strip() == (
+        "aik-pin: error: link 'link2' (moved by joint 'joint2') has no <inertial> with a "
+        "positive mass; a dynamic plant needs the mass and inertia of every moving link"
+    )
