@@ -18,6 +18,8 @@ Where things live:
   closed loop's rate function (:mod:`aik_pin.sim.closed_loop`), the integrators
   (:mod:`aik_pin.sim.integrators`), plants (:mod:`aik_pin.sim.plant`), :func:`track`,
   metrics and result files.
+- :mod:`aik_pin.plants` — dynamic plants under the IK: ``MuJoCoPlant`` (the ``[mujoco]``
+  extra) and its joint servos.
 - :mod:`aik_pin.experiment` — TOML experiment files; :mod:`aik_pin.cli` — ``aik-pin``.
 - :mod:`aik_pin.report` — ``aik-pin reproduce`` (the paper's experiments and the report);
   :mod:`aik_pin.plotting` — figures; :mod:`aik_pin.viewer` — Meshcat playback.
