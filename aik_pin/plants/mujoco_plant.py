@@ -12,6 +12,11 @@ MuJoCo's model comes from the arm's own URDF (:mod:`aik_pin.plants.mujoco_urdf`:
 dropped, inertias kept), with contacts and joint limits off (the kinematic plant has
 neither), gravity from the Pinocchio model, and the URDF's joint damping and friction
 replaced by the plant's (``0`` by default; the nominal controller knows none).
+
+A tracker's plant-side kinematic uncertainty (``target="plant"``, e.g. longer links) edits
+the copy of the arm through which the tracker measures the end effector; MuJoCo's links
+and inertias keep the URDF's geometry. The plant's own edits (payload, masses, damping,
+friction) are its dynamic uncertainty.
 """
 
 from __future__ import annotations
@@ -100,8 +105,8 @@ class MuJoCoPlant:
 
         Raises:
             InvalidDynamics: The URDF has a moving link without mass, or MuJoCo refuses it.
-            InvalidInput: MuJoCo's kinematics differ from the arm's (e.g. a plant-side
-                geometry uncertainty, which a MuJoCo plant cannot apply).
+            InvalidInput: MuJoCo's kinematics differ from the arm's (``urdf=`` describes
+                another arm).
         """
         mj = self._mujoco
         q = arm.check_configuration(q, "q")
@@ -227,6 +232,5 @@ class MuJoCoPlant:
             if gap > tolerance:
                 raise InvalidInput(
                     f"MuJoCo's model of {arm.name!r} puts frame {arm.frame!r} {gap:.3g} m away "
-                    "from the arm's: the URDF and the arm differ (a plant-side geometry "
-                    "uncertainty cannot apply to a MuJoCo plant)"
+                    "from the arm's: the URDF describes another arm"
                 )
