@@ -48,7 +48,7 @@ def test_mujoco_keys_are_parsed():
     plant = load_experiment(
         BASE + '[plant]\nengine = "mujoco"\njoint_controller = "pd-feedforward"\ntimestep = 5e-4\n'
         "payload = 0.5\nmass_scale = 1.2\ndamping = [0.1, 0.2, 0.3]\nfriction = 0.02\n"
-        "bandwidth = 80.0\n"
+        "joint_bandwidth = 80.0\n"
     ).plant
     assert plant.engine == "mujoco"
     assert dict(plant.options) == {
@@ -58,7 +58,7 @@ def test_mujoco_keys_are_parsed():
         "mass_scale": 1.2,
         "damping": (0.1, 0.2, 0.3),
         "friction": 0.02,
-        "bandwidth": 80.0,
+        "joint_bandwidth": 80.0,
     }
 
 

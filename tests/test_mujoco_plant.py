@@ -221,7 +221,7 @@ def test_bad_arguments():
     with pytest.raises(InvalidInput, match="payload >= 0"):
         MuJoCoPlant(payload=-1.0)
     with pytest.raises(InvalidInput, match="bandwidth"):
-        MuJoCoPlant(bandwidth=-3.0)
+        MuJoCoPlant(joint_bandwidth=-3.0)
 
 
 def test_without_the_extra_says_how_to_install(monkeypatch):

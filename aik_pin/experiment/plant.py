@@ -5,7 +5,7 @@
 engine = "mujoco"                    # "kinematic" (default: the double integrator) | "mujoco"
 joint_controller = "computed-torque" # | "pd-feedforward"
 timestep = 2.5e-4                    # MuJoCo's step [s]; the IK runs at [simulation] dt
-bandwidth = 100.0                    # joint servo bandwidth [rad/s]
+joint_bandwidth = 100.0              # joint servo bandwidth [rad/s]
 payload = 0.5                        # end-effector payload [kg]      (plant only)
 mass_scale = 1.0                     # factor on link masses          (plant only)
 damping = 0.0                        # joint damping [N m s/rad], one or one per joint
@@ -33,7 +33,7 @@ ENGINES = ("kinematic", "mujoco")
 MUJOCO_KEYS = (
     "joint_controller",
     "timestep",
-    "bandwidth",
+    "joint_bandwidth",
     "payload",
     "mass_scale",
     "damping",
@@ -82,7 +82,7 @@ def parse_plant(table: Any) -> PlantSpec:
                 + ", ".join(JOINT_CONTROLLERS)
             )
         kwargs["joint_controller"] = law
-    for key in ("timestep", "bandwidth", "mass_scale"):
+    for key in ("timestep", "joint_bandwidth", "mass_scale"):
         if key in options:
             kwargs[key] = as_number(options[key], key, where, positive=True)
     for key in ("payload", "damping", "friction"):

@@ -56,7 +56,8 @@ class MuJoCoPlant:
         joint_controller: ``"computed-torque"`` (default), ``"pd-feedforward"``, or a
             :class:`~aik_pin.plants.joint_control.JointController`.
         timestep: MuJoCo's integration step [s], at most the control period.
-        bandwidth: Joint servo bandwidth ``omega`` [rad/s] of a controller given by name.
+        joint_bandwidth: Joint servo bandwidth ``omega`` [rad/s] of a controller given by
+            name.
         payload: End-effector payload [kg] (plant only; see :mod:`aik_pin.plants.edits`).
         mass_scale: Factor on the plant's link masses and inertias.
         damping: Plant joint damping [N m s/rad], one value or one per joint.
@@ -74,7 +75,7 @@ class MuJoCoPlant:
         joint_controller: str | JointController = "computed-torque",
         *,
         timestep: float = TIMESTEP,
-        bandwidth: float = 100.0,
+        joint_bandwidth: float = 100.0,
         payload: float = 0.0,
         mass_scale: float = 1.0,
         damping: float | tuple[float, ...] = 0.0,
@@ -87,7 +88,7 @@ class MuJoCoPlant:
         ):
             raise InvalidInput(f"expected a MuJoCo timestep > 0 [s], got {timestep!r}")
         self.timestep = float(timestep)
-        self.controller = make_joint_controller(joint_controller, bandwidth)
+        self.controller = make_joint_controller(joint_controller, joint_bandwidth)
         self.edits = DynamicEdits(
             payload=payload, mass_scale=mass_scale, damping=damping, friction=friction
         )
