@@ -251,3 +251,22 @@ def test_friction_and_damping_act_on_the_mujoco_arm(edit, expected, tolerance):
     # the servo's feedback (restarted at every tick) adds a few percent; MuJoCo's dry
     # friction is a soft constraint, so a stuck joint creeps slightly
     assert abs(v[2] - expected) <= tolerance
+
+
+def test_a_blow_up_ends_in_nan_with_mujocos_warning_and_no_log_file(tmp_path, monkeypatch):
+    monkeypatch.chdir(tmp_path)  # MuJoCo's default handler would write MUJOCO_LOG.TXT here
+    arm = robots.three_link()
+    plant = MuJoCoPlant(mass_scale=1e-9)  # the servo's torques hit an almost massless arm
+    _reset(plant, arm, np.array([0.3, 0.5, -0.4]))
+    q, v = plant.advance(SimpleNamespace(qddot=np.full(3, 1e4)), 1e-3)
+    assert not np.any(np.isfinite(q)) and not np.any(np.isfinite(v))
+    assert "unstable" in plant.record()["warning"]
+    assert not (tmp_path / "MUJOCO_LOG.TXT").exists()
+    _reset(plant, arm, np.array([0.3, 0.5, -0.4]))  # a reset starts afresh
+    assert plant.record()["warning"] is None
+    assert np.all(np.isfinite(plant.advance(SimpleNamespace(qddot=np.zeros(3)), 1e-3)[0]))
+
+
+def test_joint_values_beyond_mujocos_bound_are_refused():
+    with pytest.raises(InvalidInput, match="MuJoCo simulates joint values below 1e"):
+        _reset(MuJoCoPlant(), robots.three_link(), np.array([0.0, 0.0, 1.2e21]))

@@ -40,6 +40,8 @@ from .reference import substep_reference
 TIMESTEP = 2.5e-4
 #: A joint torque beyond this [N m] means the closed loop has blown up.
 _HUGE = 1e9
+#: MuJoCo's bound on joint positions, velocities and accelerations (``mjMAXVAL``).
+_MAXVAL = 1e10
 
 
 class JointCommand(Protocol):
@@ -99,6 +101,7 @@ class MuJoCoPlant:
         self.control_period: float | None = None
         self.substeps = 0
         self._blown = False
+        self.warning: str | None = None
 
     # ----------------------------------------------------------------- the protocol
     def reset(self, arm: Arm, q: np.ndarray, qdot: np.ndarray) -> None:
@@ -112,6 +115,11 @@ class MuJoCoPlant:
         mj = self._mujoco
         q = arm.check_configuration(q, "q")
         qdot = arm.check_velocity(qdot, "qdot")
+        for what, values in (("q", q), ("qdot", qdot)):
+            if np.any(np.abs(values) >= _MAXVAL):
+                raise InvalidInput(
+                    f"{what} = {values.tolist()}: MuJoCo simulates joint values below {_MAXVAL:g}"
+                )
         text, self.meshes_dropped = mujoco_urdf(arm, self.edits, self.urdf)
         model = load_model(text, arm.name)
         model.opt.disableflags |= int(
@@ -132,14 +140,14 @@ class MuJoCoPlant:
         mj.mj_forward(self.model, self.data)
         self.controller.bind(arm, q)
         self.control_period = None
-        self._blown = False
+        self._blown, self.warning = False, None
 
     def advance(self, command: JointCommand, dt: float) -> tuple[np.ndarray, np.ndarray]:
         """Follow ``command`` for one control period ``dt`` [s]; return the measured state.
 
         Returns:
-            ``(q, qdot)`` after the period, shapes (nq,), (nv,); non-finite when MuJoCo's
-            state blew up.
+            ``(q, qdot)`` after the period, shapes (nq,), (nv,); non-finite once the state
+            has blown up (MuJoCo's warning is then in :meth:`record`).
         """
         if self.model is None:
             raise InvalidInput("MuJoCoPlant.advance() before reset()")
@@ -154,21 +162,29 @@ class MuJoCoPlant:
         ref_theta, ref_v, ref_a = substep_reference(
             data.qpos[joints.qpos].copy(), data.qvel[joints.dofs].copy(), a, n, h
         )
-        for i in range(n):
-            theta, v = data.qpos[joints.qpos], data.qvel[joints.dofs]
-            tau = self.controller.torque(
-                joints.configuration(theta),
-                v,
-                joints.configuration(ref_theta[i]),
-                ref_v[i],
-                ref_a[i],
-                ref_theta[i] - theta,
-            )
-            if not np.all(np.abs(tau) < _HUGE):  # blown up: stop before MuJoCo does
-                self._blown = True
-                break
-            data.qfrc_applied[joints.dofs] = tau
-            mj.mj_step(model, data)
+        previous = mj.get_mju_user_warning()
+        warnings: list[str] = []
+        mj.set_mju_user_warning(warnings.append)  # MuJoCo's own blow-up check, for this call
+        try:
+            for i in range(n):
+                theta, v = data.qpos[joints.qpos], data.qvel[joints.dofs]
+                tau = self.controller.torque(
+                    joints.configuration(theta),
+                    v,
+                    joints.configuration(ref_theta[i]),
+                    ref_v[i],
+                    ref_a[i],
+                    ref_theta[i] - theta,
+                )
+                if not np.all(np.abs(tau) < _HUGE) or warnings:
+                    self._blown = True  # stop before MuJoCo resets or logs
+                    break
+                data.qfrc_applied[joints.dofs] = tau
+                mj.mj_step(model, data)
+        finally:
+            mj.set_mju_user_warning(previous)
+        if warnings:
+            self._blown, self.warning = True, warnings[0]
         return self.state()
 
     def record(self) -> dict[str, Any]:
@@ -188,6 +204,7 @@ class MuJoCoPlant:
             "meshes_dropped": self.meshes_dropped,
             "contacts": False,
             "joint_limits": False,
+            "warning": self.warning,
         }
 
     # ----------------------------------------------------------------- state
