@@ -84,14 +84,21 @@ def dynamic_curves(runs: Runs) -> dict[str, dict[str, tuple[np.ndarray, np.ndarr
                 results = [(p, runs[_key(study, servo, p, law)][0]) for p in study.payloads]
                 points = [(p, position_iae(r)) for p, r in results if r.success]
                 per_law[law] = (np.array([x for x, _ in points]), np.array([y for _, y in points]))
-            curves[f"{study.name}, {name}: payload [kg]"] = per_law
+            curves[f"{study.name}, {name}"] = per_law
     return curves
 
 
 def dynamics_figure(runs: Runs, directory: Path) -> Path:
     """The payload sweeps, one panel per arm and servo."""
+    curves = dynamic_curves(runs)
     return plotting.save(
-        plotting.sweep_figure(dynamic_curves(runs), "IAE, position axes [m s]", columns=2),
+        plotting.sweep_figure(
+            curves,
+            "IAE, position axes [m s]",
+            xlabels=["end-effector payload [kg]"] * len(curves),
+            title="Dynamic plant (MuJoCo): payload the servo's model does not know",
+            columns=2,
+        ),
         directory / "mujoco_payload.png",
     )
 
