@@ -172,6 +172,7 @@ def track(
         success, message, k_end = rk4(loop, rec, t, desired, desired_mid, tracker.z, dt, *stops)
     else:
         success, message, k_end = euler(loop, rec, t, desired, tracker.z, dt, *stops)
+    message = unreachable_message(success, message, unreachable[: max(k_end, 1)], notes)
     for name, value in rec.states_by_name(k_end).items():  # where the run left them
         controller.states[name][:] = value[-1]
 
@@ -214,6 +215,17 @@ def track(
             enforced=enforced is not None,
         ),
     )
+
+
+def unreachable_message(
+    success: bool, message: str, unreachable: np.ndarray, notes: Sequence[str]
+) -> str:
+    """The stop message, led by ``unreachable: ...`` when the run failed after samples
+    flagged beyond reach before the run (``unreachable`` up to the stop, ``notes[0]`` the
+    reach warning)."""
+    if success or not unreachable.any() or not notes:
+        return message
+    return f"unreachable: {notes[0]}; {message}"
 
 
 def error_bounds(arm: Arm, max_error: float | None) -> np.ndarray:
