@@ -199,12 +199,16 @@ def sweep_figure(
     *,
     xlabels: Sequence[str] = (),
     title: str = "",
+    columns: int | None = None,
 ) -> Figure:
     """Robustness sweeps: ``{panel title: {law: (sizes, metric)}}``, one panel per sweep,
-    ``xlabels`` naming each panel's size, ``title`` above all panels."""
-    fig, axs = plt.subplots(1, len(sweeps), figsize=(5.2 * len(sweeps), 4.2), squeeze=False)
+    ``xlabels`` naming each panel's size, ``title`` above all panels, ``columns`` panels
+    per row (all in one row by default)."""
+    cols = columns or len(sweeps)
+    rows = -(-len(sweeps) // cols)
+    fig, axs = plt.subplots(rows, cols, figsize=(5.2 * cols, 4.2 * rows), squeeze=False)
     labels = list(xlabels) or ["size"] * len(sweeps)
-    for ax, (name, curves), xlabel in zip(axs[0], sweeps.items(), labels, strict=True):
+    for ax, (name, curves), xlabel in zip(axs.flat, sweeps.items(), labels, strict=False):
         for law in sorted(curves, key=law_rank):
             sizes, values = curves[law]
             colour, shown = LAW_COLOURS.get(law, "k"), LAW_NAMES.get(law, law)
@@ -214,6 +218,8 @@ def sweep_figure(
         ax.set_ylabel(metric_label)
         ax.grid(alpha=0.3, which="both")
         ax.legend(fontsize=8)
+    for ax in list(axs.flat)[len(sweeps) :]:
+        ax.set_visible(False)
     if title:
         fig.suptitle(title, fontsize=11)
     fig.tight_layout()

@@ -30,6 +30,7 @@ from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
 from .limits import LimitsSpec, build_limits, parse_limits
+from .plant import PlantSpec, build_plant, parse_plant
 from .schema import (
     TOP_KEYS,
     ControllerSpec,
@@ -61,6 +62,7 @@ class Experiment:
         uncertainty: One description per ``[[uncertainty]]``, in file order.
         source: The TOML file, or ``None`` for text.
         limits: The ``[limits]`` table (enforced joint limits), or ``None`` without one.
+        plant: The ``[plant]`` table: the engine the laws drive (kinematic by default).
     """
 
     name: str
@@ -72,6 +74,7 @@ class Experiment:
     uncertainty: tuple[Uncertainty, ...]
     source: Path | None = None
     limits: LimitsSpec | None = None
+    plant: PlantSpec = PlantSpec()
 
 
 def _read(path_or_text: str | os.PathLike[str]) -> tuple[str, Path | None]:
@@ -120,6 +123,12 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
     robot = parse_robot(data["robot"], path.parent if path is not None else Path.cwd())
     trajectory = parse_trajectory(data["trajectory"], robot.task)
     simulation = parse_simulation(data["simulation"])
+    plant = parse_plant(data.get("plant", {}))
+    if plant.engine != "kinematic" and simulation.integrator != "semi-implicit-euler":
+        raise InvalidExperiment(
+            f"{shown}: [simulation] integrator = {simulation.integrator!r} is for the "
+            f'kinematic plant; engine = "{plant.engine}" integrates itself'
+        )
 
     tables = data.get("controller")
     if not isinstance(tables, list) or not tables:
@@ -160,6 +169,7 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
         uncertainty=uncertainty,
         source=path,
         limits=_limits_table(data, simulation),
+        plant=plant,
     )
 
 
@@ -231,6 +241,7 @@ def build_arm(spec: RobotSpec | Experiment) -> Arm:
         visual_model=arm.visual_model,
         collision_model=arm.collision_model,
         source=arm.source,
+        urdf=arm.urdf,
     )
 
 
@@ -307,6 +318,7 @@ def run_experiment(
             max_error=sim.max_error,
             max_joint_speed=sim.max_joint_speed,
             integrator=sim.integrator,
+            plant=build_plant(exp.plant),  # a fresh plant per law
             label=spec.label,
             limits=limits,
         )

@@ -30,6 +30,7 @@ TOP_KEYS = (
     "controller",
     "uncertainty",
     "limits",
+    "plant",
 )
 
 #: Default task of each built-in arm, and the parameters its factory takes.

@@ -18,6 +18,7 @@ from typing import Any, NamedTuple
 
 from ..controllers.tuning import matched_gains
 from ..experiment.loader import load_experiment, run_experiment
+from ..experiment.plant import parse_plant
 from ..experiment.schema import ControllerSpec
 from ..sim.results import TrackingResult
 from ..uncertainty import from_table
@@ -51,9 +52,12 @@ def case(
     uncertainty: Sequence[Mapping[str, Any]] | None = None,
     label: str | None = None,
     limits: bool = True,
+    plant: Mapping[str, Any] | None = None,
 ) -> Case:
-    """Describe one run; ``key`` names its result file; ``limits=False`` drops ``[limits]``."""
+    """Describe one run; ``key`` names its result file; ``limits=False`` drops ``[limits]``;
+    ``plant`` replaces ``[plant]``."""
     return {
+        "plant": None if plant is None else dict(plant),
         "experiment": experiment,
         "key": key,
         "controller": dict(controller) if controller is not None else None,
@@ -85,6 +89,8 @@ def run_case(item: Case, results_dir: str, examples: str) -> list[str]:
         )
     if not item.get("limits", True):
         exp = dataclasses.replace(exp, limits=None)
+    if item.get("plant") is not None:
+        exp = dataclasses.replace(exp, plant=parse_plant(item["plant"]))
     stems = []
     for result in run_experiment(exp):
         stem = file_stem(f"{item['key']}__{result.label}")

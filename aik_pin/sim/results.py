@@ -181,8 +181,8 @@ class TrackingResult:
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: what ran (arm, frame, task, integrator, dt [s], last time t_end
-        [s], gains and options, uncertainty), how well (success, metrics with units) and the
-        joint-limit summary."""
+        [s], gains and options, uncertainty) and how well (success, metrics with units, the
+        joint-limit summary)."""
         options = jsonable(self.options)
         return {
             "law": self.law,
@@ -201,8 +201,8 @@ class TrackingResult:
             "success": self.success,
             "message": self.message,
             "metrics": {k: np.asarray(v).tolist() for k, v in self.metrics.items()},
-            "limits": limits_summary(self.limits),
             "metric_units": metric_units(self.units),
+            "limits": limits_summary(self.limits),
         }
 
     # ------------------------------------------------------------------ files
