@@ -95,6 +95,10 @@ def _assert_equal(reference: Any, fast: Any) -> None:
     assert fast.success == reference.success and fast.message == reference.message
     for field in FIELDS:
         a, b = np.asarray(getattr(reference, field)), np.asarray(getattr(fast, field))
+        if field == "qddot" and reference.law == "clik":
+            # a velocity-level law's qddot is (qdot_cmd - qdot) / dt: compare dt * qddot,
+            # the command's own scale, or rounding is counted 1 / dt times
+            a, b = a * reference.dt, b * reference.dt
         assert a.shape == b.shape, field
         scale = max(1.0, float(np.max(np.abs(a), initial=0.0)))
         assert float(np.max(np.abs(a - b), initial=0.0)) <= TOL * scale, field
@@ -223,9 +227,25 @@ def test_tracker_step_equals_the_readable_path(
         assert np.all(np.abs(reference - fast) <= TOL * scale)
 
 
-def test_python_solves_are_counted(monkeypatch: pytest.MonkeyPatch) -> None:
-    """A square task driven through a singular configuration damps: those steps go
-    through DampedInverse.solve on both paths, and the compiled loop counts them."""
+@pytest.mark.parametrize("law", list(LAWS))
+def test_damped_steps_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, law: str) -> None:
+    """From a stretched-out two-link arm the inverse damps: the kernel's damped solve
+    (sigma_min from the singular values) equals DampedInverse.solve."""
+    arm = robots.two_link()
+    q0 = np.array([0.0, 0.02])
+    x0 = arm.task_pose(q0)
+    inward = Circle((x0[0] - 0.3, x0[1]), 0.3, 2.0)
+    reference, fast = _both(monkeypatch, lambda: _track(arm, inward, q0, law, duration=0.6))
+    assert np.any(reference.damping > 0.0)
+    _assert_equal(reference, fast)
+
+
+def test_damped_steps_stay_compiled_and_python_solves_are_counted(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """A square task driven from a stretched-out arm damps (sigma_min < threshold): the
+    kernel damps those steps itself. A 3-row task on 2 joints has more rows than joints:
+    every step goes through DampedInverse.solve in Python, and is counted."""
     monkeypatch.setenv(compiled.SWITCH, "1")
     arm = robots.two_link()
     q, v = np.array([0.0, 0.02]), np.zeros(2)  # stretched out: sigma_min ~ 0.026 m/rad
@@ -239,7 +259,20 @@ def test_python_solves_are_counted(monkeypatch: pytest.MonkeyPatch) -> None:
         q, v = cmd.q_ref, cmd.qdot_ref
         damped += cmd.damping > 0.0
     assert tracker.loop is not None and tracker.loop.compiled is not None
-    assert damped > 0 and tracker.loop.compiled.python_solves >= damped
+    assert damped > 0 and tracker.loop.compiled.python_solves == 0
+
+    from aik_pin.model.urdfgen import uniform_chain_urdf
+
+    chain = aik_pin.load_arm(uniform_chain_urdf(2), task="position")
+    q2 = np.full(2, 0.3)
+    x2 = chain.task_pose(q2)
+    circle = Circle(tuple(x2 - [0.02, 0, 0]), 0.02, 2.0, u=(1.0, 0, 0), v=(0, 1.0, 0))
+    tracker = aik_pin.Tracker(chain, LAWS["tik"](), circle, period=1e-3)
+    tracker.reset(q2)
+    for k in range(50):
+        tracker.step(k * 1e-3, q2, np.zeros(2))
+    assert tracker.loop is not None and tracker.loop.compiled is not None
+    assert tracker.loop.compiled.python_solves == 50
 
 
 def test_reference_path_is_selected_by_the_switch(monkeypatch: pytest.MonkeyPatch) -> None:

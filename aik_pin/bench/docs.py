@@ -33,9 +33,12 @@ inverse's trace bounds the smallest singular value exactly as
 written into one preallocated table (`Recorder.table`). The buffers are packed into a
 few 2-D arrays because numba's dispatcher pays per argument.
 
-A step whose damping test fails (near a singularity), whose system is singular or not
-finite, returns a code and goes through the readable `DampedInverse.solve` in Python
-(counted in `CompiledStep.python_solves`). With an uncertainty bound its update and its
+When the trace bound cannot rule damping out, the kernel takes the smallest singular
+value of `J` (`np.linalg.svd`) and, below the threshold, solves the damped system
+`J J^T + lambda^2 I` as `DampedInverse.solve` does. A system with more task rows than
+joints (the 2-joint chain below), a zero pivot or a non-finite `J` returns a code and
+goes through the readable `DampedInverse.solve` in Python (counted in
+`CompiledStep.python_solves`). With an uncertainty bound its update and its
 edits of the velocity, `J` and `Jdot v` stay in Python, with a second kinematics pass;
 with joint limits the limited solve's box test and DAQP stay in Python; the `pose`
 task (its log map) and one-joint arms take the readable path throughout (the table of

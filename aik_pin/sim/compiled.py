@@ -10,9 +10,10 @@ pose or error (``pose``, whose error is the SO(3) log map) or a one-joint arm.
 What stays in Python, per step: the Pinocchio calls; with an uncertainty, its update and
 edits of the velocity, ``J`` and ``Jdot v``; with joint limits, the limited solve's box
 test and QP (:meth:`~aik_pin.controllers.limited.LimitedInverse.limit`) and the
-anti-windup; the damped or singular solve (:meth:`DampedInverse.solve`, counted in
-:attr:`CompiledStep.python_solves`); and, on arms that are not a vector space (continuous
-or free joints), ``pin.integrate``.
+anti-windup; a solve with more task rows than joints, a zero pivot or a non-finite
+system (:meth:`DampedInverse.solve`, counted in :attr:`CompiledStep.python_solves`; the
+kernel damps near singular configurations itself); and, on arms that are not a vector
+space (continuous or free joints), ``pin.integrate``.
 """
 
 from __future__ import annotations
@@ -104,8 +105,8 @@ class CompiledStep:
         par: Parameter array: the law's matrix ``L``, then the integers, floats, robust gain
             and rest posture rows (:mod:`aik_pin.sim.kernels`).
         q, v, cmd: Views of the loop's buffer: the joint state the step reads, the command.
-        python_solves: Steps whose solve went through :meth:`DampedInverse.solve` (damped,
-            singular or non-finite).
+        python_solves: Steps whose solve went through :meth:`DampedInverse.solve` (more
+            rows than joints, singular or non-finite).
         vector: Whether the kernel integrates ``q`` itself (see :func:`vector_space`).
     """
 

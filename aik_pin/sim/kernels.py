@@ -10,8 +10,10 @@ its time variation) and do the rest of a step with the arithmetic of the readabl
   velocity ``J v``, and the drift ``Jdot v`` (or both given, when an uncertainty edits them);
 - ``z = [e, edot, ff, states]``, the law ``y = L z`` and the robust sign term;
 - the posture term and the damped solve with the trace bound of
-  :meth:`~aik_pin.controllers.linalg.DampedInverse.solve_fast` (a return code hands the
-  rare damped or singular step back to Python);
+  :meth:`~aik_pin.controllers.linalg.DampedInverse.solve_fast`, damped from the smallest
+  singular value as :meth:`~aik_pin.controllers.linalg.DampedInverse.solve` (a return
+  code hands a singular or non-finite system, or one with more rows than joints, back
+  to Python);
 - the semi-implicit Euler update and the recorded sample row, or a tracker tick's command.
 
 Every function reads its sizes, offsets and constants from one parameter array ``par``
@@ -111,42 +113,98 @@ def _law(par, buf, q, v, d, H, J, Jd, commit):  # noqa: N803 (H, J as in the doc
 
 @njit(cache=True, error_model="numpy")
 def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: N803
-    """``J y = rhs`` by one LU with partial pivoting of ``[G | b | I]`` (``G = J`` or
-    ``J J^T``); the trace of ``G^-1`` bounds ``sigma_min`` as in ``solve_fast``."""
+    """``J y = rhs`` as :meth:`DampedInverse.solve_fast` then :meth:`DampedInverse.solve`:
+    one LU with partial pivoting of ``[G | b | I]`` (``G = J``, or ``J J^T`` for a redundant
+    task); when the trace of ``G^-1`` cannot rule damping out, ``sigma_min`` from the
+    singular values, and the damped system ``J J^T + lambda^2 I`` if it is below the
+    threshold. Returns OK, or SOLVE_IN_PYTHON (more rows than joints, a zero pivot, or a
+    non-finite ``J`` or ``rhs``)."""
     if nv < m:
         return SOLVE_IN_PYTHON
+    for i in range(m):
+        if not math.isfinite(buf[oy + i]):
+            return SOLVE_IN_PYTHON
+        for j in range(nv):
+            if not math.isfinite(J[int(par[ip, jrows + i]), j]):
+                return SOLVE_IN_PYTHON
+    direct, width = nv == m, 2 * m + 1
+    _fill(par, buf, J, ip, m, nv, oy, opo, ow, jrows, redundant, direct, 0.0)
+    if not _eliminate(buf, ow, m, width):
+        return SOLVE_IN_PYTHON
+    trace = 0.0  # trace((J J^T)^-1): ||J^-1||_F^2 for a square J
+    for i in range(m):
+        if direct:
+            for c in range(m):
+                a = buf[ow + i * width + m + 1 + c]
+                trace += a * a
+        else:
+            trace += buf[ow + i * width + m + 1 + i]
+    threshold, max_damping = par[ip + 1, F_THRESHOLD], par[ip + 1, F_MAX_DAMPING]
+    lam = 0.0
+    if max_damping > 0.0 and trace * threshold * threshold > 1.0:
+        rows = np.empty((m, nv))
+        for i in range(m):
+            for j in range(nv):
+                rows[i, j] = J[int(par[ip, jrows + i]), j]
+        sigma_min = np.linalg.svd(rows)[1][m - 1]
+        if sigma_min < threshold:  # else the undamped solution stands
+            lam = max_damping * math.sqrt(1.0 - (sigma_min / threshold) ** 2)
+            direct = False
+            _fill(par, buf, J, ip, m, nv, oy, opo, ow, jrows, redundant, False, lam * lam)
+            if not _eliminate(buf, ow, m, width):
+                return SOLVE_IN_PYTHON
+    if direct:
+        for i in range(m):
+            buf[oc + i] = buf[ow + i * width + m]
+    else:
+        for j in range(nv):
+            acc = 0.0
+            for i in range(m):
+                acc += J[int(par[ip, jrows + i]), j] * buf[ow + i * width + m]
+            buf[oc + j] = acc + buf[opo + j] if redundant else acc
+    buf[int(par[ip, I_OLAM])] = lam
+    return OK
+
+
+@njit(cache=True, error_model="numpy")
+def _fill(par, buf, J, ip, m, nv, oy, opo, ow, jrows, redundant, direct, lam2):  # noqa: N803
+    """``[G | b | I]`` in ``buf[ow:]``: ``G = J`` (``direct``) or ``J J^T + lam2 I``, and
+    ``b = rhs`` (``- J posture`` for a redundant task)."""
     width = 2 * m + 1
     for i in range(m):
         r = int(par[ip, jrows + i])
-        b = buf[oy + i]
-        if not math.isfinite(b):
-            return SOLVE_IN_PYTHON
-        for j in range(nv):
-            if not math.isfinite(J[r, j]):
-                return SOLVE_IN_PYTHON
         for c in range(m):
-            if nv == m:
+            if direct:
                 g = J[r, c]
             else:
                 rc = int(par[ip, jrows + c])
                 g = 0.0
                 for j in range(nv):
                     g += J[r, j] * J[rc, j]
+                if c == i:
+                    g += lam2
             buf[ow + i * width + c] = g
+        b = buf[oy + i]
         if redundant:
             for j in range(nv):
                 b -= J[r, j] * buf[opo + j]
         buf[ow + i * width + m] = b
         for c in range(m):
             buf[ow + i * width + m + 1 + c] = 1.0 if c == i else 0.0
-    for col in range(m):  # forward elimination
+
+
+@njit(cache=True, error_model="numpy")
+def _eliminate(buf, ow, m, width):
+    """Gaussian elimination with partial pivoting of the m x width block at ``buf[ow:]``,
+    then back substitution of its last ``width - m`` columns; False on a zero pivot."""
+    for col in range(m):
         best, pivot = -1.0, col
         for i in range(col, m):
             a = abs(buf[ow + i * width + col])
             if a > best:
                 best, pivot = a, i
         if best == 0.0:
-            return SOLVE_IN_PYTHON
+            return False
         if pivot != col:
             for c in range(width):
                 a = buf[ow + col * width + c]
@@ -158,34 +216,13 @@ def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: 
             if f != 0.0:
                 for c in range(col, width):
                     buf[ow + i * width + c] -= f * buf[ow + col * width + c]
-    for col in range(m, width):  # back substitution, every right-hand side
+    for col in range(m, width):
         for i in range(m - 1, -1, -1):
             acc = buf[ow + i * width + col]
             for c in range(i + 1, m):
                 acc -= buf[ow + i * width + c] * buf[ow + c * width + col]
             buf[ow + i * width + col] = acc / buf[ow + i * width + i]
-    trace = 0.0  # trace((J J^T)^-1): ||J^-1||_F^2 for a square J
-    for i in range(m):
-        if nv == m:
-            for c in range(m):
-                a = buf[ow + i * width + m + 1 + c]
-                trace += a * a
-        else:
-            trace += buf[ow + i * width + m + 1 + i]
-    threshold, max_damping = par[ip + 1, F_THRESHOLD], par[ip + 1, F_MAX_DAMPING]
-    if max_damping > 0.0 and trace * threshold * threshold > 1.0:
-        return SOLVE_IN_PYTHON
-    if nv == m:
-        for i in range(m):
-            buf[oc + i] = buf[ow + i * width + m]
-    else:
-        for j in range(nv):
-            acc = 0.0
-            for i in range(m):
-                acc += J[int(par[ip, jrows + i]), j] * buf[ow + i * width + m]
-            buf[oc + j] = acc + buf[opo + j]
-    buf[int(par[ip, I_OLAM])] = 0.0
-    return OK
+    return True
 
 
 @njit(cache=True, error_model="numpy")
