@@ -22,7 +22,11 @@ Where things live:
   extra) and its joint servos.
 - :mod:`aik_pin.experiment` — TOML experiment files; :mod:`aik_pin.cli` — ``aik-pin``.
 - :mod:`aik_pin.report` — ``aik-pin reproduce`` (the paper's experiments and the report);
-  :mod:`aik_pin.plotting` — figures; :mod:`aik_pin.viewer` — Meshcat playback.
+  :mod:`aik_pin.plotting` — figures (colours in :mod:`aik_pin.style`);
+  :mod:`aik_pin.viewer` — Meshcat playback; :mod:`aik_pin.bench` — ``aik-pin bench``.
+- :mod:`aik_pin.checks` — numeric validators shared by every entry point;
+  :mod:`aik_pin.errors` — the error classes (each an :class:`AikPinError` and the builtin
+  it means).
 """
 
 from . import trajectories, uncertainty

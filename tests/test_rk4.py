@@ -15,6 +15,7 @@ import pytest
 import scipy.linalg
 
 import aik_pin
+import aik_pin.model.urdfgen
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK
 from aik_pin import trajectories as tr
 

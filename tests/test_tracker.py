@@ -232,3 +232,34 @@ def test_an_unbound_law_is_bound_by_the_tracker_and_bad_gains_fail_early(arm, ci
         TIK(Kp=1.0, Kd=1.0).task_command(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
     with pytest.raises(aik_pin.InvalidInput, match="dimension 3"):
         Tracker(arm, TIK(Kp=1.0, Kd=1.0), tr.Circle(center=(0.0, 0.0), radius=0.1, period=1.0))
+
+
+@pytest.mark.parametrize("bad", ["0.1", None, float("nan"), float("inf")])
+def test_a_bad_tick_time_is_refused_before_anything_moves(arm, circle, bad) -> None:
+    tracker = Tracker(arm, LAWS["tik"](), circle)
+    tracker.reset(Q0)
+    with pytest.raises(aik_pin.InvalidInput, match="t \\[s\\]"):
+        tracker.step(bad, Q0, np.zeros(3))
+    assert tracker.step(0.0, Q0, np.zeros(3)).t == 0.0  # the tracker is still usable
+
+
+def test_the_first_tick_cannot_precede_the_reset_time(arm, circle) -> None:
+    tracker = Tracker(arm, LAWS["tik"](), circle)
+    tracker.reset(Q0, t=5.0)
+    with pytest.raises(aik_pin.InvalidInput, match="reset time"):
+        tracker.step(4.0, Q0, np.zeros(3))
+
+
+def test_arm_methods_check_their_input(arm) -> None:
+    for call in (
+        lambda: arm.task_pose(np.zeros(2)),
+        lambda: arm.jacobian([0.0, 0.0]),
+        lambda: arm.task_state(Q0, np.full(3, np.nan)),
+        lambda: arm.kinematics(Q0, np.zeros(4)),
+        lambda: arm.jacobian_and_drift(np.full(3, np.inf), np.zeros(3)),
+    ):
+        with pytest.raises(aik_pin.InvalidInput):
+            call()
+    np.testing.assert_allclose(
+        arm.task_pose([math.pi, -math.pi / 2, -math.pi / 2])[:2], [0, 0.5], atol=1e-12
+    )

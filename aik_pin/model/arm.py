@@ -139,6 +139,7 @@ class Arm:
         Jacobians and their time variation together; the frame's pose, twist, ``J`` and
         ``Jdot v`` are then read from ``data`` without recomputation.
         """
+        q, v = self.check_configuration(q), self.check_velocity(v)
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
         oMf = pin.updateFramePlacement(self.model, self.data, self.frame_id)
         rows, nv = list(self.task.rows), self.nv
@@ -155,7 +156,7 @@ class Arm:
 
     def placement(self, q: np.ndarray) -> pin.SE3:
         """World placement ``oMf`` of the end-effector frame at ``q``."""
-        pin.forwardKinematics(self.model, self.data, q)
+        pin.forwardKinematics(self.model, self.data, self.check_configuration(q))
         return pin.updateFramePlacement(self.model, self.data, self.frame_id).copy()
 
     def task_pose(self, q: np.ndarray, phi_previous: float | None = None) -> np.ndarray:
@@ -170,6 +171,7 @@ class Arm:
         The velocity is the frame twist in ``LOCAL_WORLD_ALIGNED`` restricted to the task
         rows [m/s, rad/s]. Shapes (m,), (m,).
         """
+        q, v = self.check_configuration(q), self.check_velocity(v)
         pin.forwardKinematics(self.model, self.data, q, v)
         oMf = pin.updateFramePlacement(self.model, self.data, self.frame_id)
         twist = pin.getFrameVelocity(self.model, self.data, self.frame_id, _LWA).vector
@@ -181,6 +183,7 @@ class Arm:
         Returns:
             Shape (m, nv).
         """
+        q = self.check_configuration(q)
         full = pin.computeFrameJacobian(self.model, self.data, q, self.frame_id, _LWA)
         full = full.reshape(6, self.nv)  # a one-joint arm's 6x1 comes back as a 6-vector
         return full[list(self.task.rows)]

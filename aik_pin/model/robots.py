@@ -13,12 +13,12 @@ import os
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from pathlib import Path
+from types import ModuleType
 
 import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidURDF, UnknownName, names_list
-from . import urdfgen
 from .arm import Arm
 from .tasks import Task, get_task
 from .urdf_check import check_tree
@@ -180,9 +180,17 @@ def load_arm(
 
 
 # ----------------------------------------------------------------------- the paper's arms
+def _urdfgen() -> ModuleType:
+    """:mod:`aik_pin.model.urdfgen`, imported on first use (``python -m`` runs it as a script,
+    so the package must not import it first)."""
+    from . import urdfgen
+
+    return urdfgen
+
+
 def three_link(lengths: Sequence[float] = (0.5, 0.5, 0.5)) -> Arm:
     """Planar three-link arm of section 4.1 (eq. 41); task ``(x, y, phi)``, frame ``ee``."""
-    return load_arm(urdfgen.three_link_urdf(lengths), "ee", "planar", name="three-link")
+    return load_arm(_urdfgen().three_link_urdf(lengths), "ee", "planar", name="three-link")
 
 
 def anthropomorphic(a2: float = 5.0, a3: float = 5.0) -> Arm:
@@ -191,12 +199,14 @@ def anthropomorphic(a2: float = 5.0, a3: float = 5.0) -> Arm:
     The paper gives no link lengths; 5 m each is aik_pin's documented choice (see
     ``docs/REPRODUCTION.md``: it keeps eq. (49)'s circle inside the workspace).
     """
-    return load_arm(urdfgen.anthropomorphic_urdf(a2, a3), "ee", "position", name="anthropomorphic")
+    return load_arm(
+        _urdfgen().anthropomorphic_urdf(a2, a3), "ee", "position", name="anthropomorphic"
+    )
 
 
 def two_link(l1: float = 1.2, l2: float = 1.3) -> Arm:
     """Planar two-link arm of section 4.3; task ``(x, y)``, frame ``ee``."""
-    return load_arm(urdfgen.two_link_urdf(l1, l2), "ee", "planar-position", name="two-link")
+    return load_arm(_urdfgen().two_link_urdf(l1, l2), "ee", "planar-position", name="two-link")
 
 
 BUILTINS: dict[str, Callable[..., Arm]] = {

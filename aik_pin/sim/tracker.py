@@ -27,9 +27,12 @@ from ..uncertainty import Uncertainty, bind_all
 from .closed_loop import ClosedLoop
 from .desired import DesiredSignals
 
+_INF = math.inf
+
 
 class Command(NamedTuple):
-    """What one tick asks of the joints (immutable; a named tuple, cheap to make per tick).
+    """What one tick asks of the joints: a named tuple (cheap to make per tick) whose arrays
+    are fresh copies that the tracker does not keep.
 
     Attributes:
         t: Tick time [s].
@@ -72,6 +75,13 @@ class Tracker:
         period: Tick period [s] of a fixed-rate loop: the horizon of the reference in
             :class:`Command`, and the grid on which the trajectory is sampled in blocks.
             ``None``: the horizon is the time since the previous tick.
+
+    Attributes:
+        z: The law's states now, stacked in the order of ``controller.state_names``,
+            shape (S m,); :meth:`states` gives them by name. An integrator of the user's own
+            passes such a vector to :meth:`rates`.
+        measured_arm, model_arm: The tracker's two copies of ``arm`` (measured pose; the
+            controller's model).
     """
 
     def __init__(
@@ -164,11 +174,18 @@ class Tracker:
         loop = self.loop
         if loop is None:
             raise InvalidInput("call Tracker.reset(q) before step()")
+        if not (type(t) is float and -_INF < t < _INF):
+            t = real_number(t, "t [s]")
         q, qdot = self._measured(q, qdot)
         previous = self._t
         since = 0.0 if previous is None else t - previous
-        if not since >= 0.0:
-            raise InvalidInput(f"expected t >= {previous} s (the previous tick), got {t!r}")
+        if not since >= 0.0 or (previous is None and t < self._t_reset):
+            earliest = (
+                f"{previous} s (the previous tick)"
+                if previous is not None
+                else f"{self._t_reset} s (the reset time)"
+            )
+            raise InvalidInput(f"expected t >= {earliest}, got {t!r}")
         z = self.z
         if since > 0.0:
             np.add(z, np.multiply(self._zdot, since, out=self._z_step), out=z)

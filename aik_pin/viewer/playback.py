@@ -181,8 +181,11 @@ def to_html(
     out = Path(path)
     with play(results, arm, rate=rate, focus=focus) as player:
         text = player.static_html()
-    out.parent.mkdir(parents=True, exist_ok=True)
-    out.write_text(text, encoding="utf-8")
+    try:
+        out.parent.mkdir(parents=True, exist_ok=True)
+        out.write_text(text, encoding="utf-8")
+    except OSError as exc:
+        raise InvalidInput(f"cannot write the page {str(out)!r}: {exc.strerror or exc}") from None
     return out
 
 
