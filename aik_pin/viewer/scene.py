@@ -8,6 +8,7 @@ Scene tree (under meshcat's root ``/meshcat``)::
     aik/traces/<slug>/onset         sphere at the end effector when the uncertainty starts
     aik/arms/<slug>/visuals/<geom>  the arm (Pinocchio's MeshcatVisualizer), animated
     aik/markers/<slug>              sphere on the end effector, animated
+    aik/limits/<slug>/<joint>       red sphere on a joint, shown while it sits at a bound
     aik/labels/<slug>/text|swatch   legend entry in the scene
 
 All arms play in one meshcat ``Animation`` whose frame ``k`` is the time ``k / rate`` [s],
@@ -185,6 +186,7 @@ def _animate(
         model, data = entry.arm.model, entry.arm.model.createData()
         gdata = viz.visual_model.createData()
         q_all = np.asarray(entry.result.q)
+        held = _held_joints(vis, entry, 0.03 * size)
         for frame, i in enumerate(frame_indices(entry.result, times + entry.result.t[0])):
             pin.forwardKinematics(model, data, q_all[i])
             pin.updateFramePlacements(model, data)
@@ -199,8 +201,36 @@ def _animate(
                         node[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)].set_transform(T)
                     ee = data.oMf[entry.arm.frame_id].translation
                     node[f"aik/markers/{entry.slug}"].set_transform(_translation(ee))
+                    for path, joint, column in held:
+                        shown = bool(entry.result.at_bound[i, column])  # type: ignore[index]
+                        scale = 1.0 if shown else 1e-6  # hidden: shrunk to a point
+                        T = _translation(data.oMi[joint].translation)
+                        T[:3, :3] *= scale
+                        node[path].set_transform(T)
     vis.set_animation(anim, play=play, repetitions=1)
     return [np.array(visited)]
+
+
+def _held_joints(
+    vis: meshcat.Visualizer, entry: Entry, radius: float
+) -> list[tuple[str, int, int]]:
+    """Draw a marker for each joint that ever sits at a bound in the result; returns
+    ``(node path, joint id, velocity column)`` of each, for the animation."""
+    at_bound = entry.result.at_bound
+    if at_bound is None or not np.any(at_bound):
+        return []
+    model, out = entry.arm.model, []
+    for joint in range(1, model.njoints):
+        column = int(model.joints[joint].idx_v)
+        if column < at_bound.shape[1] and np.any(at_bound[:, column]):
+            path = f"aik/limits/{entry.slug}/{model.names[joint]}"
+            vis[path].set_object(mg.Sphere(radius), mg.MeshPhongMaterial(color=LIMIT_COLOR))
+            out.append((path, joint, column))
+    return out
+
+
+#: Colour of the marker on a joint held at a bound.
+LIMIT_COLOR = 0xE0301E
 
 
 def _translation(p: np.ndarray) -> np.ndarray:
