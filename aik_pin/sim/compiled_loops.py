@@ -139,10 +139,7 @@ def compiled_tick(
     (:func:`kernels.tick`)."""
     if not tracker._plain(q, qdot):
         q, qdot = tracker._measured(q, qdot)
-    previous = tracker._t
-    since = 0.0 if previous is None else t - previous
-    if not since >= 0.0:
-        raise InvalidInput(f"expected t >= {previous} s (the previous tick), got {t!r}")
+    since = tracker._since(t)
     desired = tracker.desired.at(t)
     since = float(since)
     h = tracker.period if tracker.period is not None else since

@@ -31,9 +31,12 @@ from .closed_loop import ClosedLoop
 from .compiled_loops import compiled_tick
 from .desired import DesiredSignals
 
+_INF = math.inf
+
 
 class Command(NamedTuple):
-    """What one tick asks of the joints (immutable; a named tuple, cheap to make per tick).
+    """What one tick asks of the joints: a named tuple (cheap to make per tick) whose arrays
+    are fresh copies that the tracker does not keep.
 
     Attributes:
         t: Tick time [s].
@@ -83,6 +86,13 @@ class Tracker:
             and the first tick bounds only the acceleration.
         anti_windup: With ``limits``, the law's states stop on the task axes a limit holds
             back (:func:`~aik_pin.controllers.antiwindup.freeze_windup`).
+
+    Attributes:
+        z: The law's states now, stacked in the order of ``controller.state_names``,
+            shape (S m,); :meth:`states` gives them by name. An integrator of the user's own
+            passes such a vector to :meth:`rates`.
+        measured_arm, model_arm: The tracker's two copies of ``arm`` (measured pose; the
+            controller's model).
     """
 
     def __init__(
@@ -187,16 +197,15 @@ class Tracker:
         loop = self.loop
         if loop is None:
             raise InvalidInput("call Tracker.reset(q) before step()")
+        if not (type(t) is float and -_INF < t < _INF):
+            t = real_number(t, "t [s]")
         if loop.compiled is not None:
             return compiled_tick(self, loop.compiled, t, q, qdot)
         self._ticks_to_compile -= 1
         if self._ticks_to_compile == 0:
             loop.use_compiled(math.inf)
         q, qdot = self._measured(q, qdot)
-        previous = self._t
-        since = 0.0 if previous is None else t - previous
-        if not since >= 0.0:
-            raise InvalidInput(f"expected t >= {previous} s (the previous tick), got {t!r}")
+        since = self._since(t)
         z = self.z
         if since > 0.0:
             np.add(z, np.multiply(self._zdot, since, out=self._z_step), out=z)
@@ -245,6 +254,19 @@ class Tracker:
         result = cmd.copy(), loop.zdot.copy()
         np.copyto(self.z, saved)
         return result
+
+    def _since(self, t: float) -> float:
+        """Time since the previous tick [s] (0 at the first), checked."""
+        previous = self._t
+        since = 0.0 if previous is None else t - previous
+        if not since >= 0.0 or (previous is None and t < self._t_reset):
+            earliest = (
+                f"{previous} s (the previous tick)"
+                if previous is not None
+                else f"{self._t_reset} s (the reset time)"
+            )
+            raise InvalidInput(f"expected t >= {earliest}, got {t!r}")
+        return since
 
     def _plain(self, q: object, qdot: object) -> bool:
         """True for float64 arrays of the arm's shapes (no conversion needed)."""
