@@ -513,9 +513,14 @@ def index_of(result, t: float) -> int:
 
 
 def assert_same_until(a, b, t_switch: float) -> None:
-    """Runs agree exactly before ``t_switch`` and differ after it."""
+    """Runs agree before ``t_switch`` and differ after it.
+
+    To rounding before: on the compiled path (aik_pin/sim/kernels.py) the nominal run takes
+    the task velocity as ``J v`` in the kernel, a perturbed one the plant's
+    ``getFrameVelocity``; they differ in the last bit (about 4e-16 here).
+    """
     k = index_of(a, t_switch)
-    np.testing.assert_array_equal(a.q[: k + 1], b.q[: k + 1])
+    np.testing.assert_allclose(a.q[: k + 1], b.q[: k + 1], rtol=0, atol=1e-12)
     assert np.max(np.abs(a.q[k + 2 :] - b.q[k + 2 :])) > 1e-9
 
 
