@@ -15,6 +15,7 @@ Where things live:
 - :mod:`aik_pin.controllers.analysis` — nominal closed-loop matrices and poles;
   :mod:`aik_pin.controllers.tuning` — gains with matched poles.
 - :mod:`aik_pin.experiment` — TOML experiment files; :mod:`aik_pin.cli` — ``aik-pin``.
+- :mod:`aik_pin.sweep` — :func:`sweep`, Monte Carlo studies on local processes or Dask.
 - :mod:`aik_pin.report` — ``aik-pin reproduce`` (the paper's experiments and the report);
   :mod:`aik_pin.plotting` — figures; :mod:`aik_pin.viewer` — Meshcat playback;
   :mod:`aik_pin.model.urdf_check` — structural URDF checks before Pinocchio reads a file.
@@ -37,6 +38,7 @@ from .model.robots import load_arm
 from .model.tasks import Task
 from .sim.results import TrackingResult
 from .sim.simulate import track
+from .sweep import sweep
 
 __version__ = "0.1.0"
 
@@ -59,6 +61,7 @@ __all__ = [
     "UnknownName",
     "load_arm",
     "robots",
+    "sweep",
     "track",
     "trajectories",
     "uncertainty",

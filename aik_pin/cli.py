@@ -158,6 +158,20 @@ def _add_reproduce(subparsers: Any) -> None:
     p.set_defaults(func=lambda a: _lazy("aik_pin.report", "reproduce_command")(a))
 
 
+def _add_sweep(subparsers: Any) -> None:
+    p = subparsers.add_parser("sweep", help="Monte Carlo sweep of a file with a [sweep] table")
+    p.add_argument("file", help="experiment file with a [sweep] table")
+    p.add_argument("--out", metavar="DIR", required=True, help="runs.csv, summary.json, sweep.png")
+    p.add_argument(
+        "--workers", type=int, metavar="N", help="local processes (default: one per core)"
+    )
+    p.add_argument("--scheduler", metavar="ADDRESS", help="a Dask scheduler, tcp://HOST:PORT")
+    p.add_argument("--json", action="store_true", help="print the summary as JSON")
+    p.add_argument("--force", action="store_true", help="replace DIR if it holds another sweep")
+    p.add_argument("--quiet", action="store_true", help="no progress bar on stderr")
+    p.set_defaults(func=lambda a: _lazy("aik_pin.sweep.command", "sweep_command")(a))
+
+
 def _add_view(subparsers: Any) -> None:
     p = subparsers.add_parser("view", help="play an experiment or saved results in meshcat")
     p.add_argument("file", nargs="?", help="experiment file (TOML) to run and show")
@@ -191,7 +205,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     subparsers.required = True
-    for add in (_add_run, _add_reproduce, _add_view, _add_bench):
+    for add in (_add_run, _add_reproduce, _add_sweep, _add_view, _add_bench):
         add(subparsers)
     return parser
 

@@ -1,11 +1,12 @@
-"""Experiment files: TOML loading (:mod:`.loader`), key checks (:mod:`.schema`) and the
-``[trajectory]`` builders (:mod:`.trajectory`)."""
+"""Experiment files: TOML loading (:mod:`.loader`), key checks (:mod:`.schema`), the
+``[trajectory]`` builders (:mod:`.trajectory`) and the ``[sweep]`` table (:mod:`.sweep_table`)."""
 
 from .loader import (
     Experiment,
     build_arm,
     build_controller,
     build_trajectory,
+    experiment_from_data,
     initial_configuration,
     load_experiment,
     result_stem,
@@ -18,6 +19,7 @@ __all__ = [
     "build_arm",
     "build_controller",
     "build_trajectory",
+    "experiment_from_data",
     "initial_configuration",
     "load_experiment",
     "result_stem",

@@ -45,6 +45,7 @@ from .schema import (
     parse_simulation,
     parse_trajectory,
 )
+from .sweep_table import SweepSpec, split_sweep
 from .trajectory import trajectory_from_table
 
 _LAWS: dict[str, type[Controller]] = {
@@ -68,6 +69,8 @@ class Experiment:
         controllers: One spec per ``[[controller]]``, in file order.
         uncertainty: One description per ``[[uncertainty]]``, in file order.
         source: The TOML file, or ``None`` for text.
+        sweep: The ``[sweep]`` table, or ``None``; the other fields then hold the nominal
+            case (``aik-pin run`` runs it, ``aik-pin sweep`` draws the runs).
     """
 
     name: str
@@ -78,6 +81,7 @@ class Experiment:
     controllers: tuple[ControllerSpec, ...]
     uncertainty: tuple[Uncertainty, ...]
     source: Path | None = None
+    sweep: SweepSpec | None = None
 
 
 def _read(path_or_text: str | os.PathLike[str]) -> tuple[str, Path | None]:
@@ -119,7 +123,22 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InvalidExperiment(f"{shown}: TOML syntax error: {exc}") from None
+    return experiment_from_data(data, path)
+
+
+def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> Experiment:
+    """Check a parsed TOML document and build the experiment (see :func:`load_experiment`).
+
+    A ``[sweep]`` table is checked and kept in :attr:`Experiment.sweep`; its distributions
+    take their nominal values (:mod:`aik_pin.experiment.sweep_table`).
+
+    Args:
+        data: The document, as ``tomllib`` returns it (not changed).
+        path: The file it came from (relative URDF paths), or ``None``.
+    """
+    shown = str(path) if path is not None else "<text>"
     check_keys(data, TOP_KEYS, "top level")
+    data, sweep = split_sweep(data, shown)
     for table in ("robot", "trajectory", "simulation"):
         if table not in data:
             raise InvalidExperiment(f"{shown}: missing table [{table}]")
@@ -165,6 +184,7 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
         controllers=tuple(controllers),
         uncertainty=uncertainty,
         source=path,
+        sweep=sweep,
     )
 
 

@@ -20,7 +20,16 @@ from ..model.tasks import TASK_NAMES
 from ..sim.simulate import INTEGRATORS
 from ..trajectories import PRESETS
 
-TOP_KEYS = ("name", "description", "robot", "trajectory", "simulation", "controller", "uncertainty")
+TOP_KEYS = (
+    "name",
+    "description",
+    "robot",
+    "trajectory",
+    "simulation",
+    "controller",
+    "uncertainty",
+    "sweep",
+)
 
 #: Default task of each built-in arm, and the parameters its factory takes.
 BUILTIN_TASKS = {

@@ -1,0 +1,118 @@
+"""``aik_pin.sweep()``: run a sweep file into ``DIR/runs.csv``, ``summary.json``, ``sweep.png``."""
+
+from __future__ import annotations
+
+import json
+import os
+import sys
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any, TextIO
+
+from ..errors import InvalidInput
+from ..model.tasks import get_task
+from .engines import DaskEngine, Engine, LocalEngine, batches
+from .figure import sweep_plot
+from .progress import Progress
+from .sampling import load_plan
+from .summary import controller_values, summarize
+from .table import RunTable, atomic_write
+
+
+@dataclass(frozen=True)
+class SweepOutcome:
+    """What a finished sweep wrote.
+
+    Attributes:
+        directory: The output folder.
+        summary: The content of ``summary.json``.
+        total: Runs in the sweep.
+        resumed: Runs that were already in the table when this call started.
+        failed: Rows (run, controller) with ``success = false``.
+    """
+
+    directory: Path
+    summary: dict[str, Any]
+    total: int
+    resumed: int
+    failed: int
+
+    @property
+    def success(self) -> bool:
+        """Whether every run of every controller succeeded."""
+        return self.failed == 0
+
+
+def sweep(
+    file: str | os.PathLike[str],
+    out: str | os.PathLike[str],
+    *,
+    workers: int | None = None,
+    scheduler: str | None = None,
+    force: bool = False,
+    progress: TextIO | None = sys.stderr,
+) -> SweepOutcome:
+    """Run every run of a sweep file, resuming what ``out`` already holds.
+
+    Args:
+        file: An experiment file with a ``[sweep]`` table (``examples/README.md``).
+        out: The output folder: ``runs.csv`` (one row per run and controller),
+            ``summary.json``, ``sweep.png`` and the manifest ``sweep.json``.
+        workers: Local processes (default: one per core); not with ``scheduler``.
+        scheduler: A ``dask.distributed`` scheduler address, e.g. ``tcp://10.0.0.1:8786``.
+        force: Replace a folder that holds another file's or seed's sweep.
+        progress: Where the progress bar goes; ``None`` for none.
+
+    Returns:
+        The outcome; its ``summary`` is what ``summary.json`` holds.
+
+    Raises:
+        InvalidExperiment: A bad file, distribution or sample (before any run).
+        InvalidInput: A bad ``workers``, an unreachable scheduler, or an ``out`` that holds
+            another sweep (:class:`~aik_pin.sweep.table.SweepDirError`).
+    """
+    if scheduler is not None and workers is not None:
+        raise InvalidInput("--workers sets the local pool; a --scheduler's cluster has its own")
+    plan = load_plan(file)
+    nominal = plan.nominal
+    task = get_task(nominal.robot.task)
+    laws = {c.label: c.law for c in nominal.controllers}
+    total = plan.spec.total
+    with RunTable(out, plan, force=force) as table:
+        resumed = len(table.finished)
+        pending = [i for i in range(total) if i not in table.finished]
+        engine: Engine = DaskEngine(scheduler) if scheduler is not None else LocalEngine(workers)
+        bar = Progress(nominal.name, total, resumed, stream=progress)
+        if progress is not None and resumed:
+            progress.write(f"sweep {nominal.name}: {resumed} of {total} runs already in {out}\n")
+
+        def done(batch: tuple[int, ...], rows: list[dict[str, Any]]) -> None:
+            table.append(rows)
+            bar.update(len(batch))
+
+        try:
+            if pending:
+                engine.run(plan, batches(plan, pending, engine.workers), done)
+        finally:
+            if isinstance(engine, DaskEngine):
+                engine.close()
+        rows = table.finish()
+    directory = Path(out)
+    summary = {
+        "experiment": nominal.name,
+        "file": plan.source,
+        "seed": plan.spec.seed,
+        "runs": total,
+        **summarize(rows, task.axes, laws=laws),
+    }
+    atomic_write(directory / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
+    units = ", ".join(dict.fromkeys(task.units))
+    sweep_plot(
+        controller_values(rows, task.axes),
+        laws,
+        directory / "sweep.png",
+        title=f"{nominal.name}: {total} runs",
+        units=units,
+    )
+    failed = sum(row["success"] != "true" for row in rows)
+    return SweepOutcome(directory, summary, total, resumed, failed)

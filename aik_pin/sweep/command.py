@@ -1,0 +1,56 @@
+"""``aik-pin sweep FILE.toml --out DIR``: the command around :func:`aik_pin.sweep.api.sweep`.
+
+Exit codes (those of ``aik-pin run``): 0 every run of every controller succeeded; 2 bad
+input, refused before any run (one ``aik-pin: error:`` line); 3 the sweep finished but
+some run has ``success = false``. A failed tracking run is a result, not an error: every
+output is still written, and ``--json`` still prints the summary.
+"""
+
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from .api import sweep
+
+
+def _fmt(value: float | None) -> str:
+    return "-" if value is None else f"{value:.3g}"
+
+
+def summary_table(summary: dict[str, Any]) -> str:
+    """One line per controller: runs, success rate, IAE and max |e| median / p95 / max."""
+    head = f"{'label':<12} {'law':<10} {'runs':>5} {'ok':>6}  {'IAE median/p95/max':<26}  "
+    head += "max |e| median/p95/max"
+    lines = [head]
+    for label, c in summary["controllers"].items():
+        iae = "/".join(_fmt(c["IAE"][k]) for k in ("median", "p95", "max"))
+        worst = "/".join(_fmt(c["max_abs"][k]) for k in ("median", "p95", "max"))
+        rate = "-" if c["success_rate"] is None else f"{100 * c['success_rate']:.1f}%"
+        lines.append(f"{label:<12} {c['law']:<10} {c['runs']:>5} {rate:>6}  {iae:<26}  {worst}")
+    return "\n".join(lines)
+
+
+def sweep_command(args: argparse.Namespace) -> int:
+    """Entry point of ``aik-pin sweep``; returns the exit code."""
+    outcome = sweep(
+        args.file,
+        args.out,
+        workers=args.workers,
+        scheduler=args.scheduler,
+        force=args.force,
+        progress=None if args.quiet else sys.stderr,
+    )
+    if args.json:
+        print(json.dumps(outcome.summary, allow_nan=False))
+    else:
+        print(f"{outcome.summary['experiment']}: {outcome.total} runs in {outcome.directory}")
+        print(summary_table(outcome.summary))
+    if not outcome.success and not args.quiet:
+        print(
+            f"aik-pin: {outcome.failed} run(s) with success = false (see runs.csv)",
+            file=sys.stderr,
+        )
+    return 0 if outcome.success else 3

@@ -1,0 +1,143 @@
+"""Where a sweep's batches run: this process, a local process pool, or a Dask cluster.
+
+Every engine takes batches (lists of run indices) and calls ``done(batch, rows)`` in the
+calling process as each finishes, in completion order. Rows do not depend on the engine:
+each run is computed from the plan and its index alone (:mod:`.runs`).
+
+- :class:`LocalEngine`: ``workers == 1`` runs in this process; more workers use a
+  :class:`~concurrent.futures.ProcessPoolExecutor`. When a worker process dies the pool
+  breaks; the engine starts a new pool and submits the batches that had not come back.
+- :class:`DaskEngine`: an existing ``dask.distributed`` scheduler. Its workers import
+  aik_pin and receive the file's text, not its path. The scheduler reschedules the tasks
+  of a worker that dies (``distributed.scheduler.allowed-failures`` times).
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Sequence
+from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
+from concurrent.futures.process import BrokenProcessPool
+from typing import Any, Protocol
+
+from ..errors import AikPinError, InvalidInput
+from .runs import Row, run_batch
+from .sampling import SweepPlan
+
+Batch = tuple[int, ...]
+Done = Callable[[Batch, list[Row]], None]
+
+#: Work a batch should hold [s]: large against the scheduler's cost per task (~1 ms).
+BATCH_SECONDS = 2.0
+#: A rough cost of one integration step of one law [s], for sizing batches only.
+STEP_SECONDS = 2e-5
+
+
+class WorkerCrash(AikPinError, RuntimeError):
+    """Worker processes kept dying on the same batches."""
+
+
+class Engine(Protocol):
+    """Runs batches of a sweep."""
+
+    workers: int
+
+    def run(self, plan: SweepPlan, batches: Sequence[Batch], done: Done) -> None:
+        """Run every batch; call ``done`` for each as it finishes."""
+
+
+def batches(plan: SweepPlan, pending: Sequence[int], workers: int) -> list[Batch]:
+    """Split pending run indices into batches of about :data:`BATCH_SECONDS` of work.
+
+    A batch never holds more than a quarter of a worker's share, so every worker gets
+    several batches (load balance) and a kill loses little.
+    """
+    nominal = plan.nominal
+    sim = nominal.simulation
+    evaluations = 4 if sim.integrator == "rk4" else 1
+    per_run = sim.duration / sim.dt * evaluations * len(nominal.controllers) * STEP_SECONDS
+    size = max(1, min(round(BATCH_SECONDS / per_run), math.ceil(len(pending) / (4 * workers))))
+    return [tuple(pending[i : i + size]) for i in range(0, len(pending), size)]
+
+
+class LocalEngine:
+    """This process (``workers == 1``) or a pool of ``workers`` processes.
+
+    Args:
+        workers: Processes; ``None`` for one per core.
+        max_restarts: New pools to start after worker deaths before giving up.
+    """
+
+    def __init__(self, workers: int | None = None, *, max_restarts: int = 3):
+        if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
+            raise InvalidInput(f"expected --workers >= 1, got {workers!r}")
+        self.workers = int(workers) if workers is not None else (os.cpu_count() or 1)
+        self.max_restarts = max_restarts
+
+    def run(self, plan: SweepPlan, batches: Sequence[Batch], done: Done) -> None:
+        if self.workers == 1:
+            for batch in batches:
+                done(batch, run_batch(plan, batch))
+            return
+        left = list(batches)
+        for _ in range(self.max_restarts + 1):
+            left = self._pool(plan, left, done)
+            if not left:
+                return
+        raise WorkerCrash(
+            f"worker processes died {self.max_restarts + 1} times; {len(left)} batches "
+            f"(runs {left[0][0]}..) did not finish; the finished runs are kept, rerun to resume"
+        )
+
+    def _pool(self, plan: SweepPlan, batches: list[Batch], done: Done) -> list[Batch]:
+        """Run batches in one pool; return those lost to a dead worker."""
+        with ProcessPoolExecutor(max_workers=min(self.workers, len(batches))) as pool:
+            futures: dict[Future[list[Row]], Batch] = {
+                pool.submit(run_batch, plan, b): b for b in batches
+            }
+            lost: list[Batch] = []
+            while futures:
+                finished, _ = wait(futures, return_when=FIRST_COMPLETED)
+                for future in finished:
+                    batch = futures.pop(future)
+                    try:
+                        rows = future.result()
+                    except BrokenProcessPool:
+                        lost.append(batch)
+                        continue
+                    done(batch, rows)
+            return sorted(lost)
+
+
+class DaskEngine:
+    """Batches as tasks on a running ``dask.distributed`` scheduler.
+
+    Args:
+        address: The scheduler, e.g. ``tcp://127.0.0.1:8786``.
+        timeout: Seconds to wait for the connection.
+    """
+
+    def __init__(self, address: str, *, timeout: float = 10.0):
+        from distributed import Client
+
+        try:
+            self.client: Any = Client(address, timeout=timeout, set_as_default=False)
+        except (OSError, TimeoutError, ValueError) as exc:
+            raise InvalidInput(f"cannot reach the scheduler {address!r}: {exc}") from None
+        self.workers = max(1, sum(self.client.nthreads().values()))
+
+    def close(self) -> None:
+        """Disconnect from the scheduler (the cluster keeps running)."""
+        self.client.close()
+
+    def run(self, plan: SweepPlan, batches: Sequence[Batch], done: Done) -> None:
+        from distributed import as_completed
+
+        [shared] = self.client.scatter([plan], broadcast=True, hash=False)
+        futures = {self.client.submit(run_batch, shared, b, pure=False): b for b in batches}
+        try:
+            for future in as_completed(futures):
+                done(futures[future], future.result())
+        finally:
+            self.client.cancel(list(futures))

@@ -1,0 +1,62 @@
+"""One batch of a sweep's runs, in whatever process runs it: samples in, table rows out.
+
+This is the task both engines ship to their workers. It needs only the plan (the file's
+text) and run indices, and returns plain rows, so a Dask worker needs nothing but aik_pin.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from collections.abc import Callable, Sequence
+from typing import Any
+
+from ..errors import AikPinError
+from ..experiment import run_experiment
+from .sampling import SweepPlan
+
+Row = dict[str, Any]
+
+
+def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
+    """Run each run of ``indices``: every ``[[controller]]`` of the file, in file order.
+
+    Args:
+        plan: The sweep.
+        indices: Run indices, each in ``0 .. plan.spec.total - 1``.
+
+    Returns:
+        One row per (run, controller): ``run``, ``label``, ``law``, the sampled values,
+        ``success``, ``IAE_<axis>``, ``ISE_<axis>``, ``ITAE_<axis>``, ``max_abs_<axis>``
+        (paper eq. (46) and the largest error), ``chattering`` [1/s^3 times the unit of
+        qddot] and ``wall_s`` (the run's wall time [s]).
+
+    Raises:
+        AikPinError: A run the experiment refuses at run time, named by its index.
+    """
+    rows: list[Row] = []
+    for index in indices:
+        sample = plan.sample(index)
+        try:
+            exp = plan.experiment(index)
+            done: list[float] = [time.perf_counter()]
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", RuntimeWarning)  # the row reports the outcome
+                results = run_experiment(exp, progress=_clock(done))
+        except AikPinError as exc:
+            raise type(exc)(f"run {index}: {exc}") from None
+        for i, result in enumerate(results):
+            row: Row = {"run": index, "label": result.label, "law": result.law, **sample}
+            row["success"] = bool(result.success)
+            for metric in ("IAE", "ISE", "ITAE", "max_abs"):
+                for axis, value in zip(result.axes, result.metrics[metric], strict=True):
+                    row[f"{metric}_{axis}"] = float(value)
+            row["chattering"] = float(result.metrics["chattering"])
+            row["wall_s"] = done[i + 1] - done[i]
+            rows.append(row)
+    return rows
+
+
+def _clock(times: list[float]) -> Callable[[str], None]:
+    """A progress callback that appends the time each controller's run ends."""
+    return lambda _: times.append(time.perf_counter())

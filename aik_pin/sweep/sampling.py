@@ -1,0 +1,144 @@
+"""Sampling a ``[sweep]`` table into one experiment per run.
+
+Run ``r`` of a sweep with seed ``S`` draws its values from
+``numpy.random.default_rng(SeedSequence([S, r]))``, one draw per non-grid distribution in
+file order, and takes grid point ``r // runs`` of the full-factorial grid (last grid key
+fastest). An uncertainty of kind ``random`` gets the seed
+``SeedSequence([S, r, i]).generate_state(1)[0]`` (``i``: its index). So a run's sample
+depends only on the file, ``S`` and ``r``, never on which worker draws it or in what order.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import os
+import tomllib
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+
+from ..errors import AikPinError, InvalidExperiment
+from ..experiment import Experiment, experiment_from_data
+from ..experiment.sweep_table import Distribution, SweepSpec, set_value, split_sweep
+from ..model.tasks import get_task
+
+
+@dataclass(frozen=True)
+class SweepPlan:
+    """A sweep file, parsed: everything a worker needs to run any of its runs.
+
+    A plan is small and plain (the file's text and path), so it travels to worker
+    processes and to Dask workers as it is; they parse it again.
+
+    Attributes:
+        text: The TOML text.
+        source: The file's path (relative URDF paths resolve against its folder).
+        spec: Its checked ``[sweep]`` table.
+    """
+
+    text: str
+    source: str
+    spec: SweepSpec
+
+    @classmethod
+    def from_text(cls, text: str, source: str) -> SweepPlan:
+        """Parse a sweep file's text (``source``: its path)."""
+        try:
+            data = tomllib.loads(text)
+        except tomllib.TOMLDecodeError as exc:
+            raise InvalidExperiment(f"{source}: TOML syntax error: {exc}") from None
+        spec = experiment_from_data(data, Path(source)).sweep
+        if spec is None:
+            raise InvalidExperiment(
+                f"{source}: no [sweep] table (runs = N, seed = S); run it with aik-pin run"
+            )
+        return cls(text, source, spec)
+
+    @property
+    def nominal(self) -> Experiment:
+        """The nominal case (every distribution at its nominal value)."""
+        return experiment_from_data(tomllib.loads(self.text), Path(self.source))
+
+    @property
+    def fingerprint(self) -> str:
+        """SHA-256 of the file's text: which file a table of runs came from."""
+        return hashlib.sha256(self.text.encode("utf-8")).hexdigest()
+
+    def sample(self, index: int) -> dict[str, float | int]:
+        """The sampled values of run ``index``, by column (see the module docstring)."""
+        return draw(self.spec, index)
+
+    def experiment(self, index: int) -> Experiment:
+        """The experiment of run ``index``: the file with its sampled values."""
+        data, _ = split_sweep(tomllib.loads(self.text), self.source)
+        for column, value in draw(self.spec, index).items():
+            set_value(data, _path(column), value)
+        return experiment_from_data(data, Path(self.source))
+
+    def columns(self) -> tuple[str, ...]:
+        """Columns of ``runs.csv``, in order (the metric names use the task's axes)."""
+        nominal = self.nominal
+        axes = get_task(nominal.robot.task).axes
+        metrics = [f"{m}_{a}" for m in ("IAE", "ISE", "ITAE", "max_abs") for a in axes]
+        return ("run", "label", "law", *self.spec.columns, "success", *metrics, "chattering",
+                "wall_s")  # fmt: skip
+
+
+def load_plan(path: str | os.PathLike[str]) -> SweepPlan:
+    """Read a sweep file and check it and every run's sample before any run.
+
+    Raises:
+        InvalidExperiment: A missing file, a file without ``[sweep]``, a bad key, bad
+            distribution parameters, or a run whose sample the experiment refuses (a
+            negative gain drawn from a normal distribution, say), named by its index.
+    """
+    source = Path(path)
+    try:
+        text = source.read_text(encoding="utf-8")
+    except FileNotFoundError:
+        raise InvalidExperiment(f"experiment file {str(source)!r} not found") from None
+    except (OSError, UnicodeDecodeError) as exc:
+        raise InvalidExperiment(f"cannot read experiment file {str(source)!r}: {exc}") from None
+    plan = SweepPlan.from_text(text, str(source))
+    for index in range(plan.spec.total):
+        try:
+            plan.experiment(index)
+        except AikPinError as exc:
+            raise type(exc)(
+                f"{source}: run {index} ({_shown(plan.sample(index))}): {exc}"
+            ) from None
+    return plan
+
+
+def draw(spec: SweepSpec, index: int) -> dict[str, float | int]:
+    """The values of run ``index`` of ``spec``, by column, in :attr:`SweepSpec.columns` order."""
+    if not 0 <= index < spec.total:
+        raise InvalidExperiment(f"run index {index} outside 0..{spec.total - 1}")
+    rng = np.random.default_rng(np.random.SeedSequence([spec.seed, index]))
+    grid = spec.grid
+    point = np.unravel_index(index // spec.runs, [len(d.values) for d in grid]) if grid else ()
+    chosen = {d.column: d.values[int(k)] for d, k in zip(grid, point, strict=True)}
+    out: dict[str, float | int] = {}
+    for dist in spec.distributions:
+        out[dist.column] = chosen[dist.column] if dist.kind == "grid" else _one(dist, rng)
+    for i in spec.random_seeds:
+        sequence = np.random.SeedSequence([spec.seed, index, i])
+        out[f"uncertainty.{i}.seed"] = int(sequence.generate_state(1)[0])
+    return out
+
+
+def _one(dist: Distribution, rng: np.random.Generator) -> float:
+    if dist.kind == "uniform":
+        return float(rng.uniform(dist.values[0], dist.values[1]))
+    if dist.kind == "normal":
+        return float(rng.normal(dist.values[0], dist.values[1]))
+    return dist.values[int(rng.integers(len(dist.values)))]
+
+
+def _path(column: str) -> tuple[str | int, ...]:
+    return tuple(int(p) if p.isdigit() else p for p in column.split("."))
+
+
+def _shown(sample: dict[str, float | int]) -> str:
+    return ", ".join(f"{k} = {v:.6g}" for k, v in sample.items()) or "no sampled values"

@@ -1,0 +1,213 @@
+"""``DIR/runs.csv``, written so that a sweep survives being killed and resumes.
+
+- ``DIR/sweep.json`` (the manifest, written first and atomically) names the file (its
+  SHA-256), the seed, the number of runs and the columns. A DIR from another file or seed
+  is refused unless ``force``, which clears it.
+- Each finished batch is appended by the parent process alone, in one ``write`` on a
+  descriptor opened with ``O_APPEND``, then ``fsync``: a kill leaves at most a torn tail.
+- On resume the table keeps the runs that have a complete line for every controller and
+  drops the rest (a torn last line, a run with missing controllers), so those run again
+  and no run appears twice.
+- :meth:`RunTable.finish` rewrites the table sorted by run and controller, atomically, so
+  the final file does not depend on the order batches finished in.
+- A lock file keeps two sweeps from writing the same DIR at once.
+"""
+
+from __future__ import annotations
+
+import csv
+import fcntl
+import io
+import json
+import math
+import os
+from collections.abc import Iterable, Sequence
+from pathlib import Path
+from typing import IO, Any
+
+from ..errors import InvalidInput
+from .sampling import SweepPlan
+
+RUNS = "runs.csv"
+MANIFEST = "sweep.json"
+OUTPUTS = (RUNS, MANIFEST, "summary.json", "sweep.png")
+
+
+class SweepDirError(InvalidInput):
+    """An output folder that holds another sweep, or is in use."""
+
+
+def cell(value: Any) -> str:
+    """One CSV cell: ``true``/``false``, integers as they are, floats round-tripping."""
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, float):
+        return repr(value) if math.isfinite(value) else str(value)
+    return str(value)
+
+
+def atomic_write(path: Path, text: str) -> None:
+    """Write ``text`` to ``path`` through a synced temporary file and a rename."""
+    tmp = path.with_name(f".{path.name}.tmp")
+    with open(tmp, "w", encoding="utf-8", newline="") as handle:
+        handle.write(text)
+        handle.flush()
+        os.fsync(handle.fileno())
+    os.replace(tmp, path)
+    _sync_dir(path.parent)
+
+
+class RunTable:
+    """The table of one sweep in ``directory``; a context manager that holds its lock.
+
+    Args:
+        directory: The output folder (created if missing).
+        plan: The sweep.
+        force: Clear a folder that holds another sweep instead of refusing it.
+
+    Raises:
+        SweepDirError: The folder holds another file's or seed's sweep (and not ``force``),
+            holds a ``runs.csv`` that aik-pin sweep did not write, or is in use.
+    """
+
+    def __init__(self, directory: str | os.PathLike[str], plan: SweepPlan, *, force: bool = False):
+        self.directory = Path(directory)
+        self.plan = plan
+        self.columns = plan.columns()
+        self.labels = tuple(c.label for c in plan.nominal.controllers)
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+        except OSError as exc:
+            raise SweepDirError(f"cannot create --out {str(self.directory)!r}: {exc}") from None
+        self._lock: IO[str] = open(self.directory / ".sweep.lock", "w")  # noqa: SIM115
+        try:
+            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            self._lock.close()
+            raise SweepDirError(f"{self.directory} is in use by another aik-pin sweep") from None
+        self._manifest = {
+            "file": plan.source,
+            "sha256": plan.fingerprint,
+            "seed": plan.spec.seed,
+            "runs": plan.spec.total,
+            "columns": list(self.columns),
+            "labels": list(self.labels),
+        }
+        self.rows: dict[int, list[list[str]]] = {}
+        self._check_or_clear(force)
+        self._fd = os.open(self.directory / RUNS, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
+
+    def __enter__(self) -> RunTable:
+        return self
+
+    def __exit__(self, *_: object) -> None:
+        self.close()
+
+    def close(self) -> None:
+        """Release the file and the lock."""
+        if self._fd >= 0:
+            os.close(self._fd)
+            self._fd = -1
+        self._lock.close()
+
+    @property
+    def finished(self) -> set[int]:
+        """Runs whose rows are all in the table."""
+        return set(self.rows)
+
+    def append(self, rows: Sequence[dict[str, Any]]) -> None:
+        """Append one finished batch: one write, then fsync."""
+        lines: dict[int, list[list[str]]] = {}
+        for row in rows:
+            lines.setdefault(int(row["run"]), []).append([cell(row[c]) for c in self.columns])
+        fresh = {run: cells for run, cells in lines.items() if run not in self.rows}
+        data = _csv([line for cells in fresh.values() for line in cells]).encode("utf-8")
+        view = memoryview(data)
+        while view:
+            view = view[os.write(self._fd, view) :]
+        os.fsync(self._fd)
+        self.rows.update(fresh)
+
+    def finish(self) -> list[dict[str, str]]:
+        """Rewrite the table sorted by run and controller; return its rows as dicts."""
+        ordered = [line for run in sorted(self.rows) for line in self.rows[run]]
+        atomic_write(self.directory / RUNS, _csv([list(self.columns), *ordered]))
+        return [dict(zip(self.columns, line, strict=True)) for line in ordered]
+
+    # ------------------------------------------------------------------- resume
+    def _check_or_clear(self, force: bool) -> None:
+        manifest_path = self.directory / MANIFEST
+        runs_path = self.directory / RUNS
+        old = _read_manifest(manifest_path)
+        same = old is not None and all(
+            old.get(k) == self._manifest[k] for k in ("sha256", "seed", "runs", "columns")
+        )
+        if not same and not force and (old is not None or runs_path.exists()):
+            what = (
+                f"a sweep of {old.get('file')!r} (seed {old.get('seed')})"
+                if old is not None
+                else "a runs.csv that aik-pin sweep did not write"
+            )
+            raise SweepDirError(
+                f"--out {self.directory} holds {what}, not of {self.plan.source!r} "
+                f"(seed {self.plan.spec.seed}); use --force to replace it, or another --out"
+            )
+        if not same:
+            for name in OUTPUTS:
+                (self.directory / name).unlink(missing_ok=True)
+            atomic_write(manifest_path, json.dumps(self._manifest, indent=2) + "\n")
+            atomic_write(runs_path, _csv([list(self.columns)]))
+            return
+        kept, clean = self._read_runs(runs_path)
+        self.rows = kept
+        if not clean:
+            ordered = [line for run in sorted(kept) for line in kept[run]]
+            atomic_write(runs_path, _csv([list(self.columns), *ordered]))
+
+    def _read_runs(self, path: Path) -> tuple[dict[int, list[list[str]]], bool]:
+        """Complete runs of an existing table, and whether nothing had to be dropped."""
+        try:
+            text = path.read_bytes().decode("utf-8", errors="replace")
+        except FileNotFoundError:
+            return {}, False
+        lines = text.split("\n")
+        clean = lines[-1] == ""
+        body = list(csv.reader(lines[:-1]))
+        if not body or body[0] != list(self.columns):
+            return {}, False
+        by_run: dict[int, list[list[str]]] = {}
+        for line in body[1:]:
+            if len(line) == len(self.columns) and line[0].isdigit():
+                by_run.setdefault(int(line[0]), []).append(line)
+            else:
+                clean = False
+        kept = {
+            run: cells
+            for run, cells in by_run.items()
+            if run < self.plan.spec.total and tuple(c[1] for c in cells) == self.labels
+        }
+        return kept, clean and len(kept) == len(by_run)
+
+
+def _csv(lines: Iterable[list[str]]) -> str:
+    buffer = io.StringIO()
+    csv.writer(buffer, lineterminator="\n").writerows(lines)
+    return buffer.getvalue()
+
+
+def _read_manifest(path: Path) -> dict[str, Any] | None:
+    try:
+        data = json.loads(path.read_text(encoding="utf-8"))
+    except FileNotFoundError:
+        return None
+    except (OSError, ValueError):
+        return {"file": "an unreadable sweep.json"}
+    return data if isinstance(data, dict) else {"file": "an unreadable sweep.json"}
+
+
+def _sync_dir(directory: Path) -> None:
+    fd = os.open(directory, os.O_RDONLY)
+    try:
+        os.fsync(fd)
+    finally:
+        os.close(fd)
