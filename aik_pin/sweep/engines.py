@@ -137,7 +137,7 @@ class DaskEngine:
         [shared] = self.client.scatter([plan], broadcast=True, hash=False)
         futures = {self.client.submit(run_batch, shared, b, pure=False): b for b in batches}
         try:
-            for future in as_completed(futures):
+            for future in as_completed(futures, loop=self.client.loop):
                 done(futures[future], future.result())
         finally:
             self.client.cancel(list(futures))

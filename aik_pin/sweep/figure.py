@@ -61,7 +61,10 @@ def sweep_plot(
                 for label in labels
             ]
         )
-        ax.set_yscale("log")
+        if any(d.size for d in data):
+            ax.set_yscale("log")
+        else:
+            ax.text(0.5, 0.5, "no successful run", ha="center", transform=ax.transAxes)
         ax.set_ylabel(name)
         ax.grid(alpha=0.3, which="both", axis="y")
     fig.suptitle(title)
