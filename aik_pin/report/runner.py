@@ -32,6 +32,7 @@ from .cases import (
     sweep_cases,
 )
 from .conclusions import conclusions
+from .monte_carlo import monte_carlo_section, run_monte_carlo
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
@@ -80,6 +81,9 @@ def reproduce(
             figures / "robustness_sweeps.png",
         )
         sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
+        if say:
+            say("Monte Carlo: examples/sweep_three_link.toml on the sweep engine")
+        sections.append(monte_carlo_section(run_monte_carlo(out, workers=workers), figures, out))
     sections.append(text.convergence_section(runs))
     sections.append(conclusions(runs))
     report = out / "REPORT.md"
