@@ -1,4 +1,5 @@
-"""``python -m benchmarks``: step costs against the Pinocchio floor and pink, scaling, memory.
+"""``python -m benchmarks``: step costs against the Pinocchio floor and pink, scaling, memory,
+and sweep throughput per engine (:mod:`benchmarks.sweep_scaling`).
 
 BLAS is pinned to one thread: the environment variables are set before numpy is imported
 when run as ``python -m benchmarks``, and threadpoolctl (when installed) limits an already
@@ -20,7 +21,7 @@ from contextlib import ExitStack  # noqa: E402
 from pathlib import Path  # noqa: E402
 from typing import Any, TextIO  # noqa: E402
 
-from . import env, report, scaling  # noqa: E402
+from . import env, report, scaling, sweep_scaling  # noqa: E402
 from .cases import LAWS, three_link_case, ur5_case  # noqa: E402
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us  # noqa: E402
 
@@ -151,12 +152,24 @@ def main(argv: list[str] | None = None) -> int:
         if profile:
             print("\n## Line profile of the step loop (ur5, CSOSM-AIK)\n")
             print(profile)
+        sweeps = sweep_scaling.run(args.quick)
+        print("\n" + sweeps)
         print(f"\nbenchmark time {time.perf_counter() - start:.1f} s", file=log)
         if args.write_docs:
             from .docs import write_docs
 
             write_docs(
-                args.docs_dir, COMMAND, info, rows, runs, joints, steps, memory, primitives, profile
+                args.docs_dir,
+                COMMAND,
+                info,
+                rows,
+                runs,
+                joints,
+                steps,
+                memory,
+                primitives,
+                profile,
+                sweeps=sweeps,
             )
             print(f"wrote {args.docs_dir / 'PERFORMANCE.md'}", file=log)
     return 0

@@ -57,8 +57,13 @@ def write_docs(
     memory: Sequence[MemoryRow],
     primitives: dict[str, float],
     profile: str,
+    *,
+    sweeps: str = "",
 ) -> Path:
-    """Write the Markdown page and the two PNG plots into ``directory``."""
+    """Write the Markdown page and the two PNG plots into ``directory``.
+
+    ``sweeps`` is the ``## Sweeps`` section of :mod:`benchmarks.sweep_scaling`.
+    """
     directory.mkdir(parents=True, exist_ok=True)
     report.plot_joints(joints, directory / "performance_joints.png")
     report.plot_steps(steps, directory / "performance_steps.png")
@@ -156,6 +161,8 @@ def write_docs(
             "```",
             "",
         ]
+    if sweeps:
+        parts += [sweeps, ""]
     parts.append(NOTES)
     path = directory / "PERFORMANCE.md"
     path.write_text("\n".join(parts), encoding="utf-8")

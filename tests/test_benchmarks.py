@@ -38,7 +38,7 @@ def test_quick_benchmark_prints_the_ratio_table(tmp_path: Path) -> None:
     for arm in ("three-link", "ur5"):
         for law in ("tik", "sosmik", "csosm-aik", "clik"):
             assert f"| {arm} | {law} |" in out
-    for section in ("## Whole runs", "## Step cost against joints", "## Peak memory"):
+    for section in ("## Whole runs", "## Step cost against joints", "## Peak memory", "## Sweeps"):
         assert section in out
     page = (tmp_path / "PERFORMANCE.md").read_text(encoding="utf-8")
     assert page.startswith("# Performance")

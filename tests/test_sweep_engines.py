@@ -12,7 +12,7 @@ from pathlib import Path
 
 import psutil
 import pytest
-from sweep_helpers import aik_pin, console_script, rows, small_file
+from sweep_helpers import ROOT, aik_pin, console_script, rows, small_file
 
 import aik_pin as ap
 from aik_pin.sweep import LocalEngine, load_plan
@@ -214,3 +214,38 @@ def test_sigkill_midway_then_rerun_equals_a_clean_run(
     assert "already in" in done.stderr
     assert rows(csv_path) == rows(clean / "runs.csv")
     assert json.loads(done.stdout) == json.loads((clean / "summary.json").read_text())
+
+
+@pytest.mark.slow
+def test_the_readme_sweep_commands(tmp_path: Path) -> None:
+    """Both README commands, as a user runs them; the second resumes half of the first."""
+    from distributed import LocalCluster
+
+    readme = (ROOT / "README.md").read_text()
+    example = "examples/sweep_three_link.toml"
+    local = f"aik-pin sweep {example} --out sweep --workers 2"
+    remote = f"aik-pin sweep {example} --out sweep --scheduler tcp://HOST:8786 --json"
+    assert local in readme and remote in readme
+    done = aik_pin("sweep", str(ROOT / example), "--out", "sweep", "--workers", "2", cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "200/200 runs" in done.stderr and "ETA" in done.stderr
+    assert "csosm-aik" in done.stdout and "100.0%" in done.stdout
+    first = rows(tmp_path / "sweep" / "runs.csv")
+    assert len(first) == 600
+    summary = json.loads((tmp_path / "sweep" / "summary.json").read_text())
+    csv_path = tmp_path / "sweep" / "runs.csv"
+    lines = csv_path.read_text().splitlines(keepends=True)
+    csv_path.write_text("".join(lines[: 1 + 300]))  # the first 100 runs of 200
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:  # fmt: skip
+        address = cluster.scheduler_address
+        done = aik_pin(
+            "sweep", str(ROOT / example), "--out", "sweep", "--scheduler", address, "--json",
+            cwd=tmp_path,
+        )  # fmt: skip
+    assert done.returncode == 0, done.stderr
+    assert "100 of 200 runs already in sweep" in done.stderr
+    assert rows(csv_path) == first
+    assert json.loads(done.stdout) == summary
