@@ -39,6 +39,8 @@ class EngineRow:
     runs: int
     wall_s: float
     own_s: float  # sum of the table's wall_s [s]
+    cpu_s: float  # CPU time of this process, its children and the Dask workers [s]
+    call_s: float  # the whole call, fixed cost included [s]
 
     @property
     def rate(self) -> float:
@@ -47,6 +49,25 @@ class EngineRow:
     @property
     def overhead_ms(self) -> float:
         return 1e3 * (self.workers * self.wall_s - self.own_s) / self.runs
+
+
+def _cpu() -> float:
+    """CPU time [s] of this process, its finished children, and its live descendants."""
+    import resource
+
+    import psutil
+
+    total = sum(
+        resource.getrusage(who).ru_utime + resource.getrusage(who).ru_stime
+        for who in (resource.RUSAGE_SELF, resource.RUSAGE_CHILDREN)
+    )
+    for child in psutil.Process().children(recursive=True):
+        try:
+            times = child.cpu_times()
+            total += times.user + times.system
+        except psutil.Error:
+            pass
+    return total
 
 
 def _own(directory: Path) -> float:
@@ -69,13 +90,15 @@ def measure(runs: int, work: Path, repeats: int) -> tuple[list[list[EngineRow]],
     def timed(name: str, count: int, **kwargs: Any) -> EngineRow:
         """The sweep's time less the fixed cost of a call: the same call again, resumed."""
         directory = work / f"{name}-{len(fixed)}"
+        cpu = _cpu()
         start = time.perf_counter()
         aik_pin.sweep(path, directory, progress=None, **kwargs)
         wall = time.perf_counter() - start
+        cpu = _cpu() - cpu
         start = time.perf_counter()
         aik_pin.sweep(path, directory, progress=None, **kwargs)
         fixed.append(time.perf_counter() - start)
-        return EngineRow(name, count, runs, wall - fixed[-1], _own(directory))
+        return EngineRow(name, count, runs, wall - fixed[-1], _own(directory), cpu, wall)
 
     fixed: list[float] = []
     extra: dict[str, float] = {}
@@ -130,8 +153,8 @@ def section(
     """The Markdown section: per engine, the round with the median rate, and every rate."""
     table = [
         "| engine | workers | runs | wall [s] | runs/s (median) | vs 1 worker | overhead per "
-        "run [ms] | runs/s in each round |",
-        "|---|---|---|---|---|---|---|---|",
+        "run [ms] | CPU per run [s] | cores used | runs/s in each round |",
+        "|---|---|---|---|---|---|---|---|---|---|",
     ]
     medians = []
     for column in zip(*rounds, strict=True):
@@ -142,9 +165,8 @@ def section(
     for r, rates in medians:
         table.append(
             f"| {r.engine} | {r.workers} | {r.runs} | {r.wall_s:.2f} | {r.rate:.2f} | "
-            f"{r.rate / one.rate:.2f}x | {r.overhead_ms:.1f} | "
-            + ", ".join(f"{x:.2f}" for x in rates)
-            + " |"
+            f"{r.rate / one.rate:.2f}x | {r.overhead_ms:.1f} | {r.cpu_s / r.runs:.3f} | "
+            f"{r.cpu_s / r.call_s:.2f} | " + ", ".join(f"{x:.2f}" for x in rates) + " |"
         )
     per_run = one.own_s / one.runs
     laws = int(extra["laws"])
@@ -175,7 +197,10 @@ def section(
             "",
             "*overhead per run* = (workers x wall - sum of the runs' own `wall_s`) / runs: "
             "sampling and parsing, pickling, scheduling, the CSV appends and any idle worker "
-            "at the end. It includes time lost to the other processes on the machine.",
+            "at the end. It includes time lost to the other processes on the machine. *CPU per "
+            "run* counts this process, its pool processes and the Dask workers over the whole "
+            "call; *cores used* is that CPU time over the call's wall time: the cores the "
+            "sweep actually got. On an idle machine local 2 and dask would use close to 2.",
             "",
             "At 100 nodes, on paper:",
             "",

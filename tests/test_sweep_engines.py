@@ -249,3 +249,22 @@ def test_the_readme_sweep_commands(tmp_path: Path) -> None:
     assert "100 of 200 runs already in sweep" in done.stderr
     assert rows(csv_path) == first
     assert json.loads(done.stdout) == summary
+
+
+@pytest.mark.parametrize(
+    ("extra", "message"),
+    [
+        (("--workers", "0"), "expected --workers >= 1"),
+        (("--scheduler", "tcp://127.0.0.1:9"), "cannot reach the scheduler"),
+        (("--scheduler", "tcp://127.0.0.1:9", "--workers", "2"), "has its own"),
+    ],
+)
+def test_bad_engine_options_are_refused_before_any_work(
+    tmp_path: Path, extra: tuple[str, ...], message: str
+) -> None:
+    path = small_file(tmp_path)
+    done = aik_pin("sweep", str(path), "--out", "out", *extra, cwd=tmp_path, timeout=120)
+    assert done.returncode == 2, done.stderr
+    lines = done.stderr.strip().splitlines()
+    assert len(lines) == 1 and lines[0].startswith("aik-pin: error: ") and message in lines[0]
+    assert not (tmp_path / "out").exists()

@@ -78,25 +78,27 @@ def sweep(
     task = get_task(nominal.robot.task)
     laws = {c.label: c.law for c in nominal.controllers}
     total = plan.spec.total
-    with RunTable(out, plan, force=force) as table:
-        resumed = len(table.finished)
-        pending = [i for i in range(total) if i not in table.finished]
-        engine: Engine = DaskEngine(scheduler) if scheduler is not None else LocalEngine(workers)
-        bar = Progress(nominal.name, total, resumed, stream=progress)
-        if progress is not None and resumed:
-            progress.write(f"sweep {nominal.name}: {resumed} of {total} runs already in {out}\n")
+    engine: Engine = DaskEngine(scheduler) if scheduler is not None else LocalEngine(workers)
+    try:
+        with RunTable(out, plan, force=force) as table:
+            resumed = len(table.finished)
+            pending = [i for i in range(total) if i not in table.finished]
+            bar = Progress(nominal.name, total, resumed, stream=progress)
+            if progress is not None and resumed:
+                progress.write(
+                    f"sweep {nominal.name}: {resumed} of {total} runs already in {out}\n"
+                )
 
-        def done(batch: tuple[int, ...], rows: list[dict[str, Any]]) -> None:
-            table.append(rows)
-            bar.update(len(batch))
+            def done(batch: tuple[int, ...], rows: list[dict[str, Any]]) -> None:
+                table.append(rows)
+                bar.update(len(batch))
 
-        try:
             if pending:
                 engine.run(plan, batches(plan, pending, engine.workers), done)
-        finally:
-            if isinstance(engine, DaskEngine):
-                engine.close()
-        rows = table.finish()
+            rows = table.finish()
+    finally:
+        if isinstance(engine, DaskEngine):
+            engine.close()
     directory = Path(out)
     summary = {
         "experiment": nominal.name,

@@ -92,7 +92,8 @@ class LocalEngine:
 
     def _pool(self, plan: SweepPlan, batches: list[Batch], done: Done) -> list[Batch]:
         """Run batches in one pool; return those lost to a dead worker."""
-        with ProcessPoolExecutor(max_workers=min(self.workers, len(batches))) as pool:
+        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(batches)))
+        try:
             futures: dict[Future[list[Row]], Batch] = {
                 pool.submit(run_batch, plan, b): b for b in batches
             }
@@ -107,7 +108,11 @@ class LocalEngine:
                         lost.append(batch)
                         continue
                     done(batch, rows)
-            return sorted(lost)
+        except BaseException:  # an error, or Ctrl-C: do not wait for the queued batches
+            pool.shutdown(wait=False, cancel_futures=True)
+            raise
+        pool.shutdown()
+        return sorted(lost)
 
 
 class DaskEngine:
@@ -132,12 +137,17 @@ class DaskEngine:
         self.client.close()
 
     def run(self, plan: SweepPlan, batches: Sequence[Batch], done: Done) -> None:
-        from distributed import as_completed
+        from distributed import KilledWorker, as_completed
 
         [shared] = self.client.scatter([plan], broadcast=True, hash=False)
         futures = {self.client.submit(run_batch, shared, b, pure=False): b for b in batches}
         try:
             for future in as_completed(futures, loop=self.client.loop):
                 done(futures[future], future.result())
+        except KilledWorker as exc:
+            raise WorkerCrash(
+                f"Dask workers died running a batch too often ({exc}); the finished runs are "
+                "kept, rerun to resume"
+            ) from None
         finally:
             self.client.cancel(list(futures))
