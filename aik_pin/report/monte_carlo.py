@@ -50,6 +50,7 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
         units="m",
     )
     lines = []
+    medians: dict[str, float] = {}
     for label, law in laws.items():
         v = values[label]
         ok = v["success"]
@@ -59,6 +60,16 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
             cells += [fmt(float(np.median(data))), fmt(float(np.percentile(data, 95.0)))]
         cells.append(fmt(float(worst.max())) if worst.size else "-")
         lines.append(cells)
+        if iae.size:
+            medians[LAW_NAMES.get(law, law)] = float(np.median(iae))
+    base = medians.get("TIK")
+    ratios = (
+        "Median IAE against TIK's: "
+        + ", ".join(f"{name} {m / base:.2f}x" for name, m in medians.items() if name != "TIK")
+        + "."
+        if base
+        else ""
+    )
     return "\n\n".join(
         [
             "## Monte Carlo: random calibration errors",
@@ -83,6 +94,7 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
                 ),
                 lines,
             ),
+            ratios,
             f"![monte carlo]({rel(path, out)})",
         ]
     )
