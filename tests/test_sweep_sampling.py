@@ -158,3 +158,9 @@ def test_the_command_refuses_bad_input_before_any_work(tmp_path: Path, case: int
 def test_a_file_without_sweep_is_refused(tmp_path: Path) -> None:
     with pytest.raises(InvalidExperiment, match=r"no \[sweep\] table"):
         load_plan(ROOT / "examples" / "three_link_eq45.toml")
+
+
+def test_a_table_with_a_normal_key_is_not_a_distribution() -> None:
+    """circle-relative trajectories have a ``normal`` vector: not a normal distribution."""
+    exp = load_experiment(ROOT / "examples" / "ur5_circle.toml")
+    assert exp.sweep is None and "normal" in exp.trajectory

@@ -97,8 +97,11 @@ class SweepSpec:
 
 
 def is_distribution(value: Any) -> bool:
-    """Whether a TOML value is written as a distribution (an inline table of one kind)."""
-    return isinstance(value, Mapping) and any(k in DISTRIBUTIONS for k in value)
+    """Whether a TOML value is written as a distribution: a table whose keys are all kinds.
+
+    A table with other keys too (a trajectory's ``normal``, say) is not one.
+    """
+    return isinstance(value, Mapping) and bool(value) and all(k in DISTRIBUTIONS for k in value)
 
 
 def split_sweep(data: Mapping[str, Any], where: str) -> tuple[dict[str, Any], SweepSpec | None]:
