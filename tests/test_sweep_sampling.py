@@ -164,3 +164,15 @@ def test_a_table_with_a_normal_key_is_not_a_distribution() -> None:
     """circle-relative trajectories have a ``normal`` vector: not a normal distribution."""
     exp = load_experiment(ROOT / "examples" / "ur5_circle.toml")
     assert exp.sweep is None and "normal" in exp.trajectory
+
+
+def test_a_controller_bandwidth_can_be_sampled(tmp_path: Path) -> None:
+    text = SMALL.format(runs=2, seed=3, duration=0.3).replace(
+        "Kp = 14400.0\nKd = 360.0\nKi = 144000.0\nK1 = 40.0", "bandwidth = { uniform = [15, 25] }"
+    )
+    path = tmp_path / "bw.toml"
+    path.write_text(text)
+    plan = load_plan(path)
+    value = plan.sample(1)["controller.1.bandwidth"]
+    assert 15 <= value <= 25
+    assert plan.experiment(1).controllers[1].table["bandwidth"] == value

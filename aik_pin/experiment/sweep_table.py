@@ -1,8 +1,9 @@
 """The ``[sweep]`` table of an experiment file and the distributions it draws from.
 
 A file with ``[sweep]`` (``runs = N``, ``seed = S``) may give any numeric key of
-``[[uncertainty]]``, ``[simulation]`` or a ``[[controller]]`` gain (or one element of such a
-list) as a distribution, written as a one-key inline table::
+``[[uncertainty]]``, ``[simulation]`` or a ``[[controller]]`` gain (``bandwidth`` and
+``posture_gain`` included; or one element of such a list) as a distribution, written as a
+one-key inline table::
 
     factor = { uniform = [0.8, 1.2] }   # a <= b
     dt = { choice = [1e-3, 5e-4] }      # one of the values, equally likely
@@ -222,8 +223,9 @@ def _not_numeric(path: Path) -> str:
         return _uncertainty_reason(path)
     if section == "controller" and len(path) in (3, 4):
         key = path[2]
-        gains = sorted({g for gs in LAW_GAINS.values() for g in gs} | {"posture_gain"})
-        if key in gains and (len(path) == 3 or key != "posture_gain"):
+        scalars = {"posture_gain", "bandwidth"}
+        gains = sorted({g for gs in LAW_GAINS.values() for g in gs} | scalars)
+        if key in gains and (len(path) == 3 or key not in scalars):
             return ""
         return f"[[controller]] numeric keys: the gains ({', '.join(gains)})"
     return "distributions go on [[uncertainty]], [simulation] or [[controller]] gain keys"
