@@ -15,7 +15,7 @@ import pytest
 from sweep_helpers import ROOT, aik_pin, console_script, rows, small_file
 
 import aik_pin as ap
-from aik_pin.sweep import LocalEngine, load_plan
+from aik_pin.sweep import DaskEngine, LocalEngine, load_plan
 from aik_pin.sweep.engines import batches
 from aik_pin.sweep.runs import run_batch
 from aik_pin.sweep.table import SweepDirError
@@ -100,6 +100,39 @@ def test_a_dead_local_worker_has_its_runs_rerun(
     fresh = run_batch(plan, [3])
     assert [r["IAE_x"] for r in got[3]] == [r["IAE_x"] for r in fresh]
     assert any(r["run"] == "3" for r in table)
+
+
+def test_a_dead_dask_worker_has_its_runs_rerun(
+    reference: tuple[Path, list[dict[str, str]]],
+) -> None:
+    """SIGKILL a Dask worker process after the first batch; its tasks run elsewhere."""
+    from distributed import LocalCluster
+
+    path, _ = reference
+    plan = load_plan(path)
+    got: dict[int, list[dict[str, object]]] = {}
+    with LocalCluster(
+        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:  # fmt: skip
+        engine = DaskEngine(cluster.scheduler_address)
+        pids = list(engine.client.run(os.getpid).values())
+        killed: list[int] = []
+
+        def done(batch: tuple[int, ...], batch_rows: list[dict[str, object]]) -> None:
+            for row in batch_rows:
+                got.setdefault(int(row["run"]), []).append(row)  # type: ignore[call-overload]
+            if not killed:
+                killed.append(pids[0])
+                os.kill(pids[0], signal.SIGKILL)
+
+        try:
+            engine.run(plan, [(i,) for i in range(6)], done)
+        finally:
+            engine.close()
+    assert killed and sorted(got) == list(range(6))
+    fresh = run_batch(plan, [5])
+    assert [r["IAE_y"] for r in got[5]] == [r["IAE_y"] for r in fresh]
 
 
 def test_a_torn_table_resumes_without_duplicates(
