@@ -176,3 +176,11 @@ def test_a_controller_bandwidth_can_be_sampled(tmp_path: Path) -> None:
     value = plan.sample(1)["controller.1.bandwidth"]
     assert 15 <= value <= 25
     assert plan.experiment(1).controllers[1].table["bandwidth"] == value
+
+
+def test_an_uncertainty_kind_that_is_a_list_is_refused() -> None:
+    """Found by the TOML fuzzer on examples/sweep_three_link.toml (kind = [1.0, 2.0])."""
+    from aik_pin.uncertainty import from_table
+
+    with pytest.raises(InvalidExperiment, match="unknown or missing kind"):
+        from_table({"kind": [1.0, 2.0]})

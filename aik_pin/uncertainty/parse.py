@@ -47,7 +47,7 @@ def from_table(table: Mapping[str, Any], where: str = "[[uncertainty]]") -> Unce
     if not isinstance(table, Mapping):
         raise InvalidExperiment(f"{where} must be a table, got {type(table).__name__}")
     kind = table.get("kind")
-    if kind not in KINDS:
+    if not isinstance(kind, str) or kind not in KINDS:
         raise InvalidExperiment(
             f"{where}: unknown or missing kind {kind!r}; expected one of: {', '.join(KINDS)}"
         )
