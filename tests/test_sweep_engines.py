@@ -88,13 +88,16 @@ def test_a_dead_local_worker_has_its_runs_rerun(
         for row in batch_rows:
             got.setdefault(int(row["run"]), []).append(row)  # type: ignore[call-overload]
         if not killed:
-            workers = psutil.Process().children()
+            me = psutil.Process()  # pool workers are forks: same command line, not a helper
+            workers = [c for c in me.children() if c.cmdline() == me.cmdline()]
             assert workers
             killed.append(workers[0].pid)
             os.kill(workers[0].pid, signal.SIGKILL)
 
-    LocalEngine(2).run(plan, [(i,) for i in range(6)], done)
-    assert killed and sorted(got) == list(range(6))
+    engine = LocalEngine(2)
+    engine.run(plan, [(i,) for i in range(6)], done)
+    assert killed and engine.restarts == 1
+    assert sorted(got) == list(range(6))
     for i in range(6):
         assert len(got[i]) == 2
     fresh = run_batch(plan, [3])

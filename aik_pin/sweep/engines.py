@@ -74,6 +74,7 @@ class LocalEngine:
             raise InvalidInput(f"expected --workers >= 1, got {workers!r}")
         self.workers = int(workers) if workers is not None else (os.cpu_count() or 1)
         self.max_restarts = max_restarts
+        self.restarts = 0  # pools started again after a worker died
 
     def run(self, plan: SweepPlan, batches: Sequence[Batch], done: Done) -> None:
         if self.workers == 1:
@@ -81,7 +82,8 @@ class LocalEngine:
                 done(batch, run_batch(plan, batch))
             return
         left = list(batches)
-        for _ in range(self.max_restarts + 1):
+        for attempt in range(self.max_restarts + 1):
+            self.restarts = attempt
             left = self._pool(plan, left, done)
             if not left:
                 return
