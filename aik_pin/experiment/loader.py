@@ -29,6 +29,7 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
+from .plant import PlantSpec, build_plant, parse_plant
 from .schema import (
     TOP_KEYS,
     ControllerSpec,
@@ -60,6 +61,7 @@ class Experiment:
         controllers: One spec per ``[[controller]]``, in file order.
         uncertainty: One description per ``[[uncertainty]]``, in file order.
         source: The TOML file, or ``None`` for text.
+        plant: The ``[plant]`` table: the engine the laws drive (kinematic by default).
         sweep: The ``[sweep]`` table, or ``None``; the other fields then hold the nominal
             case (``aik-pin run`` runs it, ``aik-pin sweep`` draws the runs).
     """
@@ -72,6 +74,7 @@ class Experiment:
     controllers: tuple[ControllerSpec, ...]
     uncertainty: tuple[Uncertainty, ...]
     source: Path | None = None
+    plant: PlantSpec = PlantSpec()
     sweep: SweepSpec | None = None
 
 
@@ -136,6 +139,12 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
     robot = parse_robot(data["robot"], path.parent if path is not None else Path.cwd())
     trajectory = parse_trajectory(data["trajectory"], robot.task)
     simulation = parse_simulation(data["simulation"])
+    plant = parse_plant(data.get("plant", {}))
+    if plant.engine != "kinematic" and simulation.integrator != "semi-implicit-euler":
+        raise InvalidExperiment(
+            f"{shown}: [simulation] integrator = {simulation.integrator!r} is for the "
+            f'kinematic plant; engine = "{plant.engine}" integrates itself'
+        )
 
     tables = data.get("controller")
     if not isinstance(tables, list) or not tables:
@@ -175,6 +184,7 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
         controllers=tuple(controllers),
         uncertainty=uncertainty,
         source=path,
+        plant=plant,
         sweep=sweep,
     )
 
@@ -235,6 +245,7 @@ def build_arm(spec: RobotSpec | Experiment) -> Arm:
         visual_model=arm.visual_model,
         collision_model=arm.collision_model,
         source=arm.source,
+        urdf=arm.urdf,
     )
 
 
@@ -310,6 +321,7 @@ def run_experiment(
             max_error=sim.max_error,
             max_joint_speed=sim.max_joint_speed,
             integrator=sim.integrator,
+            plant=build_plant(exp.plant),  # a fresh plant per law
             label=spec.label,
         )
         results.append(result)

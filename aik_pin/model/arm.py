@@ -51,6 +51,8 @@ class Arm:
         visual_model: Visual geometry, or ``None`` when the URDF has none.
         collision_model: Collision geometry, or ``None``.
         source: Where the arm came from (a path, ``"<xml>"``, ``"builtin:three-link"``...).
+        urdf: The URDF text the model was built from, or ``""`` (a physics plant such as
+            :class:`aik_pin.plants.MuJoCoPlant` builds its own model from it).
     """
 
     model: pin.Model
@@ -60,6 +62,7 @@ class Arm:
     visual_model: pin.GeometryModel | None = None
     collision_model: pin.GeometryModel | None = None
     source: str = ""
+    urdf: str = field(default="", repr=False)
     data: pin.Data = field(init=False, repr=False)
     frame_id: int = field(init=False)
 
@@ -77,6 +80,13 @@ class Arm:
                     "of 1-DoF revolute, continuous or prismatic joints"
                 )
         self.data = self.model.createData()
+
+    def __repr__(self) -> str:
+        """One line: name, joints, frame, task and reach."""
+        return (
+            f"Arm({self.name!r}, {self.nv} joints, frame {self.frame!r}, "
+            f"task {self.task.name!r} ({', '.join(self.task.axes)}), reach {self.reach():.3g} m)"
+        )
 
     # ----------------------------------------------------------------- sizes and names
     @property
@@ -108,6 +118,7 @@ class Arm:
             visual_model=None if self.visual_model is None else self.visual_model.copy(),
             collision_model=None if self.collision_model is None else self.collision_model.copy(),
             source=self.source,
+            urdf=self.urdf,
         )
 
     def check_configuration(self, q: ArrayLike, what: str = "q") -> np.ndarray:

@@ -1,16 +1,20 @@
-"""``aik-pin reproduce``: run every study and write ``REPORT.md``, figures and raw results.
+"""``aik-pin reproduce``: run every study and write ``REPORT.md`` and its figures.
 
-``aik-pin reproduce all --out DIR`` writes ``DIR/REPORT.md``, ``DIR/figures/*.png`` and
-``DIR/results/*.npz|json``. With ``--update-docs`` it also copies the report to
-``docs/REPRODUCTION.md`` and the figures to ``docs/figures/``; a test regenerates the
-numbers and fails when the committed report has gone stale.
+``aik-pin reproduce all --out DIR`` writes ``DIR/REPORT.md`` and ``DIR/figures/*.png``
+(about 3.4 MB); the raw results go to a temporary folder that is removed at the end,
+unless ``--keep-results`` keeps them in ``DIR/results/*.npz|json`` (about 190 MB). With
+``--update-docs`` it also copies the report to ``docs/REPRODUCTION.md`` and the figures
+to ``docs/figures/``; a test regenerates the numbers and fails when the committed report
+has gone stale.
 """
 
 from __future__ import annotations
 
 import argparse
+import contextlib
 import shutil
 import sys
+import tempfile
 import time
 from pathlib import Path
 
@@ -18,12 +22,15 @@ import numpy as np
 
 from .. import plotting
 from ..controllers.analysis import closed_loop_poles
-from ..errors import InvalidInput
+from ..errors import InvalidInput, MissingExtra
 from ..experiment.loader import build_controller
+from ..plants.mujoco_urdf import INSTALL_HINT, import_mujoco
 from ..sim.results import TrackingResult
 from . import sections as text
 from .cases import (
+    FAIR_OMEGA,
     GROUPS,
+    SWEEP_DT,
     SWEEPS,
     fair_cases,
     paper_cases,
@@ -32,6 +39,7 @@ from .cases import (
     sweep_cases,
 )
 from .conclusions import conclusions
+from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
 from .monte_carlo import monte_carlo_section, run_monte_carlo
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
@@ -43,25 +51,45 @@ def reproduce(
     *,
     workers: int | None = None,
     progress: bool = True,
+    keep_results: bool = False,
 ) -> Path:
-    """Run the studies of ``which`` (a group of :data:`GROUPS` or ``"all"``); returns REPORT.md."""
+    """Run the studies of ``which`` (a group of :data:`GROUPS` or ``"all"``); returns REPORT.md.
+
+    Args:
+        which: ``"all"`` or a group name.
+        out: Output folder: ``REPORT.md`` and ``figures/``.
+        workers: Processes (default: up to 2).
+        progress: Print progress lines on stderr.
+        keep_results: Also keep every raw result in ``out/results/`` (npz + JSON).
+    """
     if which != "all" and which not in GROUPS:
         raise InvalidInput(f"unknown group {which!r}; expected one of: all, {', '.join(GROUPS)}")
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise InvalidInput(f"expected workers >= 1, got {workers!r}")
     groups = list(GROUPS) if which == "all" else [which]
     out = Path(out)
+    out.mkdir(parents=True, exist_ok=True)
     figures = out / "figures"
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else None
     start = time.perf_counter()
     cases = paper_cases(groups)
+    dynamic = which == "all" and _has_mujoco()
     if "three-link" in groups:
         cases += printed_cases() + fair_cases() + sweep_cases()
+    if dynamic:
+        cases += dynamic_cases()
+    elif which == "all" and say:
+        say(f"aik-pin reproduce: the dynamic-plant study needs {INSTALL_HINT}; skipped")
     elif which != "all":
         cases += [c for c in fair_cases() if c["experiment"] in GROUPS[which]]
     if say:
         say(f"aik-pin reproduce {which}: {len(cases)} runs on {workers or 2} worker(s)")
-    runs = run_cases(cases, out / "results", workers=workers, progress=say)
+    with contextlib.ExitStack() as stack:
+        if keep_results:
+            results_dir = out / "results"
+        else:
+            results_dir = Path(stack.enter_context(tempfile.TemporaryDirectory(prefix="aik-pin-")))
+        runs = run_cases(cases, results_dir, workers=workers, progress=say)
 
     sections = [text.header(which, runs)]
     sections.append(text.choices())
@@ -77,13 +105,25 @@ def reproduce(
         sections.append(text.fair_section(fair))
     if "three-link" in groups:
         sweep_path = plotting.save(
-            plotting.sweep_figure(_sweep_curves(runs), "IAE, x + y [m s]"),
+            plotting.sweep_figure(
+                _sweep_curves(runs),
+                "IAE, x + y [m s]",
+                xlabels=[s.xlabel for s in SWEEPS.values()],
+                title="Three-link circle, every law at matched gains "
+                f"(nominal poles at -{FAIR_OMEGA:g} 1/s), dt = {SWEEP_DT:g} s",
+            ),
             figures / "robustness_sweeps.png",
         )
         sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
         if say:
             say("Monte Carlo: examples/sweep_three_link.toml on the sweep engine")
         sections.append(monte_carlo_section(run_monte_carlo(out, workers=workers), figures, out))
+    if dynamic:
+        sections.append(dynamics_section(runs, dynamics_figure(runs, figures), out))
+    elif which == "all":
+        sections.append(
+            f"## A dynamic plant: the laws drive the arm in MuJoCo\n\nNot run: {INSTALL_HINT}."
+        )
     sections.append(text.convergence_section(runs))
     sections.append(conclusions(runs))
     report = out / "REPORT.md"
@@ -91,6 +131,14 @@ def reproduce(
     if say:
         say(f"wrote {report} ({time.perf_counter() - start:.0f} s)")
     return report
+
+
+def _has_mujoco() -> bool:
+    try:
+        import_mujoco()
+    except MissingExtra:
+        return False
+    return True
 
 
 def _poles_table() -> list[tuple[str, str, complex]]:
@@ -127,9 +175,9 @@ def _sweep_curves(
     runs: dict[str, list[TrackingResult]],
 ) -> dict[str, dict[str, tuple[np.ndarray, np.ndarray]]]:
     curves: dict[str, dict[str, tuple[np.ndarray, np.ndarray]]] = {}
-    for title, (sizes, _) in SWEEPS.items():
+    for title, sweep in SWEEPS.items():
         per_law: dict[str, tuple[list[float], list[float]]] = {}
-        for size in sizes:
+        for size in sweep.sizes:
             for key, results in runs.items():
                 if key.startswith(f"sweep:{title}:{size}:"):
                     r = results[0]
@@ -152,7 +200,12 @@ def update_docs(report: Path, docs: Path = DOCS) -> Path:
 
 def reproduce_command(args: argparse.Namespace) -> int:
     """Entry point of ``aik-pin reproduce``."""
-    report = reproduce(args.which, args.out, workers=getattr(args, "workers", None))
+    report = reproduce(
+        args.which,
+        args.out,
+        workers=getattr(args, "workers", None),
+        keep_results=getattr(args, "keep_results", False),
+    )
     if getattr(args, "update_docs", False):
         print(f"updated {update_docs(report)}", file=sys.stderr)
     print(report)

@@ -69,7 +69,7 @@ def write_docs(
 ) -> Path:
     """Write the Markdown page and the two PNG plots into ``directory``.
 
-    ``sweeps`` is the ``## Sweeps`` section of :mod:`benchmarks.sweep_scaling`.
+    ``sweeps`` is the ``## Sweeps`` section of :mod:`aik_pin.bench.sweep_scaling`.
     """
     directory.mkdir(parents=True, exist_ok=True)
     report.plot_joints(joints, directory / "performance_joints.png")

@@ -1,6 +1,6 @@
 """Sweep throughput: runs per second on 1 and 2 local workers and on a Dask LocalCluster.
 
-``python -m benchmarks.sweep_scaling [--quick] [--write-docs]`` measures one sweep of the
+``python -m aik_pin.bench.sweep_scaling [--quick] [--write-docs]`` measures one sweep of the
 three-link Monte Carlo file (fewer runs) on each engine, in one process, and prints the
 ``## Sweeps`` section of ``docs/PERFORMANCE.md``; ``--write-docs`` replaces that section
 only. ``python -m benchmarks --write-docs`` includes it in the whole page.
@@ -24,9 +24,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-EXAMPLE = Path(__file__).resolve().parent.parent / "examples" / "sweep_three_link.toml"
-DOCS = Path(__file__).resolve().parent.parent / "docs" / "PERFORMANCE.md"
-COMMAND = "python -m benchmarks.sweep_scaling --write-docs"
+EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "sweep_three_link.toml"
+DOCS = Path(__file__).resolve().parents[2] / "docs" / "PERFORMANCE.md"
+COMMAND = "python -m aik_pin.bench.sweep_scaling --write-docs"
 HEADING = "## Sweeps"
 
 
@@ -248,7 +248,7 @@ def run(quick: bool) -> str:
 
 
 def main(argv: list[str] | None = None) -> int:
-    parser = argparse.ArgumentParser(prog="python -m benchmarks.sweep_scaling")
+    parser = argparse.ArgumentParser(prog="python -m aik_pin.bench.sweep_scaling")
     parser.add_argument("--quick", action="store_true", help="a few runs (CI)")
     parser.add_argument("--write-docs", action="store_true", help=f"update {HEADING} in the page")
     parser.add_argument("--page", type=Path, default=DOCS, help="the page to update")

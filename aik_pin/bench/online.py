@@ -31,7 +31,7 @@ from .timing import _timed, aik_step_us, track_case
 
 #: The last commit of the step loop before ``Tracker`` (``aik_pin/loop.py``).
 BASELINE = "5aa85d1"
-ROOT = Path(__file__).resolve().parent.parent
+ROOT = Path(__file__).resolve().parents[2]
 
 
 def tracker_loop_us(case: Case, law: str, steps: int) -> float:
