@@ -27,9 +27,8 @@ POSITION_AXES = ("x", "y")
 Rows = list[dict[str, str]]
 
 
-def run_monte_carlo(out: Path, *, workers: int | None = None) -> Rows:
-    """Run the study into ``out/monte_carlo`` (replacing an older one); return its rows."""
-    directory = out / "monte_carlo"
+def run_monte_carlo(directory: Path, *, workers: int | None = None) -> Rows:
+    """Run the study into ``directory`` (replacing an older one); return its rows."""
     sweep(FILE, directory, workers=workers or 2, force=True, progress=None)
     with open(directory / "runs.csv", newline="") as handle:
         return list(csv.DictReader(handle))

@@ -117,7 +117,10 @@ def reproduce(
         sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
         if say:
             say("Monte Carlo: examples/sweep_three_link.toml on the sweep engine")
-        sections.append(monte_carlo_section(run_monte_carlo(out, workers=workers), figures, out))
+        with tempfile.TemporaryDirectory(prefix="aik-pin-") as tmp:
+            table = out / "results" / "monte_carlo" if keep_results else Path(tmp)
+            rows = run_monte_carlo(table, workers=workers)
+        sections.append(monte_carlo_section(rows, figures, out))
     if dynamic:
         sections.append(dynamics_section(runs, dynamics_figure(runs, figures), out))
     elif which == "all":
