@@ -6,7 +6,8 @@ Where things live:
   task, one kinematics pass), :mod:`aik_pin.model.tasks` (task maps),
   :mod:`aik_pin.model.robots` (:func:`load_arm`, built-in and example-robot-data arms),
   :mod:`aik_pin.model.urdfgen` (generated URDFs), :mod:`aik_pin.model.urdf_check`
-  (structural URDF checks before Pinocchio reads a file).
+  (structural URDF checks before Pinocchio reads a file), :mod:`aik_pin.model.limits`
+  (:class:`JointLimits`).
 - :mod:`aik_pin.trajectories` — desired trajectories and the paper's presets.
 - :mod:`aik_pin.controllers` — the laws :class:`TIK`, :class:`SOSMIK`, :class:`CSOSMAIK`,
   :class:`CLIK`, each written once as a description (:mod:`aik_pin.controllers.law`), the
@@ -43,6 +44,7 @@ from .errors import (
 )
 from .model import robots
 from .model.arm import Arm
+from .model.limits import JointLimits
 from .model.robots import load_arm
 from .model.tasks import Task
 from .sim import Command, KinematicPlant, Plant, Tracker, TrackingResult
@@ -65,6 +67,7 @@ __all__ = [
     "InvalidGain",
     "InvalidInput",
     "InvalidURDF",
+    "JointLimits",
     "KinematicPlant",
     "Plant",
     "ResultFileError",

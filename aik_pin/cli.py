@@ -25,6 +25,7 @@ from pathlib import Path
 from typing import Any
 
 from .errors import AikPinError
+from .sim.limits_report import describe as describe_limits
 
 PROG = "aik-pin"
 #: Exit status of ``aik-pin run`` when any controller's run failed.
@@ -78,10 +79,11 @@ def metrics_table(results: Sequence[Any]) -> str:
     axis_line = lead + "  ".join(" ".join(f"{a:>9}" for a in axes) for _ in names)
     unit_line = lead + "  ".join(" ".join(f"{'[' + u + ']':>9}" for u in units[n]) for n in names)
     lines = [head, axis_line, unit_line + f"  {'[' + CHATTERING_UNIT + ']':>10}"]
+    lines[0] += "  limits"  # the joint-limit report (see aik_pin.sim.limits_report)
     for r in results:
         row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
         row += "  ".join(_fmt(list(r.metrics[n])) for n in names)
-        lines.append(row + f"  {float(r.metrics['chattering']):10.4g}")
+        lines.append(row + f"  {float(r.metrics['chattering']):10.4g}  {describe_limits(r.limits)}")
     for r in results:
         if not r.success:
             lines.append(f"{r.label}: {r.message}")

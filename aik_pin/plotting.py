@@ -7,7 +7,7 @@ and a dashed vertical line at the uncertainty onset.
 
 from __future__ import annotations
 
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
@@ -91,6 +91,8 @@ def time_series(
             ax.plot(first.t, first.x_d[:, i], label="desired", **_DESIRED)
         for r, colour in zip(results, colours(results), strict=True):
             ax.plot(r.t, getattr(r, what)[:, i], color=colour, lw=1.1, label=_label(r), zorder=2)
+        if what == "q":
+            _limit_bands(ax, first, i)
         _mark_onsets(ax, onsets)
         prefix = "error " if what == "error" else ""
         ax.set_ylabel(f"{prefix}{names[i]} [{units[i]}]")
@@ -98,6 +100,65 @@ def time_series(
     axs[-1, 0].set_xlabel("time [s]")
     axs[0, 0].legend(loc="best", fontsize=8, ncol=2)
     axs[0, 0].set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def _limit_bands(ax: plt.Axes, result: TrackingResult, joint: int) -> None:
+    """Shade what lies beyond a joint's position limits (from the result's limit report).
+
+    Only for a joint whose configuration entry is its coordinate (not a continuous joint)
+    and whose plotted range comes near a limit, so that the band does not flatten the curve.
+    """
+    record = result.limits.get("limits") if result.limits else None
+    if not record or joint >= len(record["lower"]):
+        return
+    lower, upper = record["lower"][joint], record["upper"][joint]
+    low, high = ax.get_ylim()
+    span = high - low
+    new_low, new_high = low, high
+    label: str | None = "beyond limit"
+    if upper is not None and upper < high + 0.25 * span:
+        new_high = max(high, upper + 0.1 * span)
+        ax.axhspan(upper, new_high, color="0.6", alpha=0.3, lw=0, label=label)
+        label = None
+    if lower is not None and lower > low - 0.25 * span:
+        new_low = min(low, lower - 0.1 * span)
+        ax.axhspan(new_low, lower, color="0.6", alpha=0.3, lw=0, label=label)
+    ax.set_ylim(new_low, new_high)
+
+
+def joint_figure(results: Sequence[TrackingResult], joint: int, title: str) -> Figure:
+    """One joint's position against time for every result, with its limits shaded [rad]."""
+    fig, ax = plt.subplots(figsize=(7.0, 3.0))
+    for r, colour in zip(results, colours(results), strict=True):
+        ax.plot(r.t, r.q[:, joint], color=colour, lw=1.1, label=_label(r))
+    _limit_bands(ax, results[0], joint)
+    ax.set_xlabel("time [s]")
+    ax.set_ylabel(f"$q_{joint + 1}$ [rad]")
+    ax.grid(alpha=0.3)
+    ax.legend(loc="best", fontsize=8, ncol=2)
+    ax.set_title(title)
+    fig.tight_layout()
+    return fig
+
+
+def joint_panels(groups: Mapping[str, Sequence[TrackingResult]], joint: int, title: str) -> Figure:
+    """One joint's position [rad] with its limits shaded, one panel per group of results."""
+    fig, axs = plt.subplots(
+        1, len(groups), figsize=(5.0 * len(groups), 3.2), sharey=True, squeeze=False
+    )
+    for ax, (name, results) in zip(axs[0], groups.items(), strict=True):
+        for r, colour in zip(results, colours(results), strict=True):
+            ax.plot(r.t, r.q[:, joint], color=colour, lw=1.1, label=_label(r))
+        ax.set_title(name)
+        ax.set_xlabel("time [s]")
+        ax.grid(alpha=0.3)
+    for ax, results in zip(axs[0], groups.values(), strict=True):
+        _limit_bands(ax, results[0], joint)  # after every panel is drawn (shared y)
+    axs[0, 0].set_ylabel(f"$q_{joint + 1}$ [rad]")
+    axs[0, 0].legend(loc="best", fontsize=8, ncol=2)
+    fig.suptitle(title)
     fig.tight_layout()
     return fig
 

@@ -39,6 +39,12 @@ def test_one_row_per_run_and_controller(reference: tuple[Path, list[dict[str, st
     plan = load_plan(reference[0])
     assert table[4]["controller.0.Kd"] == repr(plan.sample(2)["controller.0.Kd"])
     assert all(r["success"] == "true" for r in table)
+    expected = load_plan(reference[0]).experiment(0)
+    from aik_pin.experiment import run_experiment
+
+    first = run_experiment(expected)[0]
+    limits = {None: "", True: "true", False: "false"}[first.within_limits]
+    assert table[0]["within_limits"] == limits
 
 
 def test_two_local_workers_give_the_same_rows(

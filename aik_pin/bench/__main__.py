@@ -16,7 +16,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
-from . import env, report, scaling, sweep_scaling
+from . import env, limits, report, scaling, sweep_scaling
 from .cases import LAWS, three_link_case, ur5_case
 from .online import baseline_rows, online_rows
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
@@ -131,6 +131,10 @@ def main(argv: list[str] | None = None) -> int:
         rows = ratio_rows(cfg, log)
         print("\n## Step cost against the floor and pink\n")
         print(report.ratio_table(rows))
+        print("step cost with joint limits (medians):", file=log)
+        with_limits = limits.limits_rows(cfg, log)
+        print("\n## Step cost with joint limits\n")
+        print(limits.limits_table(with_limits))
         runs = paper_runs(cfg)
         print("\n## Whole runs\n")
         print(report.runs_table(runs))
@@ -178,6 +182,7 @@ def main(argv: list[str] | None = None) -> int:
                 profile,
                 online,
                 baseline,
+                with_limits=with_limits,
                 sweeps=sweeps,
             )
             print(f"wrote {args.docs_dir / 'PERFORMANCE.md'}", file=log)

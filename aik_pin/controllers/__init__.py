@@ -4,6 +4,7 @@ from .base import Controller, LawKernel
 from .clik import CLIK
 from .csosm_aik import CSOSMAIK
 from .law import LawDescription, Term
+from .limited import LimitedInverse
 from .linalg import DampedInverse
 from .registry import LAWS, law_class, law_title, register_law
 from .sosmik import SOSMIK
@@ -19,6 +20,7 @@ __all__ = [
     "DampedInverse",
     "LawDescription",
     "LawKernel",
+    "LimitedInverse",
     "Term",
     "law_class",
     "law_title",

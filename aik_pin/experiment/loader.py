@@ -29,6 +29,7 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
+from .limits import LimitsSpec, build_limits, parse_limits
 from .plant import PlantSpec, build_plant, parse_plant
 from .schema import (
     TOP_KEYS,
@@ -61,6 +62,7 @@ class Experiment:
         controllers: One spec per ``[[controller]]``, in file order.
         uncertainty: One description per ``[[uncertainty]]``, in file order.
         source: The TOML file, or ``None`` for text.
+        limits: The ``[limits]`` table (enforced joint limits), or ``None`` without one.
         plant: The ``[plant]`` table: the engine the laws drive (kinematic by default).
         sweep: The ``[sweep]`` table, or ``None``; the other fields then hold the nominal
             case (``aik-pin run`` runs it, ``aik-pin sweep`` draws the runs).
@@ -74,6 +76,7 @@ class Experiment:
     controllers: tuple[ControllerSpec, ...]
     uncertainty: tuple[Uncertainty, ...]
     source: Path | None = None
+    limits: LimitsSpec | None = None
     plant: PlantSpec = PlantSpec()
     sweep: SweepSpec | None = None
 
@@ -184,9 +187,22 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
         controllers=tuple(controllers),
         uncertainty=uncertainty,
         source=path,
+        limits=_limits_table(data, simulation),
         plant=plant,
         sweep=sweep,
     )
+
+
+def _limits_table(data: Mapping[str, Any], simulation: SimulationSpec) -> LimitsSpec | None:
+    """The ``[limits]`` table, checked against the integrator (limits hold per held step)."""
+    if "limits" not in data:
+        return None
+    if simulation.integrator != "semi-implicit-euler":
+        raise InvalidExperiment(
+            '[limits]: joint limits are enforced with integrator = "semi-implicit-euler" '
+            f"(the command held over each step), not {simulation.integrator!r}"
+        )
+    return parse_limits(data["limits"])
 
 
 def build_controller(
@@ -304,6 +320,7 @@ def run_experiment(
     q0 = initial_configuration(exp, arm)
     trajectory = build_trajectory(exp, arm, q0)
     sim = exp.simulation
+    limits = None if exp.limits is None else build_limits(exp.limits, arm)
     results = []
     for i, spec in enumerate(exp.controllers, start=1):
         where = f"[[controller]] #{i} ({spec.law})"
@@ -323,6 +340,7 @@ def run_experiment(
             integrator=sim.integrator,
             plant=build_plant(exp.plant),  # a fresh plant per law
             label=spec.label,
+            limits=limits,
         )
         results.append(result)
         if progress is not None:

@@ -29,6 +29,7 @@ TOP_KEYS = (
     "simulation",
     "controller",
     "uncertainty",
+    "limits",
     "plant",
     "sweep",
 )

@@ -51,9 +51,11 @@ def case(
     simulation: Mapping[str, Any] | None = None,
     uncertainty: Sequence[Mapping[str, Any]] | None = None,
     label: str | None = None,
+    limits: bool = True,
     plant: Mapping[str, Any] | None = None,
 ) -> Case:
-    """Describe one run; ``key`` names its result file; ``plant`` replaces ``[plant]``."""
+    """Describe one run; ``key`` names its result file; ``limits=False`` drops ``[limits]``;
+    ``plant`` replaces ``[plant]``."""
     return {
         "plant": None if plant is None else dict(plant),
         "experiment": experiment,
@@ -62,6 +64,7 @@ def case(
         "simulation": dict(simulation or {}),
         "uncertainty": None if uncertainty is None else [dict(u) for u in uncertainty],
         "label": label,
+        "limits": limits,
     }
 
 
@@ -84,6 +87,8 @@ def run_case(item: Case, results_dir: str, examples: str) -> list[str]:
         exp = dataclasses.replace(
             exp, uncertainty=tuple(from_table(u) for u in item["uncertainty"])
         )
+    if not item.get("limits", True):
+        exp = dataclasses.replace(exp, limits=None)
     if item.get("plant") is not None:
         exp = dataclasses.replace(exp, plant=parse_plant(item["plant"]))
     stems = []

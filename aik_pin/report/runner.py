@@ -40,6 +40,7 @@ from .cases import (
 )
 from .conclusions import conclusions
 from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
+from .limits import limits_cases, limits_section
 from .monte_carlo import monte_carlo_section, run_monte_carlo
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
@@ -80,6 +81,8 @@ def reproduce(
         cases += dynamic_cases()
     elif which == "all" and say:
         say(f"aik-pin reproduce: the dynamic-plant study needs {INSTALL_HINT}; skipped")
+    if which == "all":
+        cases += limits_cases()
     elif which != "all":
         cases += [c for c in fair_cases() if c["experiment"] in GROUPS[which]]
     if say:
@@ -127,6 +130,8 @@ def reproduce(
         sections.append(
             f"## A dynamic plant: the laws drive the arm in MuJoCo\n\nNot run: {INSTALL_HINT}."
         )
+    if which == "all":
+        sections.append(limits_section(runs, figures, out))
     sections.append(text.convergence_section(runs))
     sections.append(conclusions(runs))
     report = out / "REPORT.md"

@@ -23,7 +23,9 @@ from collections.abc import Callable
 import numpy as np
 import pinocchio as pin
 
+from ..controllers.antiwindup import freeze_windup
 from ..controllers.base import Controller
+from ..controllers.limited import LimitedInverse
 from ..controllers.linalg import solve_workspace
 from ..model.arm import Arm
 from ..uncertainty import Bound
@@ -57,6 +59,10 @@ class ClosedLoop:
         bound: Uncertainties bound to either arm (:func:`aik_pin.uncertainty.bind_all`).
         controller: A law bound to the task; its states are read from ``z``, not from it.
         rest: Rest posture ``q_rest`` of the null-space term, shape (nq,).
+        limits: The limited solve that replaces the damped inverse when the joint limits
+            are enforced (:class:`~aik_pin.controllers.limited.LimitedInverse`), or ``None``.
+        anti_windup: With ``limits``, stop the law's states on the task axes a limit holds
+            back (:func:`~aik_pin.controllers.antiwindup.freeze_windup`).
 
     Attributes:
         rates: ``rates(t, desired, q, v, z, commit=True) -> (command, damping)``, with
@@ -68,6 +74,10 @@ class ClosedLoop:
         zdot: The last call's state rates, shape (S m,).
         z_view: The law's state block of the kernel's signal vector; a caller that keeps
             its states there saves a copy per call.
+        horizon: ``h`` [s] of the limited solve: how long the command is held (the caller
+            sets it; :class:`~aik_pin.sim.tracker.Tracker` does at each tick).
+        active: The last call's joints held at a bound, shape (nv,) (all False without
+            ``limits``).
     """
 
     def __init__(
@@ -77,7 +87,11 @@ class ClosedLoop:
         bound: list[Bound],
         controller: Controller,
         rest: np.ndarray,
+        limits: LimitedInverse | None = None,
+        anti_windup: bool = True,
     ):
+        self.limits, self.anti_windup, self.horizon = limits, anti_windup, 0.0
+        self.active = np.zeros(measured.nv, dtype=bool)
         self.measured, self.model, self.bound, self.controller = measured, model, bound, controller
         self.m, self.nv, self.order = measured.task.dim, measured.nv, controller.order
         self.n_states = len(controller.state_names)
@@ -143,6 +157,11 @@ class ClosedLoop:
         if plant.nv == 1:  # Pinocchio returns a 6x1 Jacobian as a 6-vector
             gfj, gfjtv = _as_columns(gfj), _as_columns(gfjtv)
         dot, subtract, multiply, add, copyto = np.dot, np.subtract, np.multiply, np.add, np.copyto
+        # joint limits: the limited solve, and the anti-windup on the state rates
+        limited = None if self.limits is None else self.limits.solve
+        none_active = None if self.limits is None else self.limits.none_active
+        hold_back, zdot_block = self.anti_windup and self.n_states > 0, self.zdot.reshape(-1, m)
+        this = self
 
         def rates(
             t: float,
@@ -194,6 +213,12 @@ class ClosedLoop:
             if redundant:
                 offset = difference(cmodel, rest, q)
                 posture = posture_of(offset, v, out=offset, work=tmp_nv)
-            return solve(jac, rhs, posture, work)
+            if limited is None:
+                return solve(jac, rhs, posture, work)
+            cmd, lam, active = limited(jac, rhs, posture, q, v, this.horizon, work, commit)
+            this.active = active
+            if hold_back and active is not none_active and active.any():
+                copyto(zdot_block, freeze_windup(zdot_block, rhs, jac @ cmd))
+            return cmd, lam
 
         return rates

@@ -19,15 +19,17 @@ from ..checks import positive_number
 from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..model.arm import Arm
+from ..model.limits import JointLimits
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty
 from .closed_loop import stack_desired
 from .desired import sample_trajectory
 from .integrators import Recorder, euler, rk4
+from .limits_report import result_fields
 from .metrics import tracking_metrics
 from .plant import Plant, drive
 from .results import TrackingResult
-from .tracker import Tracker
+from .tracker import Tracker, enforced_limits
 
 INTEGRATOR = "semi-implicit-euler"
 #: Fixed-step integrators of :func:`track` (also the values of ``[simulation] integrator``).
@@ -67,6 +69,8 @@ def track(
     integrator: str = INTEGRATOR,
     plant: Plant | None = None,
     label: str = "",
+    limits: JointLimits | bool | None = None,
+    anti_windup: bool = True,
 ) -> TrackingResult:
     """Track ``trajectory`` with ``controller`` on ``arm``.
 
@@ -92,6 +96,12 @@ def track(
         plant: Another :class:`~aik_pin.sim.plant.Plant` to move the joints (it integrates
             itself between ticks); ``None`` is the kinematic plant.
         label: Label stored in the result.
+        limits: Joint limits to enforce (a :class:`~aik_pin.model.limits.JointLimits`, or
+            ``True`` for the URDF's), with the semi-implicit Euler integrator or a plant.
+            Every result reports the limits either way (``result.limits``), against these
+            or, when none are enforced, the arm's URDF limits.
+        anti_windup: With ``limits``, freeze the law's states on the task axes a limit holds
+            back (see :func:`aik_pin.controllers.antiwindup.freeze_windup`).
 
     Returns:
         The :class:`TrackingResult`; on divergence it holds the samples up to the stop.
@@ -121,8 +131,21 @@ def track(
     task, m = arm.task, arm.task.dim
     t = time_grid(duration, dt)
     x_d, xdot_d, xddot_d = sample_trajectory(trajectory, t, m)
+    enforced = enforced_limits(arm, limits)
+    if enforced is not None and plant is None and integrator != INTEGRATOR:
+        raise InvalidInput(
+            "joint limits are enforced over the step the command is held (semi-implicit "
+            f"Euler); integrator {integrator!r} evaluates the law between samples"
+        )
     tracker = Tracker(
-        arm, controller, trajectory, uncertainty=uncertainty, q_rest=q_rest, period=dt
+        arm,
+        controller,
+        trajectory,
+        uncertainty=uncertainty,
+        q_rest=q_rest,
+        period=dt,
+        limits=enforced,
+        anti_windup=anti_windup,
     )
     desired = stack_desired(controller.order, x_d, xdot_d, xddot_d)
     tracker.desired.use_grid(t, desired)
@@ -140,15 +163,15 @@ def track(
         warnings.warn(notes[-1], RuntimeWarning, stacklevel=2)
 
     rec = Recorder(t.size, loop, q, v)
-    limits = (error_bound, max_joint_speed, _divergence)
+    stops = (error_bound, max_joint_speed, _divergence)
     if plant is not None:
-        success, message, k_end = drive(tracker, plant, rec, t, dt, *limits)
+        success, message, k_end = drive(tracker, plant, rec, t, dt, *stops)
     elif integrator == "rk4":
         mid = sample_trajectory(trajectory, t[:-1] + 0.5 * dt, m)
         desired_mid = stack_desired(controller.order, *mid)
-        success, message, k_end = rk4(loop, rec, t, desired, desired_mid, tracker.z, dt, *limits)
+        success, message, k_end = rk4(loop, rec, t, desired, desired_mid, tracker.z, dt, *stops)
     else:
-        success, message, k_end = euler(loop, rec, t, desired, tracker.z, dt, *limits)
+        success, message, k_end = euler(loop, rec, t, desired, tracker.z, dt, *stops)
     message = unreachable_message(success, message, unreachable[: max(k_end, 1)], notes)
     for name, value in rec.states_by_name(k_end).items():  # where the run left them
         controller.states[name][:] = value[-1]
@@ -185,6 +208,12 @@ def track(
         label=label or controller.law,
         warnings=tuple(notes),
         plant={"engine": "kinematic"} if plant is None else plant.record(),
+        **result_fields(
+            enforced or JointLimits.from_model(arm.model),
+            rec.q[sl],
+            rec.v[:-1][sl],
+            enforced=enforced is not None,
+        ),
     )
 
 

@@ -20,8 +20,10 @@ from numpy.typing import ArrayLike
 
 from ..checks import positive_number, real_number
 from ..controllers.base import Controller
+from ..controllers.limited import LimitedInverse
 from ..errors import InvalidInput
 from ..model.arm import Arm
+from ..model.limits import JointLimits
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, bind_all
 from .closed_loop import ClosedLoop
@@ -75,6 +77,13 @@ class Tracker:
         period: Tick period [s] of a fixed-rate loop: the horizon of the reference in
             :class:`Command`, and the grid on which the trajectory is sampled in blocks.
             ``None``: the horizon is the time since the previous tick.
+        limits: Joint limits to enforce: a :class:`~aik_pin.model.limits.JointLimits`, or
+            ``True`` for the arm's URDF limits (``JointLimits.from_model``). The command is
+            then the limited solve's (:mod:`aik_pin.controllers.limited`) over the
+            horizon ``h``; without a ``period`` that is the time since the previous tick,
+            and the first tick bounds only the acceleration.
+        anti_windup: With ``limits``, the law's states stop on the task axes a limit holds
+            back (:func:`~aik_pin.controllers.antiwindup.freeze_windup`).
 
     Attributes:
         z: The law's states now, stacked in the order of ``controller.state_names``,
@@ -93,6 +102,8 @@ class Tracker:
         uncertainty: Sequence[Uncertainty] | Uncertainty | None = None,
         q_rest: ArrayLike | None = None,
         period: float | None = None,
+        limits: JointLimits | bool | None = None,
+        anti_windup: bool = True,
     ):
         if not isinstance(arm, Arm):
             raise InvalidInput(f"expected an aik_pin Arm, got {type(arm).__name__}")
@@ -100,6 +111,7 @@ class Tracker:
             raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
         self.arm, self.controller, self.trajectory = arm, controller, trajectory
         self.period = None if period is None else positive_number(period, "period [s]")
+        self.limits, self.anti_windup = enforced_limits(arm, limits), bool(anti_windup)
         self.q_rest = None if q_rest is None else arm.check_configuration(q_rest, "q_rest")
         m = arm.task.dim
         if getattr(trajectory, "dim", None) != m:
@@ -141,7 +153,13 @@ class Tracker:
         ctrl.bind(arm.task.dim)
         ctrl.reset(**(states or {}))
         rest = q.copy() if self.q_rest is None else self.q_rest
-        self.loop = ClosedLoop(self.measured_arm, self.model_arm, self.bound, ctrl, rest)
+        limited = None
+        if self.limits is not None:
+            limited = LimitedInverse(self.limits, ctrl.order, ctrl.damping)
+        self.loop = ClosedLoop(
+            self.measured_arm, self.model_arm, self.bound, ctrl, rest, limited, self.anti_windup
+        )
+        self.loop.horizon = self.period or 0.0
         self.z = self.loop.z_view
         for i, name in enumerate(ctrl.state_names):
             self.z[i * ctrl.dim : (i + 1) * ctrl.dim] = ctrl.states[name]
@@ -190,10 +208,11 @@ class Tracker:
         if since > 0.0:
             np.add(z, np.multiply(self._zdot, since, out=self._z_step), out=z)
         desired = self.desired.at(t)
+        h = self.period if self.period is not None else since
+        loop.horizon = h
         cmd, damping = loop.rates(t, desired, q, qdot, z)
         np.copyto(self._zdot, loop.zdot)
         self._t = t
-        h = self.period if self.period is not None else since
         if loop.order == 2:
             qddot = cmd.copy()
             qdot_ref = qdot + h * cmd
@@ -248,3 +267,20 @@ class Tracker:
         if not math.isfinite(float(q @ q + qdot @ qdot)):
             raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
         return q, qdot
+
+
+def enforced_limits(arm: Arm, limits: JointLimits | bool | None) -> JointLimits | None:
+    """The joint limits to enforce: ``None``/``False`` none, ``True`` the arm's URDF limits.
+
+    Raises:
+        InvalidInput: Not a :class:`JointLimits` or a bool, or limits for another arm.
+    """
+    if limits is None or limits is False:
+        return None
+    if limits is True:
+        return JointLimits.from_model(arm.model)
+    if not isinstance(limits, JointLimits):
+        raise InvalidInput(f"expected limits = JointLimits or True, got {type(limits).__name__}")
+    if limits.nv != arm.nv:
+        raise InvalidInput(f"expected JointLimits for {arm.nv} joints, got {limits.nv}")
+    return limits

@@ -27,9 +27,10 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
 
     Returns:
         One row per (run, controller): ``run``, ``label``, ``law``, the sampled values,
-        ``success``, ``IAE_<axis>``, ``ISE_<axis>``, ``ITAE_<axis>``, ``max_abs_<axis>``
-        (paper eq. (46) and the largest error), ``chattering`` [1/s^3 times the unit of
-        qddot] and ``wall_s`` (the run's wall time [s]).
+        ``success``, ``within_limits`` (``None`` for an arm without joint limits),
+        ``IAE_<axis>``, ``ISE_<axis>``, ``ITAE_<axis>``, ``max_abs_<axis>`` (paper eq. (46)
+        and the largest error), ``chattering`` [1/s^3 times the unit of qddot] and
+        ``wall_s`` (the run's wall time [s]).
 
     Raises:
         AikPinError: A run the experiment refuses at run time, named by its index.
@@ -48,6 +49,7 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
         for i, result in enumerate(results):
             row: Row = {"run": index, "label": result.label, "law": result.law, **sample}
             row["success"] = bool(result.success)
+            row["within_limits"] = result.within_limits  # None: the arm has no joint limits
             for metric in ("IAE", "ISE", "ITAE", "max_abs"):
                 for axis, value in zip(result.axes, result.metrics[metric], strict=True):
                     row[f"{metric}_{axis}"] = float(value)

@@ -81,8 +81,8 @@ class SweepPlan:
         nominal = self.nominal
         axes = get_task(nominal.robot.task).axes
         metrics = [f"{m}_{a}" for m in ("IAE", "ISE", "ITAE", "max_abs") for a in axes]
-        return ("run", "label", "law", *self.spec.columns, "success", *metrics, "chattering",
-                "wall_s")  # fmt: skip
+        outcome = ("success", "within_limits", *metrics, "chattering", "wall_s")
+        return ("run", "label", "law", *self.spec.columns, *outcome)
 
 
 def load_plan(path: str | os.PathLike[str]) -> SweepPlan:

@@ -38,7 +38,9 @@ class SweepDirError(InvalidInput):
 
 
 def cell(value: Any) -> str:
-    """One CSV cell: ``true``/``false``, integers as they are, floats round-tripping."""
+    """One CSV cell: ``true``/``false``, empty for ``None``, floats round-tripping."""
+    if value is None:
+        return ""
     if isinstance(value, bool):
         return "true" if value else "false"
     if isinstance(value, float):

@@ -1,0 +1,271 @@
+r"""The limited solve: the damped inverse with box bounds on the joint command.
+
+:class:`LimitedInverse` is a drop-in for :class:`~aik_pin.controllers.linalg.DampedInverse`
+that also takes the joint state and the control period ``h``. It first forms the damped
+inverse's command ``y*`` (the law's own solution, posture term included). When ``y*`` lies
+inside the bounds below it is returned as it is, so a run whose limits are never touched
+is the unconstrained run. Otherwise the command is the solution of the QP
+
+.. math:: \min_y \tfrac12 (y - y^*)^T (J^T J + \mu^2 I) (y - y^*)
+          \quad \text{s.t.} \quad lo \le y \le hi
+
+solved by DAQP (a dual active-set solver for small dense QPs). Expanded, the cost is
+``||J y - rhs||^2 + mu^2 ||y - y*||^2`` up to a constant, whose unconstrained minimiser is
+``y*`` itself: the task comes first, and among commands with the same task residual the one
+nearest the law's posture-carrying solution wins (the lower-priority posture objective).
+``mu`` is the damping ``lambda`` when the inverse damps (the cost is then exactly the damped
+least-squares one), else ``sqrt(regularization * |J|_F^2 / nv)``, small enough that the
+task residual moves by a relative ``~regularization`` at most. The bounds are never
+applied by clipping ``y*``: clipping would throw away the redundancy that can keep the task.
+
+**Acceleration-level laws** (order 2, ``y = qddot``). The plant is the semi-implicit Euler
+double integrator of ``track()``: ``w = qdot + h qddot``, ``q' = q + h w``. With
+``d = upper - q`` (margin included) and ``a`` the acceleration bound, the next velocity
+``w`` must satisfy
+
+- velocity: ``|w| <= velocity``;
+- acceleration: ``|qddot| <= a``;
+- viability (A. Del Prete, IEEE RA-L 3(1), 2018, Sec. III): from ``(q', w)`` the joint can
+  still stop before the bound decelerating at ``a``, ``w^2 <= 2 a (upper - q')``. With
+  ``q' = q + h w`` this is the quadratic ``w^2 + 2 a h w - 2 a d <= 0``, whose root gives
+  ``w <= 2 d / (h + sqrt(h^2 + 2 d / a))`` (written so that ``a = inf`` gives the plain
+  position bound ``w <= d / h``, which the viability bound always implies).
+
+Del Prete derives the same bound for ``q' = q + h qdot + h^2 qddot / 2``; here it is
+written for the integrator that actually runs. Recursive feasibility holds: if the state
+satisfies ``qdot^2 <= 2 a d``, ``|qdot| <= velocity`` and ``lower <= q <= upper``, then
+braking at ``a`` satisfies every upper bound and pairwise the intervals overlap, so the box
+is never empty (and the discrete stopping distance ``w^2 / (2 a) - h w / 2`` is shorter
+than the continuous one used). The lower bounds are the mirror image. A state outside its
+viable set (only from a plant that does not follow the command) gets the midpoint of the
+conflicting bounds, clipped to ``+-a``.
+
+**Velocity-level laws** (order 1, ``y = qdot``) use the configuration and velocity
+limits of differential IK: ``-g (q - lower) / h <= qdot <= g (upper - q) / h`` with the
+configuration gain ``g = 0.5`` (each step covers at most half the remaining distance), and
+``|qdot| <= velocity``; where they conflict (a state already beyond a bound) the velocity
+bound wins. A velocity-level law commands the joint velocity directly, so it has no
+acceleration bound.
+
+With ``h <= 0`` (the first tick of an online tracker, before any period is known) only the
+acceleration bound (order 2) or the velocity bound (order 1) applies.
+"""
+
+from __future__ import annotations
+
+import math
+
+import daqp
+import numpy as np
+
+from ..errors import InvalidInput
+from ..model.limits import JointLimits
+from .linalg import DampedInverse
+
+#: Configuration-limit gain of velocity-level laws: each step covers at most this fraction
+#: of the distance to a bound.
+CONFIGURATION_GAIN = 0.5
+
+#: Most steps a full check may clear ahead (see :meth:`LimitedInverse.solve`); the check
+#: tries this, then a quarter of it, then a sixteenth.
+LOOKAHEAD = 256
+
+#: DAQP's stand-in for an infinite bound.
+_INF = 1e30
+
+
+class LimitedInverse:
+    """The damped inverse with the joint limits as box bounds (see the module docstring).
+
+    Args:
+        limits: The joint limits to keep.
+        order: 2 for acceleration-level laws (``y = qddot``), 1 for velocity-level ones.
+        damping: The damped inverse whose solution is kept when no bound is active.
+        regularization: Weight of ``||y - y*||^2`` relative to the mean squared column norm
+            of ``J`` when the inverse does not damp.
+        configuration_gain: ``g`` of the velocity-level configuration limit, in (0, 1].
+        lookahead: Steps a full check may clear ahead (0: form the box every step).
+
+    Between full checks the joint state must evolve under the commands this object
+    returned, at the same period ``h`` (the closed loops of ``track()`` and ``Tracker``);
+    :meth:`reset` forgets the cleared steps, for a state that jumped.
+    """
+
+    def __init__(
+        self,
+        limits: JointLimits,
+        order: int,
+        damping: DampedInverse | None = None,
+        *,
+        regularization: float = 1e-6,
+        configuration_gain: float = CONFIGURATION_GAIN,
+        lookahead: int = LOOKAHEAD,
+    ):
+        if not isinstance(limits, JointLimits):
+            raise InvalidInput(f"expected JointLimits, got {type(limits).__name__}")
+        if order not in (1, 2):
+            raise InvalidInput(f"expected order 1 or 2, got {order!r}")
+        if not (isinstance(regularization, (int, float)) and 0.0 < regularization < 1.0):
+            raise InvalidInput(f"expected 0 < regularization < 1, got {regularization!r}")
+        if not (isinstance(configuration_gain, (int, float)) and 0.0 < configuration_gain <= 1):
+            raise InvalidInput(f"expected 0 < configuration_gain <= 1, got {configuration_gain!r}")
+        if isinstance(lookahead, bool) or not isinstance(lookahead, int) or lookahead < 0:
+            raise InvalidInput(f"expected lookahead as an integer >= 0, got {lookahead!r}")
+        self.limits, self.order, self.lookahead = limits, int(order), lookahead
+        self.damping = damping if damping is not None else DampedInverse()
+        self.regularization = float(regularization)
+        self.configuration_gain = float(configuration_gain)
+        keep_position = limits.enforce_position
+        self._lower = limits.enforced_lower if keep_position else np.full(limits.nv, -math.inf)
+        self._upper = limits.enforced_upper if keep_position else np.full(limits.nv, math.inf)
+        self._velocity = (
+            limits.velocity if limits.enforce_velocity else np.full(limits.nv, math.inf)
+        )
+        # the command's own bound: |qddot| <= acceleration (order 2), |qdot| <= velocity
+        self._cap = limits.acceleration if order == 2 else self._velocity
+        self._cap2 = float(np.min(self._cap)) ** 2
+        self._half_inv_accel = 0.5 / limits.acceleration
+        #: The ``active`` of every command no bound holds (read-only; compare by identity).
+        self.none_active = np.zeros(limits.nv, dtype=bool)
+        self.none_active.setflags(write=False)
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget the steps cleared ahead: the next :meth:`solve` forms the box."""
+        self._cleared, self._cleared_h = 0, 0.0
+
+    def _clear_ahead(self, q: np.ndarray, qdot: np.ndarray, h: float) -> int:
+        """Steps from this state over which the box cannot be narrower than ``+-cap``.
+
+        Order 2: after j < N steps at most ``a`` each, ``|qdot_j| <= s = |qdot| + N h a``
+        and the joint has moved at most ``N h s``. The velocity bound cannot bind when
+        ``s <= velocity``, nor the viability bound when each distance to a bound exceeds
+        ``(N + 1) h s + s^2 / (2 a)`` (the stopping condition of the module docstring at
+        the farthest such state). Order 1: ``|qdot| <= velocity``, so the configuration
+        limit cannot bind while each distance exceeds ``(N + 1 / g) h velocity``.
+        """
+        if h <= 0.0 or self.lookahead == 0:
+            return 0
+        p, speed0 = self.limits.positions(q), np.abs(qdot)
+        n = self.lookahead
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.order == 2:  # the most steps the velocity bound allows, to start with
+                room = float(np.min((self._velocity - speed0) / (h * self.limits.acceleration)))
+                n = int(min(room, n)) if room >= 1.0 else 0
+            while n > 0:
+                if self.order == 2:
+                    speed = speed0 + (n * h) * self.limits.acceleration
+                    need = speed * ((n + 1) * h + speed * self._half_inv_accel)
+                    fits = bool(np.all(speed <= self._velocity))
+                else:
+                    need = (n + 1.0 / self.configuration_gain) * h * self._velocity
+                    fits = True
+                if fits and np.all(p + need <= self._upper) and np.all(p - need >= self._lower):
+                    return n
+                n //= 4
+        return 0
+
+    def bounds(self, q: np.ndarray, qdot: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray]:
+        """Box ``lo <= y <= hi`` on the command, shapes (nv,), (nv,) (``+-inf``: none).
+
+        Args:
+            q: Configuration, shape (nq,).
+            qdot: Joint velocity, shape (nv,).
+            h: Control period over which the command is held [s].
+        """
+        lim, p = self.limits, self.limits.positions(q)
+        d_up, d_low = self._upper - p, p - self._lower
+        with np.errstate(invalid="ignore", divide="ignore"):
+            if self.order == 1:
+                lo, hi = -self._velocity, self._velocity.copy()
+                if h > 0.0:
+                    g = self.configuration_gain / h
+                    lo = np.clip(-g * d_low, lo, hi)
+                    hi = np.clip(g * d_up, lo, hi)
+                return lo, hi
+            amax = lim.acceleration
+            if h <= 0.0:
+                return -amax, amax.copy()
+            w_hi = np.minimum(_stopping_speed(d_up, amax, h), self._velocity)
+            w_lo = np.maximum(-_stopping_speed(d_low, amax, h), -self._velocity)
+            lo, hi = (w_lo - qdot) / h, (w_hi - qdot) / h
+            empty = lo > hi
+            if empty.any():
+                lo[empty] = hi[empty] = 0.5 * (lo[empty] + hi[empty])
+            return np.clip(lo, -amax, amax), np.clip(hi, -amax, amax)
+
+    def solve(
+        self,
+        jac: np.ndarray,
+        rhs: np.ndarray,
+        posture: np.ndarray | None,
+        q: np.ndarray,
+        qdot: np.ndarray,
+        h: float,
+        work: np.ndarray | None = None,
+        ahead: bool = True,
+    ) -> tuple[np.ndarray, float, np.ndarray]:
+        """The command nearest the law's within the bounds.
+
+        Args:
+            jac: Task Jacobian ``J``, shape (m, nv).
+            rhs: Right-hand side of ``J y = rhs``, shape (m,).
+            posture: Null-space posture term before projection, shape (nv,), or ``None``.
+            q: Configuration, shape (nq,).
+            qdot: Joint velocity, shape (nv,).
+            h: Control period [s].
+            work: Scratch buffer of :meth:`DampedInverse.solve_fast`, or ``None``.
+            ahead: Whether this call may use and set the steps cleared ahead; ``False``
+                for an evaluation off the loop's path (an RK4 stage).
+
+        Returns:
+            ``(y, damping, active)``: the command (``qddot`` or ``qdot``) of shape (nv,), the
+            damping ``lambda`` of the inverse, and a bool array (nv,) true where a joint's
+            command sits on its bound. A non-finite ``jac`` or ``rhs`` gives a non-finite
+            ``y`` (for the caller to stop), as :class:`DampedInverse` does.
+        """
+        y, lam = self.damping.solve_fast(jac, rhs, posture, work)
+        if ahead and self._cleared > 0 and h == self._cleared_h:  # only the cap can bind
+            self._cleared -= 1
+            if float(y @ y) <= self._cap2 or bool(np.all(np.abs(y) <= self._cap)):
+                return y, lam, self.none_active
+        n = y.size
+        if ahead:
+            cleared = self._clear_ahead(q, qdot, h)
+            self._cleared, self._cleared_h = max(cleared - 1, 0), h
+            if cleared and bool(np.all(np.abs(y) <= self._cap)):  # the box is +-cap now
+                return y, lam, self.none_active
+        lo, hi = self.bounds(q, qdot, h)
+        if not np.all(np.isfinite(y)) or (np.all(y >= lo) and np.all(y <= hi)):
+            return y, lam, self.none_active
+        mu2 = lam * lam if lam > 0.0 else self.regularization * (np.vdot(jac, jac) / n + 1e-12)
+        hessian = jac.T @ jac
+        hessian.flat[:: n + 1] += mu2
+        x, _, flag, _ = daqp.solve(
+            hessian,
+            -(hessian @ y),
+            np.zeros((0, n)),
+            np.minimum(hi, _INF),
+            np.maximum(lo, -_INF),
+            np.zeros(n, dtype=np.intc),
+            primal_tol=1e-12,
+        )
+        if flag != 1:  # not expected for a strictly convex QP with a non-empty box
+            raise RuntimeError(f"DAQP failed on the limited solve (exit flag {flag})")
+        tol = 1e-9 * (1.0 + np.abs(x))
+        active = (x >= hi - tol) | (x <= lo + tol)
+        return np.asarray(x, dtype=float), lam, active
+
+
+def _stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
+    """Largest next velocity from which a joint stops within ``distance`` [rad/s or m/s].
+
+    The positive root of ``w^2 + 2 a h w - 2 a d = 0`` (see the module docstring), as
+    ``2 d / (h + sqrt(h^2 + 2 d / a))``; ``d / h`` (back inside in one step) when ``d < 0``,
+    ``inf`` for an unbounded joint.
+    """
+    d = np.asarray(distance, dtype=float)
+    inside = np.maximum(d, 0.0)
+    root = 2.0 * inside / (h + np.sqrt(h * h + 2.0 * inside / accel))
+    out = np.where(d >= 0.0, root, d / h)
+    return np.where(np.isposinf(d), math.inf, out)
