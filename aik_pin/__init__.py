@@ -22,6 +22,7 @@ Where things live:
 - :mod:`aik_pin.plants` — dynamic plants under the IK: ``MuJoCoPlant`` (the ``[mujoco]``
   extra) and its joint servos.
 - :mod:`aik_pin.experiment` — TOML experiment files; :mod:`aik_pin.cli` — ``aik-pin``.
+- :mod:`aik_pin.sweep` — :func:`sweep`, Monte Carlo studies on local processes or Dask.
 - :mod:`aik_pin.report` — ``aik-pin reproduce`` (the paper's experiments and the report);
   :mod:`aik_pin.plotting` — figures (colours in :mod:`aik_pin.style`);
   :mod:`aik_pin.viewer` — Meshcat playback; :mod:`aik_pin.bench` — ``aik-pin bench``.
@@ -48,6 +49,7 @@ from .model.robots import load_arm
 from .model.tasks import Task
 from .sim import Command, KinematicPlant, Plant, Tracker, TrackingResult
 from .sim.simulate import track
+from .sweep import sweep
 
 __version__ = "0.1.0"
 
@@ -75,6 +77,7 @@ __all__ = [
     "UnknownName",
     "load_arm",
     "robots",
+    "sweep",
     "track",
     "trajectories",
     "uncertainty",

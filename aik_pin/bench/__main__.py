@@ -1,4 +1,5 @@
-"""``aik-pin bench``: step costs against the Pinocchio floor and pink, scaling, memory.
+"""``aik-pin bench``: step costs against the Pinocchio floor and pink, scaling, memory, and
+sweep throughput per engine (:mod:`aik_pin.bench.sweep_scaling`).
 
 BLAS is pinned to one thread: ``python -m benchmarks`` (the checkout's entry point) sets
 the environment variables before numpy is imported, and threadpoolctl (the ``bench``
@@ -15,7 +16,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
-from . import env, limits, paths, report, scaling
+from . import env, limits, paths, report, scaling, sweep_scaling
 from .cases import LAWS, three_link_case, ur5_case
 from .online import baseline_rows, online_rows
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
@@ -182,6 +183,8 @@ def main(argv: list[str] | None = None) -> int:
         if profile:
             print("\n## Line profile of the step loop (ur5, CSOSM-AIK)\n")
             print(profile)
+        sweeps = sweep_scaling.run(args.quick)
+        print("\n" + sweeps)
         print(f"\nbenchmark time {time.perf_counter() - start:.1f} s", file=log)
         if args.write_docs:
             from .docs import write_docs
@@ -203,6 +206,7 @@ def main(argv: list[str] | None = None) -> int:
                 by_path=by_path,
                 sweep=sweep,
                 first=first,
+                sweeps=sweeps,
             )
             print(f"wrote {args.docs_dir / 'PERFORMANCE.md'}", file=log)
     return 0

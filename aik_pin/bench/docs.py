@@ -82,8 +82,12 @@ def write_docs(
     by_path: Sequence[PathRow] = (),
     sweep: dict[str, Any] | None = None,
     first: dict[str, float] | None = None,
+    sweeps: str = "",
 ) -> Path:
-    """Write the Markdown page and the two PNG plots into ``directory``."""
+    """Write the Markdown page and the two PNG plots into ``directory``.
+
+    ``sweeps`` is the ``## Sweeps`` section of :mod:`aik_pin.bench.sweep_scaling`.
+    """
     directory.mkdir(parents=True, exist_ok=True)
     report.plot_joints(joints, directory / "performance_joints.png")
     report.plot_steps(steps, directory / "performance_steps.png")
@@ -211,6 +215,8 @@ def write_docs(
             "```",
             "",
         ]
+    if sweeps:
+        parts += [sweeps, ""]
     parts.append(NOTES)
     path = directory / "PERFORMANCE.md"
     path.write_text("\n".join(parts), encoding="utf-8")

@@ -31,6 +31,7 @@ TOP_KEYS = (
     "uncertainty",
     "limits",
     "plant",
+    "sweep",
 )
 
 #: Default task of each built-in arm, and the parameters its factory takes.

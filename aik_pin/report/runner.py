@@ -41,6 +41,7 @@ from .cases import (
 from .conclusions import conclusions
 from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
 from .limits import limits_cases, limits_section
+from .monte_carlo import monte_carlo_section, run_monte_carlo
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 
@@ -117,6 +118,12 @@ def reproduce(
             figures / "robustness_sweeps.png",
         )
         sections.append(text.sweep_section(_sweep_curves(runs), sweep_path, out))
+        if say:
+            say("Monte Carlo: examples/sweep_three_link.toml on the sweep engine")
+        with tempfile.TemporaryDirectory(prefix="aik-pin-") as tmp:
+            table = out / "results" / "monte_carlo" if keep_results else Path(tmp)
+            rows = run_monte_carlo(table, workers=workers)
+        sections.append(monte_carlo_section(rows, figures, out))
     if dynamic:
         sections.append(dynamics_section(runs, dynamics_figure(runs, figures), out))
     elif which == "all":
