@@ -9,6 +9,7 @@ extra) limits an already loaded BLAS when ``main`` is called from ``aik-pin benc
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -139,6 +140,7 @@ def main(argv: list[str] | None = None) -> int:
         first = paths.first_call(cfg["fresh_compile"])
         print("\n## First call (fresh processes)\n")
         print("\n".join(paths.first_call_lines(first)))
+        os.environ[paths.SWITCH] = "1"  # every aik_pin row on the compiled path
         paths.warm_up()
         print("step cost (medians):", file=log)
         rows = ratio_rows(cfg, log)

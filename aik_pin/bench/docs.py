@@ -48,11 +48,12 @@ kernel call and the loop's own bookkeeping.
 
 The readable path (`ClosedLoop.rates`, the loops of `aik_pin/sim/integrators.py`) is
 the reference: `AIK_PIN_COMPILED=0` selects it, `AIK_PIN_COMPILED=1` the compiled one
-whenever it covers the loop. Unset, a run of at least `AUTO_EVALUATIONS` rate
-evaluations, or any run once the kernels are loaded in the process, goes compiled, and a
-tracker switches after that many ticks (both paths keep their state in one buffer),
-because importing numba and loading the cache costs more than a short run saves (the
-first-call table). `tests/test_compiled.py` keeps the two paths equal to 1e-12 for every
+whenever it covers the loop (this page's aik_pin rows). Unset, a run of at least
+`AUTO_EVALUATIONS` rate evaluations goes compiled, and a tracker switches after that many
+ticks (both paths keep their state in one buffer), because importing numba and loading
+the cache costs more than a short run saves (the first-call table); the choice depends on
+the run alone, so a run gives the same numbers in any process.
+`tests/test_compiled.py` keeps the two paths equal to 1e-12 for every
 law, task, integrator, uncertainty kind and with joint limits; where the limited solve's
 QP engages, to ten times the spread of the readable path itself under a 1e-15 change of
 the start (the QP's Hessian is nearly singular by design).

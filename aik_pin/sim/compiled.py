@@ -45,9 +45,9 @@ SWITCH = "AIK_PIN_COMPILED"
 
 #: Automatic choice: a run of at least this many rate evaluations (steps, four per RK4
 #: step), or a tracker after this many ticks, goes compiled. Importing numba and loading the
-#: cached kernels costs about 0.3-0.4 s once per process, and a step saves 10-20 us, so a
-#: shorter first run in a process would end later (a later run in the same process, the
-#: kernels loaded, goes compiled at once).
+#: cached kernels costs about 0.3-0.5 s once per process, and a step saves 10-40 us, so a
+#: shorter run would end later. The choice depends on the run alone, never on what the
+#: process ran before, so a run gives the same numbers in any process.
 AUTO_EVALUATIONS = 20_000
 
 
@@ -67,14 +67,11 @@ def mode() -> str:
 def wanted(evaluations: float) -> bool:
     """Whether a loop of ``evaluations`` rate evaluations should take the compiled path:
     never with ``AIK_PIN_COMPILED=0`` or without numba; always with ``1``; otherwise when
-    the kernels are loaded already or ``evaluations >= AUTO_EVALUATIONS``."""
+    ``evaluations >= AUTO_EVALUATIONS``."""
     choice = mode()
-    if choice == "0":
+    if choice == "0" or (choice == "auto" and evaluations < AUTO_EVALUATIONS):
         return False
-    loaded = f"{__package__}.kernels" in sys.modules
-    if choice == "auto" and not loaded and evaluations < AUTO_EVALUATIONS:
-        return False
-    if loaded:
+    if f"{__package__}.kernels" in sys.modules:
         return True
     try:
         import numba  # noqa: F401
