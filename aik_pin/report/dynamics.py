@@ -103,6 +103,13 @@ def dynamics_figure(runs: Runs, directory: Path) -> Path:
     )
 
 
+def _round_off(gap: float) -> str:
+    """A relative gap as the report states it: round-off-level values (whose last digits
+    depend on the order of floating-point operations, e.g. the compiled or the readable
+    step) as a bound, larger ones as numbers."""
+    return "below 1e-10, round-off" if gap < 1e-10 else f"{gap:.2g}"
+
+
 def _joint_inertia(payload: float) -> float:
     """MuJoCo's inertia about joint 3 of the three-link arm at q = 0 [kg m^2]."""
     arm = robots.three_link()
@@ -201,7 +208,7 @@ def dynamics_section(runs: Runs, path: Path, out: Path) -> str:
     parts += [
         "**An independent engine agrees:** with exact inertias and computed torque, every "
         "law's IAE equals the kinematic plant's on both arms (largest relative gap "
-        f"{max(gaps):.2g}). "
+        f"{_round_off(max(gaps))}). "
         "The servo's reference is MuJoCo's own discrete path to the state the kinematic "
         "plant reaches at the next tick, and MuJoCo's mass matrix and bias forces equal "
         "Pinocchio's (`tests/test_mujoco_plant.py`), so only round-off separates the two. "
