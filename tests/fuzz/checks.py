@@ -121,7 +121,21 @@ def check_toml(payload: bytes, frame: str = "") -> Outcome:
         return _guard(run)
 
 
+def _calls(name: str) -> Callable[[bytes, str], Outcome]:
+    """A check of :mod:`fuzz.calls`, imported when first used."""
+
+    def check(payload: bytes, frame: str) -> Outcome:
+        from . import calls
+
+        return getattr(calls, name)(payload, frame)  # type: ignore[no-any-return]
+
+    return check
+
+
 CHECKS: dict[str, Callable[[bytes, str], Outcome]] = {
     "load_arm": check_urdf,
     "toml": check_toml,
+    "result": _calls("check_result"),
+    "trajectory": _calls("check_trajectory"),
+    "tracker": _calls("check_tracker"),
 }

@@ -15,12 +15,15 @@ from dataclasses import dataclass
 
 import pinocchio as pin
 
+from .call_mutate import tracker_corpus, trajectory_corpus
 from .isolate import run_isolated
 from .mutate import REPO, Case, urdf_corpus
+from .result_mutate import result_corpus
 from .toml_mutate import toml_corpus
 
 DOC = REPO / "docs" / "RELIABILITY.md"
 BEGIN, END = "<!-- fuzz-table:begin -->", "<!-- fuzz-table:end -->"
+CALL_TIMEOUT = 30.0  # [s] per case of the result, trajectory and tracker corpora
 
 
 @dataclass(frozen=True)
@@ -44,6 +47,13 @@ class Run:
         ]
 
 
+TITLES = {
+    "result": "Result files → `TrackingResult.load` + the viewer's scene",
+    "trajectory": "User and built-in trajectories → 0.02 s `track()` + 3 `Tracker` ticks",
+    "tracker": "`Tracker` construction and call sequences (ticks, resets, rates)",
+}
+
+
 def run(mode: str, cases: Sequence[Case], timeout: float = 60.0) -> Run:
     return Run(tuple(cases), tuple(run_isolated(cases, mode, timeout)))
 
@@ -65,7 +75,7 @@ def _table(title: str, result: Run) -> list[str]:
     return lines + [""]
 
 
-def render(urdf: Run, toml: Run, probe: Run) -> str:
+def render(urdf: Run, toml: Run, probe: Run, others: Sequence[tuple[str, Run]] = ()) -> str:
     crashes = [
         (c, r)
         for c, r in zip(probe.cases, probe.records, strict=True)
@@ -74,10 +84,11 @@ def render(urdf: Run, toml: Run, probe: Run) -> str:
     by_kind = collections.Counter(c.kind for c, _ in crashes)
     outcome = {c.name: r["outcome"] for c, r in zip(urdf.cases, urdf.records, strict=True)}
     refused = sum(outcome.get(c.name) == "aikpin:InvalidURDF" for c, _ in crashes)
-    own_crashes = sum(
-        r["outcome"].startswith(("crash", "hang")) for r in urdf.records + toml.records
-    )
-    failed = ", ".join(f"`{c.name}` {r['outcome']}" for c, r in urdf.bad() + toml.bad())
+    runs = [urdf, toml, *(r for _, r in others)]
+    records = [rec for r in runs for rec in r.records]
+    bad = [b for r in runs for b in r.bad()]
+    own_crashes = sum(r["outcome"].startswith(("crash", "hang")) for r in records)
+    failed = ", ".join(f"`{c.name}` {r['outcome']}" for c, r in bad)
     lines = [
         BEGIN,
         f"Pinocchio {pin.__version__}, Python {platform.python_version()}. Regenerate with "
@@ -87,9 +98,10 @@ def render(urdf: Run, toml: Run, probe: Run) -> str:
         "",
         *_table("URDF → `aik_pin.load_arm` + 0.05 s CLIK track", urdf),
         *_table("TOML → `load_experiment` + `run_experiment` (at most 50 steps)", toml),
+        *(line for title, r in others for line in _table(title, r)),
         f"**Crashes or hangs of aik_pin's process: {own_crashes}.** ",
-        f"Other failures (a traceback of a non-aik_pin error, or NaN/inf in a result): "
-        f"{len(urdf.bad()) + len(toml.bad()) - own_crashes} ({failed or 'none'}).",
+        f"Other failures (a traceback of a non-aik_pin error, NaN/inf in a result or a "
+        f"command, a bad call accepted): {len(bad) - own_crashes} ({failed or 'none'}).",
         "",
         f"**Raw Pinocchio parser** (`pin.buildModelFromXML` on the same {len(probe.cases)} URDFs, "
         f"no aik_pin check first, in child processes): {len(crashes)} child processes died "
@@ -109,8 +121,16 @@ def main(argv: Sequence[str] | None = None) -> int:
     parser.add_argument("--print", action="store_true", help="print, do not write the file")
     args = parser.parse_args(argv)
     urdf_cases = list(urdf_corpus())
+    others = [
+        (TITLES["result"], run("result", list(result_corpus()), CALL_TIMEOUT)),
+        (TITLES["trajectory"], run("trajectory", list(trajectory_corpus()), CALL_TIMEOUT)),
+        (TITLES["tracker"], run("tracker", list(tracker_corpus()), CALL_TIMEOUT)),
+    ]
     table = render(
-        run("load_arm", urdf_cases), run("toml", list(toml_corpus())), run("pinocchio", urdf_cases)
+        run("load_arm", urdf_cases),
+        run("toml", list(toml_corpus())),
+        run("pinocchio", urdf_cases),
+        others,
     )
     if args.print:
         print(table)
