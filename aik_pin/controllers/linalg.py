@@ -112,9 +112,10 @@ class DampedInverse:
         for square tasks, ``J J^T`` otherwise). Since ``trace((J J^T)^-1) = sum 1/sigma_i^2``,
         ``sigma_min^2 >= 1 / trace((J J^T)^-1)``: when that bound clears ``threshold`` no
         damping is needed and the exact solution stands (within a factor ``sqrt(m)`` of the
-        true ``sigma_min``). Otherwise the step goes through :meth:`solve`, which computes
-        the singular values. The null-space term folds into the same solve:
-        ``y = p + J^T (J J^T)^-1 (rhs - J p)``.
+        true ``sigma_min``). Otherwise, or when the computed inverse is not plausible
+        (:func:`rules_out_damping`: a numerically rank-deficient ``J``), the step goes
+        through :meth:`solve`, which computes the singular values. The null-space term
+        folds into the same solve: ``y = p + J^T (J J^T)^-1 (rhs - J p)``.
 
         ``work`` is the caller's scratch buffer ``[b | I]`` of shape (m, m + 1), whose last
         m columns hold the identity (:func:`solve_workspace`); the step loops keep one each,
@@ -135,8 +136,11 @@ class DampedInverse:
             return self.solve(jac, rhs, posture)
         inverse = sol[:, 1:]
         # trace((J J^T)^-1): ||J^-1||_F^2 for a square J, the trace of the inverse Gram else
-        inv_trace = float(np.vdot(inverse, inverse)) if n == m else float(np.trace(inverse))
-        if self.max_damping > 0.0 and inv_trace * self.threshold**2 > 1.0:
+        if n == m:
+            inv_trace, inv_norm2 = float(np.vdot(inverse, inverse)), 0.0
+        else:
+            inv_trace, inv_norm2 = float(np.trace(inverse)), float(np.vdot(inverse, inverse))
+        if self.max_damping > 0.0 and not rules_out_damping(inv_trace, inv_norm2, self.threshold):
             return self.solve(jac, rhs, posture)
         w = sol[:, 0]
         if n == m:
@@ -145,6 +149,38 @@ class DampedInverse:
         if posture is not None:
             y += posture
         return y, 0.0
+
+
+def rules_out_damping(inv_trace: float, inv_norm2: float, threshold: float) -> bool:
+    r"""Whether the trace bound proves ``sigma_min(J) >= threshold``, so that no damping is
+    needed.
+
+    For the exact inverse of a positive definite ``G = J J^T``,
+    ``sigma_min^2 >= 1 / trace(G^-1)``. The inverse as computed is exact only when ``G`` is
+    far from singular: when ``J`` is rank-deficient to rounding, the computed ``G`` is
+    indefinite or singular and its computed inverse is rounding noise of huge norm, whose
+    trace can come out small, negative (-7e16 seen) or non-finite. The bound is therefore
+    trusted only when the trace is finite and positive, ``threshold^2 trace <= 1``, and the
+    computed inverse is plausible as a positive semi-definite matrix:
+    ``||G^-1||_F <= trace(G^-1)`` (its eigenvalues are >= 0 and sum to the trace), which
+    fails when huge eigenvalues of both signs cancel in the trace. Otherwise the caller
+    computes ``sigma_min`` from the singular values. A false "no" costs one SVD, never a
+    wrong answer.
+
+    Args:
+        inv_trace: ``trace((J J^T)^-1)`` as computed: ``||J^-1||_F^2`` for a square ``J``.
+        inv_norm2: ``||(J J^T)^-1||_F^2`` as computed; 0 for a square ``J``, whose trace is
+            a sum of squares already.
+        threshold: :attr:`DampedInverse.threshold`.
+
+    The compiled step (``aik_pin/sim/kernels.py``) states the same rule in numba;
+    ``tests/test_damping_decision.py`` keeps the two equal.
+    """
+    return (
+        0.0 < inv_trace < math.inf
+        and inv_trace * threshold * threshold <= 1.0
+        and inv_norm2 <= inv_trace * inv_trace
+    )
 
 
 def solve_workspace(m: int) -> np.ndarray:

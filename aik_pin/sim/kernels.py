@@ -10,7 +10,8 @@ its time variation) and do the rest of a step with the arithmetic of the readabl
   velocity ``J v``, and the drift ``Jdot v`` (or both given, when an uncertainty edits them);
 - ``z = [e, edot, ff, states]``, the law ``y = L z`` and the robust sign term;
 - the posture term and the damped solve with the trace bound of
-  :meth:`~aik_pin.controllers.linalg.DampedInverse.solve_fast`, damped from the smallest
+  :meth:`~aik_pin.controllers.linalg.DampedInverse.solve_fast` (trusted as
+  :func:`~aik_pin.controllers.linalg.rules_out_damping` says), damped from the smallest
   singular value as :meth:`~aik_pin.controllers.linalg.DampedInverse.solve` (a return
   code hands a singular or non-finite system, or one with more rows than joints, back
   to Python);
@@ -131,17 +132,18 @@ def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: 
     _fill(par, buf, J, ip, m, nv, oy, opo, ow, jrows, redundant, direct, 0.0)
     if not _eliminate(buf, ow, m, width):
         return SOLVE_IN_PYTHON
-    trace = 0.0  # trace((J J^T)^-1): ||J^-1||_F^2 for a square J
+    trace, norm2 = 0.0, 0.0  # trace((J J^T)^-1) (||J^-1||_F^2 for a square J), ||G^-1||_F^2
     for i in range(m):
-        if direct:
-            for c in range(m):
-                a = buf[ow + i * width + m + 1 + c]
-                trace += a * a
-        else:
+        for c in range(m):
+            a = buf[ow + i * width + m + 1 + c]
+            norm2 += a * a
+        if not direct:
             trace += buf[ow + i * width + m + 1 + i]
+    if direct:
+        trace, norm2 = norm2, 0.0
     threshold, max_damping = par[ip + 1, F_THRESHOLD], par[ip + 1, F_MAX_DAMPING]
     lam = 0.0
-    if max_damping > 0.0 and trace * threshold * threshold > 1.0:
+    if max_damping > 0.0 and not rules_out_damping(trace, norm2, threshold):
         rows = np.empty((m, nv))
         for i in range(m):
             for j in range(nv):
@@ -164,6 +166,18 @@ def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: 
             buf[oc + j] = acc + buf[opo + j] if redundant else acc
     buf[int(par[ip, I_OLAM])] = lam
     return OK
+
+
+@njit(cache=True, error_model="numpy")
+def rules_out_damping(inv_trace, inv_norm2, threshold):
+    """:func:`aik_pin.controllers.linalg.rules_out_damping`, restated here: numba's disk
+    cache of a kernel does not notice edits of a function it calls from another file.
+    ``tests/test_damping_decision.py`` keeps the two equal."""
+    return (
+        0.0 < inv_trace < math.inf
+        and inv_trace * threshold * threshold <= 1.0
+        and inv_norm2 <= inv_trace * inv_trace
+    )
 
 
 @njit(cache=True, error_model="numpy")
