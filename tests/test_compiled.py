@@ -1,7 +1,9 @@
 """The compiled step (aik_pin/sim/kernels.py) against the readable Python path.
 
 Every law, task, integrator, uncertainty kind, joint limits on, ``track()`` and
-``Tracker.step``: the two paths agree to 1e-12 relative to each recorded signal's size.
+``Tracker.step``: the two paths agree to 1e-12 relative to each recorded signal's size (a
+velocity-level law's ``qddot``: to its command's size over the step, ``|qdot| / dt``).
+``tests/test_compiled_coverage.py`` covers continuous, prismatic and ``nq != nv`` arms.
 The readable path is selected with ``AIK_PIN_COMPILED=0``.
 """
 
@@ -200,6 +202,17 @@ def _ticks(tracker: aik_pin.Tracker, q: np.ndarray, dt: float, jitter: bool) -> 
     return np.array(rows)
 
 
+def _tick_scale(rows: np.ndarray, nv: int) -> np.ndarray:
+    """Each column's size of :func:`_ticks`' rows (at least 1). ``qddot``'s is at least
+    ``|qdot_ref| / h``: a velocity-level law's ``qddot = (qdot_cmd - qdot) / h`` divides the
+    command's rounding by ``h`` (5.5e-12 of ``|qddot|`` seen on an AMD EPYC with FMA)."""
+    scale = np.maximum(1.0, np.max(np.abs(rows), axis=0))
+    h = float(np.min(rows[:, -1], where=rows[:, -1] > 0.0, initial=np.inf))  # 0 at tick 0
+    if h < np.inf:
+        scale[:nv] = np.maximum(scale[:nv], float(np.max(np.abs(rows[:, nv : 2 * nv]))) / h)
+    return scale
+
+
 @pytest.mark.parametrize("jitter", [False, True])
 @pytest.mark.parametrize("task", ["planar", "position", "pose"])
 @pytest.mark.parametrize("law", list(LAWS))
@@ -223,7 +236,7 @@ def test_tracker_step_equals_the_readable_path(
             return _ticks(tracker, q0.copy(), dt, jitter)
 
         reference, fast = _both(monkeypatch, run)
-        scale = np.maximum(1.0, np.max(np.abs(reference), axis=0))
+        scale = _tick_scale(reference, arm.nv)
         assert np.all(np.abs(reference - fast) <= TOL * scale)
 
 
@@ -322,5 +335,5 @@ def test_tracker_switches_path_mid_run(monkeypatch: pytest.MonkeyPatch, law: str
     monkeypatch.delitem(sys.modules, "aik_pin.sim.kernels", raising=False)
     mixed = run()
     assert switched == [False, True]
-    scale = np.maximum(1.0, np.max(np.abs(reference), axis=0))
+    scale = _tick_scale(reference, arm.nv)
     assert np.all(np.abs(reference - mixed) <= TOL * scale)

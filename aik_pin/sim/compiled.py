@@ -5,7 +5,9 @@ The readable path (:class:`~aik_pin.sim.closed_loop.ClosedLoop`'s ``rates``) is 
 reference; this one computes the same numbers (``tests/test_compiled.py`` keeps them equal)
 in one compiled call per step. It is used unless ``AIK_PIN_COMPILED=0`` is set, numba is
 missing, or the loop is one it does not cover (:func:`unsupported`): a task with its own
-pose or error (``pose``, whose error is the SO(3) log map) or a one-joint arm.
+pose or error (``pose``, whose error is the SO(3) log map), a one-joint arm, or a redundant
+task on an arm whose ``pin.difference`` is not ``q1 - q0`` (continuous or free joints,
+``nq != nv``: the kernel's posture term subtracts coordinates).
 
 What stays in Python, per step: the Pinocchio calls; with an uncertainty, its update and
 edits of the velocity, ``J`` and ``Jdot v``; with joint limits, the limited solve's box
@@ -87,6 +89,11 @@ def unsupported(loop: ClosedLoop) -> str:
         return f"the {task.name!r} task has its own pose or error"
     if loop.nv < 2:
         return "a one-joint arm"
+    if loop.m < loop.nv and not (
+        vector_space(loop.model.model) and vector_space(loop.measured.model)
+    ):
+        # the kernel's posture term is q - q_rest per coordinate, pin.difference's only there
+        return "a redundant task on joints that are not a vector space (continuous, nq != nv)"
     return ""
 
 
