@@ -315,25 +315,27 @@ def test_automatic_choice(monkeypatch: pytest.MonkeyPatch) -> None:
 
 
 @pytest.mark.parametrize("law", list(LAWS))
-def test_tracker_switches_path_mid_run(monkeypatch: pytest.MonkeyPatch, law: str) -> None:
-    """A tracker starts readable and goes compiled after AUTO_EVALUATIONS ticks; both paths
-    keep their state in one buffer, so the run equals a readable one throughout."""
+def test_loop_switches_path_between_calls(monkeypatch: pytest.MonkeyPatch, law: str) -> None:
+    """Both paths keep their state in one buffer, so a loop made compiled between two ticks
+    (``ClosedLoop.use_compiled``, as ``track()`` does after the reset) continues the
+    readable run exactly. A tracker itself never switches (tests/test_tick_latency.py)."""
     arm, trajectory, q0 = _case("planar")
 
-    def run() -> np.ndarray:
-        tracker = aik_pin.Tracker(arm, LAWS[law](), trajectory, period=1e-3)
-        rows = _ticks(tracker, q0.copy(), 1e-3, False)
+    def run(switch_at: int | None) -> np.ndarray:
+        tracker = aik_pin.Tracker(arm, LAWS[law](), trajectory, period=1e-3, compiled=False)
+        q, v = q0.copy(), np.zeros(arm.nv)
+        tracker.reset(q, v)
         assert tracker.loop is not None
-        switched.append(tracker.loop.compiled is not None)
-        return rows
+        rows = []
+        for k in range(200):
+            if k == switch_at:
+                assert tracker.loop.take_compiled(True)
+            cmd = tracker.step(k * 1e-3, q, v)
+            q, v = cmd.q_ref, cmd.qdot_ref
+            parts = (cmd.qddot, cmd.qdot_ref, cmd.q_ref, cmd.x_d, cmd.x, cmd.error)
+            rows.append(np.concatenate([*parts, [cmd.damping, cmd.horizon]]))
+        return np.array(rows)
 
-    switched: list[bool] = []
-    monkeypatch.setenv(compiled.SWITCH, "0")
-    reference = run()
-    monkeypatch.setenv(compiled.SWITCH, "auto")
-    monkeypatch.setattr(compiled, "AUTO_EVALUATIONS", 50)
-    monkeypatch.delitem(sys.modules, "aik_pin.sim.kernels", raising=False)
-    mixed = run()
-    assert switched == [False, True]
+    reference, mixed = run(None), run(50)
     scale = _tick_scale(reference, arm.nv)
     assert np.all(np.abs(reference - mixed) <= TOL * scale)

@@ -49,10 +49,11 @@ kernel call and the loop's own bookkeeping.
 The readable path (`ClosedLoop.rates`, the loops of `aik_pin/sim/integrators.py`) is
 the reference: `AIK_PIN_COMPILED=0` selects it, `AIK_PIN_COMPILED=1` the compiled one
 whenever it covers the loop (this page's aik_pin rows). Unset, a run of at least
-`AUTO_EVALUATIONS` rate evaluations goes compiled, and a tracker switches after that many
-ticks (both paths keep their state in one buffer), because importing numba and loading
+`AUTO_EVALUATIONS` rate evaluations goes compiled, because importing numba and loading
 the cache costs more than a short run saves (the first-call table); the choice depends on
-the run alone, so a run gives the same numbers in any process.
+the run alone, so a run gives the same numbers in any process. A `Tracker` chooses its
+path at `reset()` (`compiled=`, else the variable: unset means compiled), which also
+loads and runs the tick kernel once, so that no tick compiles (the tick latency section).
 `tests/test_compiled.py` keeps the two paths equal to 1e-12 for every
 law, task, integrator, uncertainty kind and with joint limits; where the limited solve's
 QP engages, to ten times the spread of the readable path itself under a 1e-15 change of

@@ -146,9 +146,13 @@ class ClosedLoop:
         :func:`aik_pin.sim.compiled.wanted` says so and it covers this loop; True if taken.
         Both paths keep their state in the same buffer, so a loop may switch between calls.
         """
-        if self.compiled is None and not compiled.unsupported(self):
-            if compiled.wanted(evaluations):
-                self.compiled = CompiledStep(self, self._offsets)
+        return self.take_compiled(compiled.wanted(evaluations))
+
+    def take_compiled(self, wanted: bool) -> bool:
+        """Take the compiled path if ``wanted`` and it covers this loop
+        (:func:`aik_pin.sim.compiled.unsupported`); True if taken."""
+        if wanted and self.compiled is None and not compiled.unsupported(self):
+            self.compiled = CompiledStep(self, self._offsets)
         return self.compiled is not None
 
     def start(self, x_d: np.ndarray) -> None:

@@ -45,11 +45,12 @@ VECTOR_JOINTS = frozenset(
 #: covers the loop, unset (or ``auto``) the compiled one for long runs (:func:`wanted`).
 SWITCH = "AIK_PIN_COMPILED"
 
-#: Automatic choice: a run of at least this many rate evaluations (steps, four per RK4
-#: step), or a tracker after this many ticks, goes compiled. Importing numba and loading the
-#: cached kernels costs about 0.3-0.5 s once per process, and a step saves 10-40 us, so a
-#: shorter run would end later. The choice depends on the run alone, never on what the
-#: process ran before, so a run gives the same numbers in any process.
+#: Automatic choice of ``track()``: a run of at least this many rate evaluations (steps,
+#: four per RK4 step) goes compiled (a tracker chooses at its reset: :func:`tracker_wants`).
+#: Importing numba and loading the cached kernels costs about 0.3-0.5 s once per process,
+#: and a step saves 10-40 us, so a shorter run would end later. The choice depends on the
+#: run alone, never on what the process ran before, so a run gives the same numbers in any
+#: process.
 AUTO_EVALUATIONS = 20_000
 
 
@@ -66,13 +67,8 @@ def mode() -> str:
     return value if value in ("0", "1") else "auto"
 
 
-def wanted(evaluations: float) -> bool:
-    """Whether a loop of ``evaluations`` rate evaluations should take the compiled path:
-    never with ``AIK_PIN_COMPILED=0`` or without numba; always with ``1``; otherwise when
-    ``evaluations >= AUTO_EVALUATIONS``."""
-    choice = mode()
-    if choice == "0" or (choice == "auto" and evaluations < AUTO_EVALUATIONS):
-        return False
+def available() -> bool:
+    """Whether numba is installed (the compiled path needs it)."""
     if f"{__package__}.kernels" in sys.modules:
         return True
     try:
@@ -80,6 +76,26 @@ def wanted(evaluations: float) -> bool:
     except ImportError:
         return False
     return True
+
+
+def wanted(evaluations: float) -> bool:
+    """Whether a loop of ``evaluations`` rate evaluations should take the compiled path:
+    never with ``AIK_PIN_COMPILED=0`` or without numba; always with ``1``; otherwise when
+    ``evaluations >= AUTO_EVALUATIONS``."""
+    choice = mode()
+    if choice == "0" or (choice == "auto" and evaluations < AUTO_EVALUATIONS):
+        return False
+    return available()
+
+
+def tracker_wants(choice: bool | None) -> bool:
+    """Whether a :class:`~aik_pin.sim.tracker.Tracker` takes the compiled path, decided at
+    its reset and fixed until the next one: ``choice`` when given; else from
+    :data:`SWITCH`: ``0`` no, ``1`` or unset yes (a tracker serves a loop of unknown
+    length, and its reset pays the one-time cost). Never without numba."""
+    if choice is None:
+        choice = mode() != "0"
+    return bool(choice) and available()
 
 
 def unsupported(loop: ClosedLoop) -> str:
@@ -184,6 +200,28 @@ class CompiledStep:
         signature = tuple(typeof(a) for a in args)
         kernel.compile(signature)
         return kernel.overloads[signature].entry_point
+
+    def warm_tick(self, q: np.ndarray, v: np.ndarray, desired: np.ndarray, h: float) -> None:
+        """Compile (or load from numba's cache) :func:`kernels.tick` for the types a tick
+        passes and run it once on copies of the buffers, so that no tick compiles
+        (:meth:`~aik_pin.sim.tracker.Tracker.reset` calls it). The kinematics come from a
+        scratch ``Data`` of the controller's model: they have the types of
+        :attr:`kinematics`' results, and nothing the next tick reads changes."""
+        loop = self.loop
+        model, fid = loop.model.model, loop.measured.frame_id
+        data = model.createData()
+        q, v = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        placement = pin.updateFramePlacement(model, data, fid).homogeneous
+        jac = pin.getFrameJacobian(model, data, fid, _LWA)
+        jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA) if loop.order == 2 else jac
+        if self.given:
+            jac = jdot = np.ascontiguousarray(jac[loop.measured.task.row_index], dtype=float)
+        d = np.ascontiguousarray(desired, dtype=float)
+        par, buf, out = self.par.copy(), self.buf.copy(), np.empty(self.tick_size)
+        args = (par, buf, q, v, d, placement, jac, jdot, 0.0, float(h), out)
+        self.tick_entry = self.entry("tick", *args)
+        self.tick_entry(*args)
 
     def set_step(
         self, dt: float, err_lim: float, speed_lim: float, columns: dict[str, int]

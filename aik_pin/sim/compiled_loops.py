@@ -139,6 +139,8 @@ def compiled_tick(
     (:func:`kernels.tick`)."""
     if not tracker._plain(q, qdot):
         q, qdot = tracker._measured(q, qdot)
+    if q.strides != _UNIT or qdot.strides != _UNIT:  # the warmed entry takes C-ordered ones
+        q, qdot = np.ascontiguousarray(q), np.ascontiguousarray(qdot)
     since = tracker._since(t)
     desired = tracker.desired.at(t)
     since = float(since)
@@ -149,17 +151,17 @@ def compiled_tick(
     out = np.empty(c.tick_size)
     k = c.k
     tick = c.tick_entry
-    if tick is None or q.strides != _UNIT or qdot.strides != _UNIT:  # C-ordered only
-        tick = k.tick
-        if q.strides == _UNIT and qdot.strides == _UNIT:
-            args = (c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
-            c.tick_entry = c.entry("tick", *args)
+    if tick is None:  # a loop made compiled after its tracker's reset (track() and drive())
+        c.warm_tick(q, qdot, desired, h)
+        tick = c.tick_entry
     code = tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
-    if code != k.OK:
+    if code != k.OK and code != k.BAD_COMMAND:
         if code == k.NOT_FINITE:
             raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
         c.finish_in_python(code, jac, q, qdot)
-        tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
+        code = tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
+    if code == k.BAD_COMMAND:
+        raise tracker.not_finite(t, since)
     tracker._t = t
     a, b, d, e, f = c.tick_slices
     if not c.vector:

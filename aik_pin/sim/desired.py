@@ -33,16 +33,36 @@ def sample_trajectory(trajectory: Trajectory, t: np.ndarray, dim: int) -> tuple[
             f"expected a trajectory of dimension {dim} for this task, "
             f"got {getattr(trajectory, 'dim', None)}"
         )
-    samples = trajectory.sample(t)
-    for name, arr in zip(("x_d", "xdot_d", "xddot_d"), samples, strict=True):
-        if np.shape(arr) != (t.size, dim):
+    names = ("x_d", "xdot_d", "xddot_d")
+    expected = f"(x_d, xdot_d, xddot_d), each of shape {(t.size, dim)}"
+    sample = getattr(trajectory, "sample", None)
+    if not callable(sample):
+        raise InvalidInput(
+            f"expected a trajectory with a method sample(t) -> {expected}, "
+            f"got {type(trajectory).__name__}"
+        )
+    samples = sample(t)
+    if not isinstance(samples, (tuple, list)) or len(samples) != 3:
+        got = f"{len(samples)} items" if isinstance(samples, (tuple, list)) else repr(samples)
+        raise InvalidInput(f"expected trajectory.sample(t) to return {expected}, got {got:.200}")
+    out = []
+    for name, arr in zip(names, samples, strict=True):
+        try:
+            values = np.asarray(arr, dtype=float)
+        except (TypeError, ValueError):
             raise InvalidInput(
-                f"trajectory {name} has shape {np.shape(arr)}, expected {(t.size, dim)}"
+                f"trajectory {name} is not an array of numbers, got {type(arr).__name__}; "
+                f"expected shape {(t.size, dim)}"
+            ) from None
+        if values.shape != (t.size, dim):
+            raise InvalidInput(
+                f"trajectory {name} has shape {values.shape}, expected {(t.size, dim)}"
             )
-        if not np.all(np.isfinite(arr)):
-            bad = float(t[np.argmax(~np.all(np.isfinite(arr), axis=1))])
+        if not np.all(np.isfinite(values)):
+            bad = float(t[np.argmax(~np.all(np.isfinite(values), axis=1))])
             raise InvalidInput(f"trajectory {name} is not finite (first at t = {bad:.6g} s)")
-    return tuple(np.ascontiguousarray(a, dtype=float) for a in samples)
+        out.append(np.ascontiguousarray(values))
+    return tuple(out)
 
 
 class DesiredSignals:

@@ -42,8 +42,8 @@ N_INTS = 31  # then the task rows (m), then the rows of J to read (m)
 # float row of ``par``
 F_DT, F_THRESHOLD, F_MAX_DAMPING, F_KN, F_DN, F_ERR, F_SPEED = range(7)
 
-#: Return codes.
-OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, NOT_FINITE = 0, 1, 2, 3, 4
+#: Return codes (NOT_FINITE: the measured q or qdot; BAD_COMMAND: a tick's command or states).
+OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, NOT_FINITE, BAD_COMMAND = range(6)
 
 _TWO_PI = 2.0 * math.pi
 
@@ -305,9 +305,11 @@ def euler_step(k, stage, rec, par, buf, desired, H, J, Jd):  # noqa: N803
 @njit(cache=True, error_model="numpy")
 def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
     """One tracker tick: advance the states by ``since`` [s] with the previous rates, form
-    the command and write ``[qddot, qdot_ref, q_ref, x_d, x, error]`` into ``out``.
-    With ``since < 0`` only the part after a Python solve runs (``buf`` holds the
-    command). Returns OK, NOT_FINITE (q or qdot), SOLVE_IN_PYTHON or LIMIT_IN_PYTHON."""
+    the command and write ``[qddot, qdot_ref, q_ref, x_d, x, error]`` into ``out``
+    (``q_ref`` only on a vector-space arm). With ``since < 0`` only the part after a
+    Python solve runs (``buf`` holds the command). Returns OK, NOT_FINITE (q or qdot),
+    SOLVE_IN_PYTHON, LIMIT_IN_PYTHON or BAD_COMMAND (``qddot``, ``h qdot_ref`` or a state
+    not finite, or beyond 1e154 so that their squares overflow: never returned)."""
     ip = par.shape[0] - 4
     m, nv, nq, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_NQ]), par[ip, I_ORDER]
     oz, oy, oc, ozd = (
@@ -349,7 +351,14 @@ def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
         out[base + i] = d[i]
         out[base + m + i] = buf[om + i]
         out[base + 2 * m + i] = buf[oz + i]
-    return OK
+    # as Tracker.step: the squares of qddot, h qdot_ref and the states sum to a finite number
+    acc = 0.0
+    for j in range(nv):
+        w = h * out[nv + j]
+        acc += out[j] * out[j] + w * w
+    for i in range(s_m):
+        acc += buf[oz + 3 * m + i] * buf[oz + 3 * m + i]
+    return OK if math.isfinite(acc) else BAD_COMMAND
 
 
 @njit(cache=True, error_model="numpy")

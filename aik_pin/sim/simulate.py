@@ -146,6 +146,7 @@ def track(
         period=dt,
         limits=enforced,
         anti_windup=anti_windup,
+        compiled=False,  # the run's own choice below, by its length
     )
     desired = stack_desired(controller.order, x_d, xdot_d, xddot_d)
     tracker.desired.use_grid(t, desired)

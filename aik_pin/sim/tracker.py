@@ -86,6 +86,17 @@ class Tracker:
             and the first tick bounds only the acceleration.
         anti_windup: With ``limits``, the law's states stop on the task axes a limit holds
             back (:func:`~aik_pin.controllers.antiwindup.freeze_windup`).
+        compiled: The path of every tick, chosen at :meth:`reset` and fixed until the next
+            one: ``True`` the compiled step (:mod:`aik_pin.sim.compiled`) where it covers
+            the loop, compiled or loaded from numba's cache and run once by
+            :meth:`reset`, so no tick compiles; ``False`` the readable one; ``None`` from
+            ``AIK_PIN_COMPILED`` (``0`` readable, else compiled). Without numba, readable.
+
+    Raises (from :meth:`step`):
+        InvalidInput: Besides bad arguments, a tick whose ``qddot``, ``h qdot_ref`` or
+            states are not finite, or so large that their squares overflow (beyond about
+            1e154; e.g. after a gap of 1e300 s without a ``period``): such a command is
+            never returned; reset the tracker before the next tick.
 
     Attributes:
         z: The law's states now, stacked in the order of ``controller.state_names``,
@@ -106,12 +117,16 @@ class Tracker:
         period: float | None = None,
         limits: JointLimits | bool | None = None,
         anti_windup: bool = True,
+        compiled: bool | None = None,
     ):
         if not isinstance(arm, Arm):
             raise InvalidInput(f"expected an aik_pin Arm, got {type(arm).__name__}")
         if not isinstance(controller, Controller):
             raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
         self.arm, self.controller, self.trajectory = arm, controller, trajectory
+        if compiled is not None and not isinstance(compiled, bool):
+            raise InvalidInput(f"expected compiled = True, False or None, got {compiled!r}")
+        self.compiled_choice = compiled
         self.period = None if period is None else positive_number(period, "period [s]")
         self.limits, self.anti_windup = enforced_limits(arm, limits), bool(anti_windup)
         self.q_rest = None if q_rest is None else arm.check_configuration(q_rest, "q_rest")
@@ -166,13 +181,21 @@ class Tracker:
         for i, name in enumerate(ctrl.state_names):
             self.z[i * ctrl.dim : (i + 1) * ctrl.dim] = ctrl.states[name]
         self._zdot, self._z_step = self.loop.zdot_previous, np.zeros_like(self.z)
-        # the compiled path now if it is selected or loaded, else after AUTO_EVALUATIONS ticks
-        self.loop.use_compiled(0)
-        self._ticks_to_compile = compiled.AUTO_EVALUATIONS
         self.desired.reset(t)
-        self.loop.start(self.desired.at(t)[: arm.task.dim])
+        first = self.desired.at(t)
+        self.loop.start(first[: arm.task.dim])
+        # the path of every tick until the next reset, warmed now: no tick compiles
+        if self.loop.take_compiled(compiled.tracker_wants(self.compiled_choice)):
+            assert self.loop.compiled is not None
+            v = np.zeros(arm.nv) if qdot is None else arm.check_velocity(qdot, "qdot")
+            self.loop.compiled.warm_tick(q, v, first, self.period or 0.0)
         self._t = None
         self._t_reset = t
+
+    @property
+    def path(self) -> str:
+        """``"compiled"`` or ``"readable"``: the path of the ticks since :meth:`reset`."""
+        return "compiled" if self._ready().compiled is not None else "readable"
 
     def states(self) -> dict[str, np.ndarray]:
         """The law's states now, by name (copies), each shape (m,)."""
@@ -201,9 +224,6 @@ class Tracker:
             t = real_number(t, "t [s]")
         if loop.compiled is not None:
             return compiled_tick(self, loop.compiled, t, q, qdot)
-        self._ticks_to_compile -= 1
-        if self._ticks_to_compile == 0:
-            loop.use_compiled(math.inf)
         q, qdot = self._measured(q, qdot)
         since = self._since(t)
         z = self.z
@@ -221,12 +241,15 @@ class Tracker:
         else:
             qdot_ref = cmd.copy()
             qddot = (cmd - qdot) / h if h > 0.0 else np.zeros_like(cmd)
+        step = h * qdot_ref
+        if not math.isfinite(float(qddot @ qddot) + float(step @ step) + float(z @ z)):
+            raise self.not_finite(t, since)
         m = loop.m
         return Command(
             t=t,
             qddot=qddot,
             qdot_ref=qdot_ref,
-            q_ref=pin.integrate(loop.measured.model, q, h * qdot_ref),
+            q_ref=pin.integrate(loop.measured.model, q, step),
             x_d=desired[:m].copy(),
             x=loop.x.copy(),
             error=loop.error.copy(),
@@ -245,15 +268,31 @@ class Tracker:
             the states' rates, shape (S m,).
         """
         loop = self._ready()
+        t = real_number(t, "t [s]")
         q, qdot = self._measured(q, qdot)
-        z = np.asarray(z, dtype=float)
+        try:
+            z = np.asarray(z, dtype=float)
+        except (TypeError, ValueError):
+            raise InvalidInput(f"expected finite states z of shape {self.z.shape}") from None
         if z.shape != self.z.shape or not np.all(np.isfinite(z)):
             raise InvalidInput(f"expected finite states z of shape {self.z.shape}")
         saved = self.z.copy()
         cmd, _ = loop.rates(t, self.desired.at(t), q, qdot, z, False)
         result = cmd.copy(), loop.zdot.copy()
         np.copyto(self.z, saved)
+        if not math.isfinite(float(result[0] @ result[0]) + float(result[1] @ result[1])):
+            raise InvalidInput(f"the closed loop's rates at t = {t!r} s are not finite")
         return result
+
+    def not_finite(self, t: float, since: float) -> InvalidInput:
+        """The error of a tick whose command or states came out non-finite (or whose squares
+        overflow, beyond 1e154)."""
+        gap = f" {since:.6g} s after the previous tick" if self._t is not None else ""
+        return InvalidInput(
+            f"the command or the law's states at t = {t!r} s{gap} are not finite "
+            "(a gap too long for the states' explicit Euler update, or diverged gains); "
+            "call reset() before the next tick"
+        )
 
     def _since(self, t: float) -> float:
         """Time since the previous tick [s] (0 at the first), checked."""
