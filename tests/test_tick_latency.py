@@ -93,6 +93,9 @@ def test_no_tick_compiles_or_switches_path(
         if k % 1000 == 999:  # a strided view of the robot's state: no new signature either
             strided[:, 0] = q
             q = strided[:, 0]
+        elif k % 1000 == 500 or k == 0:  # nor a read-only one
+            q = q.copy()
+            q.setflags(write=False)
         cmd = tracker.step(k * 1e-3, q, v)
         q, v = cmd.q_ref, cmd.qdot_ref
     assert tracker.loop.compiled is path

@@ -184,6 +184,9 @@ class CompiledStep:
         self.python_solves = 0
         #: :func:`kernels.tick` without the dispatcher, once a tick has fixed its types.
         self.tick_entry: Any = None
+        #: The types :attr:`tick_entry` was warmed for; the first tick checks its own
+        #: against them (an entry point does not), then sets this to ``None``.
+        self.tick_types: tuple[Any, ...] | None = None
         #: A tick's output ``[qddot, qdot_ref, q_ref, x_d, x, error]`` and where each ends.
         self.tick_size = 2 * nv + nq + 3 * m
         self.tick_slices = (nv, 2 * nv, 2 * nv + nq, 2 * nv + nq + m, 2 * nv + nq + 2 * m)
@@ -222,6 +225,16 @@ class CompiledStep:
         args = (par, buf, q, v, d, placement, jac, jdot, 0.0, float(h), out)
         self.tick_entry = self.entry("tick", *args)
         self.tick_entry(*args)
+        self.tick_types = self.types(args)
+
+    @staticmethod
+    def types(args: tuple[Any, ...]) -> tuple[Any, ...]:
+        """numba's types of ``args`` (what an entry point is compiled for), arrays taken as
+        writable: a kernel compiled for writable ones reads a read-only ``q`` alike."""
+        from numba import typeof, types
+
+        found = (typeof(a) for a in args)
+        return tuple(t.copy(readonly=False) if isinstance(t, types.Array) else t for t in found)
 
     def set_step(
         self, dt: float, err_lim: float, speed_lim: float, columns: dict[str, int]

@@ -150,10 +150,14 @@ def compiled_tick(
     placement, jac, jdot = c.kinematics(t, q, qdot)
     out = np.empty(c.tick_size)
     k = c.k
-    tick = c.tick_entry
-    if tick is None:  # a loop made compiled after its tracker's reset (track() and drive())
+    if c.tick_entry is None:  # a loop made compiled after its tracker's reset (track())
         c.warm_tick(q, qdot, desired, h)
-        tick = c.tick_entry
+    tick = c.tick_entry
+    if c.tick_types is not None:  # the first tick: the types the reset warmed, or compile
+        args = (c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
+        if c.types(args) != c.tick_types:
+            tick = c.tick_entry = c.entry("tick", *args)
+        c.tick_types = None
     code = tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, since, h, out)
     if code != k.OK and code != k.BAD_COMMAND:
         if code == k.NOT_FINITE:
