@@ -5,7 +5,9 @@ The readable path (:class:`~aik_pin.sim.closed_loop.ClosedLoop`'s ``rates``) is 
 reference; this one computes the same numbers (``tests/test_compiled.py`` keeps them equal)
 in one compiled call per step. It is used unless ``AIK_PIN_COMPILED=0`` is set, numba is
 missing, or the loop is one it does not cover (:func:`unsupported`): a task with its own
-pose or error (``pose``, whose error is the SO(3) log map) or a one-joint arm.
+pose or error (``pose``, whose error is the SO(3) log map), a one-joint arm, or a redundant
+task on an arm whose ``pin.difference`` is not ``q1 - q0`` (continuous or free joints,
+``nq != nv``: the kernel's posture term subtracts coordinates).
 
 What stays in Python, per step: the Pinocchio calls; with an uncertainty, its update and
 edits of the velocity, ``J`` and ``Jdot v``; with joint limits, the limited solve's box
@@ -43,11 +45,12 @@ VECTOR_JOINTS = frozenset(
 #: covers the loop, unset (or ``auto``) the compiled one for long runs (:func:`wanted`).
 SWITCH = "AIK_PIN_COMPILED"
 
-#: Automatic choice: a run of at least this many rate evaluations (steps, four per RK4
-#: step), or a tracker after this many ticks, goes compiled. Importing numba and loading the
-#: cached kernels costs about 0.3-0.5 s once per process, and a step saves 10-40 us, so a
-#: shorter run would end later. The choice depends on the run alone, never on what the
-#: process ran before, so a run gives the same numbers in any process.
+#: Automatic choice of ``track()``: a run of at least this many rate evaluations (steps,
+#: four per RK4 step) goes compiled (a tracker chooses at its reset: :func:`tracker_wants`).
+#: Importing numba and loading the cached kernels costs about 0.3-0.5 s once per process,
+#: and a step saves 10-40 us, so a shorter run would end later. The choice depends on the
+#: run alone, never on what the process ran before, so a run gives the same numbers in any
+#: process.
 AUTO_EVALUATIONS = 20_000
 
 
@@ -64,13 +67,8 @@ def mode() -> str:
     return value if value in ("0", "1") else "auto"
 
 
-def wanted(evaluations: float) -> bool:
-    """Whether a loop of ``evaluations`` rate evaluations should take the compiled path:
-    never with ``AIK_PIN_COMPILED=0`` or without numba; always with ``1``; otherwise when
-    ``evaluations >= AUTO_EVALUATIONS``."""
-    choice = mode()
-    if choice == "0" or (choice == "auto" and evaluations < AUTO_EVALUATIONS):
-        return False
+def available() -> bool:
+    """Whether numba is installed (the compiled path needs it)."""
     if f"{__package__}.kernels" in sys.modules:
         return True
     try:
@@ -80,6 +78,26 @@ def wanted(evaluations: float) -> bool:
     return True
 
 
+def wanted(evaluations: float) -> bool:
+    """Whether a loop of ``evaluations`` rate evaluations should take the compiled path:
+    never with ``AIK_PIN_COMPILED=0`` or without numba; always with ``1``; otherwise when
+    ``evaluations >= AUTO_EVALUATIONS``."""
+    choice = mode()
+    if choice == "0" or (choice == "auto" and evaluations < AUTO_EVALUATIONS):
+        return False
+    return available()
+
+
+def tracker_wants(choice: bool | None) -> bool:
+    """Whether a :class:`~aik_pin.sim.tracker.Tracker` takes the compiled path, decided at
+    its reset and fixed until the next one: ``choice`` when given; else from
+    :data:`SWITCH`: ``0`` no, ``1`` or unset yes (a tracker serves a loop of unknown
+    length, and its reset pays the one-time cost). Never without numba."""
+    if choice is None:
+        choice = mode() != "0"
+    return bool(choice) and available()
+
+
 def unsupported(loop: ClosedLoop) -> str:
     """Why the compiled path does not cover ``loop``, or ``""``."""
     task = loop.measured.task
@@ -87,6 +105,11 @@ def unsupported(loop: ClosedLoop) -> str:
         return f"the {task.name!r} task has its own pose or error"
     if loop.nv < 2:
         return "a one-joint arm"
+    if loop.m < loop.nv and not (
+        vector_space(loop.model.model) and vector_space(loop.measured.model)
+    ):
+        # the kernel's posture term is q - q_rest per coordinate, pin.difference's only there
+        return "a redundant task on joints that are not a vector space (continuous, nq != nv)"
     return ""
 
 
@@ -161,6 +184,9 @@ class CompiledStep:
         self.python_solves = 0
         #: :func:`kernels.tick` without the dispatcher, once a tick has fixed its types.
         self.tick_entry: Any = None
+        #: The types :attr:`tick_entry` was warmed for; the first tick checks its own
+        #: against them (an entry point does not), then sets this to ``None``.
+        self.tick_types: tuple[Any, ...] | None = None
         #: A tick's output ``[qddot, qdot_ref, q_ref, x_d, x, error]`` and where each ends.
         self.tick_size = 2 * nv + nq + 3 * m
         self.tick_slices = (nv, 2 * nv, 2 * nv + nq, 2 * nv + nq + m, 2 * nv + nq + 2 * m)
@@ -177,6 +203,38 @@ class CompiledStep:
         signature = tuple(typeof(a) for a in args)
         kernel.compile(signature)
         return kernel.overloads[signature].entry_point
+
+    def warm_tick(self, q: np.ndarray, v: np.ndarray, desired: np.ndarray, h: float) -> None:
+        """Compile (or load from numba's cache) :func:`kernels.tick` for the types a tick
+        passes and run it once on copies of the buffers, so that no tick compiles
+        (:meth:`~aik_pin.sim.tracker.Tracker.reset` calls it). The kinematics come from a
+        scratch ``Data`` of the controller's model: they have the types of
+        :attr:`kinematics`' results, and nothing the next tick reads changes."""
+        loop = self.loop
+        model, fid = loop.model.model, loop.measured.frame_id
+        data = model.createData()
+        q, v = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
+        pin.computeJointJacobiansTimeVariation(model, data, q, v)
+        placement = pin.updateFramePlacement(model, data, fid).homogeneous
+        jac = pin.getFrameJacobian(model, data, fid, _LWA)
+        jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA) if loop.order == 2 else jac
+        if self.given:
+            jac = jdot = np.ascontiguousarray(jac[loop.measured.task.row_index], dtype=float)
+        d = np.ascontiguousarray(desired, dtype=float)
+        par, buf, out = self.par.copy(), self.buf.copy(), np.empty(self.tick_size)
+        args = (par, buf, q, v, d, placement, jac, jdot, 0.0, float(h), out)
+        self.tick_entry = self.entry("tick", *args)
+        self.tick_entry(*args)
+        self.tick_types = self.types(args)
+
+    @staticmethod
+    def types(args: tuple[Any, ...]) -> tuple[Any, ...]:
+        """numba's types of ``args`` (what an entry point is compiled for), arrays taken as
+        writable: a kernel compiled for writable ones reads a read-only ``q`` alike."""
+        from numba import typeof, types
+
+        found = (typeof(a) for a in args)
+        return tuple(t.copy(readonly=False) if isinstance(t, types.Array) else t for t in found)
 
     def set_step(
         self, dt: float, err_lim: float, speed_lim: float, columns: dict[str, int]

@@ -10,7 +10,8 @@ its time variation) and do the rest of a step with the arithmetic of the readabl
   velocity ``J v``, and the drift ``Jdot v`` (or both given, when an uncertainty edits them);
 - ``z = [e, edot, ff, states]``, the law ``y = L z`` and the robust sign term;
 - the posture term and the damped solve with the trace bound of
-  :meth:`~aik_pin.controllers.linalg.DampedInverse.solve_fast`, damped from the smallest
+  :meth:`~aik_pin.controllers.linalg.DampedInverse.solve_fast` (trusted as
+  :func:`~aik_pin.controllers.linalg.rules_out_damping` says), damped from the smallest
   singular value as :meth:`~aik_pin.controllers.linalg.DampedInverse.solve` (a return
   code hands a singular or non-finite system, or one with more rows than joints, back
   to Python);
@@ -41,8 +42,8 @@ N_INTS = 31  # then the task rows (m), then the rows of J to read (m)
 # float row of ``par``
 F_DT, F_THRESHOLD, F_MAX_DAMPING, F_KN, F_DN, F_ERR, F_SPEED = range(7)
 
-#: Return codes.
-OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, NOT_FINITE = 0, 1, 2, 3, 4
+#: Return codes (NOT_FINITE: the measured q or qdot; BAD_COMMAND: a tick's command or states).
+OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, NOT_FINITE, BAD_COMMAND = range(6)
 
 _TWO_PI = 2.0 * math.pi
 
@@ -131,17 +132,18 @@ def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: 
     _fill(par, buf, J, ip, m, nv, oy, opo, ow, jrows, redundant, direct, 0.0)
     if not _eliminate(buf, ow, m, width):
         return SOLVE_IN_PYTHON
-    trace = 0.0  # trace((J J^T)^-1): ||J^-1||_F^2 for a square J
+    trace, norm2 = 0.0, 0.0  # trace((J J^T)^-1) (||J^-1||_F^2 for a square J), ||G^-1||_F^2
     for i in range(m):
-        if direct:
-            for c in range(m):
-                a = buf[ow + i * width + m + 1 + c]
-                trace += a * a
-        else:
+        for c in range(m):
+            a = buf[ow + i * width + m + 1 + c]
+            norm2 += a * a
+        if not direct:
             trace += buf[ow + i * width + m + 1 + i]
+    if direct:
+        trace, norm2 = norm2, 0.0
     threshold, max_damping = par[ip + 1, F_THRESHOLD], par[ip + 1, F_MAX_DAMPING]
     lam = 0.0
-    if max_damping > 0.0 and trace * threshold * threshold > 1.0:
+    if max_damping > 0.0 and not rules_out_damping(trace, norm2, threshold):
         rows = np.empty((m, nv))
         for i in range(m):
             for j in range(nv):
@@ -164,6 +166,18 @@ def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: 
             buf[oc + j] = acc + buf[opo + j] if redundant else acc
     buf[int(par[ip, I_OLAM])] = lam
     return OK
+
+
+@njit(cache=True, error_model="numpy")
+def rules_out_damping(inv_trace, inv_norm2, threshold):
+    """:func:`aik_pin.controllers.linalg.rules_out_damping`, restated here: numba's disk
+    cache of a kernel does not notice edits of a function it calls from another file.
+    ``tests/test_damping_decision.py`` keeps the two equal."""
+    return (
+        0.0 < inv_trace < math.inf
+        and inv_trace * threshold * threshold <= 1.0
+        and inv_norm2 <= inv_trace * inv_trace
+    )
 
 
 @njit(cache=True, error_model="numpy")
@@ -291,9 +305,11 @@ def euler_step(k, stage, rec, par, buf, desired, H, J, Jd):  # noqa: N803
 @njit(cache=True, error_model="numpy")
 def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
     """One tracker tick: advance the states by ``since`` [s] with the previous rates, form
-    the command and write ``[qddot, qdot_ref, q_ref, x_d, x, error]`` into ``out``.
-    With ``since < 0`` only the part after a Python solve runs (``buf`` holds the
-    command). Returns OK, NOT_FINITE (q or qdot), SOLVE_IN_PYTHON or LIMIT_IN_PYTHON."""
+    the command and write ``[qddot, qdot_ref, q_ref, x_d, x, error]`` into ``out``
+    (``q_ref`` only on a vector-space arm). With ``since < 0`` only the part after a
+    Python solve runs (``buf`` holds the command). Returns OK, NOT_FINITE (q or qdot),
+    SOLVE_IN_PYTHON, LIMIT_IN_PYTHON or BAD_COMMAND (``qddot``, ``h qdot_ref`` or a state
+    not finite, or beyond 1e154 so that their squares overflow: never returned)."""
     ip = par.shape[0] - 4
     m, nv, nq, order = int(par[ip, I_M]), int(par[ip, I_NV]), int(par[ip, I_NQ]), par[ip, I_ORDER]
     oz, oy, oc, ozd = (
@@ -335,7 +351,14 @@ def tick(par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
         out[base + i] = d[i]
         out[base + m + i] = buf[om + i]
         out[base + 2 * m + i] = buf[oz + i]
-    return OK
+    # as Tracker.step: the squares of qddot, h qdot_ref and the states sum to a finite number
+    acc = 0.0
+    for j in range(nv):
+        w = h * out[nv + j]
+        acc += out[j] * out[j] + w * w
+    for i in range(s_m):
+        acc += buf[oz + 3 * m + i] * buf[oz + 3 * m + i]
+    return OK if math.isfinite(acc) else BAD_COMMAND
 
 
 @njit(cache=True, error_model="numpy")
