@@ -70,6 +70,11 @@ CONFIGURATION_GAIN = 0.5
 #: tries this, then a quarter of it, then a sixteenth.
 LOOKAHEAD = 256
 
+#: A measured state is the predicted one when each coordinate is within this many ulps of
+#: the prediction's scale (``|q| + h |qdot|``, ``|qdot| + h |y|``): rounding of the plant's
+#: own integration step, never a motion.
+FOLLOW_TOLERANCE = 16.0 * np.finfo(float).eps
+
 #: DAQP's stand-in for an infinite bound.
 _INF = 1e30
 
@@ -86,9 +91,13 @@ class LimitedInverse:
         configuration_gain: ``g`` of the velocity-level configuration limit, in (0, 1].
         lookahead: Steps a full check may clear ahead (0: form the box every step).
 
-    Between full checks the joint state must evolve under the commands this object
-    returned, at the same period ``h`` (the closed loops of ``track()`` and ``Tracker``);
-    :meth:`reset` forgets the cleared steps, for a state that jumped.
+    The steps cleared ahead hold only while the joint state evolves under the commands this
+    object returned, at the same period ``h`` (the closed loops of ``track()`` and
+    ``Tracker`` on the kinematic plant). Each cleared step therefore predicts the next
+    state (the semi-implicit Euler step of the command) and the next call keeps the
+    clearance only if its ``(q, qdot)`` is that prediction to rounding
+    (:data:`FOLLOW_TOLERANCE`); a state that jumped (a robot jogged between ticks, a plant
+    that does not follow) gets the full check. :meth:`reset` forgets the cleared steps.
     """
 
     def __init__(
@@ -125,6 +134,13 @@ class LimitedInverse:
         self._cap = limits.acceleration if order == 2 else self._velocity
         self._cap2 = float(np.min(self._cap)) ** 2
         self._half_inv_accel = 0.5 / limits.acceleration
+        # joints whose position the clearance depends on: q index and velocity index
+        bounded = np.flatnonzero(np.isfinite(self._lower) | np.isfinite(self._upper))
+        self._bounded_v = bounded
+        self._bounded_q = np.asarray(limits.q_index, dtype=np.intp)[bounded]
+        self._next_p = np.zeros(bounded.size)  # the state the cleared steps predict
+        self._next_v = np.zeros(limits.nv)
+        self._scale_p, self._scale_v = np.zeros(bounded.size), np.zeros(limits.nv)
         #: The ``active`` of every command no bound holds (read-only; compare by identity).
         self.none_active = np.zeros(limits.nv, dtype=bool)
         self.none_active.setflags(write=False)
@@ -133,6 +149,29 @@ class LimitedInverse:
     def reset(self) -> None:
         """Forget the steps cleared ahead: the next :meth:`solve` forms the box."""
         self._cleared, self._cleared_h = 0, 0.0
+
+    def _predict(self, q: np.ndarray, qdot: np.ndarray, y: np.ndarray, h: float) -> None:
+        """Store the state after holding ``y`` for ``h`` from ``(q, qdot)``: ``w = qdot +
+        h y`` (order 2) or ``w = y`` (order 1), ``q' = q + h w`` on the bounded joints."""
+        w = qdot + h * y if self.order == 2 else np.array(y, dtype=float)
+        step = h * w[self._bounded_v]
+        here = q[self._bounded_q]
+        np.add(here, step, out=self._next_p)
+        np.add(np.abs(here), np.abs(step), out=self._scale_p)
+        np.copyto(self._next_v, w)
+        if self.order == 2:
+            np.add(np.abs(qdot), h * np.abs(y), out=self._scale_v)
+
+    def _follows(self, q: np.ndarray, qdot: np.ndarray) -> bool:
+        """True when ``(q, qdot)`` is the state :meth:`_predict` stored, to rounding (an
+        order-1 clearance does not depend on ``qdot``). False for a non-finite state."""
+        tol = FOLLOW_TOLERANCE
+        gap = np.abs(q[self._bounded_q] - self._next_p)
+        if not bool(np.all(gap <= tol * self._scale_p)):
+            return False
+        if self.order == 1:
+            return True
+        return bool(np.all(np.abs(qdot - self._next_v) <= tol * self._scale_v))
 
     def _clear_ahead(self, q: np.ndarray, qdot: np.ndarray, h: float) -> int:
         """Steps from this state over which the box cannot be narrower than ``+-cap``.
@@ -239,18 +278,28 @@ class LimitedInverse:
     ) -> tuple[np.ndarray, float, np.ndarray]:
         """:meth:`solve` from the damped inverse's command ``y`` (damping ``lam``) on: the
         box test and, when a bound holds, the QP. ``y`` is returned itself when it fits."""
-        if ahead and self._cleared > 0 and h == self._cleared_h:  # only the cap can bind
-            self._cleared -= 1
-            if float(y @ y) <= self._cap2 or bool(np.all(np.abs(y) <= self._cap)):
-                return y, lam, self.none_active
+        q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
+        if ahead and self._cleared > 0:
+            if h == self._cleared_h and self._follows(q, qdot):  # only the cap can bind
+                self._cleared -= 1
+                if float(y @ y) <= self._cap2 or bool(np.all(np.abs(y) <= self._cap)):
+                    if self._cleared:
+                        self._predict(q, qdot, y, h)
+                    return y, lam, self.none_active
+            else:  # the state is not the one cleared ahead
+                self._cleared = 0
         n = y.size
         if ahead:
             cleared = self._clear_ahead(q, qdot, h)
             self._cleared, self._cleared_h = max(cleared - 1, 0), h
             if cleared and bool(np.all(np.abs(y) <= self._cap)):  # the box is +-cap now
+                if self._cleared:
+                    self._predict(q, qdot, y, h)
                 return y, lam, self.none_active
         lo, hi = self.bounds(q, qdot, h)
         if not np.all(np.isfinite(y)) or (np.all(y >= lo) and np.all(y <= hi)):
+            if ahead and self._cleared:
+                self._predict(q, qdot, y, h)
             return y, lam, self.none_active
         mu2 = lam * lam if lam > 0.0 else self.regularization * (np.vdot(jac, jac) / n + 1e-12)
         hessian = jac.T @ jac
@@ -268,7 +317,10 @@ class LimitedInverse:
             raise RuntimeError(f"DAQP failed on the limited solve (exit flag {flag})")
         tol = 1e-9 * (1.0 + np.abs(x))
         active = (x >= hi - tol) | (x <= lo + tol)
-        return np.asarray(x, dtype=float), lam, active
+        x = np.asarray(x, dtype=float)
+        if ahead and self._cleared:
+            self._predict(q, qdot, x, h)
+        return x, lam, active
 
 
 def _stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
