@@ -6,7 +6,9 @@ ceil(dt / timestep)`` steps of ``dt / n``), and the joint controller
 (:mod:`aik_pin.plants.joint_control`) computes new torques at every one of them. Its
 reference (:mod:`aik_pin.plants.reference`) runs, in MuJoCo's own steps, from the state
 measured at the tick to the state the kinematic plant would reach under ``command.qddot``
-at the next tick, so with exact dynamics the two plants agree at every tick.
+at the next tick, so with exact dynamics the two plants agree at every tick. A
+velocity-level law's reference starts from the previous reference velocity instead, so
+that an inexact servo is not asked to cancel a velocity error within one period.
 
 MuJoCo's model comes from the arm's own URDF (:mod:`aik_pin.plants.mujoco_urdf`: meshes
 dropped, inertias kept), with contacts and joint limits off (the kinematic plant has
@@ -34,7 +36,7 @@ from .joint_control import JointController
 from .joint_control import joint_controller as make_joint_controller
 from .joint_map import JointMap
 from .mujoco_urdf import import_mujoco, load_model, mujoco_urdf
-from .reference import substep_reference
+from .reference import start_velocity, substep_reference
 
 #: Default MuJoCo timestep [s] (the joint servo's rate, 4 kHz).
 TIMESTEP = 2.5e-4
@@ -45,10 +47,14 @@ _MAXVAL = 1e10
 
 
 class JointCommand(Protocol):
-    """What the plant reads from a tick's command (:class:`aik_pin.Command`)."""
+    """What the plant reads from a tick's command (:class:`aik_pin.Command`): ``qddot``,
+    and ``order`` when present (2 if absent); ``qdot_ref`` is read for ``order == 1``."""
 
     @property
     def qddot(self) -> np.ndarray: ...
+
+    @property
+    def qdot_ref(self) -> np.ndarray: ...
 
 
 class MuJoCoPlant:
@@ -101,6 +107,7 @@ class MuJoCoPlant:
         self.control_period: float | None = None
         self.substeps = 0
         self._blown = False
+        self._reference_velocity = np.zeros(0)
         self.warning: str | None = None
 
     # ----------------------------------------------------------------- the protocol
@@ -139,6 +146,7 @@ class MuJoCoPlant:
         self.data.qvel[joints.dofs] = qdot
         mj.mj_forward(self.model, self.data)
         self.controller.bind(arm, q)
+        self._reference_velocity = qdot.copy()  # where the last period's reference ended
         self.control_period = None
         self._blown, self.warning = False, None
 
@@ -158,10 +166,15 @@ class MuJoCoPlant:
         h = dt / n
         model.opt.timestep = h
         self.control_period, self.substeps = float(dt), n
-        a = np.asarray(command.qddot, dtype=float)
-        ref_theta, ref_v, ref_a = substep_reference(
-            data.qpos[joints.qpos].copy(), data.qvel[joints.dofs].copy(), a, n, h
-        )
+        order = getattr(command, "order", 2)
+        v0 = start_velocity(order, data.qvel[joints.dofs].copy(), self._reference_velocity)
+        if order == 2:
+            a = np.asarray(command.qddot, dtype=float)
+            self._reference_velocity = v0 + dt * a
+        else:  # the commanded velocity's own change, not the measured error's (reference.py)
+            self._reference_velocity = np.array(command.qdot_ref, dtype=float)
+            a = (self._reference_velocity - v0) / dt
+        ref_theta, ref_v, ref_a = substep_reference(data.qpos[joints.qpos].copy(), v0, a, n, h)
         previous = mj.get_mju_user_warning()
         warnings: list[str] = []
         mj.set_mju_user_warning(warnings.append)  # MuJoCo's own blow-up check, for this call

@@ -17,6 +17,22 @@ servo knows exactly lands on the kinematic plant's state at every tick, whatever
 as ``n`` grows the profile tends to the cubic Hermite segment between the two states
 (acceleration ``4 qddot`` falling linearly to ``-2 qddot``). Angles are unwrapped, one
 per degree of freedom (``q_k (+) d`` is ``theta_k + d``).
+
+**Velocity-level laws** (CLIK, ``command.order == 1``) command ``qdot_ref``; their
+``qddot = (qdot_ref - qdot_k) / T`` is not a law's acceleration but the velocity error of
+the measured state corrected in one period, a deadbeat loop of gain ``1 / T``. Started from
+the measured velocity, the reference would carry that correction entirely in its
+feed-forward ``a_j``, and only a servo that inverts the plant exactly (computed torque with
+the true inertias) makes the plant follow it. An independent-joint servo scales the
+feed-forward by ``Mbar`` instead of ``M(q)``: the joint acceleration is ``M^-1 Mbar a``,
+whose eigenvalues on a coupled arm reach 9 (the 4-joint chain of ``uniform_chain_urdf``,
+the UR5, the Panda), so the velocity error is multiplied by ``1 - 9 = -8`` each tick and the
+run diverges in a few ticks, the sooner the lower the servo bandwidth (its PD, which could
+damp the error within a tick, is weaker). So an order-1 reference starts from the previous
+tick's reference velocity ``qdot_ref_{k-1}`` (and the measured angles), with the
+feed-forward ``(qdot_ref_k - qdot_ref_{k-1}) / T`` of the commanded velocity: it still ends
+at ``(q_ref, qdot_ref)``, an exact plant still lands there, and the plant's own velocity
+error is left to the servo's PD at its bandwidth (:func:`start_velocity`).
 """
 
 from __future__ import annotations
@@ -47,3 +63,10 @@ def substep_reference(
     v = np.vstack([v0, v_after[:-1]])
     theta = np.vstack([theta0, theta_after[:-1]])
     return theta, v, acc
+
+
+def start_velocity(order: int, measured: np.ndarray, previous_reference: np.ndarray) -> np.ndarray:
+    """The velocity a period's reference starts from (see the module docstring): the
+    measured one for an acceleration-level law (order 2), the previous period's reference
+    velocity for a velocity-level law (order 1), both shape (nv,)."""
+    return measured if order == 2 else previous_reference

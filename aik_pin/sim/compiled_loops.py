@@ -164,6 +164,7 @@ def compiled_tick(
     a, b, d, e, f = c.tick_slices
     if not c.vector:
         out[b:d] = pin.integrate(loop.measured.model, q, h * out[a:b])
+    lam = c.buf[c.lam_index]
     return _tracker.Command(
-        t, out[:a], out[a:b], out[b:d], out[d:e], out[e:f], out[f:], c.buf[c.lam_index], h
+        t, out[:a], out[a:b], out[b:d], out[d:e], out[e:f], out[f:], lam, h, loop.order
     )

@@ -51,6 +51,8 @@ class Command(NamedTuple):
         error: Task error ``x_d - x`` (the log map for orientations), shape (m,).
         damping: Damping ``lambda`` of the inverse (0 away from singular configurations).
         horizon: ``h`` [s]: the tracker's ``period``, else the time since the previous tick.
+        order: What the law commands: 2 the acceleration ``qddot``, 1 the velocity
+            ``qdot_ref`` (a plant's servo follows each differently).
     """
 
     t: float
@@ -62,6 +64,7 @@ class Command(NamedTuple):
     error: np.ndarray
     damping: float
     horizon: float
+    order: int = 2
 
 
 class Tracker:
@@ -232,6 +235,7 @@ class Tracker:
             error=loop.error.copy(),
             damping=damping,
             horizon=h,
+            order=loop.order,
         )
 
     def rates(
