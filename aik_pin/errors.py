@@ -45,6 +45,14 @@ class ResultFileError(AikPinError, ValueError):
     """A saved result is truncated, foreign, or cannot be written."""
 
 
+class SolverFailure(AikPinError, RuntimeError):
+    """A numerical solve could not be done: its data are not finite, so far out of scale
+    that the solver cannot be trusted (a runaway law), or the solver itself failed. The
+    message says which. ``t`` is the tick's time [s] when the loop that hit it knows it."""
+
+    t: float | None = None
+
+
 def names_list(names: list[str] | tuple[str, ...], limit: int = 40) -> str:
     """Return ``names`` as a comma-separated list, cut after ``limit`` entries."""
     shown = ", ".join(names[:limit])

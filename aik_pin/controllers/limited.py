@@ -58,7 +58,7 @@ import math
 import daqp
 import numpy as np
 
-from ..errors import InvalidInput
+from ..errors import InvalidInput, SolverFailure
 from ..model.limits import JointLimits
 from .linalg import DampedInverse
 
@@ -75,8 +75,24 @@ LOOKAHEAD = 256
 #: own integration step, never a motion.
 FOLLOW_TOLERANCE = 16.0 * np.finfo(float).eps
 
+#: A command more than this many times the largest finite bound of the box (and than 1) is
+#: a runaway law (a gain of 1e308, a state after a 1e300 s gap, a 1e20 m circle): DAQP's
+#: active set cannot be trusted at such scales (its exit flag is -1 from about 1e19), so
+#: the limited solve refuses it (:class:`~aik_pin.errors.SolverFailure`) before DAQP.
+RUNAWAY = 1e10
+
 #: DAQP's stand-in for an infinite bound.
 _INF = 1e30
+
+#: DAQP's exit flags that are not success, for messages.
+_DAQP_FLAGS = {
+    -1: "infeasible",
+    -2: "cycling",
+    -3: "unbounded",
+    -4: "iteration limit",
+    -5: "nonconvex",
+    -6: "overdetermined initial active set",
+}
 
 
 class LimitedInverse:
@@ -262,6 +278,10 @@ class LimitedInverse:
             damping ``lambda`` of the inverse, and a bool array (nv,) true where a joint's
             command sits on its bound. A non-finite ``jac`` or ``rhs`` gives a non-finite
             ``y`` (for the caller to stop), as :class:`DampedInverse` does.
+
+        Raises:
+            SolverFailure: A bound holds and the QP cannot be solved: its cost overflows,
+                the law's command is a runaway (:data:`RUNAWAY`), or DAQP fails.
         """
         y, lam = self.damping.solve_fast(jac, rhs, posture, work)
         return self.limit(y, lam, jac, q, qdot, h, ahead)
@@ -302,25 +322,66 @@ class LimitedInverse:
                 self._predict(q, qdot, y, h)
             return y, lam, self.none_active
         mu2 = lam * lam if lam > 0.0 else self.regularization * (np.vdot(jac, jac) / n + 1e-12)
-        hessian = jac.T @ jac
-        hessian.flat[:: n + 1] += mu2
+        with np.errstate(over="ignore", invalid="ignore"):
+            hessian = jac.T @ jac
+            hessian.flat[:: n + 1] += mu2
+            linear = -(hessian @ y)
+        _check_qp(y, jac, hessian, linear, lo, hi, h)
         x, _, flag, _ = daqp.solve(
             hessian,
-            -(hessian @ y),
+            linear,
             np.zeros((0, n)),
             np.minimum(hi, _INF),
             np.maximum(lo, -_INF),
             np.zeros(n, dtype=np.intc),
             primal_tol=1e-12,
         )
-        if flag != 1:  # not expected for a strictly convex QP with a non-empty box
-            raise RuntimeError(f"DAQP failed on the limited solve (exit flag {flag})")
+        if flag != 1:  # not expected for a strictly convex, checked QP with a non-empty box
+            raise SolverFailure(
+                f"DAQP failed on the limited solve (exit flag {flag}: "
+                f"{_DAQP_FLAGS.get(flag, 'unknown')}) with max |y*| = {np.max(np.abs(y)):.3g}, "
+                f"box [{np.min(lo):.3g}, {np.max(hi):.3g}], h = {h:g} s"
+            )
         tol = 1e-9 * (1.0 + np.abs(x))
         active = (x >= hi - tol) | (x <= lo + tol)
         x = np.asarray(x, dtype=float)
         if ahead and self._cleared:
             self._predict(q, qdot, x, h)
         return x, lam, active
+
+
+def _check_qp(
+    y: np.ndarray,
+    jac: np.ndarray,
+    hessian: np.ndarray,
+    linear: np.ndarray,
+    lo: np.ndarray,
+    hi: np.ndarray,
+    h: float,
+) -> None:
+    """Refuse a QP that DAQP cannot solve reliably, with what is wrong.
+
+    Raises:
+        SolverFailure: ``J``, the cost or the bounds are not finite (nan bounds; an
+            overflow of ``J^T J`` or ``H y*``), or the law's finite command ``y*`` is beyond
+            :data:`RUNAWAY` times the box.
+    """
+    big = float(np.max(np.abs(y)))
+    if not (np.all(np.isfinite(hessian)) and np.all(np.isfinite(linear))):
+        raise SolverFailure(
+            f"limited solve: non-finite QP cost (max |y*| = {big:.3g}, max |J| = "
+            f"{float(np.max(np.abs(jac))):.3g}): the law's command or the Jacobian overflowed"
+        )
+    if np.any(np.isnan(lo)) or np.any(np.isnan(hi)):
+        raise SolverFailure(f"limited solve: nan joint bounds at h = {h:g} s (a non-finite state)")
+    finite = np.concatenate([lo[np.isfinite(lo)], hi[np.isfinite(hi)]])
+    box = float(np.max(np.abs(finite))) if finite.size else math.inf
+    if big > RUNAWAY * max(1.0, box if math.isfinite(box) else 1.0):
+        raise SolverFailure(
+            f"limited solve: the law's command (max |y*| = {big:.3g}) is more than {RUNAWAY:g} "
+            f"times the joint box or 1 (max |bound| = {box:.3g}, h = {h:g} s): its gains or "
+            "states ran away"
+        )
 
 
 def _stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:

@@ -27,6 +27,7 @@ from ..controllers.antiwindup import freeze_windup
 from ..controllers.base import Controller, LawKernel
 from ..controllers.limited import LimitedInverse
 from ..controllers.linalg import solve_workspace
+from ..errors import SolverFailure
 from ..model.arm import Arm
 from ..uncertainty import Bound
 from . import compiled
@@ -258,7 +259,11 @@ class ClosedLoop:
                 posture = posture_of(offset, v, out=offset, work=tmp_nv)
             if limited is None:
                 return solve(jac, rhs, posture, work)
-            cmd, lam, active = limited(jac, rhs, posture, q, v, this.horizon, work, commit)
+            try:
+                cmd, lam, active = limited(jac, rhs, posture, q, v, this.horizon, work, commit)
+            except SolverFailure as exc:  # the loops stop the run at this tick's time
+                exc.t = t
+                raise
             this.active = active
             if hold_back and active is not none_active and active.any():
                 copyto(zdot_block, freeze_windup(zdot_block, rhs, jac @ cmd))

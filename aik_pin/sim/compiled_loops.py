@@ -15,7 +15,7 @@ from typing import TYPE_CHECKING
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidInput
+from ..errors import InvalidInput, SolverFailure
 from .closed_loop import ClosedLoop
 from .compiled import CompiledStep
 from .integrators import NONFINITE_MODEL, Divergence, Recorder, _stopped
@@ -67,7 +67,11 @@ def euler_compiled(
                     return _stopped(rec, k, reason, float(t[k]))
                 code = step(k, 2, table, par, buf, desired, placement, jac, jdot)
             else:
-                c.finish_in_python(code, jac, q, v)
+                try:
+                    c.finish_in_python(code, jac, q, v)
+                except SolverFailure as exc:  # track() stops the run at this step
+                    exc.t = float(t[k])
+                    raise
                 code = step(k, 1, table, par, buf, desired, placement, jac, jdot)
         if not vector and k + 1 < n:
             q[:] = pin.integrate(pmodel, q, v * dt)
@@ -158,7 +162,11 @@ def compiled_tick(
     if code != k.OK:
         if code == k.NOT_FINITE:
             raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
-        c.finish_in_python(code, jac, q, qdot)
+        try:
+            c.finish_in_python(code, jac, q, qdot)
+        except SolverFailure as exc:
+            exc.t = t
+            raise
         tick(c.par, c.buf, q, qdot, desired, placement, jac, jdot, -1.0, h, out)
     tracker._t = t
     a, b, d, e, f = c.tick_slices

@@ -17,12 +17,12 @@ import numpy as np
 
 from ..checks import positive_number
 from ..controllers.base import Controller
-from ..errors import InvalidInput
+from ..errors import InvalidInput, SolverFailure
 from ..model.arm import Arm
 from ..model.limits import JointLimits
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty
-from .closed_loop import stack_desired
+from .closed_loop import ClosedLoop, stack_desired
 from .desired import sample_trajectory
 from .integrators import Recorder, euler, rk4
 from .limits_report import result_fields
@@ -165,14 +165,17 @@ def track(
 
     rec = Recorder(t.size, loop, q, v)
     stops = (error_bound, max_joint_speed, _divergence)
-    if plant is not None:
-        success, message, k_end = drive(tracker, plant, rec, t, dt, *stops)
-    elif integrator == "rk4":
-        mid = sample_trajectory(trajectory, t[:-1] + 0.5 * dt, m)
-        desired_mid = stack_desired(controller.order, *mid)
-        success, message, k_end = rk4(loop, rec, t, desired, desired_mid, tracker.z, dt, *stops)
-    else:
-        success, message, k_end = euler(loop, rec, t, desired, tracker.z, dt, *stops)
+    try:
+        if plant is not None:
+            success, message, k_end = drive(tracker, plant, rec, t, dt, *stops)
+        elif integrator == "rk4":
+            mid = sample_trajectory(trajectory, t[:-1] + 0.5 * dt, m)
+            desired_mid = stack_desired(controller.order, *mid)
+            success, message, k_end = rk4(loop, rec, t, desired, desired_mid, tracker.z, dt, *stops)
+        else:
+            success, message, k_end = euler(loop, rec, t, desired, tracker.z, dt, *stops)
+    except SolverFailure as exc:  # the limited solve's QP: the run diverged there
+        success, message, k_end = _solver_stop(exc, loop, rec, t)
     message = unreachable_message(success, message, unreachable[: max(k_end, 1)], notes)
     for name, value in rec.states_by_name(k_end).items():  # where the run left them
         controller.states[name][:] = value[-1]
@@ -239,6 +242,17 @@ def error_bounds(arm: Arm, max_error: float | None) -> np.ndarray:
         return np.full(arm.task.dim, positive_number(max_error, "max_error"))
     reach = max(arm.reach(), 1e-3)
     return np.array([math.pi if unit == "rad" else reach for unit in arm.task.units])
+
+
+def _solver_stop(
+    exc: SolverFailure, loop: ClosedLoop, rec: Recorder, t: np.ndarray
+) -> tuple[bool, str, int]:
+    """Stop a run whose limited solve failed at ``exc.t``: that sample keeps its measured
+    pose, error and states, with a zero command (as a diverged step does)."""
+    k = min(int(np.searchsorted(t, exc.t)), t.size - 1) if exc.t is not None else 0
+    rec.x_xdot[k], rec.e[k], rec.qdd[k], rec.lam[k] = loop.measured_state, loop.error, 0.0, 0.0
+    rec.states[k] = loop.z_view.reshape(loop.n_states, loop.m)
+    return False, f"diverged at t = {float(t[k]):.6g} s: {exc}", k + 1
 
 
 def _divergence(e: np.ndarray, v_next: np.ndarray, max_error: np.ndarray, max_speed: float) -> str:
