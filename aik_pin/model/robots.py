@@ -21,7 +21,7 @@ import pinocchio as pin
 from ..errors import InvalidURDF, UnknownName, names_list
 from .arm import Arm
 from .tasks import Task, get_task
-from .urdf_check import check_tree
+from .urdf_check import check_size, check_tree
 
 #: Default end-effector frame of example-robot-data arms.
 EXAMPLE_FRAMES = {
@@ -64,6 +64,7 @@ def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
         raise InvalidURDF(f"expected a <robot> root element, got <{root.tag}>")
     where = path or "<xml string>"
     try:
+        check_size(root)
         check_tree(root)
     except InvalidURDF as exc:
         raise InvalidURDF(f"URDF {where}: {exc}") from None

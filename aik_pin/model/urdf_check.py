@@ -12,12 +12,18 @@ refuses such documents with :class:`~aik_pin.errors.InvalidURDF` first:
   reachable from it (so the joints form a tree: no cycle, no detached part);
 - origins, axes, limits, masses and inertias are finite numbers of the right count,
   origin translations are at most :data:`MAX_TRANSLATION` in size and axes are non-zero.
+
+Every check is linear in the size of the document. Pinocchio's own parser is not: it looks
+frames up by name, so its time grows with the square of the number of links (measured on
+Pinocchio 4.1.0: 0.8 s for 10,000 frames, 15 s for 40,000). :func:`check_size` refuses
+documents of more than :data:`MAX_ELEMENTS` links and joints before it is called.
 """
 
 from __future__ import annotations
 
 import math
 import xml.etree.ElementTree as ET
+from collections import Counter
 
 from ..errors import InvalidURDF, names_list
 
@@ -25,6 +31,8 @@ from ..errors import InvalidURDF, names_list
 URDF_JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed", "floating", "planar")
 #: Largest accepted origin translation component [m].
 MAX_TRANSLATION = 1e6
+#: Most links plus joints accepted in one document (Pinocchio takes about 5 s for that).
+MAX_ELEMENTS = 20_000
 
 # element tag -> {attribute: number of entries}; absent attributes are left to Pinocchio.
 _NUMBERS: dict[str, dict[str, int]] = {
@@ -82,7 +90,7 @@ def _names(elements: list[ET.Element], tag: str) -> list[str]:
     names = [e.get("name", "") for e in elements]
     if any(not n.strip() for n in names):
         raise InvalidURDF(f"expected every <{tag}> to have a non-empty name, got {names!r}")
-    duplicates = sorted({n for n in names if names.count(n) > 1})
+    duplicates = sorted(n for n, count in Counter(names).items() if count > 1)  # linear
     if duplicates:
         raise InvalidURDF(f"expected unique {tag} names, got duplicates: {names_list(duplicates)}")
     return names
@@ -99,6 +107,17 @@ def _end(joint: ET.Element, tag: str, links: set[str]) -> str:
             f"joint {name!r}: {tag} link {link!r} is not a link; links: {names_list(sorted(links))}"
         )
     return link
+
+
+def check_size(root: ET.Element) -> None:
+    """Raise :class:`InvalidURDF` when ``root`` has more than :data:`MAX_ELEMENTS` links and
+    joints (Pinocchio's parse time grows with their square)."""
+    count = len(root.findall("link")) + len(root.findall("joint"))
+    if count > MAX_ELEMENTS:
+        raise InvalidURDF(
+            f"expected at most {MAX_ELEMENTS} links and joints, got {count} (Pinocchio's "
+            "URDF parser takes time quadratic in their number; merge the fixed links first)"
+        )
 
 
 def check_tree(root: ET.Element) -> None:
