@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import functools
 import os
+import warnings
 import xml.etree.ElementTree as ET
 from collections.abc import Callable, Sequence
 from pathlib import Path
@@ -99,6 +100,35 @@ def _reduce_to_chain(
     return pin.buildReducedModel(model, locked, q_ref), geoms
 
 
+def check_chain_limits(model: pin.Model, where: str) -> None:
+    """Refuse position limits with ``lower >= upper`` on the chain's bounded joints, and warn
+    of a velocity limit of 0, which :class:`~aik_pin.model.limits.JointLimits` reads as no
+    limit.
+
+    Raises:
+        InvalidURDF: A revolute or prismatic joint has ``lower >= upper`` (or a non-finite
+            bound); the message names the joint.
+    """
+    for joint_id in range(1, model.njoints):
+        joint, name = model.joints[joint_id], str(model.names[joint_id])
+        unit = "m" if joint.shortname().startswith("JointModelP") else "rad"
+        if joint.nq == 1:  # continuous joints, stored as (cos, sin), have no position bound
+            lower = float(model.lowerPositionLimit[joint.idx_q])
+            upper = float(model.upperPositionLimit[joint.idx_q])
+            if not (np.isfinite(lower) and np.isfinite(upper) and lower < upper):
+                raise InvalidURDF(
+                    f"{where}: joint {name!r}: expected <limit lower < upper>, got lower = "
+                    f"{lower:g} {unit}, upper = {upper:g} {unit} (absent bounds read as 0 and 0)"
+                )
+        if not float(model.velocityLimit[joint.idx_v]) > 0.0:
+            warnings.warn(
+                f'{where}: joint {name!r} has <limit velocity="0">: aik_pin reads it '
+                f"as no velocity limit, so enforced limits will not bound its speed [{unit}/s]",
+                UserWarning,
+                stacklevel=4,
+            )
+
+
 def arm_from_model(
     model: pin.Model,
     frame: str | None,
@@ -127,6 +157,7 @@ def arm_from_model(
     )
     if model.nv == 0:
         raise InvalidURDF(f"{source or name}: no moving joint between the root and {frame!r}")
+    check_chain_limits(model, source or name)
     return Arm(
         model=model,
         frame=frame,
@@ -157,8 +188,12 @@ def load_arm(
         package_dirs: Folders in which ``package://`` mesh paths are resolved.
 
     Raises:
-        InvalidURDF: Missing file, not XML, not a chain of 1-DoF joints, no moving joint.
+        InvalidURDF: Missing file, not XML, not a chain of 1-DoF joints, no moving joint,
+            a joint of the chain with position limits ``lower >= upper``.
         UnknownName: Unknown frame or task.
+
+    Warns:
+        UserWarning: A joint of the chain has velocity limit 0 (read as no limit).
     """
     text, path = _read_urdf(urdf)
     try:
