@@ -4,15 +4,21 @@
 support the frame (a gripper's fingers, a second arm) are locked at their neutral position
 with ``pin.buildReducedModel``, so the task Jacobian has no zero columns. Joints must be
 1-DoF (revolute, continuous or prismatic); a floating base or a spherical joint is refused.
+What urdfdom prints while Pinocchio parses goes into the :class:`InvalidURDF` message (or a
+warning), not onto the terminal.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
+import sys
+import tempfile
+import threading
 import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import ModuleType
 
@@ -70,6 +76,53 @@ def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
     except InvalidURDF as exc:
         raise InvalidURDF(f"URDF {where}: {exc}") from None
     return text, path
+
+
+_STDERR_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _stderr_captured() -> Iterator[list[str]]:
+    """Send file descriptor 2 to a temporary file while the block runs; the list it yields
+    receives the lines written there (urdfdom writes its parse errors straight to fd 2).
+
+    The lock keeps two loads from swapping the descriptor under each other; anything another
+    thread writes to fd 2 meanwhile lands in the same file.
+    """
+    lines: list[str] = []
+    with _STDERR_LOCK, tempfile.TemporaryFile(mode="w+b") as sink:
+        if sys.stderr is not None:
+            sys.stderr.flush()
+        saved = os.dup(2)
+        try:
+            os.dup2(sink.fileno(), 2)
+            yield lines
+        finally:
+            if sys.stderr is not None:
+                sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read(1 << 16).decode("utf-8", errors="replace")
+            lines.extend(" ".join(line.split()) for line in text.splitlines() if line.strip())
+
+
+def _build_model(text: str, where: str) -> pin.Model:
+    """``pin.buildModelFromXML(text)`` with urdfdom's messages in the error, not on stderr."""
+    with _stderr_captured() as printed:
+        try:
+            model = pin.buildModelFromXML(text)
+        except Exception as exc:  # noqa: BLE001 - Boost.Python maps C++ errors to many types
+            error: Exception | None = exc
+        else:
+            error = None
+    said = "; ".join(printed)
+    if error is not None:
+        detail = f" ({said})" if said else ""
+        raise InvalidURDF(f"Pinocchio cannot build {where}: {error}{detail}")
+    if said:
+        warnings.warn(f"URDF {where}: Pinocchio's URDF parser printed: {said}", UserWarning, 3)
+    return model
 
 
 def _geometry(
@@ -196,10 +249,7 @@ def load_arm(
         UserWarning: A joint of the chain has velocity limit 0 (read as no limit).
     """
     text, path = _read_urdf(urdf)
-    try:
-        model = pin.buildModelFromXML(text)
-    except Exception as exc:  # noqa: BLE001 - Boost.Python maps C++ errors to many types
-        raise InvalidURDF(f"Pinocchio cannot build {path or 'the URDF string'}: {exc}") from None
+    model = _build_model(text, path or "the URDF string")
     dirs = list(package_dirs) + ([str(Path(path).parent)] if path else [])
     visual = _geometry(model, text, path, pin.GeometryType.VISUAL, dirs)
     collision = _geometry(model, text, path, pin.GeometryType.COLLISION, dirs)
