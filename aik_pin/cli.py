@@ -7,7 +7,9 @@ modules and are imported only when used.
 Exit codes (:data:`EXIT_CODES`): 0 success; 2 bad input (an
 :class:`~aik_pin.errors.AikPinError`, printed as one ``aik-pin: error: ...`` line) or a
 usage error; 3 a run failed (``success = False``; the table or JSON is still printed in
-full); 1 an unexpected failure (with a traceback).
+full); 1 an unexpected failure (with a traceback). ``aik-pin run`` also exits 3 when a run
+kept ``success = True`` while part of its target lay beyond the arm's reach (the
+``unreachable`` column).
 """
 
 from __future__ import annotations
@@ -28,13 +30,14 @@ from .errors import AikPinError
 from .sim.limits_report import describe as describe_limits
 
 PROG = "aik-pin"
-#: Exit status of ``aik-pin run`` when any controller's run failed.
+#: Exit status of ``aik-pin run`` when any controller's run failed or left the arm's reach.
 RUN_FAILED = 3
 EXIT_CODES = """exit status:
-  0  every run succeeded
+  0  every run succeeded, its target within the arm's reach
   1  internal error (a bug; a traceback follows)
   2  bad input: unknown key, wrong type, missing file, broken URDF, usage error
-  3  a run failed (success = false); the table or JSON is still printed in full"""
+  3  a run failed (success = false) or its target left the arm's reach (unreachable
+     above 0 %); the table or JSON is still printed in full"""
 
 
 class UnavailableCommand(AikPinError):
@@ -65,7 +68,7 @@ def metrics_table(results: Sequence[Any]) -> str:
 
     Three header lines: the metric, the task axis, and the unit of each column.
     """
-    from .sim.metrics import CHATTERING_UNIT, metric_units
+    from .sim.metrics import CHATTERING_UNIT, metric_units, unreachable_fraction
 
     names = ("ISE", "IAE", "ITAE", "max_abs")
     axes = list(results[0].axes) if results else []
@@ -75,19 +78,36 @@ def metrics_table(results: Sequence[Any]) -> str:
     law_w = max([3, *(len(r.law) for r in results)])
     lead = " " * (label_w + law_w + 9)
     head = f"{'label':<{label_w}}  {'law':<{law_w}}  {'ok':<3}  "
-    head += "  ".join(f"{n:<{width}}" for n in names) + "  chattering"
+    head += "  ".join(f"{n:<{width}}" for n in names) + "  chattering  unreachable"
     axis_line = lead + "  ".join(" ".join(f"{a:>9}" for a in axes) for _ in names)
     unit_line = lead + "  ".join(" ".join(f"{'[' + u + ']':>9}" for u in units[n]) for n in names)
-    lines = [head, axis_line, unit_line + f"  {'[' + CHATTERING_UNIT + ']':>10}"]
+    lines = [head, axis_line, unit_line + f"  {'[' + CHATTERING_UNIT + ']':>10}  {'[%]':>11}"]
     lines[0] += "  limits"  # the joint-limit report (see aik_pin.sim.limits_report)
     for r in results:
         row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
         row += "  ".join(_fmt(list(r.metrics[n])) for n in names)
-        lines.append(row + f"  {float(r.metrics['chattering']):10.4g}  {describe_limits(r.limits)}")
+        row += f"  {float(r.metrics['chattering']):10.4g}"
+        lines.append(row + f"  {100 * unreachable_fraction(r):11.3g}  {describe_limits(r.limits)}")
     for r in results:
         if not r.success:
             lines.append(f"{r.label}: {r.message}")
+        elif unreachable_fraction(r) > 0.0:
+            lines.append(f"{r.label}: unreachable: {_reach_note(r)}")
     return "\n".join(lines)
+
+
+def _reach_note(result: Any) -> str:
+    """What the run says of its samples beyond reach (its reach warning, else the count)."""
+    notes = [n for n in result.warnings if "beyond the arm's reach" in n]
+    count = int(sum(result.unreachable))
+    return notes[0] if notes else f"{count} of {result.steps} samples beyond the arm's reach"
+
+
+def run_failed(results: Sequence[Any]) -> bool:
+    """True when any run failed (``success = False``) or left the arm's reach."""
+    from .sim.metrics import unreachable_fraction
+
+    return any(not r.success or unreachable_fraction(r) > 0.0 for r in results)
 
 
 def _warnings(results: Sequence[Any]) -> list[str]:
@@ -103,7 +123,8 @@ def run_command(args: argparse.Namespace) -> int:
     """``aik-pin run FILE``: run every controller of an experiment file.
 
     Returns:
-        0 when every run succeeded, 3 when any run failed (``success = False``).
+        0 when every run succeeded within the arm's reach; 3 when any run failed
+        (``success = False``) or had samples beyond reach (``unreachable`` > 0).
     """
     from .experiment import (
         build_arm,
@@ -146,7 +167,7 @@ def run_command(args: argparse.Namespace) -> int:
         print(metrics_table(results))
     if args.view:
         _lazy("aik_pin.viewer", "serve")(results, build_arm(exp))
-    return 0 if all(r.success for r in results) else RUN_FAILED
+    return RUN_FAILED if run_failed(results) else 0
 
 
 def _add_run(subparsers: Any) -> None:

@@ -308,7 +308,9 @@ def test_table_headers_carry_units(user: Path) -> None:
     proc = aik_pin("run", "short.toml", "--quiet", cwd=user)
     assert proc.returncode == 0
     head = proc.stdout.splitlines()[1:4]
-    assert head[0].split()[3:] == ["ISE", "IAE", "ITAE", "max_abs", "chattering", "limits"]
+    assert head[0].split()[3:] == [
+        "ISE", "IAE", "ITAE", "max_abs", "chattering", "unreachable", "limits"
+    ]  # fmt: skip
     assert head[1].split() == ["x", "y", "phi"] * 4
     units = head[2].split()
     assert units[:3] == ["[m^2", "s]", "[m^2"]  # "[m^2 s]" split on its space

@@ -3,7 +3,9 @@
 One object: the experiment's name, file and tables (``robot``, ``trajectory``,
 ``simulation`` with ``dt`` and ``duration`` in seconds, ``uncertainty``), the units, and
 one summary per controller (:meth:`~aik_pin.sim.results.TrackingResult.summary`: the gains
-it ran with, success, metrics with their units).
+it ran with, success, metrics with their units, among them ``unreachable``, the fraction of
+samples beyond the arm's reach). ``success`` is true when every run succeeded; ``reached``
+when no run had a sample beyond reach (``aik-pin run`` exits 3 unless both hold).
 """
 
 from __future__ import annotations
@@ -14,6 +16,7 @@ from typing import Any
 
 import numpy as np
 
+from ..sim.metrics import unreachable_fraction
 from ..sim.results import TrackingResult, jsonable
 from .loader import Experiment
 
@@ -60,6 +63,7 @@ def experiment_record(
         "simulation": sim,
         "uncertainty": jsonable(first.uncertainty) if first else [],
         "success": all(r.success for r in results),
+        "reached": all(unreachable_fraction(r) == 0.0 for r in results),
         "controllers": [r.summary() for r in results],
     }
     return jsonable(record)  # type: ignore[no-any-return]  # non-finite numbers as null

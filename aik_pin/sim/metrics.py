@@ -1,8 +1,10 @@
-"""Tracking-quality metrics of a run (paper eq. 46 and a chattering index)."""
+"""Tracking-quality metrics of a run (paper eq. 46, a chattering index, and the fraction
+of the run whose target lay beyond the arm's reach)."""
 
 from __future__ import annotations
 
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 
@@ -12,6 +14,8 @@ AXIS_METRICS = ("ISE", "IAE", "ITAE", "max_abs", "RMS")
 _AXIS_UNITS = {"ISE": "{u}^2 s", "IAE": "{u} s", "ITAE": "{u} s^2", "max_abs": "{u}", "RMS": "{u}"}
 #: Unit of the chattering index (joint accelerations per second).
 CHATTERING_UNIT = "rad/s^3"
+#: Unit of the ``unreachable`` metric: a fraction of the recorded samples, 0 to 1.
+FRACTION_UNIT = "fraction"
 
 
 def metric_units(units: Sequence[str]) -> dict[str, list[str] | str]:
@@ -24,6 +28,7 @@ def metric_units(units: Sequence[str]) -> dict[str, list[str] | str]:
         name: [unit.format(u=u) for u in units] for name, unit in _AXIS_UNITS.items()
     }
     out["chattering"] = CHATTERING_UNIT
+    out["unreachable"] = FRACTION_UNIT
     return out
 
 
@@ -42,7 +47,9 @@ def _row_norms(values: np.ndarray) -> np.ndarray:
     return (safe * np.sqrt(np.sum((values / safe) ** 2, axis=1, keepdims=True)))[:, 0]
 
 
-def tracking_metrics(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> dict[str, np.ndarray]:
+def tracking_metrics(
+    t: np.ndarray, error: np.ndarray, qddot: np.ndarray, unreachable: np.ndarray | None = None
+) -> dict[str, np.ndarray]:
     r"""Metrics of one run.
 
     - ``ISE = \int e^2 dt``, ``IAE = \int |e| dt``, ``ITAE = \int t |e| dt`` per task axis
@@ -51,12 +58,17 @@ def tracking_metrics(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> dic
     - ``chattering``: total variation of ``qddot`` per second,
       ``sum_k ||qddot_{k+1} - qddot_k|| / T`` [rad/s^3], one value. A continuous command gives
       a value that converges as ``dt`` shrinks; a switching term that flips every step gives
-      one that grows like ``1/dt``.
+      one that grows like ``1/dt``;
+    - ``unreachable``: the fraction of the samples (0 to 1) whose desired position lies
+      beyond the arm's reach, one value. A run with any such sample has not tracked its
+      target, whatever its ``success`` (``aik-pin run`` exits 3).
 
     Args:
         t: Sample times [s], shape (N,).
         error: Task error ``x_d - x_e``, shape (N, m).
         qddot: Joint accelerations, shape (N, nv).
+        unreachable: True where the desired position lies beyond reach, shape (N,);
+            ``None``: every sample within reach.
 
     Returns:
         A dict of float arrays: axis metrics of shape (m,), ``chattering`` of shape ().
@@ -74,6 +86,21 @@ def tracking_metrics(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> dic
     }
     jumps = _row_norms(np.diff(qddot, axis=0)) if t.size > 1 else np.zeros(1)
     out["chattering"] = np.array(float(jumps.sum()) / span if span > 0 else 0.0)
+    beyond = np.zeros(t.size, dtype=bool) if unreachable is None else np.asarray(unreachable)
+    out["unreachable"] = np.array(float(np.mean(beyond)) if beyond.size else 0.0)
     for arr in out.values():
         arr.setflags(write=False)
     return out
+
+
+def unreachable_fraction(result: Any) -> float:
+    """Fraction of a result's samples whose target lay beyond the arm's reach (0 to 1).
+
+    Read from ``result.metrics["unreachable"]``, or from ``result.unreachable`` for results
+    saved before the metric existed.
+    """
+    value = result.metrics.get("unreachable")
+    if value is not None:
+        return float(value)
+    mask = np.asarray(result.unreachable, dtype=bool)
+    return float(mask.mean()) if mask.size else 0.0

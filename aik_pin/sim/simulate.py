@@ -202,7 +202,7 @@ def track(
         dt=dt,
         success=success,
         message=message,
-        metrics=tracking_metrics(t[sl], out_e, rec.qdd[sl]),
+        metrics=tracking_metrics(t[sl], out_e, rec.qdd[sl], unreachable[sl]),
         arm=arm.name,
         frame=arm.frame,
         task=task.name,
