@@ -6,6 +6,14 @@ N sample times. ``track()`` samples the whole time grid once, before the loop.
 
 Circles live in any plane: ``p(t) = c + r (cos(w t + phase) u + sin(w t + phase) v)`` with
 orthonormal ``u, v`` and ``w = 2 pi / period``.
+
+A trajectory may declare what its coordinates are: ``axes`` and ``units``, one entry per
+coordinate (``None`` where it does not say), e.g. ``("x", "y", "phi")`` and
+``("m", "m", "rad")``. :meth:`aik_pin.model.tasks.Task.check_trajectory` refuses a
+trajectory whose declared axes are not the task's; one that declares nothing is accepted
+on its dimension alone. Circles are positions (``x, y[, z]`` in [m]); a :class:`Sinusoid`
+declares its ``axis`` and ``unit`` when given them; :class:`Stacked` joins its parts'; the
+paper's presets declare every coordinate.
 """
 
 from __future__ import annotations
@@ -25,7 +33,11 @@ Samples = tuple[np.ndarray, np.ndarray, np.ndarray]
 
 @runtime_checkable
 class Trajectory(Protocol):
-    """Desired task trajectory ``t -> (x_d, xdot_d, xddot_d)``."""
+    """Desired task trajectory ``t -> (x_d, xdot_d, xddot_d)``.
+
+    Optional attributes ``axes`` and ``units`` (tuples of ``dim`` names or ``None``) say
+    what each coordinate is (see the module docstring); without them only ``dim`` is checked.
+    """
 
     @property
     def dim(self) -> int:
@@ -35,6 +47,33 @@ class Trajectory(Protocol):
     def sample(self, t: np.ndarray) -> Samples:
         """Desired pose, velocity, acceleration at times ``t`` [s]; each shape (N, dim)."""
         ...
+
+
+Axes = tuple[str | None, ...]
+
+
+def declared_axes(trajectory: Trajectory) -> tuple[Axes, Axes]:
+    """The axis names and units a trajectory declares, one per coordinate (``None``: not
+    declared); shapes (dim,), (dim,).
+
+    Raises:
+        InvalidInput: ``axes`` or ``units`` is not a tuple of ``dim`` strings or ``None``.
+    """
+    dim = int(trajectory.dim)
+    out = []
+    for what in ("axes", "units"):
+        value = getattr(trajectory, what, None)
+        entries = (None,) * dim if value is None else value
+        if (
+            not isinstance(entries, (tuple, list))
+            or len(entries) != dim
+            or not all(e is None or (isinstance(e, str) and e) for e in entries)
+        ):
+            raise InvalidInput(
+                f"expected trajectory {what} as {dim} names (or None), got {value!r}"
+            )
+        out.append(tuple(entries))
+    return out[0], out[1]
 
 
 def evaluate(trajectory: Trajectory, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -90,6 +129,15 @@ class Circle:
     def dim(self) -> int:
         return len(self.center)
 
+    @property
+    def axes(self) -> tuple[str, ...]:
+        """``("x", "y")`` or ``("x", "y", "z")``: a circle is a position."""
+        return ("x", "y", "z")[: self.dim]
+
+    @property
+    def units(self) -> tuple[str, ...]:
+        return ("m",) * self.dim
+
     def sample(self, t: np.ndarray) -> Samples:
         w = 2.0 * math.pi / self.period
         theta = w * np.asarray(t, dtype=float).reshape(-1, 1) + self.phase
@@ -110,19 +158,35 @@ class Sinusoid:
         frequency: Frequency [Hz].
         offset: Constant offset.
         phase: Phase at t = 0 [rad].
+        axis: Name of the task coordinate it drives (e.g. ``"phi"``), or ``None``.
+        unit: Its unit (e.g. ``"rad"``), or ``None``.
     """
 
     amplitude: float = 0.0
     frequency: float = 0.0
     offset: float = 0.0
     phase: float = 0.0
+    axis: str | None = None
+    unit: str | None = None
 
     def __post_init__(self) -> None:
         for name in ("amplitude", "frequency", "offset", "phase"):
             (value,) = finite_vector(getattr(self, name), f"sinusoid {name}", 1).tolist()
             object.__setattr__(self, name, value)
+        for name in ("axis", "unit"):
+            value = getattr(self, name)
+            if value is not None and not (isinstance(value, str) and value):
+                raise InvalidInput(f"expected sinusoid {name} as a name or None, got {value!r}")
 
     dim = 1
+
+    @property
+    def axes(self) -> tuple[str | None]:
+        return (self.axis,)
+
+    @property
+    def units(self) -> tuple[str | None]:
+        return (self.unit,)
 
     def sample(self, t: np.ndarray) -> Samples:
         w = 2.0 * math.pi * self.frequency
@@ -151,6 +215,15 @@ class Stacked:
     @property
     def dim(self) -> int:
         return sum(p.dim for p in self.parts)
+
+    @property
+    def axes(self) -> Axes:
+        """The parts' axes side by side (``None`` where a part declares none)."""
+        return tuple(a for p in self.parts for a in declared_axes(p)[0])
+
+    @property
+    def units(self) -> Axes:
+        return tuple(u for p in self.parts for u in declared_axes(p)[1])
 
     def sample(self, t: np.ndarray) -> Samples:
         pieces = [p.sample(t) for p in self.parts]
@@ -188,6 +261,8 @@ class PoseTrajectory:
         object.__setattr__(self, "axis", tuple((axis / np.linalg.norm(axis)).tolist()))
 
     dim = 6
+    axes = ("x", "y", "z", "rx", "ry", "rz")
+    units = ("m", "m", "m", "rad", "rad", "rad")
 
     def sample(self, t: np.ndarray) -> Samples:
         p, pd, pdd = self.position.sample(t)
@@ -203,7 +278,7 @@ def paper_three_link() -> Stacked:
     ``phi = sin(pi t / 24)``. A 0.25 m circle about (0.25, 0.5), period 2 s, from (0, 0.5).
     """
     circle = Circle(center=(0.25, 0.5), radius=0.25, period=2.0, u=(-1.0, 0.0), v=(0.0, 1.0))
-    return Stacked((circle, Sinusoid(amplitude=1.0, frequency=1.0 / 48.0)))
+    return Stacked((circle, Sinusoid(amplitude=1.0, frequency=1.0 / 48.0, axis="phi", unit="rad")))
 
 
 def paper_anthropomorphic() -> Circle:

@@ -7,7 +7,7 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidExperiment
+from ..errors import InvalidExperiment, InvalidInput
 from ..model.arm import Arm
 from ..trajectories import Circle, PoseTrajectory, Sinusoid, Stacked, Trajectory, preset
 
@@ -47,6 +47,12 @@ def trajectory_from_table(table: Mapping[str, Any], arm: Arm, q0: np.ndarray) ->
                 f"[trajectory]: preset {table['builtin']!r} has dimension {traj.dim}, the task "
                 f"{task!r} of arm {arm.name!r} needs {arm.task.dim}"
             )
+        try:
+            arm.task.check_trajectory(traj)
+        except InvalidInput as exc:
+            raise InvalidExperiment(
+                f"[trajectory]: preset {table['builtin']!r} does not fit arm {arm.name!r}: {exc}"
+            ) from None
         return traj
     start = arm.placement(q0)
     planar = task in ("planar", "planar-position")
@@ -89,7 +95,8 @@ def trajectory_from_table(table: Mapping[str, Any], arm: Arm, q0: np.ndarray) ->
     if task == "planar":
         phi0 = float(arm.task_pose(q0)[2])
         profile = dict(table.get("orientation", {}))
-        return Stacked((circle, Sinusoid(**{"offset": phi0, **profile})))
+        angle = Sinusoid(**{"offset": phi0, **profile, "axis": "phi", "unit": "rad"})
+        return Stacked((circle, angle))
     if task == "pose":
         rotation = tuple(tuple(row) for row in np.asarray(start.rotation).tolist())
         return PoseTrajectory(position=circle, rotation0=rotation)

@@ -20,7 +20,8 @@ from typing import ClassVar
 import numpy as np
 import pinocchio as pin
 
-from ..errors import UnknownName, names_list
+from ..errors import InvalidInput, UnknownName, names_list
+from ..trajectories import Trajectory, declared_axes
 
 
 @dataclass(frozen=True)
@@ -90,6 +91,34 @@ class Task:
     def error(self, x_d: np.ndarray, x: np.ndarray) -> np.ndarray:
         """Task error ``e = x_d - x``, shape (m,)."""
         return x_d - x
+
+    def describe_axes(self) -> str:
+        """``"x [m], y [m], phi [rad]"``."""
+        return ", ".join(f"{a} [{u}]" for a, u in zip(self.axes, self.units, strict=True))
+
+    def check_trajectory(self, trajectory: Trajectory) -> None:
+        """Refuse a trajectory of another dimension, or one whose declared axes or units
+        (:func:`aik_pin.trajectories.declared_axes`) are not this task's; coordinates it
+        does not declare are accepted.
+
+        Raises:
+            InvalidInput: The message names the trajectory's axes and the task's.
+        """
+        dim = getattr(trajectory, "dim", None)
+        if dim != self.dim:
+            raise InvalidInput(
+                f"expected a trajectory of dimension {self.dim} for the task {self.name!r} "
+                f"({self.describe_axes()}), got {dim}"
+            )
+        axes, units = declared_axes(trajectory)
+        given = ", ".join(f"{a or '?'} [{u or '?'}]" for a, u in zip(axes, units, strict=True))
+        for i, (a, u) in enumerate(zip(axes, units, strict=True)):
+            if (a is not None and a != self.axes[i]) or (u is not None and u != self.units[i]):
+                raise InvalidInput(
+                    f"the trajectory's axes ({given}) are not the axes of the task "
+                    f"{self.name!r} ({self.describe_axes()}): coordinate {i + 1} is "
+                    f"{a or '?'} [{u or '?'}] where the task has {self.axes[i]} [{self.units[i]}]"
+                )
 
 
 @dataclass(frozen=True)

@@ -129,6 +129,7 @@ def track(
         arm.check_configuration(q_rest, "q_rest")
 
     task, m = arm.task, arm.task.dim
+    task.check_trajectory(trajectory)  # its dimension, and its axes when it declares them
     t = time_grid(duration, dt)
     x_d, xdot_d, xddot_d = sample_trajectory(trajectory, t, m)
     enforced = enforced_limits(arm, limits)

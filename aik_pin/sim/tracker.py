@@ -121,6 +121,7 @@ class Tracker:
                 f"expected a trajectory of dimension {m} for this task, "
                 f"got {getattr(trajectory, 'dim', None)}"
             )
+        arm.task.check_trajectory(trajectory)  # declared axes and units against the task's
         controller.gains_for(m)  # gain shapes are checked now, not at the first tick
         self.measured_arm, self.model_arm = arm.copy(), arm.copy()
         self.bound = bind_all(uncertainty, plant=self.measured_arm, controller=self.model_arm)
