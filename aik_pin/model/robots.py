@@ -43,8 +43,9 @@ EXAMPLE_FRAMES = {
 }
 
 
-def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
-    """Return ``(xml_text, path_or_None)``; check the text is XML with a sound robot tree.
+def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None, dict[str, str]]:
+    """Return ``(xml_text, path_or_None, mimics)``; check the text is XML with a sound robot
+    tree. ``mimics`` maps each ``<mimic>`` joint to the joint it follows.
 
     The tree is checked in Python (:func:`aik_pin.model.urdf_check.check_tree`) because
     Pinocchio's parser crashes the interpreter on some malformed trees (cycles).
@@ -75,7 +76,25 @@ def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
         check_tree(root)
     except InvalidURDF as exc:
         raise InvalidURDF(f"URDF {where}: {exc}") from None
-    return text, path
+    mimics = {
+        str(joint.get("name")): str(mimic.get("joint", ""))
+        for joint in root.findall("joint")
+        if (mimic := joint.find("mimic")) is not None
+    }
+    return text, path, mimics
+
+
+def _refuse_mimics(arm: Arm, mimics: dict[str, str], where: str) -> None:
+    """Refuse a ``<mimic>`` joint on the chain to the frame: aik_pin moves every joint of
+    the chain independently, so the coupling would be broken with no error (a gripper's
+    mimic fingers, off the chain, are locked and do not matter)."""
+    for name in arm.joint_names:
+        if name in mimics:
+            raise InvalidURDF(
+                f"URDF {where}: joint {name!r} mimics {mimics[name]!r}; aik_pin moves every "
+                f"joint between the root and {arm.frame!r} independently and does not support "
+                "mimic joints there (make it a separate revolute joint, or fixed)"
+            )
 
 
 _STDERR_LOCK = threading.Lock()
@@ -242,18 +261,19 @@ def load_arm(
 
     Raises:
         InvalidURDF: Missing file, not XML, not a chain of 1-DoF joints, no moving joint,
-            a joint of the chain with position limits ``lower >= upper``.
+            a joint of the chain with position limits ``lower >= upper``, or a ``<mimic>``
+            joint on the chain (named in the message).
         UnknownName: Unknown frame or task.
 
     Warns:
         UserWarning: A joint of the chain has velocity limit 0 (read as no limit).
     """
-    text, path = _read_urdf(urdf)
+    text, path, mimics = _read_urdf(urdf)
     model = _build_model(text, path or "the URDF string")
     dirs = list(package_dirs) + ([str(Path(path).parent)] if path else [])
     visual = _geometry(model, text, path, pin.GeometryType.VISUAL, dirs)
     collision = _geometry(model, text, path, pin.GeometryType.COLLISION, dirs)
-    return arm_from_model(
+    arm = arm_from_model(
         model,
         frame,
         task,
@@ -263,6 +283,8 @@ def load_arm(
         source=path or "<xml>",
         urdf=text,
     )
+    _refuse_mimics(arm, mimics, path or "<xml string>")
+    return arm
 
 
 # ----------------------------------------------------------------------- the paper's arms
