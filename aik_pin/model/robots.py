@@ -4,14 +4,21 @@
 support the frame (a gripper's fingers, a second arm) are locked at their neutral position
 with ``pin.buildReducedModel``, so the task Jacobian has no zero columns. Joints must be
 1-DoF (revolute, continuous or prismatic); a floating base or a spherical joint is refused.
+What urdfdom prints while Pinocchio parses goes into the :class:`InvalidURDF` message (or a
+warning), not onto the terminal.
 """
 
 from __future__ import annotations
 
+import contextlib
 import functools
 import os
+import sys
+import tempfile
+import threading
+import warnings
 import xml.etree.ElementTree as ET
-from collections.abc import Callable, Sequence
+from collections.abc import Callable, Iterator, Sequence
 from pathlib import Path
 from types import ModuleType
 
@@ -21,7 +28,7 @@ import pinocchio as pin
 from ..errors import InvalidURDF, UnknownName, names_list
 from .arm import Arm
 from .tasks import Task, get_task
-from .urdf_check import check_tree
+from .urdf_check import check_size, check_tree
 
 #: Default end-effector frame of example-robot-data arms.
 EXAMPLE_FRAMES = {
@@ -36,8 +43,9 @@ EXAMPLE_FRAMES = {
 }
 
 
-def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
-    """Return ``(xml_text, path_or_None)``; check the text is XML with a sound robot tree.
+def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None, dict[str, str]]:
+    """Return ``(xml_text, path_or_None, mimics)``; check the text is XML with a sound robot
+    tree. ``mimics`` maps each ``<mimic>`` joint to the joint it follows.
 
     The tree is checked in Python (:func:`aik_pin.model.urdf_check.check_tree`) because
     Pinocchio's parser crashes the interpreter on some malformed trees (cycles).
@@ -64,10 +72,76 @@ def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None]:
         raise InvalidURDF(f"expected a <robot> root element, got <{root.tag}>")
     where = path or "<xml string>"
     try:
+        check_size(root)
         check_tree(root)
     except InvalidURDF as exc:
         raise InvalidURDF(f"URDF {where}: {exc}") from None
-    return text, path
+    mimics = {
+        str(joint.get("name")): str(mimic.get("joint", ""))
+        for joint in root.findall("joint")
+        if (mimic := joint.find("mimic")) is not None
+    }
+    return text, path, mimics
+
+
+def _refuse_mimics(arm: Arm, mimics: dict[str, str], where: str) -> None:
+    """Refuse a ``<mimic>`` joint on the chain to the frame: aik_pin moves every joint of
+    the chain independently, so the coupling would be broken with no error (a gripper's
+    mimic fingers, off the chain, are locked and do not matter)."""
+    for name in arm.joint_names:
+        if name in mimics:
+            raise InvalidURDF(
+                f"URDF {where}: joint {name!r} mimics {mimics[name]!r}; aik_pin moves every "
+                f"joint between the root and {arm.frame!r} independently and does not support "
+                "mimic joints there (make it a separate revolute joint, or fixed)"
+            )
+
+
+_STDERR_LOCK = threading.Lock()
+
+
+@contextlib.contextmanager
+def _stderr_captured() -> Iterator[list[str]]:
+    """Send file descriptor 2 to a temporary file while the block runs; the list it yields
+    receives the lines written there (urdfdom writes its parse errors straight to fd 2).
+
+    The lock keeps two loads from swapping the descriptor under each other; anything another
+    thread writes to fd 2 meanwhile lands in the same file.
+    """
+    lines: list[str] = []
+    with _STDERR_LOCK, tempfile.TemporaryFile(mode="w+b") as sink:
+        if sys.stderr is not None:
+            sys.stderr.flush()
+        saved = os.dup(2)
+        try:
+            os.dup2(sink.fileno(), 2)
+            yield lines
+        finally:
+            if sys.stderr is not None:
+                sys.stderr.flush()
+            os.dup2(saved, 2)
+            os.close(saved)
+            sink.seek(0)
+            text = sink.read(1 << 16).decode("utf-8", errors="replace")
+            lines.extend(" ".join(line.split()) for line in text.splitlines() if line.strip())
+
+
+def _build_model(text: str, where: str) -> pin.Model:
+    """``pin.buildModelFromXML(text)`` with urdfdom's messages in the error, not on stderr."""
+    with _stderr_captured() as printed:
+        try:
+            model = pin.buildModelFromXML(text)
+        except Exception as exc:  # noqa: BLE001 - Boost.Python maps C++ errors to many types
+            error: Exception | None = exc
+        else:
+            error = None
+    said = "; ".join(printed)
+    if error is not None:
+        detail = f" ({said})" if said else ""
+        raise InvalidURDF(f"Pinocchio cannot build {where}: {error}{detail}")
+    if said:
+        warnings.warn(f"URDF {where}: Pinocchio's URDF parser printed: {said}", UserWarning, 3)
+    return model
 
 
 def _geometry(
@@ -98,6 +172,35 @@ def _reduce_to_chain(
     return pin.buildReducedModel(model, locked, q_ref), geoms
 
 
+def check_chain_limits(model: pin.Model, where: str) -> None:
+    """Refuse position limits with ``lower >= upper`` on the chain's bounded joints, and warn
+    of a velocity limit of 0, which :class:`~aik_pin.model.limits.JointLimits` reads as no
+    limit.
+
+    Raises:
+        InvalidURDF: A revolute or prismatic joint has ``lower >= upper`` (or a non-finite
+            bound); the message names the joint.
+    """
+    for joint_id in range(1, model.njoints):
+        joint, name = model.joints[joint_id], str(model.names[joint_id])
+        unit = "m" if joint.shortname().startswith("JointModelP") else "rad"
+        if joint.nq == 1:  # continuous joints, stored as (cos, sin), have no position bound
+            lower = float(model.lowerPositionLimit[joint.idx_q])
+            upper = float(model.upperPositionLimit[joint.idx_q])
+            if not (np.isfinite(lower) and np.isfinite(upper) and lower < upper):
+                raise InvalidURDF(
+                    f"{where}: joint {name!r}: expected <limit lower < upper>, got lower = "
+                    f"{lower:g} {unit}, upper = {upper:g} {unit} (absent bounds read as 0 and 0)"
+                )
+        if not float(model.velocityLimit[joint.idx_v]) > 0.0:
+            warnings.warn(
+                f'{where}: joint {name!r} has <limit velocity="0">: aik_pin reads it '
+                f"as no velocity limit, so enforced limits will not bound its speed [{unit}/s]",
+                UserWarning,
+                stacklevel=4,
+            )
+
+
 def arm_from_model(
     model: pin.Model,
     frame: str | None,
@@ -126,6 +229,7 @@ def arm_from_model(
     )
     if model.nv == 0:
         raise InvalidURDF(f"{source or name}: no moving joint between the root and {frame!r}")
+    check_chain_limits(model, source or name)
     return Arm(
         model=model,
         frame=frame,
@@ -156,18 +260,20 @@ def load_arm(
         package_dirs: Folders in which ``package://`` mesh paths are resolved.
 
     Raises:
-        InvalidURDF: Missing file, not XML, not a chain of 1-DoF joints, no moving joint.
+        InvalidURDF: Missing file, not XML, not a chain of 1-DoF joints, no moving joint,
+            a joint of the chain with position limits ``lower >= upper``, or a ``<mimic>``
+            joint on the chain (named in the message).
         UnknownName: Unknown frame or task.
+
+    Warns:
+        UserWarning: A joint of the chain has velocity limit 0 (read as no limit).
     """
-    text, path = _read_urdf(urdf)
-    try:
-        model = pin.buildModelFromXML(text)
-    except Exception as exc:  # noqa: BLE001 - Boost.Python maps C++ errors to many types
-        raise InvalidURDF(f"Pinocchio cannot build {path or 'the URDF string'}: {exc}") from None
+    text, path, mimics = _read_urdf(urdf)
+    model = _build_model(text, path or "the URDF string")
     dirs = list(package_dirs) + ([str(Path(path).parent)] if path else [])
     visual = _geometry(model, text, path, pin.GeometryType.VISUAL, dirs)
     collision = _geometry(model, text, path, pin.GeometryType.COLLISION, dirs)
-    return arm_from_model(
+    arm = arm_from_model(
         model,
         frame,
         task,
@@ -177,6 +283,8 @@ def load_arm(
         source=path or "<xml>",
         urdf=text,
     )
+    _refuse_mimics(arm, mimics, path or "<xml string>")
+    return arm
 
 
 # ----------------------------------------------------------------------- the paper's arms
