@@ -12,7 +12,6 @@ import json
 import math
 import os
 import tempfile
-import zipfile
 from collections.abc import Mapping
 from dataclasses import dataclass, field, fields
 from pathlib import Path
@@ -24,25 +23,15 @@ import numpy as np
 from ..errors import ResultFileError
 from .limits_report import summary as limits_summary
 from .metrics import metric_units
-
-FORMAT = "aik_pin.result/2"
-#: Older formats :meth:`TrackingResult.load` still reads: ``/1`` predates the joint-limit
-#: report, so its results load with ``limits`` empty (``within_limits`` is ``None``).
-OLD_FORMATS = ("aik_pin.result/1",)
-
-#: Array fields, each with time along axis 0.
-ARRAY_FIELDS = (
-    "t",
-    "q",
-    "qdot",
-    "qddot",
-    "x",
-    "x_d",
-    "xdot",
-    "xdot_d",
-    "error",
-    "damping",
-    "unreachable",
+from .result_file import (
+    ARRAY_FIELDS,
+    FORMAT,
+    check_arrays,
+    check_limits,
+    check_meta,
+    check_metrics,
+    read_arrays,
+    read_sidecar,
 )
 
 
@@ -235,46 +224,45 @@ class TrackingResult:
     def load(cls, path: str | os.PathLike[str]) -> TrackingResult:
         """Read a result written by :meth:`save` (give either file or the common stem).
 
+        Both files are read as regular files under a size cap, and every field is checked
+        (types, shapes, finiteness; see :mod:`aik_pin.sim.result_file`).
+
         Raises:
-            ResultFileError: A file is missing, truncated or not an aik_pin result.
+            ResultFileError: A file is missing, not a regular file, too large, truncated,
+                not an aik_pin result, or has a malformed field (the message names it).
         """
         npz_path, json_path = result_paths(path)
         named = Path(path)
-        if named.suffix in (".npz", ".json") and not named.is_file():
+        if named.suffix in (".npz", ".json") and not os.path.lexists(named):
             raise ResultFileError(f"result file {named} not found")
-        if not npz_path.is_file() and not json_path.is_file():
+        if not os.path.lexists(npz_path) and not os.path.lexists(json_path):
             raise ResultFileError(f"result {named} not found (looked for {npz_path.name})")
         try:
-            meta = json.loads(json_path.read_text())
-        except FileNotFoundError:
-            raise ResultFileError(f"result sidecar {json_path} not found") from None
-        except (json.JSONDecodeError, UnicodeDecodeError) as exc:
-            raise ResultFileError(f"{json_path} is not valid JSON: {exc}") from None
-        if not isinstance(meta, dict) or meta.get("format") not in (FORMAT, *OLD_FORMATS):
-            raise ResultFileError(f"{json_path} is not an aik_pin result (format {FORMAT})")
-        try:
-            with np.load(npz_path, allow_pickle=False) as npz:
-                arrays = {k: npz[k] for k in npz.files}
-        except FileNotFoundError:
-            raise ResultFileError(f"result arrays {npz_path} not found") from None
-        except (OSError, ValueError, zipfile.BadZipFile, EOFError) as exc:
-            raise ResultFileError(f"{npz_path} is truncated or not an npz file: {exc}") from None
-        missing = [n for n in ARRAY_FIELDS if n not in arrays]
-        if missing:
-            raise ResultFileError(f"{npz_path} lacks arrays {missing}")
-        try:
-            states = {k: arrays[f"state.{k}"] for k in meta.pop("state_names")}
-            meta.pop("format")
-            kwargs = {n: arrays[n] for n in ARRAY_FIELDS}
-            kwargs["at_bound"] = arrays.get("at_bound")
-            meta["limits"] = meta.get("limits") or {}
-            for key in ("axes", "units", "joint_names", "warnings"):
-                meta[key] = tuple(meta.get(key, ()))
-            meta["uncertainty"] = tuple(meta.get("uncertainty", ()))
-            meta["metrics"] = {k: np.asarray(v, dtype=float) for k, v in meta["metrics"].items()}
-            return cls(states=states, **kwargs, **meta)
-        except (KeyError, TypeError, ValueError) as exc:
+            return cls._from_files(npz_path, json_path)
+        except ResultFileError:
+            raise
+        except (KeyError, TypeError, ValueError, AttributeError, IndexError, OverflowError,
+                RecursionError, MemoryError) as exc:  # fmt: skip
             raise ResultFileError(f"{json_path} is incomplete or malformed: {exc!r}") from None
+
+    @classmethod
+    def _from_files(cls, npz_path: Path, json_path: Path) -> TrackingResult:
+        meta = read_sidecar(json_path)
+        check_meta(meta, json_path)
+        arrays = check_arrays(meta, read_arrays(npz_path), npz_path)
+        nv = arrays["qdot"].shape[1]
+        metrics = check_metrics(meta, len(meta["axes"]), json_path)
+        check_limits(meta.get("limits") or {}, nv, json_path)
+        states = {k: arrays[f"state.{k}"] for k in meta.pop("state_names")}
+        meta.pop("format")
+        kwargs: dict[str, Any] = {n: arrays[n] for n in ARRAY_FIELDS}
+        kwargs["at_bound"] = arrays.get("at_bound")
+        meta["limits"] = meta.get("limits") or {}
+        for key in ("axes", "units", "joint_names", "warnings"):
+            meta[key] = tuple(meta.get(key, ()))
+        meta["uncertainty"] = tuple(meta.get("uncertainty", ()))
+        meta["metrics"] = metrics
+        return cls(states=states, **kwargs, **meta)
 
 
 def result_paths(path: str | os.PathLike[str]) -> tuple[Path, Path]:
