@@ -22,6 +22,7 @@ import numpy as np
 
 from ..controllers import LAWS, Controller, DampedInverse
 from ..errors import AikPinError, InvalidExperiment
+from ..files import read_text
 from ..model import robots
 from ..model.arm import Arm
 from ..model.tasks import get_task
@@ -88,17 +89,13 @@ def _read(path_or_text: str | os.PathLike[str]) -> tuple[str, Path | None]:
         if not (one_line and (path_or_text.strip().endswith(".toml") or _is_file(path_or_text))):
             return path_or_text, None
     path = Path(path_or_text)
-    try:
-        return path.read_text(encoding="utf-8"), path
-    except FileNotFoundError:
-        raise InvalidExperiment(f"experiment file {str(path)!r} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidExperiment(f"cannot read experiment file {str(path)!r}: {exc}") from None
+    return read_text(path, "experiment file", error=InvalidExperiment), path
 
 
 def _is_file(text: str) -> bool:
+    """Whether ``text`` names something on disk (a FIFO or a folder is refused by the read)."""
     try:
-        return Path(text).is_file()
+        return os.path.lexists(text)
     except (OSError, ValueError):
         return False
 
@@ -116,11 +113,38 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
     """
     text, path = _read(path_or_text)
     shown = str(path) if path is not None else "<text>"
+    return experiment_from_data(parse_toml(text, shown), path)
+
+
+#: Deepest nesting of tables and arrays an experiment file may have (the shipped files
+#: nest 3 levels); deeper documents are refused before any code walks them.
+MAX_DEPTH = 32
+
+
+def parse_toml(text: str, shown: str) -> dict[str, Any]:
+    """The TOML document of ``text`` (``shown``: where it came from, for messages).
+
+    Raises:
+        InvalidExperiment: A syntax error, or nesting deeper than :data:`MAX_DEPTH`.
+    """
     try:
         data = tomllib.loads(text)
     except tomllib.TOMLDecodeError as exc:
         raise InvalidExperiment(f"{shown}: TOML syntax error: {exc}") from None
-    return experiment_from_data(data, path)
+    except RecursionError:
+        raise InvalidExperiment(
+            f"{shown}: arrays or tables nested too deeply (more than {MAX_DEPTH} levels)"
+        ) from None
+    stack: list[tuple[Any, int]] = [(data, 1)]
+    while stack:
+        value, depth = stack.pop()
+        if depth > MAX_DEPTH:
+            raise InvalidExperiment(
+                f"{shown}: arrays or tables nested more than {MAX_DEPTH} levels deep"
+            )
+        items = value.values() if isinstance(value, dict) else value
+        stack += [(v, depth + 1) for v in items if isinstance(v, (dict, list))]
+    return data
 
 
 def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> Experiment:

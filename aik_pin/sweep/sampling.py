@@ -20,7 +20,9 @@ import numpy as np
 
 from ..errors import AikPinError, InvalidExperiment
 from ..experiment import Experiment, experiment_from_data
+from ..experiment.loader import parse_toml
 from ..experiment.sweep_table import Distribution, SweepSpec, set_value, split_sweep
+from ..files import read_text
 from ..model.tasks import get_task
 
 
@@ -44,11 +46,7 @@ class SweepPlan:
     @classmethod
     def from_text(cls, text: str, source: str) -> SweepPlan:
         """Parse a sweep file's text (``source``: its path)."""
-        try:
-            data = tomllib.loads(text)
-        except tomllib.TOMLDecodeError as exc:
-            raise InvalidExperiment(f"{source}: TOML syntax error: {exc}") from None
-        spec = experiment_from_data(data, Path(source)).sweep
+        spec = experiment_from_data(parse_toml(text, source), Path(source)).sweep
         if spec is None:
             raise InvalidExperiment(
                 f"{source}: no [sweep] table (runs = N, seed = S); run it with aik-pin run"
@@ -94,12 +92,7 @@ def load_plan(path: str | os.PathLike[str]) -> SweepPlan:
             negative gain drawn from a normal distribution, say), named by its index.
     """
     source = Path(path)
-    try:
-        text = source.read_text(encoding="utf-8")
-    except FileNotFoundError:
-        raise InvalidExperiment(f"experiment file {str(source)!r} not found") from None
-    except (OSError, UnicodeDecodeError) as exc:
-        raise InvalidExperiment(f"cannot read experiment file {str(source)!r}: {exc}") from None
+    text = read_text(source, "experiment file", error=InvalidExperiment)
     plan = SweepPlan.from_text(text, str(source))
     for index in range(plan.spec.total):
         try:

@@ -26,6 +26,7 @@ from pathlib import Path
 from typing import IO, Any
 
 from ..errors import InvalidInput
+from ..files import ARRAY_LIMIT, read_bytes, read_text
 from .sampling import SweepPlan
 
 RUNS = "runs.csv"
@@ -168,10 +169,11 @@ class RunTable:
 
     def _read_runs(self, path: Path) -> tuple[dict[int, list[list[str]]], bool]:
         """Complete runs of an existing table, and whether nothing had to be dropped."""
-        try:
-            text = path.read_bytes().decode("utf-8", errors="replace")
-        except FileNotFoundError:
+        if not os.path.lexists(path):
             return {}, False
+        text = read_bytes(path, "sweep table", limit=ARRAY_LIMIT, error=SweepDirError).decode(
+            "utf-8", errors="replace"
+        )
         lines = text.split("\n")
         clean = lines[-1] == ""
         body = list(csv.reader(lines[:-1]))
@@ -198,11 +200,11 @@ def _csv(lines: Iterable[list[str]]) -> str:
 
 
 def _read_manifest(path: Path) -> dict[str, Any] | None:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         return None
-    except (OSError, ValueError):
+    try:
+        data = json.loads(read_text(path, "sweep manifest", error=SweepDirError))
+    except (SweepDirError, ValueError, RecursionError):
         return {"file": "an unreadable sweep.json"}
     return data if isinstance(data, dict) else {"file": "an unreadable sweep.json"}
 
