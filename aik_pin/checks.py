@@ -10,6 +10,7 @@ from __future__ import annotations
 
 import math
 import numbers
+import os
 from collections.abc import Sequence
 from typing import Any
 
@@ -100,3 +101,34 @@ def joint_vector(value: Any, size: int, what: str) -> np.ndarray:
     if not np.all(np.isfinite(arr)):
         raise InvalidInput(f"{what} must be finite, got {arr.tolist()}")
     return arr
+
+
+#: Memory a run may plan for when the machine does not say what it has available [bytes].
+FALLBACK_MEMORY = 16 << 30
+
+
+def available_memory() -> int:
+    """Memory this process can still allocate without swapping [bytes].
+
+    Linux's ``MemAvailable`` (``/proc/meminfo``), else the free physical pages
+    (``os.sysconf``), else :data:`FALLBACK_MEMORY`.
+    """
+    try:
+        with open("/proc/meminfo", encoding="ascii") as handle:
+            for line in handle:
+                if line.startswith("MemAvailable:"):
+                    return int(line.split()[1]) * 1024
+    except (OSError, ValueError, IndexError):
+        pass
+    try:
+        return int(os.sysconf("SC_AVPHYS_PAGES")) * int(os.sysconf("SC_PAGE_SIZE"))
+    except (OSError, ValueError, AttributeError):
+        return FALLBACK_MEMORY
+
+
+def gib(nbytes: float) -> str:
+    """``nbytes`` as text in GiB (``'15.3 GiB'``), or MiB below one GiB."""
+    if nbytes < 1 << 30:
+        return f"{nbytes / (1 << 20):.3g} MiB"
+    size = nbytes / (1 << 30)
+    return f"{size:,.0f} GiB" if size >= 1000 else f"{size:.3g} GiB"

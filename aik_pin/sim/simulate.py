@@ -15,7 +15,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
-from ..checks import positive_number
+from ..checks import available_memory, gib, positive_number
 from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..model.arm import Arm
@@ -36,12 +36,62 @@ INTEGRATOR = "semi-implicit-euler"
 INTEGRATORS = (INTEGRATOR, "rk4")
 
 
-def time_grid(duration: float, dt: float) -> np.ndarray:
-    """Sample times ``0, dt, ..., duration`` [s]; ``duration`` is rounded to whole steps."""
-    steps = int(round(duration / dt))
+#: Most steps a run may have: beyond it ``t`` alone would not fit any machine (8 bytes a
+#: step), and ``k * dt`` no longer resolves one step (2**53 is float64's last exact integer).
+MAX_STEPS = 10**12
+
+
+def step_count(duration: float, dt: float) -> int:
+    """Steps of a run of ``duration`` at ``dt`` [s], rounded to whole steps.
+
+    Raises:
+        InvalidInput: Fewer than one step, or more than :data:`MAX_STEPS` (``dt = 1e-320``
+            overflows the ratio), with the figure.
+    """
+    ratio = duration / dt
+    if not math.isfinite(ratio) or ratio > MAX_STEPS:
+        raise InvalidInput(
+            f"duration {duration:g} s at dt = {dt:g} s asks for {ratio:.3g} steps; at most "
+            f"{MAX_STEPS:.0e} are possible: raise dt or shorten duration"
+        )
+    steps = int(round(ratio))
     if steps < 1:
         raise InvalidInput(f"duration {duration} s is shorter than one step dt = {dt} s")
-    return np.arange(steps + 1) * dt
+    return steps
+
+
+def time_grid(duration: float, dt: float) -> np.ndarray:
+    """Sample times ``0, dt, ..., duration`` [s]; ``duration`` is rounded to whole steps."""
+    return np.arange(step_count(duration, dt) + 1) * dt
+
+
+def run_memory(samples: int, arm: Arm, n_states: int, *, rk4: bool = False) -> int:
+    """Memory a run's recorded samples take [bytes], estimated before any is allocated.
+
+    Per sample, in float64 columns: the time; the desired samples and their stacked copy
+    (6 m, 12 m with RK4's midpoints); the recorder's table (nq + 2 nv + 1 + 3 m + S m); the
+    result's read-only copies of those (the same again, with x, x_d, xdot, xdot_d and the
+    error: 5 m); and the joint-limit report's per-joint temporaries (3 nv).
+    """
+    m, nq, nv = arm.task.dim, arm.nq, arm.nv
+    recorded = 1 + nq + 2 * nv + 1 + 3 * m + n_states * m
+    columns = 2 * recorded + (12 if rk4 else 6) * m + 5 * m + 3 * nv + 2
+    return samples * columns * 8
+
+
+def check_run_memory(samples: int, arm: Arm, n_states: int, *, rk4: bool, dt: float) -> None:
+    """Refuse a run whose samples (:func:`run_memory`) exceed the memory available now.
+
+    Raises:
+        InvalidInput: The estimate and what the machine has, in the message.
+    """
+    need = run_memory(samples, arm, n_states, rk4=rk4)
+    have = available_memory()
+    if need > have:
+        raise InvalidInput(
+            f"a run of {samples - 1:,} steps (dt = {dt:g} s) needs about {gib(need)} for its "
+            f"samples; this machine has {gib(have)} available: raise dt or shorten duration"
+        )
 
 
 def unreachable_mask(arm: Arm, x_d: np.ndarray) -> np.ndarray:
@@ -129,6 +179,9 @@ def track(
         arm.check_configuration(q_rest, "q_rest")
 
     task, m = arm.task, arm.task.dim
+    rk4_mid = integrator == "rk4" and plant is None
+    samples = step_count(duration, dt) + 1
+    check_run_memory(samples, arm, len(controller.state_names), rk4=rk4_mid, dt=dt)
     t = time_grid(duration, dt)
     x_d, xdot_d, xddot_d = sample_trajectory(trajectory, t, m)
     enforced = enforced_limits(arm, limits)
