@@ -38,8 +38,8 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
     rows: list[Row] = []
     for index in indices:
         sample = plan.sample(index)
+        exp = plan.checked_experiment(index)  # built here, when the run runs
         try:
-            exp = plan.experiment(index)
             done: list[float] = [time.perf_counter()]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # the row reports the outcome

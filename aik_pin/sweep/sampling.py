@@ -25,6 +25,13 @@ from ..experiment.sweep_table import Distribution, SweepSpec, set_value, split_s
 from ..files import read_text
 from ..model.tasks import get_task
 
+#: Most runs a sweep may have. Its table is held in memory while it runs (about 4 KB per
+#: run and controller, :data:`aik_pin.sweep.table.CELL_MEMORY`), so the cap is about 8 GB
+#: with two laws; :func:`aik_pin.sweep.table.check_size` refuses less on a smaller machine.
+MAX_RUNS = 1_000_000
+#: Runs whose experiment :func:`load_plan` builds before any run (about 10 ms each).
+PRECHECK_RUNS = 16
+
 
 @dataclass(frozen=True)
 class SweepPlan:
@@ -51,6 +58,12 @@ class SweepPlan:
             raise InvalidExperiment(
                 f"{source}: no [sweep] table (runs = N, seed = S); run it with aik-pin run"
             )
+        if spec.total > MAX_RUNS:
+            grid = f" ({spec.runs:,} per grid point)" if spec.grid else ""
+            raise InvalidExperiment(
+                f"{source}: [sweep] asks for {spec.total:,} runs{grid}; at most {MAX_RUNS:,} "
+                "are allowed: split the sweep or lower runs"
+            )
         return cls(text, source, spec)
 
     @property
@@ -74,6 +87,15 @@ class SweepPlan:
             set_value(data, _path(column), value)
         return experiment_from_data(data, Path(self.source))
 
+    def checked_experiment(self, index: int) -> Experiment:
+        """:meth:`experiment`, with a refusal naming the run and its sample."""
+        try:
+            return self.experiment(index)
+        except AikPinError as exc:
+            raise type(exc)(
+                f"{self.source}: run {index} ({_shown(self.sample(index))}): {exc}"
+            ) from None
+
     def columns(self) -> tuple[str, ...]:
         """Columns of ``runs.csv``, in order (the metric names use the task's axes)."""
         nominal = self.nominal
@@ -84,23 +106,25 @@ class SweepPlan:
 
 
 def load_plan(path: str | os.PathLike[str]) -> SweepPlan:
-    """Read a sweep file and check it and every run's sample before any run.
+    """Read a sweep file; check it, its size and the first runs' samples before any run.
+
+    The ``[sweep]`` table is checked once. Each run's experiment is built when the run
+    runs (:func:`aik_pin.sweep.runs.run_batch`), so a plan of a million runs is ready at
+    once; the first :data:`PRECHECK_RUNS` are built here, so a distribution that the
+    experiment refuses in most draws is refused before any work. A later run whose sample
+    is refused stops the sweep with that run's index; the finished runs are kept.
 
     Raises:
         InvalidExperiment: A missing file, a file without ``[sweep]``, a bad key, bad
-            distribution parameters, or a run whose sample the experiment refuses (a
-            negative gain drawn from a normal distribution, say), named by its index.
+            distribution parameters, more than :data:`MAX_RUNS` runs, or one of the first
+            runs whose sample the experiment refuses (a negative gain drawn from a normal
+            distribution, say), named by its index.
     """
     source = Path(path)
     text = read_text(source, "experiment file", error=InvalidExperiment)
     plan = SweepPlan.from_text(text, str(source))
-    for index in range(plan.spec.total):
-        try:
-            plan.experiment(index)
-        except AikPinError as exc:
-            raise type(exc)(
-                f"{source}: run {index} ({_shown(plan.sample(index))}): {exc}"
-            ) from None
+    for index in range(min(plan.spec.total, PRECHECK_RUNS)):
+        plan.checked_experiment(index)
     return plan
 
 

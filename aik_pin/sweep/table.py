@@ -21,10 +21,12 @@ import io
 import json
 import math
 import os
+import shutil
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
+from ..checks import available_memory, gib
 from ..errors import InvalidInput
 from ..files import ARRAY_LIMIT, read_bytes, read_text
 from .sampling import SweepPlan
@@ -34,8 +36,38 @@ MANIFEST = "sweep.json"
 OUTPUTS = (RUNS, MANIFEST, "summary.json", "sweep.png")
 
 
+#: Memory one cell of the table takes while a sweep runs [bytes]: the parsed cell (~80)
+#: and its share of the rows :meth:`RunTable.finish` returns (measured with tracemalloc).
+CELL_MEMORY = 160
+#: Disk one cell of ``runs.csv`` takes [bytes], for the free-space check (a float's repr
+#: and its comma; the table is written twice while :meth:`RunTable.finish` renames it).
+CELL_DISK = 24
+
+
 class SweepDirError(InvalidInput):
     """An output folder that holds another sweep, or is in use."""
+
+
+def check_size(plan: SweepPlan, directory: Path) -> None:
+    """Refuse a sweep whose table does not fit this machine's memory or ``directory``'s disk.
+
+    Raises:
+        SweepDirError: With the estimate and what is available.
+    """
+    cells = plan.spec.total * len(plan.nominal.controllers) * len(plan.columns())
+    memory, have = cells * CELL_MEMORY, available_memory()
+    if memory > have:
+        raise SweepDirError(
+            f"a sweep of {plan.spec.total:,} runs holds a table of about {gib(memory)} in "
+            f"memory; this machine has {gib(have)} available: split the sweep"
+        )
+    existing = next((p for p in (directory, *directory.parents) if p.is_dir()), Path.cwd())
+    disk, free = 2 * cells * CELL_DISK, shutil.disk_usage(existing).free
+    if disk > free:
+        raise SweepDirError(
+            f"a sweep of {plan.spec.total:,} runs writes about {gib(disk)} of runs.csv; "
+            f"{directory} has {gib(free)} free"
+        )
 
 
 def cell(value: Any) -> str:
@@ -78,6 +110,7 @@ class RunTable:
         self.plan = plan
         self.columns = plan.columns()
         self.labels = tuple(c.label for c in plan.nominal.controllers)
+        check_size(plan, self.directory)
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
