@@ -15,6 +15,7 @@ from .engines import DaskEngine, Engine, LocalEngine, batches
 from .figure import sweep_plot
 from .progress import Progress
 from .sampling import load_plan
+from .scheduler import parse_address
 from .summary import controller_values, summarize
 from .table import RunTable, atomic_write
 
@@ -73,6 +74,8 @@ def sweep(
     """
     if scheduler is not None and workers is not None:
         raise InvalidInput("--workers sets the local pool; a --scheduler's cluster has its own")
+    if scheduler is not None:
+        parse_address(scheduler)  # a malformed address is refused before any work
     plan = load_plan(file)
     nominal = plan.nominal
     task = get_task(nominal.robot.task)

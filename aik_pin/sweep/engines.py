@@ -24,6 +24,7 @@ from typing import Any, Protocol
 from ..errors import AikPinError, InvalidInput
 from .runs import Row, run_batch
 from .sampling import SweepPlan
+from .scheduler import CONNECT_TIMEOUT, connect
 
 Batch = tuple[int, ...]
 Done = Callable[[Batch, list[Row]], None]
@@ -121,17 +122,15 @@ class DaskEngine:
     """Batches as tasks on a running ``dask.distributed`` scheduler.
 
     Args:
-        address: The scheduler, e.g. ``tcp://127.0.0.1:8786``.
-        timeout: Seconds to wait for the connection.
+        address: The scheduler, ``tcp://HOST:PORT`` (see :mod:`.scheduler`).
+        timeout: Seconds to reach it (:data:`~.scheduler.CONNECT_TIMEOUT` by default).
+
+    Raises:
+        InvalidInput: A malformed address (at once) or no scheduler within ``timeout``.
     """
 
-    def __init__(self, address: str, *, timeout: float = 10.0):
-        from distributed import Client
-
-        try:
-            self.client: Any = Client(address, timeout=timeout, set_as_default=False)
-        except (OSError, TimeoutError, ValueError) as exc:
-            raise InvalidInput(f"cannot reach the scheduler {address!r}: {exc}") from None
+    def __init__(self, address: str, *, timeout: float = CONNECT_TIMEOUT):
+        self.client: Any = connect(address, timeout)
         self.workers = max(1, sum(self.client.nthreads().values()))
 
     def close(self) -> None:
