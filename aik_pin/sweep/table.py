@@ -21,11 +21,14 @@ import io
 import json
 import math
 import os
+import shutil
 from collections.abc import Iterable, Sequence
 from pathlib import Path
 from typing import IO, Any
 
+from ..checks import available_memory, gib
 from ..errors import InvalidInput
+from ..files import ARRAY_LIMIT, read_bytes, read_text
 from .sampling import SweepPlan
 
 RUNS = "runs.csv"
@@ -33,8 +36,38 @@ MANIFEST = "sweep.json"
 OUTPUTS = (RUNS, MANIFEST, "summary.json", "sweep.png")
 
 
+#: Memory one cell of the table takes while a sweep runs [bytes]: the parsed cell (~80)
+#: and its share of the rows :meth:`RunTable.finish` returns (measured with tracemalloc).
+CELL_MEMORY = 160
+#: Disk one cell of ``runs.csv`` takes [bytes], for the free-space check (a float's repr
+#: and its comma; the table is written twice while :meth:`RunTable.finish` renames it).
+CELL_DISK = 24
+
+
 class SweepDirError(InvalidInput):
     """An output folder that holds another sweep, or is in use."""
+
+
+def check_size(plan: SweepPlan, directory: Path) -> None:
+    """Refuse a sweep whose table does not fit this machine's memory or ``directory``'s disk.
+
+    Raises:
+        SweepDirError: With the estimate and what is available.
+    """
+    cells = plan.spec.total * len(plan.nominal.controllers) * len(plan.columns())
+    memory, have = cells * CELL_MEMORY, available_memory()
+    if memory > have:
+        raise SweepDirError(
+            f"a sweep of {plan.spec.total:,} runs holds a table of about {gib(memory)} in "
+            f"memory; this machine has {gib(have)} available: split the sweep"
+        )
+    existing = next((p for p in (directory, *directory.parents) if p.is_dir()), Path.cwd())
+    disk, free = 2 * cells * CELL_DISK, shutil.disk_usage(existing).free
+    if disk > free:
+        raise SweepDirError(
+            f"a sweep of {plan.spec.total:,} runs writes about {gib(disk)} of runs.csv; "
+            f"{directory} has {gib(free)} free"
+        )
 
 
 def cell(value: Any) -> str:
@@ -77,6 +110,7 @@ class RunTable:
         self.plan = plan
         self.columns = plan.columns()
         self.labels = tuple(c.label for c in plan.nominal.controllers)
+        check_size(plan, self.directory)
         try:
             self.directory.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
@@ -168,10 +202,11 @@ class RunTable:
 
     def _read_runs(self, path: Path) -> tuple[dict[int, list[list[str]]], bool]:
         """Complete runs of an existing table, and whether nothing had to be dropped."""
-        try:
-            text = path.read_bytes().decode("utf-8", errors="replace")
-        except FileNotFoundError:
+        if not os.path.lexists(path):
             return {}, False
+        text = read_bytes(path, "sweep table", limit=ARRAY_LIMIT, error=SweepDirError).decode(
+            "utf-8", errors="replace"
+        )
         lines = text.split("\n")
         clean = lines[-1] == ""
         body = list(csv.reader(lines[:-1]))
@@ -198,11 +233,11 @@ def _csv(lines: Iterable[list[str]]) -> str:
 
 
 def _read_manifest(path: Path) -> dict[str, Any] | None:
-    try:
-        data = json.loads(path.read_text(encoding="utf-8"))
-    except FileNotFoundError:
+    if not os.path.lexists(path):
         return None
-    except (OSError, ValueError):
+    try:
+        data = json.loads(read_text(path, "sweep manifest", error=SweepDirError))
+    except (SweepDirError, ValueError, RecursionError):
         return {"file": "an unreadable sweep.json"}
     return data if isinstance(data, dict) else {"file": "an unreadable sweep.json"}
 
