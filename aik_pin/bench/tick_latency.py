@@ -124,9 +124,9 @@ def section(rows: list[dict[str, Any]], ticks: int, load: tuple[float, float]) -
     lines = [
         HEADING,
         "",
-        f"A UR5 `Tracker` (position task, 5 cm circle, `TIK.matched(20)`, `period = 1 ms`) "
-        f"over {ticks:,} ticks of a loop whose joints take the command's reference; each",
-        "row is a fresh process. *First reset* includes, on the compiled path, importing numba",
+        "A UR5 `Tracker` (position task, 5 cm circle, `TIK.matched(20)`, `period = 1 ms`)",
+        f"over {ticks:,} ticks of a loop whose joints take the command's reference; each row",
+        "is a fresh process. *First reset* includes, on the compiled path, importing numba",
         "and loading (warm cache) or compiling (cold: an empty `NUMBA_CACHE_DIR`) the tick",
         "kernel and running it once: a tick never compiles (`tests/test_tick_latency.py`).",
         "Tick columns are microseconds per `Tracker.step`, garbage collector on.",
@@ -145,8 +145,11 @@ def section(rows: list[dict[str, Any]], ticks: int, load: tuple[float, float]) -
         f"Measured with `python -m aik_pin.bench.tick_latency --write-docs` on {_cpu()} "
         f"({os.cpu_count()} cores shared with other work; load average {load[0]:.2f} before, "
         f"{load[1]:.2f} after), Python {platform.python_version()}, numpy {numpy.__version__}, "
-        f"numba {numba.__version__}. The maximum is one tick in {ticks:,} and moves with the "
-        "machine's load (the scheduler, not the code); the medians and p99 are the code's.",
+        f"numba {numba.__version__}. On a machine whose load exceeds its cores, ticks also "
+        "wait for the scheduler's time slices (a few ms) given to other processes: the tail "
+        "(p99.9, max, ticks > 1 ms) then measures the machine as much as the code. A robot's "
+        "loop belongs on an isolated core (`taskset`, `chrt`), where this benchmark measures "
+        "its bound.",
         "",
     ]
     return "\n".join(lines)
