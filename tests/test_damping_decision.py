@@ -176,9 +176,9 @@ EDGES = [math.nan, math.inf, -math.inf, -1e300, -7.3e16, -1.0, 0.0, 1e-300, 1.0,
 EDGES += [400.0, 400.0000001, 1e16, 1e300]
 
 
-def test_the_kernel_states_the_python_rule() -> None:
-    """The kernel restates :func:`rules_out_damping` (numba's cache would not see an edit of
-    a function it calls from another file): equal on every edge."""
+def test_the_kernel_compiles_the_python_rule() -> None:
+    """The kernel runs :func:`rules_out_damping` compiled (one implementation), with the
+    same answers on every edge, and an edit of the rule renews the kernels' cache."""
     from aik_pin.controllers.linalg import rules_out_damping
 
     k = compiled.kernels()
@@ -192,3 +192,5 @@ def test_the_kernel_states_the_python_rule() -> None:
     assert not rules_out_damping(math.nan, 0.0, 0.05)
     assert not rules_out_damping(10.0, 1e34, 0.05)  # huge entries cancelling in the trace
     assert rules_out_damping(10.0, 50.0, 0.05)
+    assert k.rules_out_damping.py_func is rules_out_damping
+    assert rules_out_damping in k.SHARED

@@ -173,8 +173,8 @@ def rules_out_damping(inv_trace: float, inv_norm2: float, threshold: float) -> b
             a sum of squares already.
         threshold: :attr:`DampedInverse.threshold`.
 
-    The compiled step (``aik_pin/sim/kernels.py``) states the same rule in numba;
-    ``tests/test_damping_decision.py`` keeps the two equal.
+    The compiled step (``aik_pin/sim/kernels.py``) compiles this function as it is, so
+    it must stay numba-compatible (floats and comparisons only).
     """
     return (
         0.0 < inv_trace < math.inf

@@ -28,10 +28,48 @@ division here has a nonzero divisor).
 
 from __future__ import annotations
 
+import hashlib
+import inspect
 import math
+import os
+from pathlib import Path
 
 import numpy as np
 from numba import njit
+
+from ..controllers import linalg
+
+#: Plain Python functions of other modules that the kernels call, compiled here as they are
+#: (one implementation for both paths).
+SHARED = (linalg.rules_out_damping,)
+
+
+def _invalidate_on_shared_edits() -> None:
+    """Make numba recompile after an edit of a :data:`SHARED` function.
+
+    numba's disk cache of a kernel is keyed by this file's time stamp and does not notice an
+    edit of a function the kernel calls from another module (a documented limit). The
+    sources of :data:`SHARED` are hashed; when the hash differs from the one stored beside
+    the cache, this file's time stamp is renewed, which invalidates every cached kernel.
+    Nothing happens where the package folder is read-only (an installed, unedited copy).
+    """
+    digest = hashlib.sha256("".join(inspect.getsource(f) for f in SHARED).encode()).hexdigest()
+    stamp = Path(__file__).with_name("__pycache__") / "kernels.shared.sha256"
+    try:
+        if stamp.read_text(encoding="ascii") == digest:
+            return
+    except OSError:
+        pass
+    try:
+        os.utime(__file__)
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest, encoding="ascii")
+    except OSError:
+        pass
+
+
+_invalidate_on_shared_edits()
+rules_out_damping = njit(cache=True, error_model="numpy")(linalg.rules_out_damping)
 
 # integer row of ``par``
 I_M, I_NV, I_NQ, I_ORDER, I_S, I_ROBUST, I_REDUNDANT, I_VECTOR, I_UNWRAP, I_GIVEN = range(10)
@@ -166,18 +204,6 @@ def _solve(par, buf, J, ip, m, nv, oy, oc, opo, ow, jrows, redundant):  # noqa: 
             buf[oc + j] = acc + buf[opo + j] if redundant else acc
     buf[int(par[ip, I_OLAM])] = lam
     return OK
-
-
-@njit(cache=True, error_model="numpy")
-def rules_out_damping(inv_trace, inv_norm2, threshold):
-    """:func:`aik_pin.controllers.linalg.rules_out_damping`, restated here: numba's disk
-    cache of a kernel does not notice edits of a function it calls from another file.
-    ``tests/test_damping_decision.py`` keeps the two equal."""
-    return (
-        0.0 < inv_trace < math.inf
-        and inv_trace * threshold * threshold <= 1.0
-        and inv_norm2 <= inv_trace * inv_trace
-    )
 
 
 @njit(cache=True, error_model="numpy")
