@@ -85,6 +85,11 @@ def sweep(
     try:
         with RunTable(out, plan, force=force) as table:
             resumed = len(table.finished)
+            if progress is not None and table.previous_pid is not None:
+                progress.write(
+                    f"sweep {nominal.name}: taking over {out} from a sweep (pid "
+                    f"{table.previous_pid}) that did not finish\n"
+                )
             pending = [i for i in range(total) if i not in table.finished]
             bar = Progress(nominal.name, total, resumed, stream=progress)
             if progress is not None and resumed:

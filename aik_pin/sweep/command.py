@@ -2,8 +2,9 @@
 
 Exit codes (those of ``aik-pin run``): 0 every run of every controller succeeded; 2 bad
 input, refused before any run (one ``aik-pin: error:`` line); 3 the sweep finished but
-some run has ``success = false``. A failed tracking run is a result, not an error: every
-output is still written, and ``--json`` still prints the summary.
+some run has ``success = false``; 130 interrupted (Ctrl-C): the finished runs stay in
+``runs.csv`` and the same command resumes. A failed tracking run is a result, not an
+error: every output is still written, and ``--json`` still prints the summary.
 """
 
 from __future__ import annotations
@@ -14,6 +15,9 @@ import sys
 from typing import Any
 
 from .api import sweep
+
+#: Exit status after Ctrl-C (128 + SIGINT), as the shell reports it.
+INTERRUPTED = 130
 
 
 def _fmt(value: float | None) -> str:
@@ -35,14 +39,22 @@ def summary_table(summary: dict[str, Any]) -> str:
 
 def sweep_command(args: argparse.Namespace) -> int:
     """Entry point of ``aik-pin sweep``; returns the exit code."""
-    outcome = sweep(
-        args.file,
-        args.out,
-        workers=args.workers,
-        scheduler=args.scheduler,
-        force=args.force,
-        progress=None if args.quiet else sys.stderr,
-    )
+    try:
+        outcome = sweep(
+            args.file,
+            args.out,
+            workers=args.workers,
+            scheduler=args.scheduler,
+            force=args.force,
+            progress=None if args.quiet else sys.stderr,
+        )
+    except KeyboardInterrupt:
+        print(
+            f"\naik-pin: interrupted; the finished runs are kept in {args.out}/runs.csv, "
+            "run the same command to resume",
+            file=sys.stderr,
+        )
+        return INTERRUPTED
     if args.json:
         print(json.dumps(outcome.summary, allow_nan=False))
     else:

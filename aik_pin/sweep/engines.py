@@ -7,6 +7,8 @@ each run is computed from the plan and its index alone (:mod:`.runs`).
 - :class:`LocalEngine`: ``workers == 1`` runs in this process; more workers use a
   :class:`~concurrent.futures.ProcessPoolExecutor`. When a worker process dies the pool
   breaks; the engine starts a new pool and submits the batches that had not come back.
+  Workers die with the parent (:func:`aik_pin.lifetime.die_with_parent`, even after
+  ``kill -9``) and ignore Ctrl-C: on an interrupt or an error the parent ends them at once.
 - :class:`DaskEngine`: an existing ``dask.distributed`` scheduler. Its workers import
   aik_pin and receive the file's text, not its path. The scheduler reschedules the tasks
   of a worker that dies (``distributed.scheduler.allowed-failures`` times).
@@ -16,12 +18,14 @@ from __future__ import annotations
 
 import math
 import os
+import time
 from collections.abc import Callable, Sequence
 from concurrent.futures import FIRST_COMPLETED, Future, ProcessPoolExecutor, wait
 from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from ..errors import AikPinError, InvalidInput
+from ..lifetime import die_with_parent
 from .runs import Row, run_batch
 from .sampling import SweepPlan
 from .scheduler import CONNECT_TIMEOUT, connect
@@ -95,7 +99,11 @@ class LocalEngine:
 
     def _pool(self, plan: SweepPlan, batches: list[Batch], done: Done) -> list[Batch]:
         """Run batches in one pool; return those lost to a dead worker."""
-        pool = ProcessPoolExecutor(max_workers=min(self.workers, len(batches)))
+        pool = ProcessPoolExecutor(
+            max_workers=min(self.workers, len(batches)),
+            initializer=die_with_parent,
+            initargs=(os.getpid(), True),
+        )
         try:
             futures: dict[Future[list[Row]], Batch] = {
                 pool.submit(run_batch, plan, b): b for b in batches
@@ -111,11 +119,26 @@ class LocalEngine:
                         lost.append(batch)
                         continue
                     done(batch, rows)
-        except BaseException:  # an error, or Ctrl-C: do not wait for the queued batches
-            pool.shutdown(wait=False, cancel_futures=True)
+        except BaseException:  # an error, or Ctrl-C: stop now, not after the running batches
+            _stop(pool)
             raise
         pool.shutdown()
         return sorted(lost)
+
+
+def _stop(pool: ProcessPoolExecutor, timeout: float = 1.0) -> None:
+    """Cancel the queued batches and end the workers (SIGTERM, then SIGKILL after
+    ``timeout`` [s]): the finished batches are in the table already."""
+    processes = list(getattr(pool, "_processes", {}).values())  # the executor's own record
+    pool.shutdown(wait=False, cancel_futures=True)
+    for process in processes:
+        process.terminate()
+    deadline = time.monotonic() + timeout
+    for process in processes:
+        process.join(max(0.0, deadline - time.monotonic()))
+        if process.is_alive():
+            process.kill()
+            process.join(timeout)
 
 
 class DaskEngine:

@@ -10,7 +10,9 @@
   and no run appears twice.
 - :meth:`RunTable.finish` rewrites the table sorted by run and controller, atomically, so
   the final file does not depend on the order batches finished in.
-- A lock file keeps two sweeps from writing the same DIR at once.
+- A lock file keeps two sweeps from writing the same DIR at once. It holds the pid of
+  the sweep that has it and is released by the kernel when that process dies, so a
+  sweep killed with ``kill -9`` leaves a folder the same command resumes.
 """
 
 from __future__ import annotations
@@ -33,6 +35,7 @@ from .sampling import SweepPlan
 
 RUNS = "runs.csv"
 MANIFEST = "sweep.json"
+LOCK = ".sweep.lock"
 OUTPUTS = (RUNS, MANIFEST, "summary.json", "sweep.png")
 
 
@@ -115,12 +118,7 @@ class RunTable:
             self.directory.mkdir(parents=True, exist_ok=True)
         except OSError as exc:
             raise SweepDirError(f"cannot create --out {str(self.directory)!r}: {exc}") from None
-        self._lock: IO[str] = open(self.directory / ".sweep.lock", "w")  # noqa: SIM115
-        try:
-            fcntl.flock(self._lock, fcntl.LOCK_EX | fcntl.LOCK_NB)
-        except OSError:
-            self._lock.close()
-            raise SweepDirError(f"{self.directory} is in use by another aik-pin sweep") from None
+        self._lock, self.previous_pid = self._take_lock()
         self._manifest = {
             "file": plan.source,
             "sha256": plan.fingerprint,
@@ -133,6 +131,35 @@ class RunTable:
         self._check_or_clear(force)
         self._fd = os.open(self.directory / RUNS, os.O_WRONLY | os.O_APPEND | os.O_CREAT, 0o644)
 
+    def _take_lock(self) -> tuple[IO[str], int | None]:
+        """Lock ``.sweep.lock`` for this process and write its pid there.
+
+        The lock is a POSIX record lock (``lockf``): it belongs to this process alone, not
+        to the pool workers it forks, and the kernel releases it when the process dies,
+        even by ``kill -9``. Returns the lock file and the pid of a previous sweep that
+        died holding the folder (``None`` when it was released cleanly).
+        """
+        path = self.directory / LOCK
+        try:
+            handle = open(path, "a+", encoding="ascii")  # noqa: SIM115 - held until close()
+        except OSError as exc:
+            raise SweepDirError(f"cannot lock --out {str(self.directory)!r}: {exc}") from None
+        handle.seek(0)
+        text = handle.read(64).strip()
+        previous = int(text) if text.isdigit() else None
+        try:
+            fcntl.lockf(handle, fcntl.LOCK_EX | fcntl.LOCK_NB)
+        except OSError:
+            handle.close()
+            who = f" (pid {previous})" if previous is not None else ""
+            raise SweepDirError(
+                f"{self.directory} is in use by another aik-pin sweep{who}"
+            ) from None
+        handle.truncate(0)
+        handle.write(f"{os.getpid()}\n")
+        handle.flush()
+        return handle, previous if previous != os.getpid() else None
+
     def __enter__(self) -> RunTable:
         return self
 
@@ -144,7 +171,9 @@ class RunTable:
         if self._fd >= 0:
             os.close(self._fd)
             self._fd = -1
-        self._lock.close()
+        if not self._lock.closed:
+            self._lock.truncate(0)  # a clean end leaves no pid behind
+            self._lock.close()
 
     @property
     def finished(self) -> set[int]:
