@@ -10,8 +10,10 @@ from __future__ import annotations
 
 import argparse
 import signal
+import sys
 import tempfile
 import time
+import warnings
 from collections.abc import Callable, Sequence
 from pathlib import Path
 from typing import Any
@@ -21,7 +23,7 @@ import numpy as np
 from ..errors import InvalidInput
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
-from .playback import play, to_html
+from .playback import html_target, play, to_html
 
 EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
 
@@ -32,8 +34,12 @@ def serve(
     *,
     port: int | None = None,
     poll: float = 0.5,
+    notes: list[warnings.WarningMessage] | None = None,
 ) -> None:
-    """Play results on a loopback meshcat server until Ctrl-C (or SIGTERM), then stop it."""
+    """Play results on a loopback meshcat server until Ctrl-C (or SIGTERM), then stop it.
+
+    ``notes``: warnings recorded while the scene is built, printed before the URL.
+    """
 
     def interrupt(*_: Any) -> None:
         raise KeyboardInterrupt
@@ -42,6 +48,8 @@ def serve(
     signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started ignoring it
     try:
         with play(results, arm, port=port) as player:
+            if notes is not None:
+                _print_notes(notes)
             print(f"aik-pin view: serving {player.url} (Ctrl-C to stop)", flush=True)
             while player.server is None or player.server.process.poll() is None:
                 time.sleep(poll)
@@ -91,13 +99,25 @@ def view_command(args: Any) -> int:
         AikPinError: Bad input (no results, a missing or broken result file, a bad
             experiment); ``aik-pin`` prints it as one ``aik-pin: error: ...`` line.
     """
-    results, arms = _load(args)
     if getattr(args, "html", None):
-        out = to_html(results, args.html, arms)
-        print(f"aik-pin view: wrote {out}")
-    if serves(args):
-        serve(results, arms, port=getattr(args, "port", None))
+        html_target(args.html)  # before any work: a missing folder is not created
+    results, arms = _load(args)
+    with warnings.catch_warnings(record=True) as notes:
+        warnings.simplefilter("always", UserWarning)
+        if getattr(args, "html", None):
+            out = to_html(results, args.html, arms)
+            _print_notes(notes)
+            print(f"aik-pin view: wrote {out}")
+        if serves(args):
+            serve(results, arms, port=getattr(args, "port", None), notes=notes)
     return 0
+
+
+def _print_notes(notes: list[warnings.WarningMessage]) -> None:
+    """Print each recorded warning once as ``aik-pin: warning: ...`` on stderr, and forget it."""
+    for message in dict.fromkeys(str(n.message) for n in notes):
+        print(f"aik-pin: warning: {message}", file=sys.stderr, flush=True)
+    notes.clear()
 
 
 # --------------------------------------------------------------------- docs screenshots

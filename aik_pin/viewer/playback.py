@@ -177,15 +177,34 @@ def to_html(
 
     The page inlines meshcat's viewer script and every mesh; it loads nothing from the
     network. Arguments are those of :func:`play`. Returns the written path.
+
+    Raises:
+        InvalidInput: The page's folder does not exist (it is not created), or the page
+            cannot be written; and as :func:`play`.
     """
-    out = Path(path)
+    out = html_target(path)
     with play(results, arm, rate=rate, focus=focus) as player:
         text = player.static_html()
     try:
-        out.parent.mkdir(parents=True, exist_ok=True)
         out.write_text(text, encoding="utf-8")
     except OSError as exc:
         raise InvalidInput(f"cannot write the page {str(out)!r}: {exc.strerror or exc}") from None
+    return out
+
+
+def html_target(path: str | os.PathLike[str]) -> Path:
+    """``path`` as the page to write, in a folder that exists (none is created).
+
+    Raises:
+        InvalidInput: The folder is missing or not a folder, or ``path`` is a folder.
+    """
+    out = Path(path)
+    folder = out.parent
+    if not folder.is_dir():
+        raise InvalidInput(f"cannot write the page {str(out)!r}: folder {str(folder)!r} does not "
+                           "exist (create it first)")  # fmt: skip
+    if out.is_dir():
+        raise InvalidInput(f"cannot write the page {str(out)!r}: it is a folder")
     return out
 
 
@@ -247,4 +266,4 @@ def add_legend(page: str, entries: list[scene.Entry]) -> str:
     return head + box + sep + tail if sep else page + box
 
 
-__all__ = ["Player", "add_legend", "arm_for", "play", "to_html"]
+__all__ = ["Player", "add_legend", "arm_for", "html_target", "play", "to_html"]

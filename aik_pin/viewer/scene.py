@@ -31,6 +31,7 @@ from ..model.arm import Arm
 from ..sim.results import TrackingResult
 from ..style import LAW_NAMES, law_rank
 from . import shapes, staging
+from .meshes import warn_missing
 
 
 @dataclass(frozen=True)
@@ -101,6 +102,7 @@ def _load_arm(
 ) -> MeshcatVisualizer:
     visual = entry.arm.visual_model
     if visual is None:
+        warn_missing(entry.arm)
         visual = pin.GeometryModel()
     visual = visual.copy()
     for obj in visual.geometryObjects:

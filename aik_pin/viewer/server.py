@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import atexit
+import os
 import queue
 import subprocess
 import sys
@@ -52,7 +53,7 @@ def start_server(port: int | None = None, timeout: float = 30.0) -> Server:
     Raises:
         InvalidInput: The server did not come up within ``timeout`` [s] (port taken...).
     """
-    cmd = [sys.executable, "-u", "-m", "aik_pin.viewer.loopback"]
+    cmd = [sys.executable, "-u", "-m", "aik_pin.viewer.loopback", "--parent", str(os.getpid())]
     if port is not None:
         cmd += ["--port", str(int(port))]
     proc = subprocess.Popen(
