@@ -54,16 +54,28 @@ def _float(value: object, what: str, error: type[AikPinError]) -> float:
         raise error(f"expected {what} to be a number, got {value!r}") from None
 
 
+def real_array(value: object) -> np.ndarray:
+    """``value`` as a float array, or ``TypeError``/``ValueError``: unlike
+    ``np.asarray(value, dtype=float)``, complex numbers are refused (not cut to their real
+    part with only a ``ComplexWarning``), and so is text (not parsed: ``"0.5"`` is no
+    number)."""
+    raw = value if isinstance(value, np.ndarray) else np.asarray(value)
+    if raw.dtype.kind in "cUSV":
+        raise TypeError(f"expected real numbers, got {raw.dtype}")
+    return np.asarray(raw, dtype=float)
+
+
 def number_array(value: object, what: str) -> np.ndarray:
-    """``value`` as a float array; strings and non-numbers raise :class:`InvalidInput`."""
+    """``value`` as a float array; strings, complex and non-numbers raise
+    :class:`InvalidInput`."""
     if isinstance(value, (str, bytes)) or (
         isinstance(value, (list, tuple)) and any(isinstance(v, (str, bytes)) for v in value)
     ):
         raise InvalidInput(f"expected {what} as numbers, got {value!r}")
     try:
-        return np.asarray(value, dtype=float)
+        return real_array(value)
     except (TypeError, ValueError):
-        raise InvalidInput(f"expected {what} as numbers, got {value!r}") from None
+        raise InvalidInput(f"expected {what} as real numbers, got {value!r}") from None
 
 
 def finite_vector(value: object, what: str, size: int | None = None) -> np.ndarray:
@@ -91,9 +103,9 @@ def joint_vector(value: Any, size: int, what: str) -> np.ndarray:
     if isinstance(value, (str, bytes)):
         raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}")
     try:
-        arr = np.asarray(value, dtype=float)
+        arr = real_array(value)
     except (TypeError, ValueError):
-        raise InvalidInput(f"expected {what} as {size} numbers, got {value!r}") from None
+        raise InvalidInput(f"expected {what} as {size} real numbers, got {value!r}") from None
     if arr.ndim <= 1:
         arr = arr.reshape(-1)
     if arr.shape != (size,):

@@ -10,12 +10,17 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..checks import real_array
 from ..errors import InvalidInput
 from ..trajectories import Trajectory
 from .closed_loop import stack_desired
 
 #: Ticks sampled at once on a fixed-rate grid.
 BLOCK = 256
+
+#: Ticks this far from the origin are sampled on their own (their index overflows numpy's
+#: integers, and ``origin + k * period`` no longer resolves one period).
+MAX_GRID_TICKS = 2.0**52
 
 #: A tick within this fraction of the period from a grid time is read from the block; the
 #: desired pose then differs from the exact one by at most ``|xdot_d| * GRID_TOLERANCE * period``.
@@ -48,10 +53,11 @@ def sample_trajectory(trajectory: Trajectory, t: np.ndarray, dim: int) -> tuple[
     out = []
     for name, arr in zip(names, samples, strict=True):
         try:
-            values = np.asarray(arr, dtype=float)
+            values = real_array(arr)
         except (TypeError, ValueError):
             raise InvalidInput(
-                f"trajectory {name} is not an array of numbers, got {type(arr).__name__}; "
+                f"trajectory {name} is not an array of real numbers, got "
+                f"{getattr(arr, 'dtype', type(arr).__name__)}; "
                 f"expected shape {(t.size, dim)}"
             ) from None
         if values.shape != (t.size, dim):
@@ -96,8 +102,9 @@ class DesiredSignals:
         """``[x_d, xdot_d, ff]`` at ``t`` [s], shape (3m,) (a row of a block: do not write)."""
         period, origin = self.period, self._origin
         if period is not None and origin is not None:
-            k = round((t - origin) / period)
-            if abs(origin + k * period - t) <= GRID_TOLERANCE * period and k >= 0:
+            ticks = (t - origin) / period
+            k = round(ticks) if 0.0 <= ticks < MAX_GRID_TICKS else -1  # else sampled alone
+            if k >= 0 and abs(origin + k * period - t) <= GRID_TOLERANCE * period:
                 i = k - self._first
                 if not 0 <= i < self._rows.shape[0]:
                     self._first, i = k, 0

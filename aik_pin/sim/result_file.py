@@ -307,6 +307,8 @@ def check_arrays(
             if not np.all(np.isfinite(arr)):
                 why = "success is true" if name not in ALWAYS_FINITE else "it is drawn"
                 raise ResultFileError(f"{where}: array {name!r} holds non-finite values ({why})")
+        if not boolean:
+            arrays[name] = arr.astype(float)  # integers of a hand-made file, as a result holds
     if np.any(np.diff(t) <= 0.0):
         raise ResultFileError(f"{where}: array 't': expected increasing sample times")
     return arrays

@@ -80,9 +80,11 @@ def non_finite(rng: np.random.Generator) -> Spec:
 
 
 def wrong_type(rng: np.random.Generator) -> Spec:
-    kind = _choice(rng, ("text", "complex", "object", "dict"))
+    kind = _choice(rng, ("text", "complex", "object", "dict"))  # object: numbers, accepted
     return _base(
-        rng, trajectory={"user": "type", "kind": kind, "which": int(rng.integers(3))}, bad=True
+        rng,
+        trajectory={"user": "type", "kind": kind, "which": int(rng.integers(3))},
+        bad=kind != "object",
     )
 
 
