@@ -39,7 +39,9 @@ from .errors import (
     InvalidGain,
     InvalidInput,
     InvalidURDF,
+    NonFiniteCommand,
     ResultFileError,
+    SolverFailure,
     UnknownName,
 )
 from .model import robots
@@ -69,8 +71,10 @@ __all__ = [
     "InvalidURDF",
     "JointLimits",
     "KinematicPlant",
+    "NonFiniteCommand",
     "Plant",
     "ResultFileError",
+    "SolverFailure",
     "Task",
     "Tracker",
     "TrackingResult",

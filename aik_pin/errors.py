@@ -53,6 +53,13 @@ class SolverFailure(AikPinError, RuntimeError):
     t: float | None = None
 
 
+class NonFiniteCommand(SolverFailure):
+    """A control tick's command or the law's states came out non-finite, or so large that
+    their squares overflow (beyond about 1e154): a gap between ticks too long for the
+    states' explicit Euler update, or a law that diverged. ``Tracker.reset`` starts again;
+    :func:`aik_pin.track` ends such a run as diverged."""
+
+
 def names_list(names: list[str] | tuple[str, ...], limit: int = 40) -> str:
     """Return ``names`` as a comma-separated list, cut after ``limit`` entries."""
     shown = ", ".join(names[:limit])

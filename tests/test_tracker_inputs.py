@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 
 import aik_pin
-from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, InvalidInput
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, InvalidInput, NonFiniteCommand
 from aik_pin.model import robots
 from aik_pin.sim import compiled
 from aik_pin.trajectories import preset
@@ -110,7 +110,7 @@ def test_a_huge_gap_between_ticks_is_refused(
     for k in range(3):
         cmd = tracker.step(k * 1e-3, q, v)
         q, v = cmd.q_ref, cmd.qdot_ref
-    with pytest.raises(InvalidInput, match="not finite"):
+    with pytest.raises(NonFiniteCommand, match="not finite"):
         tracker.step(1e300, q, v)
     tracker.reset(Q3)  # and the tracker is usable again
     cmd = tracker.step(0.0, Q3, np.zeros(3))
@@ -121,7 +121,8 @@ def test_a_huge_gap_between_ticks_is_refused(
 def test_ticks_with_huge_but_finite_gaps_stay_finite_or_are_refused(
     monkeypatch: pytest.MonkeyPatch, arm: aik_pin.Arm, path: str
 ) -> None:
-    """Gaps from 1 s to 1e300 s: each tick returns a finite command or raises InvalidInput."""
+    """Gaps from 1 s to 1e300 s: each tick returns a finite command or raises
+    NonFiniteCommand."""
     monkeypatch.setenv(compiled.SWITCH, path)
     for gap in 10.0 ** np.arange(0, 301, 20):
         tracker = aik_pin.Tracker(arm, LAWS["csosm-aik"](), preset("paper-three-link"))
@@ -129,8 +130,25 @@ def test_ticks_with_huge_but_finite_gaps_stay_finite_or_are_refused(
         cmd = tracker.step(0.0, Q3, np.zeros(3))
         try:
             cmd = tracker.step(float(gap), cmd.q_ref, cmd.qdot_ref)
-        except InvalidInput:
+        except NonFiniteCommand:
             continue
         parts = (cmd.qddot, cmd.qdot_ref, cmd.q_ref, cmd.x, cmd.error)
         assert all(np.all(np.isfinite(a)) for a in parts), gap
         assert np.all(np.isfinite(tracker.z)), gap
+
+
+def test_a_plant_run_whose_command_overflows_ends_as_diverged(arm: aik_pin.Arm) -> None:
+    """Under a plant (drive()), a tick whose command is not finite ends the run with
+    success = False and the samples up to it, not with an exception."""
+    law = TIK(Kp=1e300, Kd=1e300)
+    result = aik_pin.track(
+        arm,
+        preset("paper-three-link"),
+        law,
+        q0=Q3,
+        duration=0.05,
+        dt=1e-3,
+        plant=aik_pin.KinematicPlant(),
+    )
+    assert not result.success and "diverged at t" in result.message, result.message
+    assert np.all(np.isfinite(result.q)) and np.all(np.isfinite(result.qddot))

@@ -21,7 +21,7 @@ from numpy.typing import ArrayLike
 from ..checks import positive_number, real_number
 from ..controllers.base import Controller
 from ..controllers.limited import LimitedInverse
-from ..errors import InvalidInput
+from ..errors import InvalidInput, NonFiniteCommand
 from ..model.arm import Arm
 from ..model.limits import JointLimits
 from ..trajectories import Trajectory
@@ -32,6 +32,8 @@ from .compiled_loops import compiled_tick
 from .desired import DesiredSignals
 
 _INF = math.inf
+#: A command or state beyond this is refused as not finite: its square overflows.
+_HUGE = 1e154
 
 
 class Command(NamedTuple):
@@ -246,7 +248,8 @@ class Tracker:
             qdot_ref = cmd.copy()
             qddot = (cmd - qdot) / h if h > 0.0 else np.zeros_like(cmd)
         step = h * qdot_ref
-        if not math.isfinite(float(qddot @ qddot) + float(step @ step) + float(z @ z)):
+        size = max(np.abs(qddot).max(initial=0.0), np.abs(step).max(initial=0.0))
+        if not size < _HUGE or not np.abs(z).max(initial=0.0) < _HUGE:  # NaN fails too
             raise self.not_finite(t, since)
         m = loop.m
         return Command(
@@ -289,15 +292,17 @@ class Tracker:
             raise InvalidInput(f"the closed loop's rates at t = {t!r} s are not finite")
         return result
 
-    def not_finite(self, t: float, since: float) -> InvalidInput:
+    def not_finite(self, t: float, since: float) -> NonFiniteCommand:
         """The error of a tick whose command or states came out non-finite (or whose squares
         overflow, beyond 1e154)."""
         gap = f" {since:.6g} s after the previous tick" if self._t is not None else ""
-        return InvalidInput(
+        error = NonFiniteCommand(
             f"the command or the law's states at t = {t!r} s{gap} are not finite "
             "(a gap too long for the states' explicit Euler update, or diverged gains); "
             "call reset() before the next tick"
         )
+        error.t = t
+        return error
 
     def _since(self, t: float) -> float:
         """Time since the previous tick [s] (0 at the first), checked."""
