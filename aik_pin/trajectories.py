@@ -90,24 +90,35 @@ class Circle:
         center: Centre, shape (2,) or (3,) [m].
         radius: Radius [m].
         period: Time for one turn [s].
-        u: First in-plane unit vector (the point at phase 0 is ``c + r u``).
-        v: Second in-plane unit vector, orthogonal to ``u``; sets the direction of travel.
+        u: First in-plane unit vector (the point at phase 0 is ``c + r u``); ``x`` by
+            default, of the center's size.
+        v: Second in-plane unit vector, orthogonal to ``u``; sets the direction of travel;
+            ``y`` by default.
         phase: Angle at t = 0 [rad].
     """
 
     center: tuple[float, ...]
     radius: float
     period: float
-    u: tuple[float, ...] = (1.0, 0.0)
-    v: tuple[float, ...] = (0.0, 1.0)
+    u: tuple[float, ...] | None = None
+    v: tuple[float, ...] | None = None
     phase: float = 0.0
 
     def __post_init__(self) -> None:
         c = finite_vector(self.center, "circle center")
         if c.size not in (2, 3):
             raise InvalidInput(f"expected a circle center of 2 or 3 coordinates, got {c.size}")
-        u = finite_vector(self.u, "circle u", c.size)
-        v = finite_vector(self.v, "circle v", c.size)
+        plane = np.eye(c.size)
+        u, v = (
+            plane[k] if given is None else finite_vector(given, f"circle {name}")
+            for k, (name, given) in enumerate((("u", self.u), ("v", self.v)))
+        )
+        for name, vec in (("u", u), ("v", v)):
+            if vec.size != c.size:
+                raise InvalidInput(
+                    f"expected circle {name} of {c.size} coordinates like its center "
+                    f"{tuple(c.tolist())}, got {vec.size}"
+                )
         if abs(np.linalg.norm(u) - 1) > 1e-9 or abs(np.linalg.norm(v) - 1) > 1e-9:
             raise InvalidInput(
                 "circle u and v must be unit vectors, "

@@ -20,6 +20,7 @@ command for one tick; ``--payload`` adds a mass at the tool that only MuJoCo kno
 from __future__ import annotations
 
 import argparse
+import math
 import sys
 import time
 
@@ -28,6 +29,7 @@ import numpy as np
 import aik_pin
 from aik_pin import robots, trajectories, uncertainty
 from aik_pin.controllers import LAWS
+from aik_pin.errors import AikPinError
 
 RATE = 1000.0  # [Hz]
 
@@ -35,12 +37,31 @@ RATE = 1000.0  # [Hz]
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--law", default="csosm-aik", choices=sorted(LAWS))
-    parser.add_argument("--duration", type=float, default=2.0, help="[s] (default 2)")
+    parser.add_argument("--duration", type=_positive, default=2.0, help="[s] (default 2)")
     parser.add_argument("--bandwidth", type=float, default=20.0, help="nominal poles [1/s]")
     parser.add_argument("--mujoco", action="store_true", help="simulate the joints in MuJoCo")
     parser.add_argument("--payload", type=float, default=0.0, help="[kg] at the tool (MuJoCo)")
     args = parser.parse_args(argv)
+    try:
+        return run(args)
+    except AikPinError as exc:  # bad input (a negative payload, a bandwidth): one line
+        print(f"online_loop.py: error: {exc}", file=sys.stderr)
+        return 2
 
+
+def _positive(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (math.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
+def run(args: argparse.Namespace) -> int:
+    """The loop of :func:`main` for parsed arguments; returns the exit code."""
     arm = robots.example("ur5")
     q = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])
     start = arm.task_pose(q)
@@ -59,14 +80,9 @@ def main(argv: list[str] | None = None) -> int:
     tracker.reset(q, qdot)
     plant = None
     if args.mujoco:
-        from aik_pin.errors import MissingExtra
         from aik_pin.plants import MuJoCoPlant
 
-        try:
-            plant = MuJoCoPlant(payload=args.payload)
-        except MissingExtra as exc:
-            print(f"online_loop.py: {exc}", file=sys.stderr)
-            return 2
+        plant = MuJoCoPlant(payload=args.payload)  # MissingExtra without the extra: exit 2
         plant.reset(arm, q, qdot)
     ticks = int(round(args.duration * RATE))
     started = time.perf_counter()

@@ -18,6 +18,7 @@ returns the nominal case. Drawing the runs is :mod:`aik_pin.sweep.sampling`.
 from __future__ import annotations
 
 import copy
+import difflib
 import math
 from collections.abc import Mapping
 from dataclasses import dataclass
@@ -172,11 +173,31 @@ def _walk(value: Any, path: Path, found: list[Distribution], where: str) -> None
         found.append(_distribution(value, path, where))
         return
     if isinstance(value, Mapping):
+        if len(value) == 1 and path and not _not_numeric(path):
+            _unknown_distribution(value, path, where)  # a numeric key holds no other table
         for key, item in value.items():
             _walk(item, (*path, key), found, where)
     elif isinstance(value, list):
         for i, item in enumerate(value):
             _walk(item, (*path, i), found, where)
+
+
+#: Names users write for a distribution, and the kind they mean.
+_ALIASES = {"gaussian": "normal", "gauss": "normal", "randn": "normal", "rand": "uniform"}
+
+
+def _unknown_distribution(table: Mapping[str, Any], path: Path, where: str) -> None:
+    """Raise for a one-key table at a numeric key: a distribution of an unknown kind."""
+    (kind,) = table
+    known = ", ".join(DISTRIBUTIONS)
+    close = _ALIASES.get(str(kind).lower()) or next(
+        iter(difflib.get_close_matches(str(kind).lower(), DISTRIBUTIONS, n=1, cutoff=0.5)), None
+    )
+    hint = f"; did you mean {close!r}?" if close else ""
+    raise InvalidExperiment(
+        f"{where}: {'.'.join(str(p) for p in path)}: unknown distribution {kind!r}; "
+        f"distributions: {known}{hint}"
+    )
 
 
 def _distribution(table: Mapping[str, Any], path: Path, where: str) -> Distribution:

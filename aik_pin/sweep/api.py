@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import numbers
 import os
 import sys
 from dataclasses import dataclass
@@ -73,6 +74,10 @@ def sweep(
     """
     if scheduler is not None and workers is not None:
         raise InvalidInput("--workers sets the local pool; a --scheduler's cluster has its own")
+    if workers is not None and (
+        isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1
+    ):
+        raise InvalidInput(f"expected workers as an integer >= 1 (or None), got {workers!r}")
     plan = load_plan(file)
     nominal = plan.nominal
     task = get_task(nominal.robot.task)
