@@ -28,7 +28,8 @@ Where things live:
   :mod:`aik_pin.viewer` — Meshcat playback; :mod:`aik_pin.bench` — ``aik-pin bench``.
 - :mod:`aik_pin.checks` — numeric validators shared by every entry point;
   :mod:`aik_pin.errors` — the error classes (each an :class:`AikPinError` and the builtin
-  it means).
+  it means); :mod:`aik_pin.files` — bounded reads of regular files only;
+  :mod:`aik_pin.lifetime` — child processes that die with their parent.
 """
 
 from . import trajectories, uncertainty

@@ -16,23 +16,23 @@ ROOT = Path(__file__).resolve().parent.parent
 
 @pytest.mark.slow
 def test_quick_benchmark_prints_the_ratio_table(tmp_path: Path) -> None:
+    """``aik-pin bench --quick`` as the README runs it: the installed console script, from a
+    folder outside the checkout, which it leaves empty; ``--write-docs`` writes only into
+    ``--docs-dir``."""
+    script = Path(sys.executable).with_name("aik-pin")
+    cwd, docs = tmp_path / "cwd", tmp_path / "docs"
+    cwd.mkdir()
+    docs.mkdir()
     proc = subprocess.run(
-        [
-            sys.executable,
-            "-m",
-            "benchmarks",
-            "--quick",
-            "--write-docs",
-            "--docs-dir",
-            str(tmp_path),
-        ],
-        cwd=ROOT,
+        [str(script), "bench", "--quick", "--write-docs", "--docs-dir", str(docs)],
+        cwd=cwd,
         capture_output=True,
         text=True,
         timeout=300,
         check=False,
     )
     assert proc.returncode == 0, proc.stderr[-2000:]
+    assert list(cwd.iterdir()) == []  # writes nothing where it runs
     out = proc.stdout
     assert "| arm | law | floor [us] | aik_pin [us] | aik_pin / floor" in out
     for arm in ("three-link", "ur5"):
@@ -40,10 +40,10 @@ def test_quick_benchmark_prints_the_ratio_table(tmp_path: Path) -> None:
             assert f"| {arm} | {law} |" in out
     for section in ("## Whole runs", "## Step cost against joints", "## Peak memory", "## Sweeps"):
         assert section in out
-    page = (tmp_path / "PERFORMANCE.md").read_text(encoding="utf-8")
+    page = (docs / "PERFORMANCE.md").read_text(encoding="utf-8")
     assert page.startswith("# Performance")
     assert "python -m benchmarks --write-docs" in page
-    assert (tmp_path / "performance_joints.png").stat().st_size > 0
+    assert (docs / "performance_joints.png").stat().st_size > 0
 
 
 def test_main_is_callable_with_an_argv() -> None:

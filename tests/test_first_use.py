@@ -177,13 +177,6 @@ def test_view_missing_result_names_the_file_given(tmp_path: Path) -> None:
 
 # --------------------------------------------------------------------- 2. bench
 @pytest.mark.slow
-def test_bench_quick_runs_from_any_folder(tmp_path: Path) -> None:
-    proc = aik_pin("bench", "--quick", cwd=tmp_path, timeout=300)
-    assert proc.returncode == 0, proc.stderr[-2000:]
-    assert "| arm | law | floor [us] | aik_pin [us] | aik_pin / floor" in proc.stdout
-    assert list(tmp_path.iterdir()) == []  # writes nothing without --write-docs
-
-
 def test_readme_names_the_extra_of_the_pink_comparison() -> None:
     readme = (ROOT / "README.md").read_text()
     extras = tomllib.loads((ROOT / "pyproject.toml").read_text())["project"][

@@ -113,3 +113,14 @@ def test_deeply_nested_toml_is_an_invalid_experiment(
     assert main(["run", str(path)]) == 2
     err = capsys.readouterr().err.strip()
     assert len(err.splitlines()) == 1 and "nested" in err, err
+
+
+def test_a_urdf_that_is_not_a_regular_file_is_refused_at_once(tmp_path: Path) -> None:
+    """A FIFO, a device or a folder given as the URDF: one InvalidURDF, no read."""
+    import aik_pin
+
+    fifo = tmp_path / "arm.urdf"
+    os.mkfifo(fifo)
+    for path, kind in ((fifo, "FIFO"), (Path("/dev/zero"), "device"), (tmp_path, "directory")):
+        with pytest.raises(aik_pin.InvalidURDF, match=kind):
+            aik_pin.load_arm(path, "ee")

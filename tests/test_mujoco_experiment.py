@@ -124,7 +124,9 @@ def test_cli_names_the_link_without_inertia(tmp_path):
     inertial = text.index("<inertial>", start)
     end = text.index("</inertial>", inertial) + len("</inertial>")
     (tmp_path / "arm.urdf").write_text(text[:inertial] + text[end:])
-    experiment = BASE.replace('builtin = "three-link"', 'urdf = "arm.urdf"\nframe = "ee"')
+    experiment = BASE.replace(
+        'builtin = "three-link"', 'urdf = "arm.urdf"\nframe = "ee"\ntask = "planar"'
+    )
     (tmp_path / "exp.toml").write_text(experiment + '[plant]\nengine = "mujoco"\n')
     proc = subprocess.run(
         [_console_script(), "run", "exp.toml"],

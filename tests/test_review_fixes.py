@@ -273,7 +273,8 @@ def test_non_finite_metrics_save_as_null_and_load_as_nan(perturbed: TrackingResu
     metrics = dict(perturbed.metrics)
     metrics["ISE"] = np.array([np.nan, 1.0, np.inf])
     metrics["chattering"] = np.array(np.nan)
-    result = dataclasses.replace(perturbed, metrics=metrics)
+    # only a run that stopped early may carry non-finite metrics
+    result = dataclasses.replace(perturbed, metrics=metrics, success=False, message="diverged")
     _, json_path = result.save(tmp_path / "diverged")
     meta = json.loads(json_path.read_text())
     assert meta["metrics"]["ISE"] == [None, 1.0, None]

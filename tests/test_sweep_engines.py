@@ -296,7 +296,7 @@ def test_the_readme_sweep_commands(tmp_path: Path) -> None:
 @pytest.mark.parametrize(
     ("extra", "message"),
     [
-        (("--workers", "0"), "expected --workers >= 1"),
+        (("--workers", "0"), "expected workers as an integer >= 1"),
         (("--scheduler", "tcp://127.0.0.1:9"), "cannot reach the scheduler"),
         (("--scheduler", "tcp://127.0.0.1:9", "--workers", "2"), "has its own"),
     ],

@@ -111,3 +111,24 @@ def test_tilted_planar_chains_are_always_damped(
     q0, _ = _angles(arm, np.random.default_rng(seed))
     q0[:] = q0 * 1e-12 if arm.nq == arm.nv else q0  # near straight, where it is rank 1
     check_ticks(arm, q0, monkeypatch)
+
+
+@SETTINGS
+@given(st.integers(0, 10**6), st.integers(2, 7), TYPES, st.booleans(), st.data())
+def test_random_chains_with_a_mimic_joint_are_refused_naming_it(
+    seed: int, n: int, types: list[str], fixed: bool, data: st.DataObject
+) -> None:
+    """A ``<mimic>`` on a moving joint of a random chain: aik_pin moves each joint on its
+    own, so such a URDF is refused, naming the joint and the one it follows (never a run
+    in which the mimic silently does not hold)."""
+    import xml.etree.ElementTree as ET
+
+    xml, arm = _chain(seed, n, types, fixed)
+    root = ET.fromstring(xml)
+    moving = [j for j in root.iter("joint") if j.get("type") != "fixed"]
+    i = data.draw(st.integers(1, len(moving) - 1))
+    follower, leader = moving[i], moving[data.draw(st.integers(0, i - 1))]
+    ET.SubElement(follower, "mimic", joint=str(leader.get("name")), multiplier="1.0")
+    with pytest.raises(aik_pin.InvalidURDF, match=str(follower.get("name"))) as caught:
+        aik_pin.load_arm(ET.tostring(root, encoding="unicode"), arm.frame, "position")
+    assert str(leader.get("name")) in str(caught.value)

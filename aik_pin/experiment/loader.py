@@ -26,6 +26,7 @@ from ..files import read_text
 from ..model import robots
 from ..model.arm import Arm
 from ..model.tasks import get_task
+from ..sim.metrics import unreachable_fraction
 from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
@@ -369,7 +370,10 @@ def run_experiment(
         results.append(result)
         if progress is not None:
             worst = float(np.max(result.metrics["max_abs"]))
+            beyond = unreachable_fraction(result)
             status = "ok" if result.success else f"FAILED ({result.message})"
+            if result.success and beyond > 0.0:
+                status = f"UNREACHABLE ({beyond:.1%} of the targets beyond the arm's reach)"
             progress(
                 f"[{i}/{len(exp.controllers)}] {spec.label}: {status}, max |e| = "
                 f"{worst:.3g}, {time.perf_counter() - start:.1f} s"

@@ -25,12 +25,16 @@ from types import ModuleType
 import numpy as np
 import pinocchio as pin
 
+from .. import files
 from ..errors import InvalidURDF, UnknownName, names_list
 from .arm import Arm
 from .tasks import Task, get_task
 from .urdf_check import check_size, check_tree
 
 #: Default end-effector frame of example-robot-data arms.
+#: Largest URDF file read [bytes]: far above the 20,000 elements of ``check_size``.
+URDF_LIMIT = 64 << 20
+
 EXAMPLE_FRAMES = {
     "ur3": "tool0",
     "ur5": "tool0",
@@ -56,12 +60,9 @@ def _read_urdf(urdf: str | os.PathLike[str]) -> tuple[str, str | None, dict[str,
         raise InvalidURDF(f"expected a URDF file path or XML string, got {type(urdf).__name__}")
     if isinstance(urdf, os.PathLike) or not str(urdf).lstrip().startswith("<"):
         path = os.fspath(urdf)
-        if not os.path.isfile(path):
+        if not os.path.exists(path):
             raise InvalidURDF(f"URDF file {path!r} not found")
-        try:
-            text = Path(path).read_text(encoding="utf-8")
-        except (OSError, UnicodeDecodeError) as exc:
-            raise InvalidURDF(f"cannot read URDF {path!r}: {exc}") from None
+        text = files.read_text(path, "URDF", limit=URDF_LIMIT, error=InvalidURDF)
     else:
         text = str(urdf)
     try:
