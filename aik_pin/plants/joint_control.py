@@ -40,6 +40,9 @@ class JointController(ABC):
     """
 
     name: ClassVar[str] = ""
+    #: Whether the torque law inverts the nominal mass matrix ``M(q)`` (computed torque),
+    #: so that a feed-forward acceleration is followed as it is on the nominal model.
+    inverts_inertia: ClassVar[bool] = False
 
     def __init__(self, bandwidth: float = 100.0):
         if isinstance(bandwidth, bool) or not (
@@ -87,6 +90,7 @@ class ComputedTorque(JointController):
     """Computed torque with Pinocchio's RNEA on the nominal model (see the module)."""
 
     name = "computed-torque"
+    inverts_inertia = True
 
     def torque(
         self,

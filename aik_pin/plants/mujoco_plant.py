@@ -6,9 +6,10 @@ ceil(dt / timestep)`` steps of ``dt / n``), and the joint controller
 (:mod:`aik_pin.plants.joint_control`) computes new torques at every one of them. Its
 reference (:mod:`aik_pin.plants.reference`) runs, in MuJoCo's own steps, from the state
 measured at the tick to the state the kinematic plant would reach under ``command.qddot``
-at the next tick, so with exact dynamics the two plants agree at every tick. A
-velocity-level law's reference starts from the previous reference velocity instead, so
-that an inexact servo is not asked to cancel a velocity error within one period.
+at the next tick, so with exact dynamics the two plants agree at every tick. Under a servo
+that does not invert the inertia, a velocity-level law's reference starts from the
+previous reference velocity instead, so that the servo is not asked to cancel a velocity
+error within one period (:mod:`aik_pin.plants.reference`).
 
 MuJoCo's model comes from the arm's own URDF (:mod:`aik_pin.plants.mujoco_urdf`: meshes
 dropped, inertias kept), with contacts and joint limits off (the kinematic plant has
@@ -167,7 +168,9 @@ class MuJoCoPlant:
         model.opt.timestep = h
         self.control_period, self.substeps = float(dt), n
         order = getattr(command, "order", 2)
-        v0 = start_velocity(order, data.qvel[joints.dofs].copy(), self._reference_velocity)
+        measured = data.qvel[joints.dofs].copy()
+        inverts = self.controller.inverts_inertia
+        v0 = start_velocity(order, measured, self._reference_velocity, inverts)
         if order == 2:
             a = np.asarray(command.qddot, dtype=float)
             self._reference_velocity = v0 + dt * a

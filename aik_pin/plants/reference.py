@@ -28,11 +28,14 @@ feed-forward by ``Mbar`` instead of ``M(q)``: the joint acceleration is ``M^-1 M
 whose eigenvalues on a coupled arm reach 9 (the 4-joint chain of ``uniform_chain_urdf``,
 the UR5, the Panda), so the velocity error is multiplied by ``1 - 9 = -8`` each tick and the
 run diverges in a few ticks, the sooner the lower the servo bandwidth (its PD, which could
-damp the error within a tick, is weaker). So an order-1 reference starts from the previous
-tick's reference velocity ``qdot_ref_{k-1}`` (and the measured angles), with the
-feed-forward ``(qdot_ref_k - qdot_ref_{k-1}) / T`` of the commanded velocity: it still ends
-at ``(q_ref, qdot_ref)``, an exact plant still lands there, and the plant's own velocity
-error is left to the servo's PD at its bandwidth (:func:`start_velocity`).
+damp the error within a tick, is weaker). So under such a servo an order-1 reference starts
+from the previous tick's reference velocity ``qdot_ref_{k-1}`` (and the measured angles),
+with the feed-forward ``(qdot_ref_k - qdot_ref_{k-1}) / T`` of the commanded velocity: it
+still ends at ``(q_ref, qdot_ref)``, an exact plant still lands there, and the plant's own
+velocity error is left to the servo's PD at its bandwidth (:func:`start_velocity`).
+Computed torque inverts the nominal ``M(q)`` and keeps the measured start: it cancels the
+velocity error within the period, which keeps CLIK on the path under a payload (the
+report's MuJoCo table: 8 times less IAE on the 4-joint chain than the continued start).
 """
 
 from __future__ import annotations
@@ -65,8 +68,10 @@ def substep_reference(
     return theta, v, acc
 
 
-def start_velocity(order: int, measured: np.ndarray, previous_reference: np.ndarray) -> np.ndarray:
+def start_velocity(
+    order: int, measured: np.ndarray, previous_reference: np.ndarray, inverts_inertia: bool
+) -> np.ndarray:
     """The velocity a period's reference starts from (see the module docstring): the
-    measured one for an acceleration-level law (order 2), the previous period's reference
-    velocity for a velocity-level law (order 1), both shape (nv,)."""
-    return measured if order == 2 else previous_reference
+    measured one for an acceleration-level law (order 2) or a servo that inverts the
+    inertia (computed torque), else the previous period's reference velocity, shape (nv,)."""
+    return measured if order == 2 or inverts_inertia else previous_reference
