@@ -56,3 +56,21 @@ def test_main_is_callable_with_an_argv() -> None:
     assert list(inspect.signature(main).parameters) == ["argv"]
     shim = (ROOT / "benchmarks" / "__main__.py").read_text()
     assert "from aik_pin.bench.__main__ import main" in shim
+
+
+def test_a_section_rewrite_changes_that_section_only() -> None:
+    """The page splice of ``--write-docs``: rewriting a section of docs/PERFORMANCE.md with
+    its own text gives the page back; new text changes nothing outside the section; a
+    missing section goes before the closing notes."""
+    from aik_pin.bench.docs import replace_section
+
+    page = (ROOT / "docs" / "PERFORMANCE.md").read_text(encoding="utf-8")
+    heading = "## Tracker tick latency [us]"
+    start = page.index(f"\n{heading}\n") + 1
+    end = page.index("\n## ", start) + 1
+    assert replace_section(page, heading, page[start:end]) == page
+    changed = replace_section(page, heading, f"{heading}\n\nnew\n")
+    assert changed[:start] == page[:start] and changed.endswith(page[end:])
+    assert "\nnew\n" in changed and page[start:end] not in changed
+    added = replace_section(page, "## Elsewhere", "## Elsewhere\n\nx\n")
+    assert added.index("## Elsewhere") < added.index("## How a step is made")

@@ -66,6 +66,21 @@ The cache is keyed by the source file's time stamp, so an upgrade recompiles onc
 """
 
 
+def replace_section(page: str, heading: str, new: str) -> str:
+    """``page`` with its ``heading`` section (up to the next ``## ``) replaced by ``new``;
+    a page without it gets ``new`` before its closing notes (``## How a step is made``),
+    or at its end."""
+    start = page.find(f"\n{heading}\n")
+    if start < 0:
+        notes = page.find("\n## How a step is made")
+        if notes < 0:
+            return page.rstrip("\n") + "\n\n" + new
+        return page[: notes + 1] + new + "\n" + page[notes + 1 :]
+    end = page.find("\n## ", start + 1)
+    rest = page[end + 1 :] if end >= 0 else ""
+    return page[: start + 1] + new + ("\n" + rest if rest else "")
+
+
 def write_docs(
     directory: Path,
     command: str,

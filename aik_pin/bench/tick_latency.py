@@ -155,19 +155,6 @@ def section(rows: list[dict[str, Any]], ticks: int, load: tuple[float, float]) -
     return "\n".join(lines)
 
 
-def replace_section(page: str, new: str) -> str:
-    """``page`` with its :data:`HEADING` section replaced (or put before the closing notes)."""
-    start = page.find(f"\n{HEADING}\n")
-    if start < 0:
-        notes = page.find("\n## How a step is made")
-        if notes < 0:
-            return page.rstrip("\n") + "\n\n" + new
-        return page[: notes + 1] + new + "\n" + page[notes + 1 :]
-    end = page.find("\n## ", start + 1)
-    rest = page[end + 1 :] if end >= 0 else ""
-    return page[: start + 1] + new + ("\n" + rest if rest else "")
-
-
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m aik_pin.bench.tick_latency")
     parser.add_argument("--ticks", type=int, default=100_000, help="ticks per configuration")
@@ -186,7 +173,9 @@ def main(argv: list[str] | None = None) -> int:
     print(text)
     if args.write_docs:
         page = args.page.read_text(encoding="utf-8") if args.page.exists() else "# Performance\n"
-        args.page.write_text(replace_section(page, text), encoding="utf-8")
+        from .docs import replace_section  # the page-section splice every benchmark shares
+
+        args.page.write_text(replace_section(page, HEADING, text), encoding="utf-8")
         print(f"wrote {args.page}", file=sys.stderr)
     return 0
 
