@@ -67,7 +67,7 @@ def test_a_section_rewrite_changes_that_section_only() -> None:
     page = (ROOT / "docs" / "PERFORMANCE.md").read_text(encoding="utf-8")
     heading = "## Tracker tick latency [us]"
     start = page.index(f"\n{heading}\n") + 1
-    end = page.index("\n## ", start) + 1
+    end = page.index("\n## ", start)  # the section: its heading up to the next one
     assert replace_section(page, heading, page[start:end]) == page
     changed = replace_section(page, heading, f"{heading}\n\nnew\n")
     assert changed[:start] == page[:start] and changed.endswith(page[end:])
