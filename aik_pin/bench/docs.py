@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import sys
 from collections.abc import Sequence
 from pathlib import Path
 from typing import Any
@@ -79,6 +80,14 @@ def replace_section(page: str, heading: str, new: str) -> str:
     end = page.find("\n## ", start + 1)
     rest = page[end + 1 :] if end >= 0 else ""
     return page[: start + 1] + new + ("\n" + rest if rest else "")
+
+
+def write_section(page: Path, heading: str, text: str) -> None:
+    """Put ``text`` as the ``heading`` section of the page at ``page`` (a new page if
+    missing), as every benchmark's ``--write-docs`` does."""
+    old = page.read_text(encoding="utf-8") if page.exists() else "# Performance\n"
+    page.write_text(replace_section(old, heading, text), encoding="utf-8")
+    print(f"wrote {page}", file=sys.stderr)
 
 
 def write_docs(

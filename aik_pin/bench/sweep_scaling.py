@@ -17,7 +17,6 @@ import csv
 import importlib
 import os
 import pickle
-import sys
 import tempfile
 import time
 from dataclasses import dataclass
@@ -243,11 +242,9 @@ def main(argv: list[str] | None = None) -> int:
     text = run(args.quick)
     print(text)
     if args.write_docs:
-        page = args.page.read_text(encoding="utf-8") if args.page.exists() else "# Performance\n"
-        from .docs import replace_section  # the page-section splice every benchmark shares
+        from .docs import write_section  # the page-section splice every benchmark shares
 
-        args.page.write_text(replace_section(page, HEADING, text), encoding="utf-8")
-        print(f"wrote {args.page}", file=sys.stderr)
+        write_section(args.page, HEADING, text)
     return 0
 
 
