@@ -98,10 +98,11 @@ class Tracker:
             ``AIK_PIN_COMPILED`` (``0`` readable, else compiled). Without numba, readable.
 
     Raises (from :meth:`step`):
-        InvalidInput: Besides bad arguments, a tick whose ``qddot``, ``h qdot_ref`` or
-            states are not finite, or so large that their squares overflow (beyond about
-            1e154; e.g. after a gap of 1e300 s without a ``period``): such a command is
-            never returned; reset the tracker before the next tick.
+        InvalidInput: Bad arguments (shapes, non-finite ``q``/``qdot``, time backwards).
+        NonFiniteCommand: A tick whose ``qddot``, ``h qdot_ref`` or states are not finite,
+            or so large that their squares overflow (beyond about 1e154; e.g. after a gap
+            of 1e300 s without a ``period``): such a command is never returned; reset the
+            tracker before the next tick.
 
     Attributes:
         z: The law's states now, stacked in the order of ``controller.state_names``,
@@ -222,6 +223,8 @@ class Tracker:
         Raises:
             InvalidInput: Called before :meth:`reset`, ``t`` earlier than the previous tick,
                 or ``q``/``qdot`` of the wrong shape or not finite.
+            NonFiniteCommand: The command or the states came out non-finite (see the class).
+            SolverFailure: The limited solve's QP could not be solved.
         """
         loop = self.loop
         if loop is None:
