@@ -136,6 +136,8 @@ def run_command(args: argparse.Namespace) -> int:
     from .experiment.record import experiment_record
 
     exp = load_experiment(Path(args.file))
+    # the viewer (its extra) is found before the runs, not after them
+    serve = _lazy("aik_pin.viewer", "serve") if args.view else None
 
     def progress(line: str) -> None:
         if not args.quiet:
@@ -165,8 +167,8 @@ def run_command(args: argparse.Namespace) -> int:
     else:
         print(f"{exp.name}" + (f": {exp.description}" if exp.description else ""))
         print(metrics_table(results))
-    if args.view:
-        _lazy("aik_pin.viewer", "serve")(results, build_arm(exp))
+    if serve is not None:
+        serve(results, build_arm(exp))
     return RUN_FAILED if run_failed(results) else 0
 
 

@@ -2,7 +2,9 @@
 
 Plotting reads :class:`~aik_pin.sim.results.TrackingResult` objects only; nothing here runs a
 simulation. Every figure has labelled axes with units, a legend, one colour per controller,
-and a dashed vertical line at the uncertainty onset.
+and a dashed vertical line at the uncertainty onset. Importing this module needs the
+``plot`` extra (matplotlib); without it the import raises
+:class:`~aik_pin.errors.MissingExtra`.
 """
 
 from __future__ import annotations
@@ -11,15 +13,18 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 from typing import Any
 
-import matplotlib
+import numpy as np
+
+from .extras import require
+from .sim.results import TrackingResult
+from .style import LAW_COLOURS, LAW_NAMES, law_rank
+
+require("matplotlib", "plot", "drawing a figure")  # MissingExtra, not a bare ImportError
+import matplotlib  # noqa: E402
 
 matplotlib.use("Agg")
 import matplotlib.pyplot as plt  # noqa: E402
-import numpy as np  # noqa: E402
 from matplotlib.figure import Figure  # noqa: E402
-
-from .sim.results import TrackingResult  # noqa: E402
-from .style import LAW_COLOURS, LAW_NAMES, law_rank  # noqa: E402
 
 _EXTRA = ["#ff7f0e", "#8c564b", "#e377c2", "#7f7f7f", "#bcbd22", "#17becf"]
 #: The desired trajectory: a wide light band under the laws' lines, so a law that tracks

@@ -17,6 +17,7 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
+from ..extras import require
 from . import env, limits, paths, report, scaling, sweep_scaling
 from .cases import LAWS, three_link_case, ur5_case
 from .online import baseline_rows, online_rows
@@ -24,6 +25,10 @@ from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 COMMAND = "python -m benchmarks --write-docs"
+
+#: What the benchmark needs of the ``bench`` extra: the compiled path, the sweep engines'
+#: measure (a Dask cluster, the workers' CPU time), the figures. pink is optional.
+NEEDS = ("numba", "distributed", "psutil", "matplotlib")
 
 #: Sizes of a full and a quick run.
 FULL: dict[str, Any] = {
@@ -130,6 +135,8 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument("--write-docs", action="store_true", help="write docs/PERFORMANCE.md")
     parser.add_argument("--docs-dir", type=Path, default=DOCS, help="where the docs go")
     args = parser.parse_args(argv)
+    for module in NEEDS:
+        require(module, "bench", "aik-pin bench")
     cfg = QUICK if args.quick else FULL
     log = sys.stderr
     with ExitStack() as stack:

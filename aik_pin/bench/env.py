@@ -13,17 +13,19 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..extras import installed
+
 PACKAGES = ("aik_pin", "pin", "numpy", "scipy", "pin-pink", "daqp", "threadpoolctl")
 
 
 @contextlib.contextmanager
 def one_blas_thread() -> Iterator[None]:
     """Limit BLAS/OpenMP pools to one thread (threadpoolctl when installed)."""
-    try:
-        from threadpoolctl import threadpool_limits
-    except ImportError:
+    if not installed("threadpoolctl"):
         yield
         return
+    from threadpoolctl import threadpool_limits
+
     with threadpool_limits(limits=1):
         yield
 

@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..extras import require
 from .scaling import JointRow, MemoryRow, StepsRow, linear_fit
 
 FLOOR_TARGET, PINK_TARGET, RUN_TARGET = 3.0, 10.0, 1.0
@@ -114,12 +115,15 @@ def primitives_table(costs: dict[str, float]) -> str:
     return _table(["call", "[us]"], body)
 
 
+def _pyplot() -> Any:
+    """``matplotlib.pyplot`` on the Agg backend, or MissingExtra (the ``bench`` extra)."""
+    require("matplotlib", "bench", "the benchmark's figures").use("Agg")
+    return require("matplotlib.pyplot", "bench", "the benchmark's figures")
+
+
 def plot_joints(rows: Sequence[JointRow], path: Path) -> None:
     """Step cost against joints: floor and aik_pin, and their ratio."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     n = [r.joints for r in rows]
     fig, (ax, ax2) = plt.subplots(1, 2, figsize=(9, 3.5))
@@ -140,10 +144,7 @@ def plot_joints(rows: Sequence[JointRow], path: Path) -> None:
 
 def plot_steps(rows: Sequence[StepsRow], path: Path) -> None:
     """Whole-run time against the number of steps (log-log)."""
-    import matplotlib
-
-    matplotlib.use("Agg")
-    import matplotlib.pyplot as plt
+    plt = _pyplot()
 
     fig, ax = plt.subplots(figsize=(4.5, 3.5))
     ax.loglog([r.steps for r in rows], [r.seconds for r in rows], "o-")

@@ -14,6 +14,7 @@ import pinocchio as pin
 
 import aik_pin
 from aik_pin import TrackingResult
+from aik_pin.extras import installed
 
 from .cases import LAWS, Case
 
@@ -97,13 +98,8 @@ def floor_step_us(case: Case, result: TrackingResult) -> float:
 
 
 def pink_available() -> bool:
-    """True when the optional ``bench`` extra (pin-pink, daqp) is installed."""
-    try:
-        import daqp  # noqa: F401
-        import pink  # noqa: F401
-    except ImportError:
-        return False
-    return True
+    """True when pin-pink (the ``bench`` extra) is installed; daqp is a core dependency."""
+    return installed("pink")
 
 
 def pink_step_us(case: Case, steps: int, limits: bool = True) -> float:

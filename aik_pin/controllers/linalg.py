@@ -15,15 +15,20 @@ When the (damped) system is still singular, e.g. ``max_damping = 0`` at a singul
 configuration or a task with more rows than joints, the solve falls back to the
 minimum-norm least-squares solution ``J^+ rhs`` (singular values below ``RCOND`` times
 the largest are dropped), so it never raises.
+
+SciPy's LAPACK wrapper (``gesv``) is imported on the first :meth:`DampedInverse.solve_fast`,
+not with this module: ``scipy.linalg`` costs about as much to import as the rest of
+aik_pin.
 """
 
 from __future__ import annotations
 
 import math
+from collections.abc import Callable
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
-from scipy.linalg.lapack import dgesv
 
 from ..checks import nonnegative_number
 
@@ -131,7 +136,7 @@ class DampedInverse:
             return self.solve(jac, rhs, posture)
         rhs_and_eye = solve_workspace(m) if work is None else work
         rhs_and_eye[:, 0] = b
-        _, _, sol, info = dgesv(lhs, rhs_and_eye)  # gesv copies its inputs
+        _, _, sol, info = (_gesv or _load_gesv())(lhs, rhs_and_eye)  # gesv copies its inputs
         if info != 0:
             return self.solve(jac, rhs, posture)
         inverse = sol[:, 1:]
@@ -181,6 +186,19 @@ def rules_out_damping(inv_trace: float, inv_norm2: float, threshold: float) -> b
         and inv_trace * threshold * threshold <= 1.0
         and inv_norm2 <= inv_trace * inv_trace
     )
+
+
+#: ``scipy.linalg.lapack.dgesv`` once :func:`_load_gesv` has run.
+_gesv: Callable[..., Any] | None = None
+
+
+def _load_gesv() -> Callable[..., Any]:
+    """Import SciPy's ``dgesv`` (once per process) and keep it in :data:`_gesv`."""
+    global _gesv
+    from scipy.linalg.lapack import dgesv
+
+    _gesv = dgesv
+    return dgesv
 
 
 def solve_workspace(m: int) -> np.ndarray:

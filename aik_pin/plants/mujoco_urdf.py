@@ -23,12 +23,13 @@ import re
 import xml.etree.ElementTree as ET
 from typing import Any
 
-from ..errors import InvalidDynamics, MissingExtra
+from ..errors import InvalidDynamics
+from ..extras import install_command, require
 from ..model.arm import Arm
 from .edits import DynamicEdits
 
 PAYLOAD_LINK = "aik_pin_payload"
-INSTALL_HINT = 'pip install "aik_pin[mujoco]"'
+INSTALL_HINT = install_command("mujoco")
 _COMPILER = {
     "discardvisual": "true",
     "fusestatic": "true",
@@ -39,13 +40,7 @@ _COMPILER = {
 
 def import_mujoco() -> Any:
     """The ``mujoco`` module, or :class:`MissingExtra` saying how to install it."""
-    try:
-        import mujoco
-    except ImportError:
-        raise MissingExtra(
-            f"the MuJoCo plant needs the mujoco package; install it with: {INSTALL_HINT}"
-        ) from None
-    return mujoco
+    return require("mujoco", "mujoco", "the MuJoCo plant")
 
 
 def mujoco_urdf(arm: Arm, edits: DynamicEdits, urdf: str | None = None) -> tuple[str, int]:

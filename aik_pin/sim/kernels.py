@@ -35,9 +35,12 @@ import os
 from pathlib import Path
 
 import numpy as np
-from numba import njit
 
 from ..controllers import linalg
+from ..extras import require
+
+require("numba", "fast", "the compiled step")  # MissingExtra, not a bare ImportError
+from numba import njit  # noqa: E402
 
 #: Plain Python functions of other modules that the kernels call, compiled here as they are
 #: (one implementation for both paths).

@@ -25,10 +25,11 @@ from concurrent.futures.process import BrokenProcessPool
 from typing import Any, Protocol
 
 from ..errors import AikPinError, InvalidInput
+from ..extras import require
 from ..lifetime import die_with_parent
 from .runs import Row, run_batch
 from .sampling import SweepPlan
-from .scheduler import CONNECT_TIMEOUT, connect
+from .scheduler import CONNECT_TIMEOUT, FEATURE, connect
 
 Batch = tuple[int, ...]
 Done = Callable[[Batch, list[Row]], None]
@@ -150,6 +151,7 @@ class DaskEngine:
 
     Raises:
         InvalidInput: A malformed address (at once) or no scheduler within ``timeout``.
+        MissingExtra: ``distributed`` is not installed (the ``dask`` extra).
     """
 
     def __init__(self, address: str, *, timeout: float = CONNECT_TIMEOUT):
@@ -161,8 +163,8 @@ class DaskEngine:
         self.client.close()
 
     def run(self, plan: SweepPlan, batches: Sequence[Batch], done: Done) -> None:
-        from distributed import KilledWorker, as_completed
-
+        distributed = require("distributed", "dask", FEATURE)
+        KilledWorker, as_completed = distributed.KilledWorker, distributed.as_completed
         [shared] = self.client.scatter([plan], broadcast=True, hash=False)
         futures = {self.client.submit(run_batch, shared, b, pure=False): b for b in batches}
         try:

@@ -7,8 +7,11 @@ from pathlib import Path
 
 import numpy as np
 
-from ..plotting import plt, save
+from ..extras import require
 from ..style import LAW_COLOURS, LAW_NAMES
+
+#: The feature that needs the ``plot`` extra (:func:`aik_pin.extras.require`).
+FEATURE = "a sweep's figure (sweep.png)"
 
 
 def sweep_plot(
@@ -31,7 +34,13 @@ def sweep_plot(
 
     Returns:
         The written path.
+
+    Raises:
+        MissingExtra: matplotlib is not installed (the ``plot`` extra).
     """
+    require("matplotlib", "plot", FEATURE)
+    from ..plotting import plt, save
+
     labels = list(laws)
     fig, axs = plt.subplots(1, 2, figsize=(4.0 + 1.6 * len(labels), 4.2), squeeze=False)
     for ax, metric, name in zip(

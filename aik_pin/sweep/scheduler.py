@@ -21,6 +21,10 @@ import time
 from typing import Any
 
 from ..errors import InvalidInput
+from ..extras import require
+
+#: The feature that needs the ``dask`` extra (:func:`aik_pin.extras.require`).
+FEATURE = "a sweep on a Dask cluster (--scheduler)"
 
 #: Seconds to reach a scheduler, the TCP connection and the Dask handshake together.
 CONNECT_TIMEOUT = 5.0
@@ -56,8 +60,10 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
     Raises:
         InvalidInput: A malformed address (at once), nothing listening or an unknown host
             (at once), or no Dask handshake within ``timeout``.
+        MissingExtra: ``distributed`` is not installed (the ``dask`` extra).
     """
     host, port = parse_address(address)
+    distributed = require("distributed", "dask", FEATURE)
     url = f"tcp://{host}:{port}" if ":" not in host else f"tcp://[{host}]:{port}"
     deadline = time.monotonic() + timeout
     try:
@@ -68,11 +74,9 @@ def connect(address: str, timeout: float = CONNECT_TIMEOUT) -> Any:
     box: dict[str, Any] = {}
 
     def handshake() -> None:
-        from distributed import Client
-
         try:
-            box["client"] = Client(url, timeout=max(0.5, deadline - time.monotonic()),
-                                   set_as_default=False)  # fmt: skip
+            left = max(0.5, deadline - time.monotonic())
+            box["client"] = distributed.Client(url, timeout=left, set_as_default=False)
         except BaseException as exc:  # noqa: BLE001 - reported by the caller's thread
             box["error"] = exc
 

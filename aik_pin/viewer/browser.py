@@ -1,7 +1,8 @@
 """Headless Chromium for exported pages: screenshots for the docs, and the browser test.
 
 Chromium is the system binary (Debian's ``chromium``), driven by Playwright; Playwright's
-own browser download is never used. WebGL runs on SwiftShader, the CPU renderer.
+own browser download is never used (playwright comes with the ``test`` extra). WebGL runs on
+SwiftShader, the CPU renderer.
 """
 
 from __future__ import annotations
@@ -15,6 +16,10 @@ from pathlib import Path
 from typing import Any
 
 from ..errors import InvalidInput
+from ..extras import require
+
+#: The feature that needs playwright (:func:`aik_pin.extras.require`).
+SCREENSHOTS = "rendering a page in headless Chromium"
 
 #: Flags every launch uses; the user data folder is added per launch.
 CHROMIUM_FLAGS = (
@@ -55,8 +60,7 @@ def open_page(
     With ``offline`` every request other than ``file:`` and ``data:`` is aborted and
     recorded in ``page.blocked_requests``.
     """
-    from playwright.sync_api import sync_playwright
-
+    sync_playwright = require("playwright.sync_api", "test", SCREENSHOTS).sync_playwright
     path = Path(html_path).resolve()
     if not path.is_file():
         raise InvalidInput(f"expected an HTML file, got {str(path)!r}")
