@@ -22,7 +22,8 @@ Where things live:
 - :mod:`aik_pin.plants` — dynamic plants under the IK: ``MuJoCoPlant`` (the ``[mujoco]``
   extra) and its joint servos.
 - :mod:`aik_pin.experiment` — TOML experiment files; :mod:`aik_pin.cli` — ``aik-pin``.
-- :mod:`aik_pin.sweep` — :func:`sweep`, Monte Carlo studies on local processes or Dask.
+- :mod:`aik_pin.sweep` — Monte Carlo studies on local processes or Dask; :func:`run_sweep`
+  (also ``aik_pin.sweep.run_sweep``) runs one.
 - :mod:`aik_pin.report` — ``aik-pin reproduce`` (the paper's experiments and the report);
   :mod:`aik_pin.plotting` — figures (colours in :mod:`aik_pin.style`);
   :mod:`aik_pin.viewer` — Meshcat playback; :mod:`aik_pin.bench` — ``aik-pin bench``.
@@ -30,16 +31,28 @@ Where things live:
   :mod:`aik_pin.errors` — the error classes (each an :class:`AikPinError` and the builtin
   it means); :mod:`aik_pin.files` — bounded reads of regular files only;
   :mod:`aik_pin.lifetime` — child processes that die with their parent.
+- :mod:`aik_pin.extras` — the optional dependencies. ``import aik_pin`` and the IK need
+  only the core ones; figures (``plot``: plotting, ``sweep.png``, ``aik-pin reproduce``),
+  the viewer (``viewer``), Dask (``dask``), the compiled step (``fast``), MuJoCo
+  (``mujoco``) and ``aik-pin bench`` (``bench``) import theirs when they run, and without
+  them raise :class:`MissingExtra` with the ``pip install "aik_pin[EXTRA]"`` command.
 """
+
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
 
 from . import trajectories, uncertainty
 from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
 from .errors import (
     AikPinError,
+    InvalidDynamics,
     InvalidExperiment,
     InvalidGain,
     InvalidInput,
     InvalidURDF,
+    MissingExtra,
     NonFiniteCommand,
     ResultFileError,
     SolverFailure,
@@ -52,9 +65,16 @@ from .model.robots import load_arm
 from .model.tasks import Task
 from .sim import Command, KinematicPlant, Plant, Tracker, TrackingResult
 from .sim.simulate import track
-from .sweep import sweep
+
+if TYPE_CHECKING:
+    from . import sweep
+    from .sweep import run_sweep
 
 __version__ = "0.1.0"
+
+#: Names imported on first use: the sweep loads experiment files and process pools, which
+#: :func:`track` and :class:`Tracker` never need.
+_LAZY = {"sweep": "aik_pin.sweep", "run_sweep": "aik_pin.sweep.api"}
 
 __all__ = [
     "CLIK",
@@ -66,12 +86,14 @@ __all__ = [
     "Arm",
     "Controller",
     "DampedInverse",
+    "InvalidDynamics",
     "InvalidExperiment",
     "InvalidGain",
     "InvalidInput",
     "InvalidURDF",
     "JointLimits",
     "KinematicPlant",
+    "MissingExtra",
     "NonFiniteCommand",
     "Plant",
     "ResultFileError",
@@ -82,8 +104,23 @@ __all__ = [
     "UnknownName",
     "load_arm",
     "robots",
+    "run_sweep",
     "sweep",
     "track",
     "trajectories",
     "uncertainty",
 ]
+
+
+def __getattr__(name: str) -> Any:
+    """``aik_pin.sweep`` (the package) and ``aik_pin.run_sweep``, imported on first use."""
+    if name not in _LAZY:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    module = importlib.import_module(_LAZY[name])
+    value = module if name == "sweep" else getattr(module, name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted({*globals(), *_LAZY})

@@ -86,5 +86,5 @@ def test_sweep_refuses_workers_that_are_not_a_positive_integer(
     tmp_path: Path, workers: object
 ) -> None:
     with pytest.raises(InvalidInput, match=r"expected workers as an integer >= 1"):
-        aik_pin.sweep(ROOT / "examples" / "sweep_three_link.toml", tmp_path, workers=workers)  # type: ignore[arg-type]
+        aik_pin.run_sweep(ROOT / "examples" / "sweep_three_link.toml", tmp_path, workers=workers)  # type: ignore[arg-type]
     assert list(tmp_path.iterdir()) == []

@@ -26,7 +26,7 @@ def reference(tmp_path_factory: pytest.TempPathFactory) -> tuple[Path, list[dict
     """The small sweep (6 runs, 2 laws) on one worker, in this process."""
     directory = tmp_path_factory.mktemp("reference")
     path = small_file(directory)
-    outcome = ap.sweep(path, directory / "out", workers=1, progress=None)
+    outcome = ap.run_sweep(path, directory / "out", workers=1, progress=None)
     assert outcome.total == 6 and outcome.resumed == 0
     return path, rows(directory / "out" / "runs.csv")
 
@@ -51,7 +51,7 @@ def test_two_local_workers_give_the_same_rows(
     reference: tuple[Path, list[dict[str, str]]], tmp_path: Path
 ) -> None:
     path, table = reference
-    ap.sweep(path, tmp_path / "out", workers=2, progress=None)
+    ap.run_sweep(path, tmp_path / "out", workers=2, progress=None)
     assert rows(tmp_path / "out" / "runs.csv") == table
 
 
@@ -71,7 +71,7 @@ def test_a_dask_local_cluster_gives_the_same_rows(
     ) as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
-        outcome = ap.sweep(path, tmp_path / "python", scheduler=address, progress=None)
+        outcome = ap.run_sweep(path, tmp_path / "python", scheduler=address, progress=None)
         done = aik_pin(
             "sweep", str(path), "--out", "cli", "--scheduler", address, "--json", cwd=tmp_path
         )
@@ -149,12 +149,12 @@ def test_a_torn_table_resumes_without_duplicates(
 ) -> None:
     path, table = reference
     out = tmp_path / "out"
-    ap.sweep(path, out, workers=1, progress=None)
+    ap.run_sweep(path, out, workers=1, progress=None)
     csv_path = out / "runs.csv"
     lines = csv_path.read_text().splitlines(keepends=True)
     # keep runs 0-1, the first controller of run 2, and half of the next line
     csv_path.write_text("".join(lines[:6]) + lines[6][:25])
-    outcome = ap.sweep(path, out, workers=1, progress=None)
+    outcome = ap.run_sweep(path, out, workers=1, progress=None)
     assert outcome.resumed == 2
     assert rows(csv_path) == table
 
@@ -164,13 +164,13 @@ def test_out_refuses_another_file_or_seed_unless_force(
 ) -> None:
     path, _ = reference
     out = tmp_path / "out"
-    ap.sweep(path, out, workers=1, progress=None)
+    ap.run_sweep(path, out, workers=1, progress=None)
     other = small_file(tmp_path, seed=8, name="other")
     with pytest.raises(SweepDirError, match="--force"):
-        ap.sweep(other, out, workers=1, progress=None)
+        ap.run_sweep(other, out, workers=1, progress=None)
     done = aik_pin("sweep", str(other), "--out", str(out), cwd=tmp_path)
     assert done.returncode == 2 and "seed 7" in done.stderr, done.stderr
-    outcome = ap.sweep(other, out, workers=1, force=True, progress=None)
+    outcome = ap.run_sweep(other, out, workers=1, force=True, progress=None)
     assert outcome.resumed == 0 and outcome.summary["seed"] == 8
 
 
@@ -179,7 +179,7 @@ def test_a_foreign_runs_csv_is_refused(tmp_path: Path) -> None:
     (tmp_path / "out").mkdir()
     (tmp_path / "out" / "runs.csv").write_text("a,b\n1,2\n")
     with pytest.raises(SweepDirError, match="did not write"):
-        ap.sweep(path, tmp_path / "out", progress=None)
+        ap.run_sweep(path, tmp_path / "out", progress=None)
 
 
 def test_summary_from_the_table(reference: tuple[Path, list[dict[str, str]]]) -> None:
@@ -231,7 +231,7 @@ def test_sigkill_midway_then_rerun_equals_a_clean_run(
     """The installed command from a temporary folder, killed with its workers, resumed."""
     path = small_file(tmp_path, runs=30, duration=0.5)
     clean = tmp_path / "clean"
-    assert ap.sweep(path, clean, workers=1, progress=None).success
+    assert ap.run_sweep(path, clean, workers=1, progress=None).success
     out = tmp_path / "out"
     args = [console_script(), "sweep", str(path), "--out", str(out), "--workers", "2"]
     process = subprocess.Popen(

@@ -74,7 +74,7 @@ def test_a_table_larger_than_memory_is_refused_with_the_figure(
 
     monkeypatch.setattr(table, "available_memory", lambda: 64 << 20)
     with pytest.raises(InvalidInput, match=r"400,000 runs .* about [\d.]+ GiB in memory"):
-        ap.sweep(_sweep_file(tmp_path, 200_000), tmp_path / "out", workers=1, progress=None)
+        ap.run_sweep(_sweep_file(tmp_path, 200_000), tmp_path / "out", workers=1, progress=None)
     assert not (tmp_path / "out").exists()
 
 
@@ -91,7 +91,7 @@ def test_a_late_run_the_experiment_refuses_stops_the_sweep_naming_it(
     plan = load_plan(path)  # runs 0..31 (Kd = 40, both scales) are fine; 32.. draw Kd = -1
     assert plan.spec.total == 64
     with pytest.raises(ap.InvalidGain, match=r"run 32 \(controller.0.Kd = -1"):
-        ap.sweep(path, tmp_path / "out", workers=1, progress=None)
+        ap.run_sweep(path, tmp_path / "out", workers=1, progress=None)
     kept = {r["run"] for r in rows(tmp_path / "out" / "runs.csv")}
     assert kept == {str(i) for i in range(32)}
 
@@ -100,7 +100,7 @@ def test_a_normal_sweep_gives_the_rows_it_gave_before(tmp_path: Path, deadline: 
     """The sampled columns and the outcome of the small sweep as main wrote them before
     the plan became lazy (seed 7, 2 runs per grid point)."""
     path = small_file(tmp_path, runs=2, duration=0.05)
-    ap.sweep(path, tmp_path / "out", workers=1, progress=None)
+    ap.run_sweep(path, tmp_path / "out", workers=1, progress=None)
     table = rows(tmp_path / "out" / "runs.csv")
     sampled = [
         (r["run"], r["label"], r["controller.0.Kd"], r["uncertainty.0.factor.0"],

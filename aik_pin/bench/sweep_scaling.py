@@ -23,10 +23,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from ..extras import require
+
 EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "sweep_three_link.toml"
 DOCS = Path(__file__).resolve().parents[2] / "docs" / "PERFORMANCE.md"
 COMMAND = "python -m aik_pin.bench.sweep_scaling --write-docs"
 HEADING = "## Sweeps"
+#: What needs the ``bench`` extra here (:func:`aik_pin.extras.require`).
+FEATURE = "the sweep benchmark"
 
 
 @dataclass(frozen=True)
@@ -54,7 +58,7 @@ def _cpu() -> float:
     """CPU time [s] of this process, its finished children, and its live descendants."""
     import resource
 
-    import psutil
+    psutil = require("psutil", "bench", FEATURE)
 
     total = sum(
         resource.getrusage(who).ru_utime + resource.getrusage(who).ru_stime
@@ -76,7 +80,8 @@ def _own(directory: Path) -> float:
 
 def measure(runs: int, work: Path, repeats: int) -> tuple[list[list[EngineRow]], dict[str, float]]:
     """Run the same sweep on each engine; also the Dask cost per empty task and sizes."""
-    from distributed import Client, LocalCluster
+    distributed = require("distributed", "bench", FEATURE)
+    Client, LocalCluster = distributed.Client, distributed.LocalCluster
 
     import aik_pin
     from aik_pin.sweep import load_plan
@@ -91,11 +96,11 @@ def measure(runs: int, work: Path, repeats: int) -> tuple[list[list[EngineRow]],
         directory = work / f"{name}-{len(fixed)}"
         cpu = _cpu()
         start = time.perf_counter()
-        aik_pin.sweep(path, directory, progress=None, **kwargs)
+        aik_pin.run_sweep(path, directory, progress=None, **kwargs)
         wall = time.perf_counter() - start
         cpu = _cpu() - cpu
         start = time.perf_counter()
-        aik_pin.sweep(path, directory, progress=None, **kwargs)
+        aik_pin.run_sweep(path, directory, progress=None, **kwargs)
         fixed.append(time.perf_counter() - start)
         return EngineRow(name, count, runs, wall - fixed[-1], _own(directory), cpu, wall)
 
@@ -181,7 +186,7 @@ def section(
             "timing), *dask* a `LocalCluster` of two worker processes on 127.0.0.1, started "
             f"({extra['dask_start_s']:.1f} s) and made to import aik_pin "
             f"({extra['dask_import_s']:.1f} s) before the timing, as a long-lived cluster would "
-            "be. *wall* leaves out the fixed cost of an `aik_pin.sweep` call (checking every "
+            "be. *wall* leaves out the fixed cost of an `aik_pin.run_sweep` call (checking every "
             "sample, the summary and the figure; at most "
             f"{extra['fixed_s']:.2f} s), measured by the same call again on the finished "
             "folder. Load average (1 min) before and after: "

@@ -15,7 +15,7 @@ import numpy as np
 from ..errors import InvalidExperiment
 from ..experiment.loader import load_experiment
 from ..style import LAW_NAMES
-from ..sweep import sweep
+from ..sweep import run_sweep
 from ..sweep.figure import sweep_plot
 from ..sweep.summary import controller_values
 from .cases import EXAMPLES, FAIR_OMEGA
@@ -29,7 +29,7 @@ Rows = list[dict[str, str]]
 
 def run_monte_carlo(directory: Path, *, workers: int | None = None) -> Rows:
     """Run the study into ``directory`` (replacing an older one); return its rows."""
-    sweep(FILE, directory, workers=workers or 2, force=True, progress=None)
+    run_sweep(FILE, directory, workers=workers or 2, force=True, progress=None)
     with open(directory / "runs.csv", newline="") as handle:
         return list(csv.DictReader(handle))
 
@@ -74,9 +74,9 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
             "## Monte Carlo: random calibration errors",
             f"Three-link circle at matched gains (-{FAIR_OMEGA:g} 1/s), "
             f"{exp.sweep.runs} runs per law (`{rel(FILE, FILE.parents[1])}`, seed "
-            f"{exp.sweep.seed}, run by `aik_pin.sweep` on a local process pool). In each run the "
-            "controller's three link lengths are scaled by independent U(0.8, 1.2) factors "
-            "from t = 0, and the offset of eq. (45), scaled by U(0, 2), joins at t = 2 s. "
+            f"{exp.sweep.seed}, run by `aik_pin.run_sweep` on a local process pool). In each "
+            "run the controller's three link lengths are scaled by independent U(0.8, 1.2) "
+            "factors from t = 0, and the offset of eq. (45), scaled by U(0, 2), joins at t = 2 s. "
             f"Semi-implicit Euler at dt = {fmt(exp.simulation.dt)} s (RK4 at the same step costs "
             "about six times as much per run). Errors are over the successful runs; positions "
             "only.",

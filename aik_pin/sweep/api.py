@@ -1,4 +1,8 @@
-"""``aik_pin.sweep()``: run a sweep file into ``DIR/runs.csv``, ``summary.json``, ``sweep.png``."""
+"""``aik_pin.run_sweep()``: a sweep file into ``DIR/runs.csv``, ``summary.json``, ``sweep.png``.
+
+``sweep.png`` needs the ``plot`` extra and ``scheduler`` the ``dask`` extra; both are
+checked before any run, so a sweep never stops at its end for want of a package.
+"""
 
 from __future__ import annotations
 
@@ -11,11 +15,14 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from ..errors import InvalidInput
+from ..extras import require
 from ..model.tasks import get_task
 from .engines import DaskEngine, Engine, LocalEngine, batches
+from .figure import FEATURE as FIGURE_FEATURE
 from .figure import sweep_plot
 from .progress import Progress
 from .sampling import load_plan
+from .scheduler import FEATURE as DASK_FEATURE
 from .scheduler import parse_address
 from .summary import controller_values, summarize
 from .table import RunTable, atomic_write
@@ -45,7 +52,7 @@ class SweepOutcome:
         return self.failed == 0
 
 
-def sweep(
+def run_sweep(
     file: str | os.PathLike[str],
     out: str | os.PathLike[str],
     *,
@@ -72,6 +79,8 @@ def sweep(
         InvalidExperiment: A bad file, distribution or sample (before any run).
         InvalidInput: A bad ``workers``, an unreachable scheduler, or an ``out`` that holds
             another sweep (:class:`~aik_pin.sweep.table.SweepDirError`).
+        MissingExtra: matplotlib (the ``plot`` extra) or, with ``scheduler``, distributed
+            (the ``dask`` extra) is not installed (before any run).
     """
     if scheduler is not None and workers is not None:
         raise InvalidInput("--workers sets the local pool; a --scheduler's cluster has its own")
@@ -81,6 +90,9 @@ def sweep(
         isinstance(workers, bool) or not isinstance(workers, numbers.Integral) or workers < 1
     ):
         raise InvalidInput(f"expected workers as an integer >= 1 (or None), got {workers!r}")
+    require("matplotlib", "plot", FIGURE_FEATURE)
+    if scheduler is not None:
+        require("distributed", "dask", DASK_FEATURE)
     plan = load_plan(file)
     nominal = plan.nominal
     task = get_task(nominal.robot.task)

@@ -1,4 +1,4 @@
-"""``aik-pin sweep FILE.toml --out DIR``: the command around :func:`aik_pin.sweep.api.sweep`.
+"""``aik-pin sweep FILE.toml --out DIR``: the command around :func:`aik_pin.sweep.api.run_sweep`.
 
 Exit codes (those of ``aik-pin run``): 0 every run of every controller succeeded; 2 bad
 input, refused before any run (one ``aik-pin: error:`` line); 3 the sweep finished but
@@ -14,7 +14,7 @@ import json
 import sys
 from typing import Any
 
-from .api import sweep
+from .api import run_sweep
 
 #: Exit status after Ctrl-C (128 + SIGINT), as the shell reports it.
 INTERRUPTED = 130
@@ -40,7 +40,7 @@ def summary_table(summary: dict[str, Any]) -> str:
 def sweep_command(args: argparse.Namespace) -> int:
     """Entry point of ``aik-pin sweep``; returns the exit code."""
     try:
-        outcome = sweep(
+        outcome = run_sweep(
             args.file,
             args.out,
             workers=args.workers,
