@@ -229,12 +229,12 @@ def test_readme_set_up_commands() -> None:
     setup = text[text.index("## Set-up") :]
     commands = re.findall(r"```(?:sh|bash)\n(.*?)```", setup, flags=re.DOTALL)[0].split("\n")
     assert commands[0] == (
-        'pip install -e ".[test,dev,mujoco]" && aik-pin reproduce all --out reproduction'
+        'pip install -e ".[all,test,dev]" && aik-pin reproduce all --out reproduction'
     )
     assert commands[1] == "python -m pytest -q"
-    # the test command of the README is the one CI runs, with the same extras
+    # the test command of the README is the one CI runs, with the same extras (and docs)
     ci = (ROOT / ".ci" / "run").read_text()
-    assert "python -m pytest -q" in ci and '-e ".[test,dev,mujoco]"' in ci
+    assert "python -m pytest -q" in ci and '-e ".[all,test,dev,docs]"' in ci
 
 
 def test_reproduce_rejects_bad_workers_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
