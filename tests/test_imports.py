@@ -363,7 +363,7 @@ print(json.dumps(out))
 
 @pytest.mark.slow
 def test_a_bare_install_tracks_and_names_the_missing_extras(tmp_path: Path) -> None:
-    """Measured here: about 2-3 minutes, most of it pip installing Pinocchio and SciPy."""
+    """205 s measured on this two-core machine (load average about 5), most of it pip."""
     start = time.perf_counter()
     source = tmp_path / "src"
     shutil.copytree(ROOT, source, ignore=COPY_IGNORE)  # the build leaves the checkout alone
