@@ -17,6 +17,7 @@ import re
 import subprocess
 import sys
 import textwrap
+import types
 from pathlib import Path
 from typing import Any
 
@@ -119,7 +120,10 @@ def test_python_block_runs(
         _needs("mujoco", 'the [mujoco] extra (pip install -e ".[mujoco]")')
     monkeypatch.chdir(ROOT)
     monkeypatch.setenv("MPLBACKEND", "Agg")
-    exec(compile(code, f"docs/{page}:{line}", "exec"), {"__name__": "__docs__"})
+    module = types.ModuleType("__docs__")  # a real module: dataclasses look theirs up
+    monkeypatch.setitem(sys.modules, module.__name__, module)
+    # dont_inherit: the block runs as written, without this file's __future__ imports
+    exec(compile(code, f"docs/{page}:{line}", "exec", dont_inherit=True), module.__dict__)
 
 
 def test_gallery_shows_every_figure() -> None:
