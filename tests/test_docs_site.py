@@ -128,7 +128,8 @@ def test_python_block_runs(
 
 def test_gallery_shows_every_figure() -> None:
     gallery = (DOCS / "gallery.md").read_text(encoding="utf-8")
-    images = set(re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", gallery))
+    images = set(re.findall(r"!\[[^\]]*\]\(([^)\s]+)\)", gallery))  # Markdown images
+    images |= set(re.findall(r'<img src="([^"]+)"', gallery))  # sized ones, for GitHub too
     for image in images:
         assert (DOCS / image).is_file(), image
     figures = {f"figures/{p.name}" for p in (DOCS / "figures").glob("*.png")}
