@@ -34,7 +34,7 @@ markdown_extensions:
   - pymdownx.highlight
   - pymdownx.superfences
   - pymdownx.snippets:
-      base_path: ["."]
+      base_path: [!relative $config_dir]  # the repository root, from any working folder
       check_paths: true
 
 plugins:
