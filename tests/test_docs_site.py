@@ -144,6 +144,38 @@ def test_home_page_installs_as_the_readme_does() -> None:
     assert setup["line"] in (DOCS / "index.md").read_text(encoding="utf-8")
 
 
+def test_docstrings_become_markdown() -> None:
+    _needs("griffe", f"the docs tools ({DOCS_TOOLS})")
+    sys.path.insert(0, str(DOCS / "tools"))
+    try:
+        import griffe
+        import griffe_sphinx
+    finally:
+        sys.path.remove(str(DOCS / "tools"))
+    pkg = griffe.load("aik_pin", search_paths=[str(ROOT)])
+    tracker = pkg["sim.tracker"]
+    index = griffe_sphinx._short_names(pkg)
+    text = griffe_sphinx.to_markdown(
+        "See :class:`~aik_pin.sim.tracker.Tracker`, :func:`track`, :mod:`.closed_loop`, "
+        ":data:`NO_SUCH_NAME`.\n"
+        "\n"
+        ".. math:: \\dot s = -K_1 s\n"
+        "\n"
+        "Run::\n"
+        "\n"
+        "    python -m aik_pin.viewer docs\n",
+        tracker,
+        index,
+    )
+    assert '<autoref identifier="aik_pin.sim.tracker.Tracker" optional><code>Tracker</code>' in text
+    assert 'identifier="aik_pin.sim.simulate.track"' in text  # the one object of that name
+    assert '<autoref identifier="NO_SUCH_NAME" optional>' in text  # plain code on the site
+    assert 'identifier="aik_pin.sim.closed_loop" optional><code>.closed_loop</code>' in text
+    assert "```latex\n\\dot s = -K_1 s\n```" in text
+    assert "Run:\n\n```text\npython -m aik_pin.viewer docs\n```" in text
+    assert ":class:" not in text and ".. math::" not in text
+
+
 @pytest.mark.slow
 def test_strict_build_renders_the_api_of_track(tmp_path: Path) -> None:
     for module in ("mkdocs", "material", "mkdocstrings_handlers.python"):

@@ -5,8 +5,9 @@ cross-references as Sphinx roles (``:class:`~aik_pin.sim.tracker.Tracker```), fo
 ``.. math::`` and literal blocks after ``::``. This extension rewrites, before the
 docstrings are parsed:
 
-- each role into an optional cross-reference: a link where the target is rendered on the
-  site, else plain code (no warning either way);
+- each role into an optional cross-reference (mkdocs-autorefs' ``<autoref identifier=...
+  optional>`` element, the one its handlers write for signatures): a link where the target
+  is rendered on the site, else plain code, and no warning either way;
 - ``.. math::`` and ``.. code-block:: LANG`` into fenced blocks, and a paragraph ending in
   ``::`` into the paragraph and a fenced block of the indented lines that follow;
 - a list that follows a line of text directly gets the blank line Markdown needs;
