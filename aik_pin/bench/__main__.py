@@ -17,12 +17,13 @@ from contextlib import ExitStack
 from pathlib import Path
 from typing import Any, TextIO
 
+from .. import resources
+from ..errors import AikPinError
 from . import env, limits, paths, report, scaling, sweep_scaling
 from .cases import LAWS, three_link_case, ur5_case
 from .online import baseline_rows, online_rows
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
 COMMAND = "python -m benchmarks --write-docs"
 
 #: Sizes of a full and a quick run.
@@ -128,8 +129,16 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="aik-pin bench", description=__doc__)
     parser.add_argument("--quick", action="store_true", help="short run (CI), < 30 s")
     parser.add_argument("--write-docs", action="store_true", help="write docs/PERFORMANCE.md")
-    parser.add_argument("--docs-dir", type=Path, default=DOCS, help="where the docs go")
+    parser.add_argument(
+        "--docs-dir", type=Path, help="where the docs go (default: docs/ of the source checkout)"
+    )
     args = parser.parse_args(argv)
+    if args.write_docs and args.docs_dir is None:  # refused before anything is measured
+        try:
+            args.docs_dir = resources.docs_dir(f"{parser.prog} --write-docs", "pass --docs-dir DIR")
+        except AikPinError as exc:
+            print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+            return 2
     cfg = QUICK if args.quick else FULL
     log = sys.stderr
     with ExitStack() as stack:
@@ -176,6 +185,9 @@ def main(argv: list[str] | None = None) -> int:
         baseline = baseline_rows(cfg["baseline_steps"], cfg["repeats"])
         if baseline:
             print("\n".join(report.online_section(online, baseline)[len(online) + 9 :]))
+        else:
+            note = "no comparison with the loop before the online core (needs a git checkout)"
+            print(note, file=log)
         print("\n".join(report.online_targets(online, baseline)))
         print("sweep:", file=log, flush=True)
         sweep = paths.sweep_rows(**cfg["sweep"])

@@ -7,7 +7,8 @@
   semi-implicit Euler step.
 - The previous release of the step loop: ``track()`` of the commit before the online core
   (:data:`BASELINE`), extracted with ``git archive`` and timed in a child process next to
-  the current code in another child process, alternately, on the same cases.
+  the current code in another child process, alternately, on the same cases. It needs the
+  git history of a source checkout; from a wheel the comparison is left out.
 """
 
 from __future__ import annotations
@@ -25,6 +26,7 @@ from typing import Any
 import numpy as np
 
 import aik_pin
+from aik_pin import resources
 from aik_pin.sim.compiled import SWITCH
 
 from .cases import LAWS, Case
@@ -32,7 +34,8 @@ from .timing import _timed, aik_step_us, floor_step_us, track_case
 
 #: The last commit of the step loop before ``Tracker`` (``aik_pin/loop.py``).
 BASELINE = "5aa85d1"
-ROOT = Path(__file__).resolve().parents[2]
+#: The source checkout whose git history holds :data:`BASELINE`; ``None`` from a wheel.
+ROOT = resources.checkout()
 
 
 def tracker_loop_us(case: Case, law: str, steps: int) -> float:
@@ -114,6 +117,8 @@ print(json.dumps({"file": aik_pin.__file__, "us": out}))
 
 def _extract(rev: str, into: Path) -> bool:
     """Write the ``aik_pin/`` package of commit ``rev`` into ``into``; False without git."""
+    if ROOT is None:
+        return False
     try:
         blob = subprocess.run(
             ["git", "-C", str(ROOT), "archive", "--format=tar", rev, "aik_pin"],
@@ -133,9 +138,11 @@ def _extract(rev: str, into: Path) -> bool:
 def baseline_rows(steps: int, repeats: int) -> list[dict[str, Any]] | None:
     """``track()`` per step of :data:`BASELINE` and of this checkout, alternately [us].
 
-    Both run in fresh child processes with one BLAS thread; ``None`` when the checkout has
-    no git history to extract the baseline from.
+    Both run in fresh child processes with one BLAS thread; ``None`` without a checkout
+    (a wheel) or when the checkout has no git history to extract the baseline from.
     """
+    if ROOT is None:
+        return None
     with tempfile.TemporaryDirectory() as tmp:
         base = Path(tmp) / "baseline"
         base.mkdir()

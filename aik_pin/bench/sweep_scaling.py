@@ -17,14 +17,18 @@ import csv
 import importlib
 import os
 import pickle
+import sys
 import tempfile
 import time
 from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-EXAMPLE = Path(__file__).resolve().parents[2] / "examples" / "sweep_three_link.toml"
-DOCS = Path(__file__).resolve().parents[2] / "docs" / "PERFORMANCE.md"
+from aik_pin import resources
+from aik_pin.errors import AikPinError
+
+#: The shipped Monte Carlo file (the checkout's ``examples/`` or the wheel's copy).
+EXAMPLE = resources.examples_dir() / "sweep_three_link.toml"
 COMMAND = "python -m aik_pin.bench.sweep_scaling --write-docs"
 HEADING = "## Sweeps"
 
@@ -237,14 +241,23 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m aik_pin.bench.sweep_scaling")
     parser.add_argument("--quick", action="store_true", help="a few runs (CI)")
     parser.add_argument("--write-docs", action="store_true", help=f"update {HEADING} in the page")
-    parser.add_argument("--page", type=Path, default=DOCS, help="the page to update")
+    parser.add_argument(
+        "--page", type=Path, help="the page to update (default: the checkout's docs/PERFORMANCE.md)"
+    )
     args = parser.parse_args(argv)
+    page = args.page
+    if args.write_docs and page is None:
+        try:
+            page = resources.docs_dir(COMMAND, "pass --page FILE") / "PERFORMANCE.md"
+        except AikPinError as exc:
+            print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+            return 2
     text = run(args.quick)
     print(text)
     if args.write_docs:
         from .docs import write_section  # the page-section splice every benchmark shares
 
-        write_section(args.page, HEADING, text)
+        write_section(page, HEADING, text)
     return 0
 
 

@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-DOCS = Path(__file__).resolve().parents[2] / "docs" / "PERFORMANCE.md"
+COMMAND = "python -m aik_pin.bench.tick_latency --write-docs"
 HEADING = "## Tracker tick latency [us]"
 CONFIGS = (("readable", "warm"), ("readable", "cold"), ("compiled", "warm"), ("compiled", "cold"))
 
@@ -159,7 +159,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m aik_pin.bench.tick_latency")
     parser.add_argument("--ticks", type=int, default=100_000, help="ticks per configuration")
     parser.add_argument("--write-docs", action="store_true", help=f"update {HEADING!r}")
-    parser.add_argument("--page", type=Path, default=DOCS, help="the page to update")
+    parser.add_argument(
+        "--page", type=Path, help="the page to update (default: the checkout's docs/PERFORMANCE.md)"
+    )
     parser.add_argument("--child", choices=("readable", "compiled"), help=argparse.SUPPRESS)
     args = parser.parse_args(argv)
     if args.ticks < 10:
@@ -167,6 +169,16 @@ def main(argv: list[str] | None = None) -> int:
     if args.child:
         print(json.dumps(child(args.child, args.ticks)))
         return 0
+    page = args.page
+    if args.write_docs and page is None:
+        from aik_pin import resources
+        from aik_pin.errors import AikPinError
+
+        try:
+            page = resources.docs_dir(COMMAND, "pass --page FILE") / "PERFORMANCE.md"
+        except AikPinError as exc:
+            print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+            return 2
     before = os.getloadavg()[0]
     rows = measure(args.ticks)
     text = section(rows, args.ticks, (before, os.getloadavg()[0]))
@@ -174,7 +186,7 @@ def main(argv: list[str] | None = None) -> int:
     if args.write_docs:
         from .docs import write_section  # the page-section splice every benchmark shares
 
-        write_section(args.page, HEADING, text)
+        write_section(page, HEADING, text)
     return 0
 
 

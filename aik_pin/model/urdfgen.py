@@ -1,7 +1,8 @@
 """Serial-chain URDFs built with yourdfpy's object model, and the files in ``urdf/``.
 
 Each link carries a cylinder to the next joint, a sphere at its joint and its own colour.
-``python -m aik_pin.model.urdfgen [--out DIR] [--check]`` regenerates (or checks) ``urdf/*.urdf``.
+``python -m aik_pin.model.urdfgen [--out DIR] [--check]`` regenerates (or checks) ``urdf/*.urdf``
+(the checkout's; a wheel's copy can be checked, and regenerated only into ``--out DIR``).
 """
 
 from __future__ import annotations
@@ -21,12 +22,14 @@ import yourdfpy
 from lxml import etree
 from numpy.typing import ArrayLike
 
-from ..errors import InvalidInput
+from .. import resources
+from ..errors import AikPinError, InvalidInput
 
 Vec3 = tuple[float, float, float]
 JOINT_TYPES = ("revolute", "continuous", "prismatic", "fixed")
 MOVING_TYPES = ("revolute", "continuous", "prismatic")
-URDF_DIR = Path(__file__).resolve().parents[2] / "urdf"
+#: The shipped URDFs: the checkout's ``urdf/``, or the installed package's copy.
+URDF_DIR = resources.urdf_dir()
 _EFFORT, _VELOCITY = 100.0, 10.0  # [N m] or [N], [rad/s] or [m/s]
 
 
@@ -296,8 +299,14 @@ BUILTIN_URDFS: dict[str, Callable[[], str]] = {
 }
 
 
-def write_builtin_urdfs(directory: str | Path = URDF_DIR) -> list[Path]:
-    """Write every :data:`BUILTIN_URDFS` entry to ``directory/<stem>.urdf``; return the paths."""
+def write_builtin_urdfs(directory: str | Path | None = None) -> list[Path]:
+    """Write every :data:`BUILTIN_URDFS` entry to ``directory/<stem>.urdf``; return the paths.
+
+    ``directory`` defaults to the checkout's ``urdf/`` (:class:`~aik_pin.resources.NeedsCheckout`
+    from a wheel: its copy is not rewritten in place).
+    """
+    if directory is None:
+        directory = resources.in_checkout("urdf", "write_builtin_urdfs()", "pass a directory")
     Path(directory).mkdir(parents=True, exist_ok=True)
     paths = [Path(directory) / f"{stem}.urdf" for stem in BUILTIN_URDFS]
     for path, generate in zip(paths, BUILTIN_URDFS.values(), strict=True):
@@ -318,15 +327,20 @@ def stale_builtin_urdfs(directory: str | Path = URDF_DIR) -> list[Path]:
 def main(argv: Sequence[str] | None = None) -> int:
     """Regenerate (or with ``--check``, verify) the checked-in URDFs; return the exit code."""
     parser = argparse.ArgumentParser(prog="python -m aik_pin.model.urdfgen", description=__doc__)
-    parser.add_argument("--out", type=Path, default=URDF_DIR, help="output directory")
+    parser.add_argument("--out", type=Path, help="output directory (default: urdf/)")
     parser.add_argument("--check", action="store_true", help="only report stale files")
     args = parser.parse_args(argv)
     if args.check:
-        stale = stale_builtin_urdfs(args.out)
+        stale = stale_builtin_urdfs(URDF_DIR if args.out is None else args.out)
         for path in stale:
             print(f"{path} differs from generated output", file=sys.stderr)
         return 1 if stale else 0
-    for path in write_builtin_urdfs(args.out):
+    try:
+        out = args.out or resources.in_checkout("urdf", parser.prog, "pass --out DIR")
+    except AikPinError as exc:
+        print(f"{parser.prog}: error: {exc}", file=sys.stderr)
+        return 2
+    for path in write_builtin_urdfs(out):
         print(f"wrote {path}")
     return 0
 

@@ -16,6 +16,7 @@ from concurrent.futures import ProcessPoolExecutor
 from pathlib import Path
 from typing import Any, NamedTuple
 
+from .. import resources
 from ..controllers.tuning import matched_gains
 from ..experiment.loader import load_experiment, run_experiment
 from ..experiment.plant import parse_plant
@@ -23,7 +24,8 @@ from ..experiment.schema import ControllerSpec
 from ..sim.results import TrackingResult
 from ..uncertainty import from_table
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+#: The shipped experiment files (the checkout's ``examples/`` or the wheel's copy).
+EXAMPLES = resources.examples_dir()
 
 #: The paper's experiments, by ``aik-pin reproduce`` group.
 GROUPS = {

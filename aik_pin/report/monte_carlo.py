@@ -73,7 +73,7 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
         [
             "## Monte Carlo: random calibration errors",
             f"Three-link circle at matched gains (-{FAIR_OMEGA:g} 1/s), "
-            f"{exp.sweep.runs} runs per law (`{rel(FILE, FILE.parents[1])}`, seed "
+            f"{exp.sweep.runs} runs per law (`examples/{FILE.name}`, seed "
             f"{exp.sweep.seed}, run by `aik_pin.sweep` on a local process pool). In each run the "
             "controller's three link lengths are scaled by independent U(0.8, 1.2) factors "
             "from t = 0, and the offset of eq. (45), scaled by U(0, 2), joins at t = 2 s. "

@@ -4,8 +4,8 @@
 (about 3.4 MB); the raw results go to a temporary folder that is removed at the end,
 unless ``--keep-results`` keeps them in ``DIR/results/*.npz|json`` (about 190 MB). With
 ``--update-docs`` it also copies the report to ``docs/REPRODUCTION.md`` and the figures
-to ``docs/figures/``; a test regenerates the numbers and fails when the committed report
-has gone stale.
+to ``docs/figures/`` of the source checkout (refused, before any run, from a wheel); a test
+regenerates the numbers and fails when the committed report has gone stale.
 """
 
 from __future__ import annotations
@@ -20,7 +20,7 @@ from pathlib import Path
 
 import numpy as np
 
-from .. import plotting
+from .. import plotting, resources
 from ..controllers.analysis import closed_loop_poles
 from ..errors import InvalidInput, MissingExtra
 from ..experiment.loader import build_controller
@@ -43,7 +43,10 @@ from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
 from .limits import limits_cases, limits_section
 from .monte_carlo import monte_carlo_section, run_monte_carlo
 
-DOCS = Path(__file__).resolve().parents[2] / "docs"
+_CHECKOUT = resources.checkout()
+#: The checkout's ``docs/``, or ``None`` when aik_pin is installed from a wheel.
+DOCS = None if _CHECKOUT is None else _CHECKOUT / "docs"
+UPDATE_DOCS = "aik-pin reproduce --update-docs"
 
 
 def reproduce(
@@ -196,8 +199,13 @@ def _sweep_curves(
     return curves
 
 
-def update_docs(report: Path, docs: Path = DOCS) -> Path:
-    """Copy a report and its figures to ``docs/REPRODUCTION.md`` and ``docs/figures/``."""
+def update_docs(report: Path, docs: Path | None = None) -> Path:
+    """Copy a report and its figures to ``docs/REPRODUCTION.md`` and ``docs/figures/``.
+
+    ``docs`` defaults to the checkout's (:class:`~aik_pin.resources.NeedsCheckout` from a
+    wheel).
+    """
+    docs = resources.docs_dir(UPDATE_DOCS) if docs is None else docs
     (docs / "figures").mkdir(parents=True, exist_ok=True)
     for png in sorted((report.parent / "figures").glob("*.png")):
         shutil.copy2(png, docs / "figures" / png.name)
@@ -208,13 +216,15 @@ def update_docs(report: Path, docs: Path = DOCS) -> Path:
 
 def reproduce_command(args: argparse.Namespace) -> int:
     """Entry point of ``aik-pin reproduce``."""
+    update = getattr(args, "update_docs", False)
+    docs = resources.docs_dir(UPDATE_DOCS) if update else None  # refused before any run
     report = reproduce(
         args.which,
         args.out,
         workers=getattr(args, "workers", None),
         keep_results=getattr(args, "keep_results", False),
     )
-    if getattr(args, "update_docs", False):
-        print(f"updated {update_docs(report)}", file=sys.stderr)
+    if docs is not None:
+        print(f"updated {update_docs(report, docs)}", file=sys.stderr)
     print(report)
     return 0

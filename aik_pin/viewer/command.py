@@ -1,9 +1,11 @@
 """``aik-pin view`` and the regeneration of the viewer screenshots in ``docs/``.
 
 Regenerate the screenshots ``docs/viewer_*.png`` (the three paper arms, the UR5 and the
-Panda) with::
+Panda) of the source checkout with::
 
     python -m aik_pin.viewer docs            # needs chromium on PATH
+
+From a wheel there is no ``docs/`` to write into: ``--out DIR`` writes them into ``DIR``.
 """
 
 from __future__ import annotations
@@ -20,12 +22,15 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import InvalidInput
+from .. import resources
+from ..errors import AikPinError, InvalidInput
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
 from .playback import html_target, play, to_html
 
-EXAMPLES = Path(__file__).resolve().parents[2] / "examples"
+#: The shipped experiment files (the checkout's ``examples/`` or the wheel's copy).
+EXAMPLES = resources.examples_dir()
+DOCS_COMMAND = "python -m aik_pin.viewer docs"
 
 
 def serve(
@@ -175,11 +180,13 @@ def docs_cases() -> list[tuple[str, Callable[[], list[TrackingResult]], str | No
     ]  # fmt: skip
 
 
-def docs(out_dir: str | Path = "docs", only: Sequence[str] = ()) -> list[Path]:
-    """Write the viewer screenshots of the docs (those named in ``only``, or all)."""
+def docs(out_dir: str | Path | None = None, only: Sequence[str] = ()) -> list[Path]:
+    """Write the viewer screenshots of the docs (those named in ``only``, or all) into
+    ``out_dir``, by default the checkout's ``docs/`` (:class:`~aik_pin.resources.NeedsCheckout`
+    from a wheel)."""
     from .browser import screenshot
 
-    out = Path(out_dir)
+    out = resources.docs_dir(DOCS_COMMAND, "pass --out DIR") if out_dir is None else Path(out_dir)
     written = []
     with tempfile.TemporaryDirectory() as tmp:
         for name, results, focus, at in docs_cases():
@@ -195,9 +202,14 @@ def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(prog="python -m aik_pin.viewer")
     sub = parser.add_subparsers(dest="what", required=True)
     p = sub.add_parser("docs", help="regenerate the viewer screenshots")
-    p.add_argument("--out", default="docs", help="output folder (default: docs)")
+    p.add_argument("--out", help="output folder (default: docs/ of the source checkout)")
     p.add_argument("only", nargs="*", help="file stems to write (default: every one)")
     args = parser.parse_args(argv)
-    for path in docs(args.out, args.only):
-        print(f"wrote {path}")
+    try:
+        out = resources.docs_dir(DOCS_COMMAND, "pass --out DIR") if args.out is None else args.out
+        for path in docs(out, args.only):
+            print(f"wrote {path}")
+    except AikPinError as exc:
+        print(f"{parser.prog}: error: {' '.join(str(exc).split())}", file=sys.stderr)
+        return 2
     return 0
