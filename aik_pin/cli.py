@@ -1,8 +1,8 @@
 """The ``aik-pin`` command.
 
 Each subcommand is registered by a small ``_add_<name>(subparsers)`` function that sets
-``func``, the callable that runs it. ``reproduce``, ``view`` and ``bench`` live in other
-modules and are imported only when used.
+``func``, the callable that runs it. ``reproduce``, ``view``, ``examples`` and ``bench``
+live in other modules and are imported only when used.
 
 Exit codes (:data:`EXIT_CODES`): 0 success; 2 bad input (an
 :class:`~aik_pin.errors.AikPinError`, printed as one ``aik-pin: error: ...`` line) or a
@@ -239,6 +239,24 @@ def _add_view(subparsers: Any) -> None:
     p.set_defaults(func=lambda a: _lazy("aik_pin.viewer", "view_command")(a))
 
 
+def _add_examples(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "examples",
+        help="list the shipped example files, or copy them into a folder",
+        description="Without an action, list the shipped examples (name and description).",
+    )
+    actions = p.add_subparsers(dest="action", metavar="ACTION")
+    c = actions.add_parser(
+        "copy", help="copy the examples into DIR", description="Copy the examples into DIR."
+    )
+    c.add_argument("dir", metavar="DIR", help="target folder (created if missing)")
+    c.add_argument(
+        "--only", nargs="+", metavar="NAME", help="only these examples (file name or stem)"
+    )
+    c.add_argument("--force", action="store_true", help="overwrite files that exist in DIR")
+    p.set_defaults(func=lambda a: _lazy("aik_pin.example_files", "examples_command")(a))
+
+
 def _add_bench(subparsers: Any) -> None:
     p = subparsers.add_parser("bench", help="run the benchmarks (arguments pass through)")
     p.add_argument("args", nargs=argparse.REMAINDER, help="arguments of the benchmark runner")
@@ -263,7 +281,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     subparsers.required = True
-    for add in (_add_run, _add_reproduce, _add_sweep, _add_view, _add_bench):
+    for add in (_add_run, _add_reproduce, _add_sweep, _add_view, _add_examples, _add_bench):
         add(subparsers)
     return parser
 
