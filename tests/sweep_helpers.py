@@ -1,12 +1,14 @@
-"""Shared pieces of the sweep tests: a small sweep file, the console script, CSV reading."""
+"""Shared pieces of the sweep tests: a small sweep file, CSV reading, and the console script
+of :mod:`cli_helpers` (re-exported)."""
 
 from __future__ import annotations
 
 import csv
-import shutil
-import subprocess
-import sys
 from pathlib import Path
+
+from cli_helpers import aik_pin, console_script
+
+__all__ = ["ROOT", "SMALL", "aik_pin", "console_script", "rows", "small_file"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -57,22 +59,6 @@ def small_file(
     path = directory / f"{name}.toml"
     path.write_text(SMALL.format(runs=runs, seed=seed, duration=duration))
     return path
-
-
-def console_script() -> str:
-    """The installed ``aik-pin`` of the interpreter running the tests."""
-    beside = Path(sys.executable).with_name("aik-pin")
-    found = str(beside) if beside.exists() else shutil.which("aik-pin")
-    if found is None:
-        raise RuntimeError("the aik-pin console script is not installed")
-    return found
-
-
-def aik_pin(*args: str, cwd: Path, timeout: float = 300) -> subprocess.CompletedProcess[str]:
-    """Run the console script from ``cwd``."""
-    return subprocess.run(
-        [console_script(), *args], capture_output=True, text=True, cwd=cwd, timeout=timeout
-    )
 
 
 def rows(path: Path) -> list[dict[str, str]]:

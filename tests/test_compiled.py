@@ -18,6 +18,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from path_helpers import both_paths, tick_rows, tick_scale
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK
@@ -86,13 +87,6 @@ def _case(task: str) -> tuple[aik_pin.Arm, Any, np.ndarray]:
     return arm, trajectory, Q5
 
 
-def _both(monkeypatch: pytest.MonkeyPatch, run: Callable[[], Any]) -> tuple[Any, Any]:
-    monkeypatch.setenv(compiled.SWITCH, "0")
-    reference = run()
-    monkeypatch.setenv(compiled.SWITCH, "1")
-    return reference, run()
-
-
 def _assert_equal(reference: Any, fast: Any) -> None:
     assert fast.success == reference.success and fast.message == reference.message
     for field in FIELDS:
@@ -123,7 +117,7 @@ def test_track_equals_the_readable_path(
     monkeypatch: pytest.MonkeyPatch, law: str, task: str, integrator: str
 ) -> None:
     arm, trajectory, q0 = _case(task)
-    reference, fast = _both(
+    reference, fast = both_paths(
         monkeypatch, lambda: _track(arm, trajectory, q0, law, integrator=integrator)
     )
     assert reference.steps > 100
@@ -137,7 +131,7 @@ def test_uncertainties_equal_the_readable_path(
 ) -> None:
     arm, trajectory, q0 = _case("planar")
     for integrator in ("semi-implicit-euler", "rk4"):
-        reference, fast = _both(
+        reference, fast = both_paths(
             monkeypatch,
             lambda i=integrator: _track(  # type: ignore[misc]
                 arm, trajectory, q0, law, integrator=i, uncertainty=UNCERTAINTIES[kind]()
@@ -153,7 +147,7 @@ def test_untouched_joint_limits_equal_the_readable_path(
     """Limits on, none reached: both paths go through the limited solve's box test."""
     arm, trajectory = _ur5_circle("position")
     limits = JointLimits.from_model(arm.model, acceleration=1e4)
-    reference, fast = _both(
+    reference, fast = both_paths(
         monkeypatch, lambda: _track(arm, trajectory, Q5, law, limits=limits, duration=0.5)
     )
     _assert_equal(reference, fast)
@@ -177,7 +171,7 @@ def test_joint_limits_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, l
     def run(q0: np.ndarray = Q5) -> Any:
         return _track(arm, trajectory, q0, law, limits=limits, duration=0.5)
 
-    reference, fast = _both(monkeypatch, run)
+    reference, fast = both_paths(monkeypatch, run)
     monkeypatch.setenv(compiled.SWITCH, "0")
     nudged = run(Q5 + 1e-15)
     assert np.max(np.abs(getattr(reference, held))) <= bound + 1e-6
@@ -186,31 +180,6 @@ def test_joint_limits_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, l
         a, b, c = (np.asarray(getattr(r, field)) for r in (reference, fast, nudged))
         spread = float(np.max(np.abs(a - c), initial=0.0))
         assert float(np.max(np.abs(a - b), initial=0.0)) <= 10.0 * spread + TOL, field
-
-
-def _ticks(tracker: aik_pin.Tracker, q: np.ndarray, dt: float, jitter: bool) -> np.ndarray:
-    rows = []
-    v = np.zeros(tracker.arm.nv)
-    tracker.reset(q, v)
-    t = 0.0
-    for k in range(200):
-        cmd = tracker.step(t, q, v)
-        q, v = cmd.q_ref, cmd.qdot_ref
-        parts = (cmd.qddot, cmd.qdot_ref, cmd.q_ref, cmd.x_d, cmd.x, cmd.error)
-        rows.append(np.concatenate([*parts, [cmd.damping, cmd.horizon]]))
-        t += dt * (1.0 + 0.3 * math.sin(k)) if jitter else dt
-    return np.array(rows)
-
-
-def _tick_scale(rows: np.ndarray, nv: int) -> np.ndarray:
-    """Each column's size of :func:`_ticks`' rows (at least 1). ``qddot``'s is at least
-    ``|qdot_ref| / h``: a velocity-level law's ``qddot = (qdot_cmd - qdot) / h`` divides the
-    command's rounding by ``h`` (5.5e-12 of ``|qddot|`` seen on an AMD EPYC with FMA)."""
-    scale = np.maximum(1.0, np.max(np.abs(rows), axis=0))
-    h = float(np.min(rows[:, -1], where=rows[:, -1] > 0.0, initial=np.inf))  # 0 at tick 0
-    if h < np.inf:
-        scale[:nv] = np.maximum(scale[:nv], float(np.max(np.abs(rows[:, nv : 2 * nv]))) / h)
-    return scale
 
 
 @pytest.mark.parametrize("jitter", [False, True])
@@ -233,10 +202,10 @@ def test_tracker_step_equals_the_readable_path(
                 period=None if jitter else dt,
                 limits=limits,
             )
-            return _ticks(tracker, q0.copy(), dt, jitter)
+            return tick_rows(tracker, q0.copy(), dt, 200, jitter)
 
-        reference, fast = _both(monkeypatch, run)
-        scale = _tick_scale(reference, arm.nv)
+        reference, fast = both_paths(monkeypatch, run)
+        scale = tick_scale(reference, arm.nv)
         assert np.all(np.abs(reference - fast) <= TOL * scale)
 
 
@@ -248,7 +217,7 @@ def test_damped_steps_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, l
     q0 = np.array([0.0, 0.02])
     x0 = arm.task_pose(q0)
     inward = Circle((x0[0] - 0.3, x0[1]), 0.3, 2.0)
-    reference, fast = _both(monkeypatch, lambda: _track(arm, inward, q0, law, duration=0.6))
+    reference, fast = both_paths(monkeypatch, lambda: _track(arm, inward, q0, law, duration=0.6))
     assert np.any(reference.damping > 0.0)
     _assert_equal(reference, fast)
 
@@ -337,5 +306,5 @@ def test_loop_switches_path_between_calls(monkeypatch: pytest.MonkeyPatch, law: 
         return np.array(rows)
 
     reference, mixed = run(None), run(50)
-    scale = _tick_scale(reference, arm.nv)
+    scale = tick_scale(reference, arm.nv)
     assert np.all(np.abs(reference - mixed) <= TOL * scale)

@@ -19,6 +19,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from path_helpers import both_paths, tick_rows, tick_scale
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK
@@ -134,13 +135,6 @@ def assert_close(reference: np.ndarray, fast: np.ndarray, scale: np.ndarray, wha
     assert worst <= TOL, f"{what}: {worst:.3g} of its scale"
 
 
-def _run_both(monkeypatch: pytest.MonkeyPatch, run: Callable[[], Any]) -> tuple[Any, Any]:
-    monkeypatch.setenv(compiled.SWITCH, "0")
-    reference = run()
-    monkeypatch.setenv(compiled.SWITCH, "1")
-    return reference, run()
-
-
 def _track_fields(result: Any, velocity_level: bool) -> dict[str, np.ndarray]:
     fields = {f: np.asarray(getattr(result, f)) for f in ("q", "qdot", "x", "xdot", "error")}
     fields["damping"] = np.asarray(result.damping)
@@ -166,38 +160,13 @@ def test_track_on_every_joint_kind(
                 arm, trajectory, LAWS[law](), q0=q0, duration=0.4, dt=DT, integrator=integrator
             )
 
-    reference, fast = _run_both(monkeypatch, run)
+    reference, fast = both_paths(monkeypatch, run)
     assert reference.success and fast.success, (reference.message, fast.message)
     velocity_level = LAWS[law]().order == 1
     a, b = _track_fields(reference, velocity_level), _track_fields(fast, velocity_level)
     for name in a:
         scale = np.maximum(1.0, np.max(np.abs(a[name]), axis=0))
         assert_close(a[name], b[name], scale, name)
-
-
-def tick_rows(tracker: aik_pin.Tracker, q: np.ndarray, ticks: int, jitter: bool) -> np.ndarray:
-    """``[qddot, qdot_ref, q_ref, x_d, x, error, damping, horizon]`` per tick of a loop whose
-    joints follow the reference exactly."""
-    v = np.zeros(tracker.arm.nv)
-    tracker.reset(q, v)
-    t, rows = 0.0, []
-    for k in range(ticks):
-        cmd = tracker.step(t, q, v)
-        q, v = cmd.q_ref, cmd.qdot_ref
-        parts = (cmd.qddot, cmd.qdot_ref, cmd.q_ref, cmd.x_d, cmd.x, cmd.error)
-        rows.append(np.concatenate([*parts, [cmd.damping, cmd.horizon]]))
-        t += DT * (1.0 + 0.3 * math.sin(k)) if jitter else DT
-    return np.array(rows)
-
-
-def tick_scale(rows: np.ndarray, nv: int) -> np.ndarray:
-    """Each column's size (at least 1); ``qddot``'s also ``|qdot_ref| / h``: a velocity-level
-    law's ``qddot`` is ``(qdot_cmd - qdot) / h``, whose rounding the division amplifies."""
-    scale = np.maximum(1.0, np.max(np.abs(rows), axis=0))
-    h = float(np.min(rows[:, -1], where=rows[:, -1] > 0.0, initial=np.inf))  # 0 at tick 0
-    rate = float(np.max(np.abs(rows[:, nv : 2 * nv]))) / h
-    scale[:nv] = np.maximum(scale[:nv], rate)
-    return scale
 
 
 @pytest.mark.parametrize("jitter", [False, True])
@@ -212,14 +181,14 @@ def test_tracker_on_every_joint_kind(
 
     def run() -> np.ndarray:
         tracker = aik_pin.Tracker(arm, LAWS[law](), trajectory, period=None if jitter else DT)
-        rows = tick_rows(tracker, q0.copy(), 300, jitter)
+        rows = tick_rows(tracker, q0.copy(), DT, 300, jitter)
         assert tracker.loop is not None
         taken.append(tracker.loop.compiled is not None)
         reason = compiled.unsupported(tracker.loop)
         assert bool(reason) == (case in REFUSED), reason
         return rows
 
-    reference, fast = _run_both(monkeypatch, run)
+    reference, fast = both_paths(monkeypatch, run)
     assert taken == [False, case not in REFUSED]
     assert np.all(np.isfinite(reference))
     assert_close(reference, fast, tick_scale(reference, arm.nv), "tick")

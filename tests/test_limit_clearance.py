@@ -11,27 +11,18 @@ import math
 
 import numpy as np
 import pytest
+from chain_helpers import JOINT_TYPES, random_chain
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
-from test_properties import TYPES, _chain
+from law_helpers import laws_near_20
 
 import aik_pin
-from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, JointLimits
+from aik_pin import JointLimits
 from aik_pin.controllers import LimitedInverse
 
 H = 1e-3  # control period [s]
 #: Rounding allowed beyond a bound, relative to max(1, |bound|).
 ROUNDING = 1e-12
-
-
-def laws() -> dict[str, aik_pin.Controller]:
-    """Poles near -20 1/s, as in the example files."""
-    return {
-        "tik": TIK(Kp=400.0, Kd=40.0),
-        "sosmik": SOSMIK(Kp=16000.0, Kd=400.0, Ki=160000.0, K1=40.0, Kr=900.0),
-        "csosm-aik": CSOSMAIK(Kp=16000.0, Kd=400.0, Ki=160000.0, K1=40.0),
-        "clik": CLIK(K=20.0),
-    }
 
 
 def _assert_reference_inside(limits: JointLimits, cmd: aik_pin.Command, where: str) -> None:
@@ -111,7 +102,7 @@ class JointLine:
         return x, xd, xdd
 
 
-@pytest.mark.parametrize("name", list(laws()))
+@pytest.mark.parametrize("name", list(laws_near_20()))
 @pytest.mark.parametrize("jogged", [True, False])
 def test_panda_tracker_keeps_joint_1_after_a_jog(
     panda_position: aik_pin.Arm, name: str, jogged: bool
@@ -123,7 +114,7 @@ def test_panda_tracker_keeps_joint_1_after_a_jog(
     started at the jogged state (``jogged=False``) stays inside."""
     arm = panda_position
     limits = JointLimits.from_model(arm.model)
-    law = laws()[name]
+    law = laws_near_20()[name]
     q0 = np.array([2.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     qa, w = q0.copy(), np.zeros(7)
     qa[0], w[0] = limits.upper[0] - 0.02, 0.5
@@ -219,7 +210,7 @@ def _null_space_jump(
 
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10**6), st.integers(2, 6), TYPES)
+@given(st.integers(0, 10**6), st.integers(2, 6), JOINT_TYPES)
 def test_random_chains_keep_their_limits_through_state_jumps(
     seed: int, n: int, types: list[str]
 ) -> None:
@@ -227,7 +218,7 @@ def test_random_chains_keep_their_limits_through_state_jumps(
     random viable state inside the limits before one tick in ten (anywhere, onto the edge
     of the viable set, or along the task's null space): q_ref and qdot_ref never cross a
     bound beyond rounding, and every command is finite."""
-    _, arm = _chain(seed, n, types, False)
+    _, arm = random_chain(seed, n, types, False)
     rng = np.random.default_rng(seed)
     model = JointLimits.from_model(arm.model)
     q0 = arm.neutral()
@@ -247,7 +238,7 @@ def test_random_chains_keep_their_limits_through_state_jumps(
     circle = aik_pin.trajectories.Circle(
         tuple(x0 - 0.1 * u_svd[:, 0]), 0.1, 1.0, tuple(u_svd[:, 0]), tuple(u_svd[:, 1])
     )
-    for name, law in laws().items():
+    for name, law in laws_near_20().items():
         tracker = aik_pin.Tracker(arm, law, circle, period=H, limits=limits)
         tracker.reset(q0)
         q, v = q0.copy(), np.zeros(arm.nv)

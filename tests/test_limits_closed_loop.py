@@ -18,28 +18,17 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from chain_helpers import JOINT_TYPES
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
+from law_helpers import laws_near_20
 
 import aik_pin
-from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, JointLimits, robots
+from aik_pin import JointLimits, robots
 from aik_pin.experiment import load_experiment, run_experiment
 from aik_pin.model.urdfgen import random_chain_urdf
 
 EXAMPLES = Path(__file__).resolve().parents[1] / "examples"
-TYPES = st.lists(
-    st.sampled_from(["revolute", "prismatic", "continuous"]), min_size=1, max_size=3, unique=True
-)
-
-
-def laws() -> dict[str, aik_pin.Controller]:
-    """Poles near -20 1/s, as in the example files."""
-    return {
-        "tik": TIK(Kp=400.0, Kd=40.0),
-        "sosmik": SOSMIK(Kp=16000.0, Kd=400.0, Ki=160000.0, K1=40.0, Kr=900.0),
-        "csosm-aik": CSOSMAIK(Kp=16000.0, Kd=400.0, Ki=160000.0, K1=40.0),
-        "clik": CLIK(K=20.0),
-    }
 
 
 def _inside(limits: JointLimits, result: aik_pin.TrackingResult) -> None:
@@ -65,7 +54,7 @@ def _sample_excursions(limits: JointLimits, result: aik_pin.TrackingResult) -> t
 @given(
     st.integers(0, 10**6),
     st.integers(2, 6),
-    TYPES,
+    JOINT_TYPES,
     st.sampled_from(["reachable", "unreachable", "too fast"]),
 )
 def test_random_chains_keep_their_limits(seed: int, n: int, types: list[str], kind: str) -> None:
@@ -96,7 +85,7 @@ def test_random_chains_keep_their_limits(seed: int, n: int, types: list[str], ki
     circle = aik_pin.trajectories.Circle(
         tuple(x0 - radius * u_svd[:, 0]), radius, period, tuple(u_svd[:, 0]), tuple(u_svd[:, 1])
     )
-    for name, law in laws().items():
+    for name, law in laws_near_20().items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
             on = aik_pin.track(arm, circle, law, q0=q0, duration=0.4, dt=1e-3, limits=limits)
@@ -111,7 +100,7 @@ def test_random_chains_keep_their_limits(seed: int, n: int, types: list[str], ki
 
 
 # ----------------------------------------------------------------------- no bound touched
-@pytest.mark.parametrize("name", list(laws()))
+@pytest.mark.parametrize("name", list(laws_near_20()))
 def test_untouched_limits_change_nothing(ur5_position: aik_pin.Arm, name: str) -> None:
     """The UR5 circle is far from every limit; with a large acceleration bound the limited
     solve never engages, and the run equals the unconstrained one to 1e-9."""
@@ -121,9 +110,9 @@ def test_untouched_limits_change_nothing(ur5_position: aik_pin.Arm, name: str) -
     q0 = np.array(exp.simulation.q0)
     circle = build_trajectory(exp, ur5_position, q0)
     limits = JointLimits.from_model(ur5_position.model, acceleration=1e4)
-    free = aik_pin.track(ur5_position, circle, laws()[name], q0=q0, duration=1.0, dt=1e-3)
+    free = aik_pin.track(ur5_position, circle, laws_near_20()[name], q0=q0, duration=1.0, dt=1e-3)
     held = aik_pin.track(
-        ur5_position, circle, laws()[name], q0=q0, duration=1.0, dt=1e-3, limits=limits
+        ur5_position, circle, laws_near_20()[name], q0=q0, duration=1.0, dt=1e-3, limits=limits
     )
     assert held.limits["enforced"] and not np.any(held.at_bound)
     for field in ("q", "qdot", "qddot", "error"):
@@ -231,7 +220,7 @@ def test_anti_windup_after_a_second_on_a_limit(two_link: aik_pin.Arm, name: str)
         aw: aik_pin.track(
             two_link,
             path,
-            laws()[name],
+            laws_near_20()[name],
             q0=qa,
             duration=3.0,
             dt=1e-3,

@@ -9,6 +9,7 @@ import sys
 from pathlib import Path
 
 import pytest
+from cli_helpers import console_script
 
 from aik_pin.errors import InvalidExperiment, MissingExtra
 from aik_pin.experiment import load_experiment
@@ -89,11 +90,6 @@ def test_mujoco_engine_without_the_extra_says_how_to_install(monkeypatch):
     assert load_experiment(BASE).plant == PlantSpec()  # the kinematic plant needs nothing
 
 
-def _console_script() -> str:
-    script = Path(sys.executable).with_name("aik-pin")
-    return str(script) if script.is_file() else (shutil.which("aik-pin") or "aik-pin")
-
-
 def test_cli_without_the_extra_is_one_line_and_exit_2(tmp_path):
     # a Python whose `import mujoco` fails: a sitecustomize shadowing the module
     (tmp_path / "shadow").mkdir()
@@ -102,7 +98,7 @@ def test_cli_without_the_extra_is_one_line_and_exit_2(tmp_path):
     shutil.copy(EXAMPLE, tmp_path / "examples")
     env = {**os.environ, "PYTHONPATH": str(tmp_path / "shadow")}
     proc = subprocess.run(
-        [_console_script(), "run", "examples/three_link_mujoco.toml"],
+        [console_script(), "run", "examples/three_link_mujoco.toml"],
         capture_output=True,
         text=True,
         cwd=tmp_path,
@@ -129,7 +125,7 @@ def test_cli_names_the_link_without_inertia(tmp_path):
     )
     (tmp_path / "exp.toml").write_text(experiment + '[plant]\nengine = "mujoco"\n')
     proc = subprocess.run(
-        [_console_script(), "run", "exp.toml"],
+        [console_script(), "run", "exp.toml"],
         capture_output=True,
         text=True,
         cwd=tmp_path,

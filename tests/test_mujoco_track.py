@@ -17,6 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from cli_helpers import console_script
 
 import aik_pin
 from aik_pin import TrackingResult, robots, trajectories
@@ -121,16 +122,11 @@ def test_rk4_is_refused_with_a_plant():
         load_experiment(text)
 
 
-def _console_script() -> str:
-    script = Path(sys.executable).with_name("aik-pin")
-    return str(script) if script.is_file() else (shutil.which("aik-pin") or "aik-pin")
-
-
 def test_readme_command_runs_the_mujoco_example(tmp_path):
     (tmp_path / "examples").mkdir()
     shutil.copy(ROOT / "examples" / "three_link_mujoco.toml", tmp_path / "examples")
     proc = subprocess.run(
-        [_console_script(), "run", "examples/three_link_mujoco.toml", "--out", "out"],
+        [console_script(), "run", "examples/three_link_mujoco.toml", "--out", "out"],
         capture_output=True,
         text=True,
         cwd=tmp_path,

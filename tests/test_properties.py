@@ -21,17 +21,12 @@ from dataclasses import dataclass
 import numpy as np
 import pytest
 import yourdfpy
+from chain_helpers import CHAIN_SETTINGS, JOINT_TYPES, random_chain, random_configuration
 from hypothesis import HealthCheck, assume, given, settings
 from hypothesis import strategies as st
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK
-from aik_pin.model.urdfgen import random_chain_urdf
-
-SETTINGS = settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-TYPES = st.lists(
-    st.sampled_from(["revolute", "prismatic", "continuous"]), min_size=1, max_size=3, unique=True
-)
 
 
 def laws() -> dict[str, aik_pin.Controller]:
@@ -47,54 +42,30 @@ def laws() -> dict[str, aik_pin.Controller]:
 LAW_NAMES = list(laws())
 
 
-def _chain(seed: int, n: int, types: list[str], fixed: bool) -> tuple[str, aik_pin.Arm]:
-    xml = random_chain_urdf(seed, n, joint_types=types, include_fixed=fixed)
-    return xml, aik_pin.load_arm(xml, "ee", "position")
-
-
-def _angles(arm: aik_pin.Arm, rng: np.random.Generator) -> tuple[np.ndarray, dict[str, float]]:
-    """A configuration ``q`` (shape (nq,)) and the same one by joint name for yourdfpy."""
-    q, by_name = np.zeros(arm.nq), {}
-    for jid in range(1, arm.model.njoints):
-        joint, name = arm.model.joints[jid], arm.model.names[jid]
-        if joint.nq == 2:  # continuous: (cos, sin), beyond +-pi on purpose
-            theta = rng.uniform(-2 * math.pi, 2 * math.pi)
-            q[joint.idx_q : joint.idx_q + 2] = (math.cos(theta), math.sin(theta))
-        else:
-            lo, hi = (
-                arm.model.lowerPositionLimit[joint.idx_q],
-                arm.model.upperPositionLimit[joint.idx_q],
-            )
-            theta = rng.uniform(lo, hi)
-            q[joint.idx_q] = theta
-        by_name[name] = theta
-    return q, by_name
-
-
-@SETTINGS
-@given(st.integers(0, 10**6), st.integers(2, 8), TYPES, st.booleans())
+@CHAIN_SETTINGS
+@given(st.integers(0, 10**6), st.integers(2, 8), JOINT_TYPES, st.booleans())
 def test_pinocchio_fk_agrees_with_yourdfpy(
     seed: int, n: int, types: list[str], fixed: bool
 ) -> None:
-    xml, arm = _chain(seed, n, types, fixed)
+    xml, arm = random_chain(seed, n, types, fixed)
     robot = yourdfpy.URDF.load(io.StringIO(xml), build_scene_graph=True, load_meshes=False)
     assert arm.nv == n and arm.nq == n + sum(j.nq == 2 for j in arm.model.joints[1:])
     rng = np.random.default_rng(seed)
     for _ in range(3):
-        q, cfg = _angles(arm, rng)
+        q, cfg = random_configuration(arm, rng)
         robot.update_cfg(cfg)
         expected = robot.get_transform("ee", robot.base_link)
         np.testing.assert_allclose(arm.placement(q).homogeneous, expected, atol=1e-9)
 
 
-@SETTINGS
-@given(st.integers(0, 10**6), st.integers(2, 8), TYPES, st.booleans())
+@CHAIN_SETTINGS
+@given(st.integers(0, 10**6), st.integers(2, 8), JOINT_TYPES, st.booleans())
 def test_jacobian_and_drift_match_finite_differences(
     seed: int, n: int, types: list[str], fixed: bool
 ) -> None:
-    _, arm = _chain(seed, n, types, fixed)
+    _, arm = random_chain(seed, n, types, fixed)
     rng = np.random.default_rng(seed)
-    q, _ = _angles(arm, rng)
+    q, _ = random_configuration(arm, rng)
     v = rng.normal(size=arm.nv)
     eps = 1e-6
     q_plus, q_minus = arm.integrate(q, eps * v), arm.integrate(q, -eps * v)
@@ -123,10 +94,10 @@ MAX_ERROR = 0.6 * RADIUS
 
 
 @settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.too_slow])
-@given(st.integers(0, 10**6), st.integers(3, 8), TYPES)
+@given(st.integers(0, 10**6), st.integers(3, 8), JOINT_TYPES)
 def test_every_law_tracks_a_small_reachable_circle(seed: int, n: int, types: list[str]) -> None:
-    _, arm = _chain(seed, n, types, False)
-    q0, _ = _angles(arm, np.random.default_rng(seed))
+    _, arm = random_chain(seed, n, types, False)
+    q0, _ = random_configuration(arm, np.random.default_rng(seed))
     jac = arm.jacobian(q0)
     u_svd, sigma, _ = np.linalg.svd(jac)
     assume(sigma[-1] > MIN_SINGULAR)  # start away from singular configurations

@@ -22,11 +22,6 @@ from aik_pin import trajectories as tr
 Q0 = (math.pi, -math.pi / 2, -math.pi / 2)
 
 
-@pytest.fixture(scope="module")
-def three_link() -> aik_pin.Arm:
-    return aik_pin.model.robots.three_link()
-
-
 def _run(arm: aik_pin.Arm, law: aik_pin.Controller, dt: float, integrator: str, **kw):
     return aik_pin.track(
         arm,

@@ -17,9 +17,9 @@ import math
 
 import numpy as np
 import pytest
+from chain_helpers import JOINT_TYPES, random_chain, random_configuration
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
-from test_properties import TYPES, _angles, _chain
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK
@@ -93,28 +93,28 @@ def check_ticks(arm: aik_pin.Arm, q0: np.ndarray, monkeypatch: pytest.MonkeyPatc
 
 
 @SETTINGS
-@given(st.integers(0, 10**6), st.integers(2, 7), TYPES, st.booleans())
+@given(st.integers(0, 10**6), st.integers(2, 7), JOINT_TYPES, st.booleans())
 def test_random_chains_give_finite_damped_commands(
     monkeypatch: pytest.MonkeyPatch, seed: int, n: int, types: list[str], fixed: bool
 ) -> None:
-    _, arm = _chain(seed, n, types, fixed)
-    q0, _ = _angles(arm, np.random.default_rng(seed))
+    _, arm = random_chain(seed, n, types, fixed)
+    q0, _ = random_configuration(arm, np.random.default_rng(seed))
     check_ticks(arm, q0, monkeypatch)
 
 
 @SETTINGS
-@given(st.integers(0, 10**6), st.integers(3, 7), TYPES)
+@given(st.integers(0, 10**6), st.integers(3, 7), JOINT_TYPES)
 def test_tilted_planar_chains_are_always_damped(
     monkeypatch: pytest.MonkeyPatch, seed: int, n: int, types: list[str]
 ) -> None:
     arm = tilted_planar_chain(seed, n, types)
-    q0, _ = _angles(arm, np.random.default_rng(seed))
+    q0, _ = random_configuration(arm, np.random.default_rng(seed))
     q0[:] = q0 * 1e-12 if arm.nq == arm.nv else q0  # near straight, where it is rank 1
     check_ticks(arm, q0, monkeypatch)
 
 
 @SETTINGS
-@given(st.integers(0, 10**6), st.integers(2, 7), TYPES, st.booleans(), st.data())
+@given(st.integers(0, 10**6), st.integers(2, 7), JOINT_TYPES, st.booleans(), st.data())
 def test_random_chains_with_a_mimic_joint_are_refused_naming_it(
     seed: int, n: int, types: list[str], fixed: bool, data: st.DataObject
 ) -> None:
@@ -123,7 +123,7 @@ def test_random_chains_with_a_mimic_joint_are_refused_naming_it(
     in which the mimic silently does not hold)."""
     import xml.etree.ElementTree as ET
 
-    xml, arm = _chain(seed, n, types, fixed)
+    xml, arm = random_chain(seed, n, types, fixed)
     root = ET.fromstring(xml)
     moving = [j for j in root.iter("joint") if j.get("type") != "fixed"]
     i = data.draw(st.integers(1, len(moving) - 1))

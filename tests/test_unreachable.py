@@ -5,19 +5,17 @@ fraction of samples beyond reach, and ``aik-pin run`` exits 3 on it, even with
 from __future__ import annotations
 
 import json
-import subprocess
-import sys
 import warnings
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import aik_pin
 
 from aik_pin import CLIK, robots, track, trajectories
 from aik_pin.cli import run_failed
 
 ROOT = Path(__file__).resolve().parents[1]
-SCRIPT = Path(sys.executable).with_name("aik-pin")
 
 #: A 2 m circle through the two-link arm's start (reach 2.5 m): 209 of 301 samples beyond.
 FAR = """\
@@ -37,12 +35,6 @@ law = "clik"
 K = 20.0
 """
 NEAR = FAR.replace("radius = 2.0", "radius = 0.05")
-
-
-def aik_pin(*args: str, cwd: Path) -> subprocess.CompletedProcess[str]:
-    return subprocess.run(
-        [str(SCRIPT), *args], cwd=cwd, capture_output=True, text=True, timeout=300, check=False
-    )
 
 
 @pytest.fixture
