@@ -194,3 +194,19 @@ def test_the_kernel_compiles_the_python_rule() -> None:
     assert rules_out_damping(10.0, 50.0, 0.05)
     assert k.rules_out_damping.py_func is rules_out_damping
     assert rules_out_damping in k.SHARED
+
+
+# ----------------------------------------------------------------------- the fast solve
+@pytest.mark.parametrize(("m", "n"), [(3, 3), (3, 6), (2, 7), (6, 3)])
+@pytest.mark.parametrize("scale", [1.0, 1e-3])
+def test_solve_fast_equals_solve(m: int, n: int, scale: float) -> None:
+    """Undamped (scale 1) and damped (scale 1e-3: below the threshold) cases."""
+    rng = np.random.default_rng(m * 10 + n)
+    inverse = DampedInverse(threshold=0.02, max_damping=0.05)
+    for _ in range(20):
+        jac, rhs = scale * rng.normal(size=(m, n)), rng.normal(size=m)
+        posture = rng.normal(size=n) if n > m else None
+        y_fast, lam_fast = inverse.solve_fast(jac, rhs, posture)
+        y, lam = inverse.solve(jac, rhs, posture)
+        assert lam_fast == pytest.approx(lam, rel=1e-12, abs=1e-15)
+        np.testing.assert_allclose(y_fast, y, rtol=1e-9, atol=1e-9 * np.abs(y).max())

@@ -23,7 +23,7 @@ import pinocchio as pin
 import pytest
 from conftest import ARM_FIXTURES
 
-from aik_pin import Arm
+from aik_pin import Arm, robots
 
 N_CONFIGS = 10
 H = 1e-6  # [rad] finite-difference step for first derivatives
@@ -215,3 +215,34 @@ def test_copy_shares_nothing_mutable(three_link: Arm):
     assert np.allclose(
         original.data.oMf[original.frame_id].translation, x_before[:2].tolist() + [0]
     )
+
+
+# ----------------------------------------------------------------------- the shared Pinocchio pass
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@pytest.mark.parametrize("arm_name", ["three-link", "ur5", "chain"])
+def test_shared_pass_is_bit_identical(arm_name: str) -> None:
+    """``computeJointJacobiansTimeVariation`` gives the same pose and twist as FK (q, v)."""
+    if arm_name == "three-link":
+        arm = robots.three_link()
+    elif arm_name == "ur5":
+        arm = robots.example("ur5")
+    else:
+        from aik_pin import load_arm
+        from aik_pin.model.urdfgen import uniform_chain_urdf
+
+        arm = load_arm(uniform_chain_urdf(7), task="position")
+    model, fid = arm.model, arm.frame_id
+    d_fk, d_jtv = model.createData(), model.createData()
+    rng = np.random.default_rng(3)
+    for q in robots.random_configurations(arm, 50, seed=3):
+        v = rng.normal(size=model.nv)
+        pin.forwardKinematics(model, d_fk, q, v)
+        pin.computeJointJacobiansTimeVariation(model, d_jtv, q, v)
+        m_fk = pin.updateFramePlacement(model, d_fk, fid)
+        m_jtv = pin.updateFramePlacement(model, d_jtv, fid)
+        assert np.array_equal(m_fk.homogeneous, m_jtv.homogeneous)
+        t_fk = pin.getFrameVelocity(model, d_fk, fid, LWA).vector
+        t_jtv = pin.getFrameVelocity(model, d_jtv, fid, LWA).vector
+        assert np.array_equal(t_fk, t_jtv)

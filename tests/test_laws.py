@@ -253,3 +253,39 @@ def test_chattering_scaling_with_dt(chattering):
     cs = chattering[("csosm-aik", 5e-4)] / chattering[("csosm-aik", 1e-3)]
     assert 1.7 < sos < 2.3
     assert 0.98 < cs < 1.02
+
+
+# ----------------------------------------------------------------------- the law's kernel
+KERNEL_LAWS = {
+    "tik": lambda: TIK(Kp=[450.0, 300.0, 200.0], Kd=[450.0, 50.0, 90.0]),
+    "sosmik": lambda: SOSMIK(Kp=450, Kd=[250, 100, 30], Ki=300, K1=150, Kr=[600, 0, 5]),
+    "sosmik-printed": lambda: SOSMIK(Kp=450, Kd=250, Ki=300, K1=150, Kr=600, form="printed"),
+    "csosm-aik": lambda: CSOSMAIK(Kp=450, Kd=[200, 20, 70], Ki=400, K1=[150, 10, 3]),
+    "csosm-aik-eq40": lambda: CSOSMAIK(Kp=450, Kd=200, Ki=400, K1=150, adaptive_gain="eq40"),
+    "clik": lambda: CLIK(K=[50.0, 20.0, 5.0]),
+}
+
+
+@pytest.mark.parametrize("name", sorted(KERNEL_LAWS))
+def test_kernel_equals_task_command_and_advance(name: str) -> None:
+    rng = np.random.default_rng(7)
+    law, dt = KERNEL_LAWS[name](), 1e-3
+    law.bind(3)
+    for _ in range(20):
+        law.reset(**{s: rng.normal(size=3) for s in law.state_names})
+        e, edot, xdot_d, xddot_d, drift = rng.normal(size=(5, 3))
+        kernel = law.kernel(dt)
+        ff = xddot_d - drift if law.order == 2 else xdot_d
+        kernel.signals[:9] = np.concatenate([e, edot, ff])
+        np.dot(kernel.matrix, kernel.signals, out=kernel.out)
+        rhs = kernel.out[:3].copy()
+        if kernel.robust_gain is not None:
+            rhs += kernel.robust_gain * np.sign(kernel.out[kernel.robust])
+        plain = law.task_command(e, edot, xdot_d, xddot_d)
+        expected = plain - drift if law.order == 2 else plain
+        np.testing.assert_allclose(rhs, expected, rtol=1e-13, atol=1e-11)
+        before = {s: v.copy() for s, v in law.states.items()}
+        law.advance(e, edot, dt)
+        steps = kernel.out[3:].reshape(len(law.state_names), 3)
+        for i, s in enumerate(law.state_names):
+            np.testing.assert_allclose(before[s] + steps[i], law.states[s], rtol=1e-13, atol=1e-13)

@@ -22,8 +22,20 @@ import numpy as np
 import pytest
 from conftest import PANDA_Q0, THREE_LINK_Q0, UR5_Q0
 
-from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Arm, Controller, InvalidInput, track
+from aik_pin import (
+    CLIK,
+    CSOSMAIK,
+    SOSMIK,
+    TIK,
+    Arm,
+    Controller,
+    InvalidInput,
+    robots,
+    track,
+)
 from aik_pin import trajectories as tr
+from aik_pin.trajectories import Circle, preset
+from aik_pin.uncertainty import JacobianOffset, LinkLengths, bind_all
 
 RADIUS = 0.05  # [m]
 PERIOD = 4.0  # [s]
@@ -225,3 +237,81 @@ def test_unreachable_reference_is_flagged(two_link: Arm):
         res = track(two_link, far, CLIK(5.0), q0=np.array([0.0, 0.5]), duration=0.05, dt=1e-3)
     assert res.unreachable.all()
     assert res.warnings
+
+
+# ----------------------------------------------------------------------- against a plain loop
+def plain_track(arm, trajectory, controller, q0, duration, dt, uncertainty=None):  # noqa: ANN001, ANN201
+    """The step loop written with the public per-step API only: the reference."""
+    q, v = np.array(q0, dtype=float), np.zeros(arm.nv)
+    rest = q.copy()
+    t = np.arange(int(round(duration / dt)) + 1) * dt
+    x_d, xdot_d, xddot_d = trajectory.sample(t)
+    controller.bind(arm.task.dim)
+    controller.reset()
+    plant, copy = arm.copy(), arm.copy()
+    bound = bind_all(uncertainty, plant=plant, controller=copy)
+    phi_row = arm.task.axes.index("phi") if "phi" in arm.task.axes else None
+    phi = float(x_d[0, phi_row]) if phi_row is not None else None
+    qs, es = [], []
+    for k in range(t.size):
+        for b in bound:
+            b.update(float(t[k]))
+        x, xdot = plant.task_state(q, v, phi)
+        for b in bound:
+            xdot = b.plant_velocity(q, xdot)
+        if phi_row is not None:
+            phi = float(x[phi_row])
+        e, edot = arm.task.error(x_d[k], x), xdot_d[k] - xdot
+        qs.append(q)
+        es.append(e)
+        jac, drift = copy.jacobian_and_drift(q, v)
+        for b in bound:
+            jac, drift = b.jacobian(q, v, jac, drift)
+        offset = copy.difference(rest, q) if jac.shape[0] < jac.shape[1] else None
+        cmd, _ = controller.command(e, edot, xdot_d[k], xddot_d[k], jac, drift, offset, v)
+        v_next = v + dt * cmd if controller.order == 2 else cmd
+        if k + 1 < t.size:
+            controller.advance(e, edot, dt)
+            v = v_next
+            q = plant.integrate(q, dt * v)
+    return np.array(qs), np.array(es)
+
+
+def _cases():  # noqa: ANN202
+    three = robots.three_link()
+    q3 = np.array([math.pi, -math.pi / 2, -math.pi / 2])
+    ur5 = robots.example("ur5")
+    q5 = np.array([0.0, -1.2, 1.5, -1.8, -1.57, 0.3])
+    x0 = ur5.task_pose(q5)
+    circle = Circle(tuple(x0 - [0.1, 0, 0]), 0.1, 2.0, u=(1.0, 0, 0), v=(0, 1.0, 0))
+    yield "three-link", three, preset("paper-three-link"), q3, None
+    eq45 = JacobianOffset(builtin="paper-eq45", at=0.1)
+    yield "three-link-eq45", three, preset("paper-three-link"), q3, eq45
+    plant_step = LinkLengths(lengths=[0.55, 0.5, 0.45], at=0.1, target="plant")
+    yield "three-link-plant", three, preset("paper-three-link"), q3, plant_step
+    yield "ur5", ur5, circle, q5, None
+
+
+PLAIN_CASES = list(_cases())
+
+
+GAINS = {
+    "tik": lambda: TIK(Kp=450.0, Kd=450.0),
+    "sosmik": lambda: SOSMIK(Kp=450.0, Kd=250.0, Ki=300.0, K1=150.0, Kr=600.0),
+    "csosm-aik": lambda: CSOSMAIK(Kp=450.0, Kd=200.0, Ki=400.0, K1=150.0),
+    "clik": lambda: CLIK(K=50.0),
+}
+
+
+@pytest.mark.parametrize("case", PLAIN_CASES, ids=[c[0] for c in PLAIN_CASES])
+@pytest.mark.parametrize("law", sorted(GAINS))
+def test_track_equals_plain_loop(case: tuple, law: str) -> None:
+    """Same joint path and error as the plain loop, to rounding (1e-10 relative)."""
+    _, arm, trajectory, q0, uncertainty = case
+    result = track(
+        arm, trajectory, GAINS[law](), q0=q0, duration=0.3, dt=1e-3, uncertainty=uncertainty
+    )
+    qs, es = plain_track(arm, trajectory, GAINS[law](), q0, 0.3, 1e-3, uncertainty)
+    assert result.success
+    np.testing.assert_allclose(result.q, qs, rtol=1e-10, atol=1e-10)
+    np.testing.assert_allclose(result.error, es, rtol=1e-8, atol=1e-11)
