@@ -22,6 +22,7 @@ implement, identified numerically on a 1-D "point mass" (``J = 1``, ``drift = 0`
 
 from __future__ import annotations
 
+import copy
 import math
 from typing import Any
 
@@ -29,8 +30,9 @@ import numpy as np
 import pytest
 from conftest import THREE_LINK_Q0
 
-from aik_pin import CSOSMAIK, SOSMIK, TIK, Arm, Controller, track
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Arm, Controller, InvalidGain, InvalidInput, track
 from aik_pin import trajectories as tr
+from aik_pin.controllers.analysis import closed_loop_matrix, closed_loop_states
 
 #: Table 1 (three-link) and Table 3 (anthropomorphic) gains (K1 = 150 for CSOSM-AIK in both).
 TABLES: dict[str, dict[str, dict[str, Any]]] = {
@@ -341,7 +343,6 @@ def test_analysis_poles_equal_the_hand_derived_ones(form: str, table: str) -> No
 
 @pytest.mark.parametrize("omega", [5.0, 20.0, 60.0])
 def test_matched_gains_put_the_nominal_poles_at_minus_bandwidth(omega: float) -> None:
-    from aik_pin import CLIK
     from aik_pin.controllers.analysis import closed_loop_poles
 
     for cls in (TIK, CSOSMAIK, CLIK):
@@ -359,10 +360,30 @@ def test_matched_gains_put_the_nominal_poles_at_minus_bandwidth(omega: float) ->
 
 
 def test_bandwidth_must_be_positive_and_the_sliding_laws_need_more_than_2() -> None:
-    from aik_pin import InvalidGain
 
     for bad in (0.0, -1.0, float("nan"), "20", True):
         with pytest.raises(InvalidGain, match="bandwidth"):
             TIK.matched(bad)  # type: ignore[arg-type]
     with pytest.raises(InvalidGain, match="> 2"):
         CSOSMAIK.matched(2.0)
+
+
+# ------------------------------------------------------- the analysis leaves the law alone
+def test_closed_loop_matrix_leaves_the_controller_alone():
+    law = CSOSMAIK([450, 500], 200, 400, 150)
+    reference = copy.deepcopy(law)
+    reference.bind(2)
+    a1 = closed_loop_matrix(law, axis=1)
+    assert law.dim == 0 and law.states == {} and law.gains == {}  # still unbound
+    np.testing.assert_array_equal(a1, closed_loop_matrix(reference, axis=1))
+    i = closed_loop_states(law).index("edot")
+    assert a1[i, i] == -500.0 / 200.0  # -Kp/Kd of axis 1
+    np.testing.assert_array_equal(law.gains_for(2)["Kp"], [450.0, 500.0])
+    assert law.gain_dim == 2
+    bound = SOSMIK(450, 250, 300, 150, 600)
+    bound.bind(3)
+    bound.reset(s=np.array([1.0, 2.0, 3.0]))
+    closed_loop_matrix(bound, axis=2)
+    np.testing.assert_array_equal(bound.states["s"], [1.0, 2.0, 3.0])
+    with pytest.raises(InvalidInput, match="expected axis"):
+        closed_loop_matrix(bound, axis=3)

@@ -11,14 +11,19 @@ damped solution from numpy's SVD, for Jacobians of every rank.
 from __future__ import annotations
 
 import math
+from typing import Any
 
 import numpy as np
 import pytest
+from conftest import THREE_LINK_Q0
 from hypothesis import given, settings
 from hypothesis import strategies as st
+from scipy.linalg import null_space
 
 import aik_pin
-from aik_pin import TIK, DampedInverse
+from aik_pin import TIK, Arm, DampedInverse, track
+from aik_pin import trajectories as tr
+from aik_pin.model.tasks import get_task
 from aik_pin.model.urdfgen import JointSpec, serial_chain_urdf
 from aik_pin.sim import compiled
 from aik_pin.trajectories import Circle
@@ -210,3 +215,75 @@ def test_solve_fast_equals_solve(m: int, n: int, scale: float) -> None:
         y, lam = inverse.solve(jac, rhs, posture)
         assert lam_fast == pytest.approx(lam, rel=1e-12, abs=1e-15)
         np.testing.assert_allclose(y_fast, y, rtol=1e-9, atol=1e-9 * np.abs(y).max())
+
+
+# ------------------------------------------------------- singular and least-squares solves
+INTEGRATORS = ("semi-implicit-euler", "rk4")
+UNDAMPED = DampedInverse(0.05, 0.0)
+
+
+def test_undamped_singular_square_solve_is_least_squares():
+    jac = np.array([[0.0, 0.0], [2.5, 1.3]])  # two-link arm stretched out: rank 1
+    rhs = np.array([0.3, -0.7])
+    expected = np.linalg.lstsq(jac, rhs, rcond=None)[0]
+    for solve in (UNDAMPED.solve, UNDAMPED.solve_fast, DampedInverse(0.0, 0.05).solve):
+        y, lam = solve(jac, rhs)
+        np.testing.assert_allclose(y, expected, rtol=1e-12, atol=1e-14)
+        assert lam == 0.0
+
+
+@pytest.mark.parametrize("inverse", [UNDAMPED, DampedInverse(0.0, 0.0)])
+def test_more_rows_than_joints_without_damping_is_least_squares(inverse: DampedInverse):
+    rng = np.random.default_rng(7)
+    jac, rhs = rng.normal(size=(6, 3)), rng.normal(size=6)
+    expected = np.linalg.lstsq(jac, rhs, rcond=None)[0]
+    for solve in (inverse.solve, inverse.solve_fast):
+        y, lam = solve(jac, rhs, rng.normal(size=3))  # full column rank: no null space
+        np.testing.assert_allclose(y, expected, rtol=1e-10, atol=1e-12)
+        assert lam == 0.0
+
+
+def test_singular_wide_solve_keeps_the_null_space_term():
+    rng = np.random.default_rng(11)
+    row = rng.normal(size=3)
+    jac = np.vstack([row, 2.0 * row])  # 2 x 3 of rank 1: J J^T is singular
+    rhs, posture = rng.normal(size=2), rng.normal(size=3)
+    y, _ = UNDAMPED.solve(jac, rhs, posture)
+    # J y is the projection of rhs on the range of J (least squares) ...
+    np.testing.assert_allclose(jac @ y, jac @ np.linalg.lstsq(jac, rhs, rcond=None)[0], atol=1e-12)
+    # ... and y differs from the posture only in the row space of J
+    np.testing.assert_allclose(null_space(jac).T @ (y - posture), 0.0, atol=1e-12)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_undamped_two_link_at_its_singularity_does_not_raise(integrator: str):
+    arm = aik_pin.model.robots.two_link()
+    result = track(
+        arm,
+        tr.Circle(center=(2.4, 0.1), radius=0.05, period=2.0),
+        TIK(100, 20, damping=UNDAMPED),
+        q0=(0.0, 0.0),
+        duration=0.5,
+        dt=1e-3,
+        integrator=integrator,
+    )
+    for name in ("q", "qdot", "qddot", "x", "error", "damping"):
+        assert np.all(np.isfinite(getattr(result, name))), name
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_undamped_pose_task_on_the_planar_arm_equals_the_planar_task(integrator: str):
+    """The pose task's out-of-plane rows of J are zero; least squares drops them exactly."""
+    three = aik_pin.model.robots.three_link()
+    pose = Arm(three.model, three.frame, get_task("pose"))
+    circle: dict[str, Any] = dict(radius=0.05, period=2.0)
+    spatial = tr.Circle(center=(0.05, 0.5, 0.0), u=(-1, 0, 0), v=(0, 1, 0), **circle)
+    planar = tr.Stacked(
+        (tr.Circle(center=(0.05, 0.5), u=(-1, 0), v=(0, 1), **circle), tr.Sinusoid())
+    )
+    run: dict[str, Any] = dict(q0=THREE_LINK_Q0, duration=0.5, dt=1e-3, integrator=integrator)
+    r_pose = track(pose, tr.PoseTrajectory(spatial), TIK(100, 20, damping=UNDAMPED), **run)
+    r_planar = track(three, planar, TIK(100, 20, damping=UNDAMPED), **run)
+    assert r_pose.success and r_planar.success
+    np.testing.assert_allclose(r_pose.q, r_planar.q, atol=1e-12)
+    np.testing.assert_allclose(r_pose.error[:, [0, 1, 5]], r_planar.error, atol=1e-12)

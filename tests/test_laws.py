@@ -289,3 +289,33 @@ def test_kernel_equals_task_command_and_advance(name: str) -> None:
         steps = kernel.out[3:].reshape(len(law.state_names), 3)
         for i, s in enumerate(law.state_names):
             np.testing.assert_allclose(before[s] + steps[i], law.states[s], rtol=1e-13, atol=1e-13)
+
+
+# ----------------------------------------------------------------------- states and posture term
+@pytest.mark.parametrize("law", [SOSMIK(450, 250, 300, 150, 600), CSOSMAIK(450, 200, 400, 150)])
+def test_advance_right_after_reset_moves_no_state(law: SOSMIK | CSOSMAIK):
+    e, edot, dt = np.array([0.1, -0.2]), np.array([0.3, 0.4]), 1e-3
+    law.bind(2)
+    law.advance(e, edot, dt)  # before any task_command: every rate is still zero
+    for state in law.states.values():
+        np.testing.assert_array_equal(state, 0.0)
+    law.task_command(e, edot, np.zeros(2), np.zeros(2))  # sdot != 0 now
+    law.reset()
+    law.advance(e, edot, dt)
+    np.testing.assert_array_equal(law.states["s"], 0.0)
+    if "zeta_hat" in law.states:
+        np.testing.assert_array_equal(law.states["zeta_hat"], 0.0)
+
+
+def test_posture_term_is_written_once():
+    rng = np.random.default_rng(3)
+    offset, qdot = rng.normal(size=4), rng.normal(size=4)
+    tik, clik = TIK(1, 1, posture_gain=9.0), CLIK(1, posture_gain=9.0)
+    np.testing.assert_allclose(tik.posture(offset, qdot), -9.0 * offset - 6.0 * qdot, rtol=1e-15)
+    np.testing.assert_allclose(clik.posture(offset, qdot), -9.0 * offset, rtol=1e-15)
+    buf = offset.copy()
+    out = tik.posture(buf, qdot, out=buf, work=np.empty(4))
+    assert out is buf
+    np.testing.assert_array_equal(out, tik.posture(offset, qdot))
+    tik.bind(2)
+    assert not hasattr(tik, "_q_rest")

@@ -3,6 +3,7 @@ metrics against independent integrals (``np.trapezoid`` and closed forms)."""
 
 from __future__ import annotations
 
+import dataclasses
 import json
 import math
 from pathlib import Path
@@ -11,10 +12,12 @@ import numpy as np
 import pytest
 from conftest import THREE_LINK_Q0
 
-from aik_pin import CSOSMAIK, Arm, ResultFileError, TrackingResult, track
+import aik_pin
+from aik_pin import CSOSMAIK, SOSMIK, Arm, ResultFileError, TrackingResult, track
 from aik_pin import trajectories as tr
 from aik_pin.sim.metrics import tracking_metrics
 from aik_pin.sim.results import ARRAY_FIELDS, jsonable
+from aik_pin.uncertainty import LinkLengths
 
 
 @pytest.fixture(scope="module")
@@ -218,3 +221,74 @@ def test_dotted_stems_do_not_collide(result: TrackingResult, tmp_path: Path):
         "sweep_scale0.5.npz",
     ]
     assert TrackingResult.load(tmp_path / "sweep_scale0.5").steps == result.steps
+
+
+# ---------------------------------------------------------- frozen results and their files
+@pytest.fixture(scope="module")
+def perturbed() -> TrackingResult:
+    return track(
+        aik_pin.model.robots.three_link(),
+        tr.preset("paper-three-link"),
+        SOSMIK([450, 450, 400], 250, 300, 150, 600),
+        q0=THREE_LINK_Q0,
+        duration=0.05,
+        dt=1e-3,
+        uncertainty=LinkLengths([0.55, 0.5, 0.5]),
+    )
+
+
+def test_result_is_frozen_at_every_level(perturbed: TrackingResult):
+    with pytest.raises(TypeError):
+        perturbed.options["gains"]["Kp"] = [0.0]  # type: ignore[index]
+    with pytest.raises(TypeError):
+        perturbed.options["damping"]["threshold"] = 1.0  # type: ignore[index]
+    assert isinstance(perturbed.options["gains"]["Kp"], tuple)
+    record = perturbed.uncertainty[0]
+    with pytest.raises(TypeError):
+        record["kind"] = "other"  # type: ignore[index]
+    assert isinstance(record["lengths"], tuple)
+
+
+def test_result_does_not_share_nested_data_with_its_inputs(perturbed: TrackingResult):
+    options = {"gains": {"K": [1.0]}}
+    lengths = [0.5]
+    records = ({"kind": "link-lengths", "lengths": lengths},)
+    result = dataclasses.replace(perturbed, options=options, uncertainty=records)
+    options["gains"]["K"].append(2.0)
+    lengths[0] = 9.0
+    assert result.options["gains"]["K"] == (1.0,)
+    assert result.uncertainty[0]["lengths"] == (0.5,)
+
+
+def test_frozen_result_still_saves_loads_and_prints_json(perturbed: TrackingResult, tmp_path):
+    perturbed.save(tmp_path / "r")
+    loaded = TrackingResult.load(tmp_path / "r")
+    assert loaded.options == perturbed.options
+    assert loaded.uncertainty == perturbed.uncertainty
+    text = json.dumps(jsonable(loaded.options), allow_nan=False)
+    assert json.loads(text)["gains"]["Kp"] == [450.0, 450.0, 400.0]
+    json.dumps(loaded.summary(), allow_nan=False)
+
+
+def test_non_finite_metrics_save_as_null_and_load_as_nan(perturbed: TrackingResult, tmp_path):
+    metrics = dict(perturbed.metrics)
+    metrics["ISE"] = np.array([np.nan, 1.0, np.inf])
+    metrics["chattering"] = np.array(np.nan)
+    # only a run that stopped early may carry non-finite metrics
+    result = dataclasses.replace(perturbed, metrics=metrics, success=False, message="diverged")
+    _, json_path = result.save(tmp_path / "diverged")
+    meta = json.loads(json_path.read_text())
+    assert meta["metrics"]["ISE"] == [None, 1.0, None]
+    assert meta["metrics"]["chattering"] is None
+    loaded = TrackingResult.load(tmp_path / "diverged")
+    assert np.isnan(loaded.metrics["ISE"][0]) and loaded.metrics["ISE"][1] == 1.0
+    assert np.isnan(loaded.metrics["ISE"][2])  # inf is not JSON either: read back as nan
+    assert np.isnan(loaded.metrics["chattering"])
+
+
+def test_save_wraps_os_errors_with_the_path(perturbed: TrackingResult, tmp_path: Path):
+    blocker = tmp_path / "file"
+    blocker.write_text("not a folder")
+    with pytest.raises(ResultFileError, match="cannot write result file .*file"):
+        perturbed.save(blocker / "sub" / "r")
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]

@@ -17,22 +17,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Callable
+from typing import Any
 
 import numpy as np
 import pytest
 from conftest import PANDA_Q0, THREE_LINK_Q0, UR5_Q0
 
-from aik_pin import (
-    CLIK,
-    CSOSMAIK,
-    SOSMIK,
-    TIK,
-    Arm,
-    Controller,
-    InvalidInput,
-    robots,
-    track,
-)
+import aik_pin
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Arm, Controller, InvalidInput, robots, track
 from aik_pin import trajectories as tr
 from aik_pin.trajectories import Circle, preset
 from aik_pin.uncertainty import JacobianOffset, LinkLengths, bind_all
@@ -315,3 +307,70 @@ def test_track_equals_plain_loop(case: tuple, law: str) -> None:
     assert result.success
     np.testing.assert_allclose(result.q, qs, rtol=1e-10, atol=1e-10)
     np.testing.assert_allclose(result.error, es, rtol=1e-8, atol=1e-11)
+
+
+# --------------------------------------------------- qdot0, a non-finite offset, CLIK qdot
+INTEGRATORS = ("semi-implicit-euler", "rk4")
+
+
+@pytest.mark.parametrize("qdot0", ["ab", [0.0, "a", 0.0], object()])
+def test_track_rejects_bad_qdot0(qdot0: object):
+    with pytest.raises(InvalidInput, match="expected qdot0"):
+        track(
+            aik_pin.model.robots.three_link(),
+            tr.preset("paper-three-link"),
+            TIK(450, 450),
+            q0=THREE_LINK_Q0,
+            duration=0.01,
+            dt=1e-3,
+            qdot0=qdot0,  # type: ignore[arg-type]
+        )
+
+
+def _nan_offset(q: np.ndarray) -> np.ndarray:
+    return np.full((3, 3), np.nan)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_non_finite_offset_stops_the_run_and_keeps_the_samples(integrator: str):
+    three, dt, at = aik_pin.model.robots.three_link(), 1e-3, 0.1
+    run: dict[str, Any] = dict(q0=THREE_LINK_Q0, duration=0.2, dt=dt, integrator=integrator)
+    nominal = track(three, tr.preset("paper-three-link"), CSOSMAIK(450, 200, 400, 150), **run)
+    result = track(
+        three,
+        tr.preset("paper-three-link"),
+        CSOSMAIK(450, 200, 400, 150),
+        uncertainty=JacobianOffset(function=_nan_offset, at=at),
+        **run,
+    )
+    assert not result.success
+    assert "non-finite controller Jacobian" in result.message
+    # Euler stops at the step where the offset is on; RK4 one step before (its last stage)
+    assert at - 1.5 * dt < result.t[-1] < at + 0.5 * dt
+    for name in ("q", "qdot", "qddot", "x", "error", "damping", "xdot"):
+        assert np.all(np.isfinite(getattr(result, name))), name
+    for values in result.states.values():
+        assert np.all(np.isfinite(values))
+    k = result.steps
+    np.testing.assert_allclose(result.q, nominal.q[:k], atol=1e-12)
+    np.testing.assert_allclose(result.error, nominal.error[:k], atol=1e-12)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_velocity_law_qdot_is_the_previous_command(integrator: str):
+    """What the ``qdot`` docstring says: qdot[k + 1] = qdot[k] + dt qddot[k] for CLIK."""
+    dt = 1e-3
+    result = track(
+        aik_pin.model.robots.three_link(),
+        tr.preset("paper-three-link"),
+        CLIK(50),
+        q0=THREE_LINK_Q0,
+        duration=0.05,
+        dt=dt,
+        qdot0=(0.1, 0.2, 0.3),
+        integrator=integrator,
+    )
+    np.testing.assert_array_equal(result.qdot[0], [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(
+        result.qdot[1:], result.qdot[:-1] + dt * result.qddot[:-1], rtol=0, atol=1e-12
+    )
