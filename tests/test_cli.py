@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from experiment_helpers import nominal_toml
 
 from aik_pin import TrackingResult
 from aik_pin.cli import main
@@ -241,3 +242,14 @@ def test_reproduce_rejects_bad_workers_in_one_line(capsys: pytest.CaptureFixture
     assert main(["reproduce", "three-link", "--workers", "0", "--out", "unused"]) == 2
     err = capsys.readouterr().err
     assert "expected workers >= 1" in err and "Traceback" not in err
+
+
+# ----------------------------------------------------------------------- a bad example file
+def test_cli_prints_one_line_and_exits_2(tmp_path: Path, capsys: pytest.CaptureFixture) -> None:
+    from aik_pin.cli import main
+
+    path = tmp_path / "bad.toml"
+    path.write_text(nominal_toml(**{"dt = 5e-4": "dt = 1e-4\nstep = 2"}), encoding="utf-8")
+    assert main(["run", str(path)]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "step" in err[0] and "Traceback" not in err[0]

@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+from experiment_helpers import nominal_toml
 
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, AikPinError, InvalidExperiment, InvalidGain, track
 from aik_pin.experiment import (
@@ -499,3 +500,57 @@ def test_case_errors_found_when_building() -> None:
         run_experiment(exp)
     with pytest.raises(InvalidExperiment, match="orientation applies to the planar task only"):
         load_experiment(_circle_relative('example = "ur5"', "orientation = { amplitude = 1.0 }"))
+
+
+# ------------------------------------------------ bad input in the shipped nominal example
+@pytest.mark.parametrize(
+    ("text", "cls", "match"),
+    [
+        (
+            nominal_toml(**{"dt = 5e-4": "dt = 1e-4\nstep = 2"}),
+            InvalidExperiment,
+            r"simulation.*step",
+        ),
+        (
+            nominal_toml(**{'builtin = "three-link"': 'builtin = "three-link"\ncolour = 1'}),
+            InvalidExperiment,
+            r"robot.*colour",
+        ),
+        (nominal_toml(**{"K = 50.0": "K = 50.0\nKq = 1.0"}), InvalidExperiment, "Kq"),
+        (nominal_toml(**{"name =": "nmae ="}), InvalidExperiment, "nmae"),
+        (nominal_toml(**{"dt = 5e-4": 'dt = "fast"'}), InvalidExperiment, "dt"),
+        (nominal_toml(**{"duration = 4.0": "duration = [4.0]"}), InvalidExperiment, "duration"),
+        (
+            nominal_toml(**{'[trajectory]\nbuiltin = "paper-three-link"': ""}),
+            InvalidExperiment,
+            r"\[trajectory\]",
+        ),
+        (nominal_toml(**{'law = "clik"': 'law = "pid"'}), AikPinError, "pid"),
+        (
+            nominal_toml(**{'builtin = "three-link"': 'builtin = "nine-link"'}),
+            AikPinError,
+            "nine-link",
+        ),
+        (nominal_toml(**{"K = 50.0": "K = -50.0"}), InvalidGain, "K"),
+        (nominal_toml(**{"K = 50.0": "K = nan"}), InvalidGain, "K"),
+        (nominal_toml(**{"dt = 5e-4": "dt = 0.0"}), AikPinError, "dt"),
+        ("[robot", InvalidExperiment, "TOML syntax error"),
+    ],
+)
+def test_toml_errors(text: str, cls: type, match: str, tmp_path: Path) -> None:
+    path = tmp_path / "case.toml"
+    path.write_text(text, encoding="utf-8")
+    with pytest.raises(cls, match=match):
+        load_experiment(path)
+
+
+def test_missing_experiment_file() -> None:
+    with pytest.raises(InvalidExperiment, match="not found"):
+        load_experiment("/no/such/experiment.toml")
+
+
+@pytest.mark.parametrize("size", [300, 5000])
+def test_long_toml_text_is_read_as_text(size: int) -> None:
+    """A one-line text longer than a file name (255 bytes) or a path (4096) is still text."""
+    with pytest.raises(InvalidExperiment, match=r"\[robot\]"):
+        load_experiment('description = "' + "x" * size + '"')

@@ -19,6 +19,7 @@ from conftest import THREE_LINK_Q0
 
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Arm, Controller, DampedInverse, track
 from aik_pin import trajectories as tr
+from aik_pin.errors import InvalidGain
 
 LawFactory = Callable[..., Controller]
 
@@ -319,3 +320,23 @@ def test_posture_term_is_written_once():
     np.testing.assert_array_equal(out, tik.posture(offset, qdot))
     tik.bind(2)
     assert not hasattr(tik, "_q_rest")
+
+
+# ----------------------------------------------------------------------- gains
+@pytest.mark.parametrize(
+    "make",
+    [
+        lambda: TIK(Kp=-1.0, Kd=1.0),
+        lambda: TIK(Kp=0.0, Kd=1.0),
+        lambda: TIK(Kp=math.nan, Kd=1.0),
+        lambda: TIK(Kp=math.inf, Kd=1.0),
+        lambda: TIK(Kp="fast", Kd=1.0),
+        lambda: TIK(Kp=[[1.0, 2.0]], Kd=1.0),
+        lambda: SOSMIK(Kp=1, Kd=1, Ki=1, K1=-1, Kr=1),
+        lambda: CSOSMAIK(Kp=1, Kd=1, Ki=math.nan, K1=1),
+        lambda: CLIK(K=[1.0, -2.0]),
+    ],
+)
+def test_bad_gains(make: object) -> None:
+    with pytest.raises(InvalidGain):
+        make()  # type: ignore[operator]

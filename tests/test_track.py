@@ -26,6 +26,7 @@ from conftest import PANDA_Q0, THREE_LINK_Q0, UR5_Q0
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Arm, Controller, InvalidInput, robots, track
 from aik_pin import trajectories as tr
+from aik_pin.errors import InvalidGain
 from aik_pin.trajectories import Circle, preset
 from aik_pin.uncertainty import JacobianOffset, LinkLengths, bind_all
 
@@ -374,3 +375,60 @@ def test_velocity_law_qdot_is_the_previous_command(integrator: str):
     np.testing.assert_allclose(
         result.qdot[1:], result.qdot[:-1] + dt * result.qddot[:-1], rtol=0, atol=1e-12
     )
+
+
+# ----------------------------------------------------------------------- arguments track() refuses
+@pytest.fixture(scope="module")
+def case() -> tuple[aik_pin.Arm, aik_pin.trajectories.Circle, np.ndarray]:
+    arm = aik_pin.model.robots.two_link()
+    q0 = np.array([0.3, 1.2])
+    circle = aik_pin.trajectories.Circle(tuple(arm.task_pose(q0) - [0.01, 0]), 0.01, 2.0)
+    return arm, circle, q0
+
+
+def test_gain_of_the_wrong_shape_for_the_task(case: tuple) -> None:
+    arm, circle, q0 = case
+    with pytest.raises(InvalidGain, match=r"shape \(2,\)"):
+        aik_pin.track(arm, circle, TIK(Kp=[1.0, 2.0, 3.0], Kd=1.0), q0=q0, duration=0.1, dt=0.01)
+
+
+class _BadTrajectory:
+    dim = 2
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        x = np.full((t.size, 2), np.nan)
+        return x, x, x
+
+
+@pytest.mark.parametrize(
+    ("changes", "match"),
+    [
+        ({"q0": [0.1, 0.2, 0.3]}, r"q0 of shape \(2,\)"),
+        ({"q0": [0.1, math.nan]}, "finite"),
+        ({"dt": 0.0}, "dt > 0"),
+        ({"dt": -1e-3}, "dt > 0"),
+        ({"dt": math.nan}, "dt > 0"),
+        ({"duration": 0.0}, "duration > 0"),
+        ({"duration": -1.0}, "duration > 0"),
+        ({"duration": 1e-5}, "shorter than one step"),
+        ({"qdot0": [1.0]}, "qdot0"),
+        (
+            {"trajectory": aik_pin.trajectories.Circle((0, 0, 0), 0.1, 1.0, (1, 0, 0), (0, 1, 0))},
+            "dimension 2",
+        ),
+        ({"trajectory": _BadTrajectory()}, "not finite"),
+        ({"controller": "tik"}, "Controller"),
+        ({"max_error": -1.0}, "max_error"),
+    ],
+)
+def test_track_refuses_bad_arguments(case: tuple, changes: dict, match: str) -> None:
+    arm, circle, q0 = case
+    args = {"trajectory": circle, "controller": CLIK(10.0), "q0": q0, "duration": 0.1, "dt": 0.01}
+    args.update(changes)
+    with pytest.raises(InvalidInput, match=match):
+        aik_pin.track(
+            arm,
+            args.pop("trajectory"),
+            args.pop("controller"),
+            **args,
+        )

@@ -11,6 +11,7 @@ import pytest
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, InvalidExperiment, InvalidInput, UnknownName
+from aik_pin.errors import AikPinError
 from aik_pin.model.arm import Arm
 from aik_pin.model.robots import anthropomorphic, example, load_arm, three_link, two_link
 from aik_pin.model.urdfgen import random_chain_urdf
@@ -747,3 +748,9 @@ def test_records_round_trip() -> None:
     ]
     for spec in specs:
         assert from_table(spec.record()) == spec
+
+
+# ----------------------------------------------------------------------- unknown kinds
+def test_unknown_uncertainty_kind() -> None:
+    with pytest.raises(AikPinError, match="link-lengths"):
+        aik_pin.uncertainty.from_table({"kind": "wobble"})
