@@ -6,6 +6,8 @@ import subprocess
 import sys
 from pathlib import Path
 
+import pytest
+
 ROOT = Path(__file__).resolve().parents[1]
 SCRIPT = ROOT / "examples" / "custom_urdf.py"
 
@@ -56,3 +58,26 @@ def test_online_loop_prints_the_error_as_it_goes_and_exits_0() -> None:
     assert len([line for line in lines if line.startswith("t = ")]) == 6  # every 100 ticks
     last = float(lines[-1].rsplit("=", 1)[1].split()[0])
     assert 0.0 <= last < 5.0  # [mm]
+
+
+@pytest.mark.parametrize(
+    ("args", "said"),
+    [
+        (["--mujoco", "--payload", "-1"], "expected payload >= 0"),
+        (["--bandwidth", "-1"], "expected bandwidth > 0"),
+        (["--duration", "-1"], "--duration: expected a finite number > 0"),
+    ],
+)
+def test_the_online_loop_refuses_bad_arguments_in_one_line(args: list[str], said: str) -> None:
+    proc = subprocess.run(
+        [sys.executable, str(ROOT / "examples" / "online_loop.py"), *args]
+        + ([] if "--duration" in args else ["--duration", "0.01"]),
+        capture_output=True,
+        text=True,
+        timeout=300,
+        check=False,
+    )
+    assert proc.returncode == 2, proc.stderr
+    assert "Traceback" not in proc.stderr
+    assert said in proc.stderr.splitlines()[-1]
+    assert proc.stderr.splitlines()[-1].startswith("online_loop.py: error: ")

@@ -15,6 +15,7 @@ import pytest
 from sweep_helpers import ROOT, aik_pin, console_script, rows, small_file
 
 import aik_pin as ap
+from aik_pin.errors import InvalidInput
 from aik_pin.sweep import DaskEngine, LocalEngine, load_plan
 from aik_pin.sweep.engines import batches
 from aik_pin.sweep.runs import run_batch
@@ -310,3 +311,12 @@ def test_bad_engine_options_are_refused_before_any_work(
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("aik-pin: error: ") and message in lines[0]
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("workers", [2.7, "2", True, 0, -1])
+def test_sweep_refuses_workers_that_are_not_a_positive_integer(
+    tmp_path: Path, workers: object
+) -> None:
+    with pytest.raises(InvalidInput, match=r"expected workers as an integer >= 1"):
+        ap.sweep(ROOT / "examples" / "sweep_three_link.toml", tmp_path, workers=workers)  # type: ignore[arg-type]
+    assert list(tmp_path.iterdir()) == []

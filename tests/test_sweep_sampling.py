@@ -184,3 +184,34 @@ def test_an_uncertainty_kind_that_is_a_list_is_refused() -> None:
 
     with pytest.raises(InvalidExperiment, match="unknown or missing kind"):
         from_table({"kind": [1.0, 2.0]})
+
+
+# ----------------------------------------------------------------------- a misspelled distribution
+SWEEP = (ROOT / "examples" / "sweep_three_link.toml").read_text()
+
+
+@pytest.mark.parametrize(
+    ("written", "hint"),
+    [
+        ("gaussian", "normal"),
+        ("unifrom", "uniform"),
+        ("grids", "grid"),
+        ("lognormal", "normal"),
+        ("poisson", None),
+    ],
+)
+def test_a_misspelled_distribution_lists_the_known_ones(
+    tmp_path: Path, written: str, hint: str | None
+) -> None:
+    text = SWEEP.replace("Kd = 40.0", f"Kd = {{ {written} = [40, 2] }}", 1)
+    assert text != SWEEP
+    (tmp_path / "s.toml").write_text(text)
+    with pytest.raises(InvalidExperiment) as info:
+        load_experiment(tmp_path / "s.toml")
+    message = str(info.value)
+    assert f"controller.0.Kd: unknown distribution {written!r}" in message
+    assert "distributions: uniform, normal, choice, grid" in message
+    if hint:
+        assert message.endswith(f"did you mean {hint!r}?")
+    else:
+        assert "did you mean" not in message

@@ -164,3 +164,17 @@ def test_pose_trajectory_orientation_is_exp_of_angle():
     rot0 = np.asarray(traj.rotation0)
     for rvec, a in zip(x[:, 3:], angle, strict=True):
         np.testing.assert_allclose(pin.exp3(rvec), pin.exp3(axis * a) @ rot0, atol=1e-12)
+
+
+# ----------------------------------------------------------------------- a circle's plane vectors
+def test_a_3d_circle_needs_no_plane_vectors() -> None:
+    circle = tr.Circle(center=(0.4, 0.1, 0.5), radius=0.1, period=2.0)
+    assert circle.u == (1.0, 0.0, 0.0) and circle.v == (0.0, 1.0, 0.0)
+    x, _, _ = circle.sample([0.0])
+    assert x.tolist() == [[0.5, 0.1, 0.5]]
+    assert tr.Circle(center=(1.0, 1.0), radius=0.6, period=10.0).u == (1.0, 0.0)
+
+
+def test_a_circle_blames_the_vector_the_user_passed() -> None:
+    with pytest.raises(InvalidInput, match=r"circle v of 3 coordinates like its center"):
+        tr.Circle(center=(0.4, 0.1, 0.5), radius=0.1, period=2.0, u=(1, 0, 0), v=(0, 1))
