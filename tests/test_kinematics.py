@@ -21,7 +21,10 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from chain_helpers import CHAIN_SETTINGS, JOINT_TYPES, random_chain, random_configuration
 from conftest import ARM_FIXTURES
+from hypothesis import given
+from hypothesis import strategies as st
 
 from aik_pin import Arm, robots
 
@@ -246,3 +249,29 @@ def test_shared_pass_is_bit_identical(arm_name: str) -> None:
         t_fk = pin.getFrameVelocity(model, d_fk, fid, LWA).vector
         t_jtv = pin.getFrameVelocity(model, d_jtv, fid, LWA).vector
         assert np.array_equal(t_fk, t_jtv)
+
+
+# ----------------------------------------------------------------------- random chains
+@CHAIN_SETTINGS
+@given(st.integers(0, 10**6), st.integers(2, 8), JOINT_TYPES, st.booleans())
+def test_jacobian_and_drift_match_finite_differences(
+    seed: int, n: int, types: list[str], fixed: bool
+) -> None:
+    _, arm = random_chain(seed, n, types, fixed)
+    rng = np.random.default_rng(seed)
+    q, _ = random_configuration(arm, rng)
+    v = rng.normal(size=arm.nv)
+    eps = 1e-6
+    q_plus, q_minus = arm.integrate(q, eps * v), arm.integrate(q, -eps * v)
+    jac, drift = arm.jacobian_and_drift(q, v)
+    fd_vel = (arm.task_pose(q_plus) - arm.task_pose(q_minus)) / (2 * eps)
+    fd_drift = (arm.jacobian(q_plus) @ v - arm.jacobian(q_minus) @ v) / (2 * eps)
+    scale = 1.0 + np.abs(jac).max() * np.abs(v).max()
+    np.testing.assert_allclose(jac @ v, fd_vel, atol=1e-5 * scale)
+    np.testing.assert_allclose(drift, fd_drift, atol=1e-5 * scale**2)
+    # the Jacobian itself, column by column
+    for i in range(arm.nv):
+        step = np.zeros(arm.nv)
+        step[i] = eps
+        column = arm.task_pose(arm.integrate(q, step)) - arm.task_pose(arm.integrate(q, -step))
+        np.testing.assert_allclose(jac[:, i], column / (2 * eps), atol=1e-5 * scale)

@@ -16,6 +16,7 @@ tracking test raises Kp and Ki to make ``Kd s^2 + Kp s + Ki = 400 (s + 20)^2``
 from __future__ import annotations
 
 import math
+import warnings
 from collections.abc import Callable
 from typing import Any
 
@@ -378,12 +379,18 @@ def test_velocity_law_qdot_is_the_previous_command(integrator: str):
 
 
 # ----------------------------------------------------------------------- arguments track() refuses
-@pytest.fixture(scope="module")
-def case() -> tuple[aik_pin.Arm, aik_pin.trajectories.Circle, np.ndarray]:
+def _two_link_case() -> tuple[aik_pin.Arm, aik_pin.trajectories.Circle, np.ndarray]:
+    """The two-link arm at q0 = (0.3, 1.2) rad and a 1 cm circle from its tool."""
     arm = aik_pin.model.robots.two_link()
     q0 = np.array([0.3, 1.2])
-    circle = aik_pin.trajectories.Circle(tuple(arm.task_pose(q0) - [0.01, 0]), 0.01, 2.0)
+    x0 = arm.task_pose(q0)
+    circle = aik_pin.trajectories.Circle(tuple(x0 - [0.01, 0.0]), 0.01, 2.0)
     return arm, circle, q0
+
+
+@pytest.fixture(scope="module")
+def case() -> tuple[aik_pin.Arm, aik_pin.trajectories.Circle, np.ndarray]:
+    return _two_link_case()
 
 
 def test_gain_of_the_wrong_shape_for_the_task(case: tuple) -> None:
@@ -432,3 +439,64 @@ def test_track_refuses_bad_arguments(case: tuple, changes: dict, match: str) -> 
             args.pop("controller"),
             **args,
         )
+
+
+# ----------------------------------------------------------------------- divergence
+
+
+def _no_nan(result: aik_pin.TrackingResult) -> None:
+    for field in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "error", "damping"):
+        assert not np.any(np.isnan(getattr(result, field))), field
+
+
+@pytest.mark.parametrize("name", list(LAWS))
+def test_unstable_step_stops_with_a_message_and_keeps_the_data(name: str) -> None:
+    """Explicit Euler with dt beyond the stability limit of the gains blows up: it must stop."""
+    arm, circle, q0 = _two_link_case()
+    law = {
+        "tik": TIK(Kp=1e6, Kd=1e4),
+        "sosmik": SOSMIK(Kp=1e6, Kd=1e4, Ki=1e3, K1=1e3, Kr=1e3),
+        "csosm-aik": CSOSMAIK(Kp=1e6, Kd=1e4, Ki=1e3, K1=1e3),
+        "clik": CLIK(K=1e4),
+    }[name]
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = aik_pin.track(arm, circle, law, q0=q0, duration=1.0, dt=0.01, max_error=1.0)
+    assert not result.success
+    assert result.message.startswith("diverged at t = ")
+    assert 1 < result.steps < 101 and result.t.size == result.q.shape[0] == result.steps
+    _no_nan(result)
+    assert all(np.all(np.isfinite(v)) for v in result.states.values())
+
+
+@pytest.mark.parametrize(
+    ("bound", "match"),
+    [((1e3, 1e-3), "joint speed"), ((1e-9, 1e3), "task error")],
+)
+def test_bounds_stop_the_run(bound: tuple[float, float], match: str) -> None:
+    arm, circle, q0 = _two_link_case()
+    max_error, max_speed = bound
+    result = aik_pin.track(
+        arm,
+        circle,
+        TIK(450.0, 450.0),
+        q0=q0,
+        duration=0.5,
+        dt=1e-3,
+        max_error=max_error,
+        max_joint_speed=max_speed,
+    )
+    assert not result.success and match in result.message
+    assert result.steps < 501
+    _no_nan(result)
+    np.testing.assert_array_equal(result.t, np.arange(result.steps) * 1e-3)
+
+
+def test_overflowing_command_gives_finite_metrics() -> None:
+    arm, circle, q0 = _two_link_case()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)
+        result = aik_pin.track(arm, circle, CLIK(1e300), q0=q0, duration=0.01, dt=1e-3)
+    assert not result.success and "joint speed" in result.message
+    _no_nan(result)
+    assert np.isfinite(result.metrics["chattering"])

@@ -20,6 +20,9 @@ import numpy as np
 import pinocchio as pin
 import pytest
 import yourdfpy
+from chain_helpers import CHAIN_SETTINGS, JOINT_TYPES, random_chain, random_configuration
+from hypothesis import given
+from hypothesis import strategies as st
 
 from aik_pin.errors import InvalidInput
 from aik_pin.model.urdfgen import (
@@ -335,3 +338,20 @@ def test_fixed_joint_may_have_zero_axis() -> None:
 def test_bad_chain_arguments_raise(build: Callable[[], str]) -> None:
     with pytest.raises(InvalidInput, match="expected"):
         build()
+
+
+# ----------------------------------------------------------------------- random chains
+@CHAIN_SETTINGS
+@given(st.integers(0, 10**6), st.integers(2, 8), JOINT_TYPES, st.booleans())
+def test_pinocchio_fk_agrees_with_yourdfpy(
+    seed: int, n: int, types: list[str], fixed: bool
+) -> None:
+    xml, arm = random_chain(seed, n, types, fixed)
+    robot = yourdfpy.URDF.load(io.StringIO(xml), build_scene_graph=True, load_meshes=False)
+    assert arm.nv == n and arm.nq == n + sum(j.nq == 2 for j in arm.model.joints[1:])
+    rng = np.random.default_rng(seed)
+    for _ in range(3):
+        q, cfg = random_configuration(arm, rng)
+        robot.update_cfg(cfg)
+        expected = robot.get_transform("ee", robot.base_link)
+        np.testing.assert_allclose(arm.placement(q).homogeneous, expected, atol=1e-9)
