@@ -7,6 +7,7 @@ copies, and tests that edit a model take ``arm.copy()`` first).
 from __future__ import annotations
 
 import math
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -18,6 +19,7 @@ THREE_LINK_Q0 = np.array([math.pi, -math.pi / 2, -math.pi / 2])
 #: Start postures of the example-robot-data arms used in the tracking tests [rad].
 UR5_Q0 = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])
 PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+ROOT = Path(__file__).resolve().parents[1]
 
 
 @pytest.fixture(scope="session")
@@ -71,3 +73,66 @@ def any_arm(request: pytest.FixtureRequest) -> Arm:
     """Each session arm in turn."""
     arm: Arm = request.getfixturevalue(request.param)
     return arm
+
+
+# ----------------------------------------------------------------------- a user's working folder
+#: A 0.2 s RK4 run of TIK and CSOSM-AIK on the three-link arm, eq. (45) from 0.1 s.
+SHORT = """\
+name = "short"
+[robot]
+builtin = "three-link"
+[trajectory]
+builtin = "paper-three-link"
+[simulation]
+q0 = [3.141592653589793, -1.5707963267948966, -1.5707963267948966]
+duration = 0.2
+dt = 1e-3
+integrator = "rk4"
+[[controller]]
+law = "tik"
+Kp = 450.0
+Kd = 450.0
+[[controller]]
+law = "csosm-aik"
+Kp = 450.0
+Kd = 200.0
+Ki = 400.0
+K1 = 150.0
+[[uncertainty]]
+kind = "jacobian-offset"
+builtin = "paper-eq45"
+at = 0.1
+"""
+#: A 5 m circle on the UR5 (reach 1.24 m): out of reach for every law.
+FAR = """\
+name = "far"
+[robot]
+example = "ur5"
+frame = "tool0"
+task = "position"
+[trajectory]
+type = "circle-relative"
+radius = 5.0
+period = 4.0
+normal = [0.0, 0.0, 1.0]
+[simulation]
+q0 = [0.0, -1.2, 1.6, -1.9, -1.57, 0.0]
+duration = 0.4
+dt = 1e-3
+[[controller]]
+law = "tik"
+Kp = 400.0
+Kd = 40.0
+[[controller]]
+law = "clik"
+K = 20.0
+"""
+
+
+@pytest.fixture()
+def user(tmp_path: Path) -> Path:
+    """A working folder outside the checkout, with the two experiment files."""
+    assert ROOT not in tmp_path.parents
+    (tmp_path / "short.toml").write_text(SHORT)
+    (tmp_path / "far.toml").write_text(FAR)
+    return tmp_path

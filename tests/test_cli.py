@@ -8,9 +8,11 @@ import re
 import subprocess
 import sys
 from pathlib import Path
+from typing import Any
 
 import numpy as np
 import pytest
+from cli_helpers import aik_pin
 from experiment_helpers import nominal_toml
 
 from aik_pin import TrackingResult
@@ -253,3 +255,114 @@ def test_cli_prints_one_line_and_exits_2(tmp_path: Path, capsys: pytest.CaptureF
     assert main(["run", str(path)]) == 2
     err = capsys.readouterr().err.strip().splitlines()
     assert len(err) == 1 and "step" in err[0] and "Traceback" not in err[0]
+
+
+# ------------------------------------------------ the installed command in a user's folder
+def test_run_exits_3_on_an_unreachable_case_with_full_json(user: Path) -> None:
+    proc = aik_pin("run", "far.toml", "--json", cwd=user)
+    assert proc.returncode == 3, proc.stderr
+    record = json.loads(proc.stdout)
+    assert [c["law"] for c in record["controllers"]] == ["tik", "clik"]
+    assert record["success"] is False
+    for c in record["controllers"]:
+        assert c["success"] is False
+        assert c["message"].startswith("unreachable: ")
+        assert "beyond the arm's reach" in c["message"] and "diverged at t =" in c["message"]
+        assert len(c["metrics"]["IAE"]) == 3
+    # the reach warning once for the experiment, not once per law
+    warnings = [line for line in proc.stderr.splitlines() if "warning" in line]
+    assert len(warnings) == 1 and warnings[0].startswith("aik-pin: warning: 270 of 401 desired")
+
+
+def test_run_exits_3_and_prints_the_whole_table(user: Path) -> None:
+    proc = aik_pin("run", "far.toml", cwd=user)
+    assert proc.returncode == 3
+    rows = [line.split()[:3] for line in proc.stdout.splitlines()[4:6]]
+    assert rows == [["tik", "tik", "NO"], ["clik", "clik", "NO"]]
+    assert "tik: unreachable: " in proc.stdout
+
+
+def test_run_exit_codes_0_and_2_and_help(user: Path) -> None:
+    assert aik_pin("run", "short.toml", cwd=user).returncode == 0
+    bad = aik_pin("run", "missing.toml", cwd=user)
+    assert bad.returncode == 2 and bad.stderr.startswith("aik-pin: error: ")
+    usage = aik_pin("run", cwd=user)
+    assert usage.returncode == 2
+    for args in (["run", "--help"], ["--help"]):
+        text = aik_pin(*args, cwd=user).stdout
+        for code in ("0  every run", "1  internal error", "2  bad input", "3  a run failed"):
+            assert code in text
+
+
+def _toml_value(value: Any) -> str:
+    if isinstance(value, bool):
+        return "true" if value else "false"
+    if isinstance(value, str):
+        return json.dumps(value)
+    if isinstance(value, dict):
+        return "{" + ", ".join(f"{k} = {_toml_value(v)}" for k, v in value.items()) + "}"
+    if isinstance(value, list):
+        return "[" + ", ".join(_toml_value(v) for v in value) + "]"
+    return repr(float(value))
+
+
+def _toml_from_record(record: dict[str, Any]) -> str:
+    """An experiment file rebuilt from nothing but ``aik-pin run --json``'s output."""
+    robot = record["robot"]
+    lines = ["[robot]", f"{robot['source']} = {_toml_value(robot['name'])}"]
+    lines += [f"frame = {_toml_value(record['frame'])}", f"task = {_toml_value(record['task'])}"]
+    lines += ["[trajectory]"] + [f"{k} = {_toml_value(v)}" for k, v in record["trajectory"].items()]
+    sim = record["simulation"]
+    lines += ["[simulation]", f"q0 = {_toml_value(sim['q0'])}"]
+    lines += [f"{k} = {_toml_value(sim[k])}" for k in ("duration", "dt", "integrator")]
+    for c in record["controllers"]:
+        lines += ["[[controller]]", f"law = {_toml_value(c['law'])}"]
+        lines += [f"{k} = {_toml_value(v)}" for k, v in c["gains"].items()]
+        rest = {k: v for k, v in c["options"].items() if k not in ("law", "gains")}
+        lines += [f"{k} = {_toml_value(v)}" for k, v in rest.items()]
+    for u in record["uncertainty"]:
+        lines += ["[[uncertainty]]"] + [f"{k} = {_toml_value(v)}" for k, v in u.items()]
+    return "\n".join(lines) + "\n"
+
+
+def test_json_carries_units_and_enough_to_rerun_the_case(user: Path) -> None:
+    proc = aik_pin("run", "short.toml", "--json", "--quiet", cwd=user)
+    assert proc.returncode == 0, proc.stderr
+    record = json.loads(proc.stdout)
+    assert record["simulation"]["dt"] == 1e-3 and record["simulation"]["duration"] == 0.2
+    assert record["simulation"]["integrator"] == "rk4"
+    assert (record["arm"], record["frame"], record["task"]) == ("three-link", "ee", "planar")
+    assert record["units"]["axes"] == ["m", "m", "rad"] and record["units"]["dt"] == "s"
+    tik, csosm = record["controllers"]
+    assert tik["gains"] == {"Kp": 450.0, "Kd": 450.0}
+    assert csosm["gains"] == {"Kp": 450.0, "Kd": 200.0, "Ki": 400.0, "K1": 150.0}
+    assert tik["metric_units"]["ISE"] == ["m^2 s", "m^2 s", "rad^2 s"]
+    assert tik["metric_units"]["chattering"] == "rad/s^3"
+    assert tik["units"] == ["m", "m", "rad"] and tik["dt"] == 1e-3
+    # the case rebuilt from the JSON alone gives the same numbers
+    (user / "rerun.toml").write_text(_toml_from_record(record))
+    again = aik_pin("run", "rerun.toml", "--json", "--quiet", cwd=user)
+    assert again.returncode == 0, again.stderr
+    rerun = json.loads(again.stdout)["controllers"]
+    for first, second in zip(record["controllers"], rerun, strict=True):
+        assert first["options"] == second["options"]
+        for name in ("ISE", "IAE", "max_abs"):
+            np.testing.assert_allclose(second["metrics"][name], first["metrics"][name], rtol=1e-12)
+
+
+def test_table_headers_carry_units(user: Path) -> None:
+    proc = aik_pin("run", "short.toml", "--quiet", cwd=user)
+    assert proc.returncode == 0
+    head = proc.stdout.splitlines()[1:4]
+    assert head[0].split()[3:] == [
+        "ISE", "IAE", "ITAE", "max_abs", "chattering", "unreachable", "limits"
+    ]  # fmt: skip
+    assert head[1].split() == ["x", "y", "phi"] * 4
+    units = head[2].split()
+    assert units[:3] == ["[m^2", "s]", "[m^2"]  # "[m^2 s]" split on its space
+    assert "[rad/s^3]" in units and "[rad]" in units and "[m" in units
+
+
+def test_outputs_are_ignored_by_git() -> None:
+    ignored = (ROOT / ".gitignore").read_text().split()
+    assert "/results/" in ignored and "/reproduction/" in ignored

@@ -6,13 +6,14 @@ from __future__ import annotations
 import dataclasses
 import json
 import math
+import stat
 from pathlib import Path
 
 import numpy as np
 import pytest
+from cli_helpers import aik_pin
 from conftest import THREE_LINK_Q0
 
-import aik_pin
 from aik_pin import CSOSMAIK, SOSMIK, Arm, ResultFileError, TrackingResult, track
 from aik_pin import trajectories as tr
 from aik_pin.sim.metrics import tracking_metrics
@@ -225,9 +226,9 @@ def test_dotted_stems_do_not_collide(result: TrackingResult, tmp_path: Path):
 
 # ---------------------------------------------------------- frozen results and their files
 @pytest.fixture(scope="module")
-def perturbed() -> TrackingResult:
+def perturbed(three_link: Arm) -> TrackingResult:
     return track(
-        aik_pin.model.robots.three_link(),
+        three_link,
         tr.preset("paper-three-link"),
         SOSMIK([450, 450, 400], 250, 300, 150, 600),
         q0=THREE_LINK_Q0,
@@ -292,3 +293,18 @@ def test_save_wraps_os_errors_with_the_path(perturbed: TrackingResult, tmp_path:
     with pytest.raises(ResultFileError, match="cannot write result file .*file"):
         perturbed.save(blocker / "sub" / "r")
     assert sorted(p.name for p in tmp_path.iterdir()) == ["file"]
+
+
+# ----------------------------------------------------------------------- file modes
+@pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+def test_result_files_follow_the_umask(user: Path, umask: int, mode: int) -> None:
+    proc = aik_pin("run", "short.toml", "--out", "results", "--quiet", cwd=user, umask=umask)
+    assert proc.returncode == 0, proc.stderr
+    files = sorted((user / "results").iterdir())
+    assert [f.name for f in files] == [
+        "short_csosm-aik.json",
+        "short_csosm-aik.npz",
+        "short_tik.json",
+        "short_tik.npz",
+    ]
+    assert {oct(stat.S_IMODE(f.stat().st_mode)) for f in files} == {oct(mode)}

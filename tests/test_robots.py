@@ -3,6 +3,8 @@ Pinocchio reads them), the frames and joints it keeps, the names it lists."""
 
 from __future__ import annotations
 
+import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -103,3 +105,14 @@ def test_joints_off_the_chain_are_locked() -> None:
     assert arm.nv == 3 and "side_joint" not in arm.joint_names
     side = aik_pin.load_arm(xml, "side")
     assert side.joint_names == ("joint1", "side_joint")
+
+
+# ----------------------------------------------------------------------- printing an arm
+def test_print_arm_is_one_line() -> None:
+    code = "from aik_pin import robots; print(robots.example('ur5')); print([robots.two_link()])"
+    out = subprocess.run(
+        [sys.executable, "-c", code], capture_output=True, text=True, check=True, timeout=120
+    ).stdout.splitlines()
+    assert out[0] == "Arm('ur5', 6 joints, frame 'tool0', task 'position' (x, y, z), reach 1.24 m)"
+    assert out[1].startswith("[Arm('two-link', 2 joints, frame 'ee', task 'planar-position'")
+    assert len(out) == 2

@@ -11,9 +11,11 @@ from pathlib import Path
 import numpy as np
 import pytest
 from cli_helpers import aik_pin
+from conftest import THREE_LINK_Q0
 
 from aik_pin import CLIK, robots, track, trajectories
 from aik_pin.cli import run_failed
+from aik_pin.controllers import TIK
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -101,3 +103,20 @@ def test_help_and_readme_state_exit_3_for_a_target_out_of_reach(user: Path) -> N
     assert "3  a run failed (success = false) or its target left the arm's reach" in text
     readme = " ".join((ROOT / "README.md").read_text().split())
     assert "3 a run failed (`success = false`) or any of its desired samples lay beyond" in readme
+
+
+def test_an_out_of_reach_track_says_unreachable() -> None:
+    """``track()`` itself, on a circle wholly out of reach from t = 0."""
+    arm = robots.two_link()  # reach 2.5 m
+    far = trajectories.Circle(center=(5.0, 0.0), radius=0.2, period=2.0)
+    with pytest.warns(RuntimeWarning, match="beyond the arm's reach"):
+        r = track(arm, far, TIK(Kp=100.0, Kd=20.0), q0=[0.3, 1.2], duration=0.2, dt=1e-3)
+    assert not r.success
+    assert r.message.startswith("unreachable: 201 of 201 desired samples lie beyond")
+    # a run that stops for another reason, with every sample in reach, says why it stopped
+    near = trajectories.preset("paper-three-link")
+    r = track(
+        robots.three_link(), near, TIK(Kp=100.0, Kd=20.0), q0=THREE_LINK_Q0, duration=0.2, dt=1e-3,
+        max_error=1e-9,
+    )  # fmt: skip
+    assert not r.success and r.message.startswith("diverged at t = ")

@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import base64
 import io
+import math
 import os
 import re
 import shutil
@@ -30,7 +31,7 @@ import umsgpack
 import aik_pin as ap
 from aik_pin import robots, trajectories, uncertainty, viewer
 from aik_pin.errors import InvalidInput
-from aik_pin.viewer import scene, shapes
+from aik_pin.viewer import scene, shapes, staging
 
 RATE = 30.0
 ONSET = 0.5  # [s] eq. (45) switched on
@@ -393,3 +394,31 @@ def test_view_command_serves_until_interrupted(
         if proc.poll() is None:
             proc.kill()
             proc.wait(5)
+
+
+# ----------------------------------------------------------------------- camera
+def _projected(view: staging.View, pts: np.ndarray) -> np.ndarray:
+    """Points in view coordinates: x and y over the half width and half height."""
+    right, up, back = staging.camera_axes(view)
+    rel = pts - (view.target + view.offset)
+    depth = -rel @ back
+    assert np.all(depth > 0)
+    tan = math.tan(staging._HALF_FOV)
+    return np.column_stack(
+        [rel @ right / (depth * tan * staging._ASPECT), rel @ up / (depth * tan)]
+    )
+
+
+def test_camera_frames_a_small_circle_at_the_tip_of_a_long_arm() -> None:
+    """The anthropomorphic case: 10 m of arm, a circle of 0.2 m radius at its tip."""
+    arm = np.linspace([0.0, 0.0, 0.0], [6.2, 3.8, 4.2], 50)
+    s = np.linspace(0.0, 2 * np.pi, 100)
+    circle = np.column_stack([6.2 + 0.2 * np.cos(s), 3.8 + 0.2 * np.sin(s) * 0.6, 4.2 + 0.16 * s])
+    view = staging.view(np.vstack([arm, circle]), circle)
+    seen = _projected(view, np.vstack([arm, circle]))
+    assert np.all(np.abs(seen) <= 1.0)  # everything in view
+    ring = _projected(view, circle)
+    assert np.ptp(ring[:, 1]) > 0.25 or np.ptp(ring[:, 0]) > 0.25  # and the circle is large
+    # with the whole arm in the frame but the camera placed as for a big task, it was a dot
+    wide = staging.View(view.target, np.array([1.0, -1.2, 0.7]) * 12.0, False, 1.0)
+    assert np.ptp(_projected(wide, circle)[:, 1]) < 0.1

@@ -15,8 +15,10 @@ from pathlib import Path
 
 import psutil
 import pytest
+from cli_helpers import aik_pin
+from conftest import THREE_LINK_Q0
 
-from aik_pin import TIK, robots, track
+from aik_pin import TIK, robots, track, trajectories
 from aik_pin import trajectories as tr
 from aik_pin.cli import main
 
@@ -139,3 +141,66 @@ def test_a_missing_mesh_is_a_warning_naming_the_file(
     warned = [line for line in err.splitlines() if line.startswith("aik-pin: warning:")]
     assert len(warned) == 1 and "meshes/nothere.stl" in warned[0], err
     assert page.is_file()
+
+
+# ----------------------------------------------------------------------- aik-pin view --html
+@pytest.fixture(scope="module")
+def saved(tmp_path_factory: pytest.TempPathFactory) -> Path:
+    """A saved TIK result on the three-link arm (``results/tik.npz``)."""
+    arm = robots.three_link()
+    result = track(
+        arm,
+        trajectories.preset("paper-three-link"),
+        TIK(Kp=450.0, Kd=450.0),
+        q0=THREE_LINK_Q0,
+        duration=0.5,
+        dt=1e-3,
+        label="TIK",
+    )
+    npz, _ = result.save(tmp_path_factory.mktemp("saved") / "results" / "tik")
+    return npz
+
+
+def test_view_html_writes_the_page_and_exits(saved: Path, tmp_path: Path) -> None:
+    start = time.monotonic()
+    proc = aik_pin("view", "--result", str(saved), "--html", "tik.html", cwd=tmp_path, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    assert time.monotonic() - start < 60
+    page = (tmp_path / "tik.html").read_text()
+    assert "MeshCat.Viewer" in page and "aik-legend" in page
+    # one line on stdout, the page; no server and no URL of one
+    assert proc.stdout.splitlines() == ["aik-pin view: wrote tik.html"]
+    assert "http" not in proc.stdout + proc.stderr and "7000" not in proc.stdout
+
+
+def test_view_serves_only_without_html_or_with_serve() -> None:
+    from aik_pin.cli import build_parser
+    from aik_pin.viewer.command import serves
+
+    parse = build_parser().parse_args
+    assert not serves(parse(["view", "--result", "a.npz", "--html", "a.html"]))
+    assert serves(parse(["view", "--result", "a.npz"]))
+    assert serves(parse(["view", "--result", "a.npz", "--html", "a.html", "--serve"]))
+    assert not serves(parse(["view", "--result", "a.npz", "--no-serve"]))
+
+
+def test_view_html_leaves_no_server_behind(saved: Path, tmp_path: Path) -> None:
+    """The export starts a loopback server for a moment; it is gone when the command ends."""
+    before = {p.pid for p in psutil.process_iter()}
+    proc = aik_pin("view", "--result", str(saved), "--html", "a.html", cwd=tmp_path, timeout=60)
+    assert proc.returncode == 0, proc.stderr
+    loopback = [
+        p
+        for p in psutil.process_iter(["cmdline"])
+        if p.pid not in before and "aik_pin.viewer.loopback" in " ".join(p.info["cmdline"] or [])
+    ]
+    assert loopback == []
+
+
+def test_view_missing_result_names_the_file_given(tmp_path: Path) -> None:
+    proc = aik_pin("view", "--result", "nope.npz", "--html", "x.html", cwd=tmp_path, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.strip().splitlines() == ["aik-pin: error: result file nope.npz not found"]
+    proc = aik_pin("view", "--result", "nope", cwd=tmp_path, timeout=60)
+    assert proc.returncode == 2
+    assert proc.stderr.startswith("aik-pin: error: result nope not found")
