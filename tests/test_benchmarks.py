@@ -46,16 +46,24 @@ def test_quick_benchmark_prints_the_ratio_table(tmp_path: Path) -> None:
     assert (docs / "performance_joints.png").stat().st_size > 0
 
 
-def test_main_is_callable_with_an_argv() -> None:
-    """``aik-pin bench`` calls ``aik_pin.bench.__main__.main(argv)``, installed with the
-    package; ``python -m benchmarks`` in a checkout runs the same function."""
-    import inspect
-
-    from aik_pin.bench.__main__ import main
-
-    assert list(inspect.signature(main).parameters) == ["argv"]
-    shim = (ROOT / "benchmarks" / "__main__.py").read_text()
-    assert "from aik_pin.bench.__main__ import main" in shim
+def test_the_checkout_entry_point_is_aik_pin_bench() -> None:
+    """``python -m benchmarks`` in a checkout and ``aik-pin bench`` (``main(argv)`` of
+    :mod:`aik_pin.bench.__main__`) are one command: the same help, exit 0."""
+    runs = [
+        subprocess.run(
+            [sys.executable, "-m", *args, "--help"],
+            cwd=ROOT,
+            capture_output=True,
+            text=True,
+            timeout=120,
+            check=False,
+        )
+        for args in (["benchmarks"], ["aik_pin.cli", "bench"])
+    ]
+    for proc in runs:
+        assert proc.returncode == 0, proc.stderr
+    assert runs[0].stdout == runs[1].stdout
+    assert runs[0].stdout.startswith("usage: aik-pin bench")
 
 
 def test_a_section_rewrite_changes_that_section_only() -> None:

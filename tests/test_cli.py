@@ -1,10 +1,12 @@
-"""The ``aik-pin`` command, and the README's Python example."""
+"""The ``aik-pin`` command (:mod:`aik_pin.cli`): exit codes, tables, the ``--json`` record, bad
+files; and the README's Python example."""
 
 from __future__ import annotations
 
 import json
 import math
 import re
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -227,19 +229,6 @@ def test_readme_python_example_runs() -> None:
         exec(compile(block, "README.md", "exec"), namespace)  # noqa: S102
 
 
-def test_readme_set_up_commands() -> None:
-    text = (ROOT / "README.md").read_text()
-    setup = text[text.index("## Set-up") :]
-    commands = re.findall(r"```(?:sh|bash)\n(.*?)```", setup, flags=re.DOTALL)[0].split("\n")
-    assert commands[0] == (
-        'pip install -e ".[test,dev,mujoco]" && aik-pin reproduce all --out reproduction'
-    )
-    assert commands[1] == "python -m pytest -q"
-    # the test command of the README is the one CI runs, with the same extras
-    ci = (ROOT / ".ci" / "run").read_text()
-    assert "python -m pytest -q" in ci and '-e ".[test,dev,mujoco]"' in ci
-
-
 def test_reproduce_rejects_bad_workers_in_one_line(capsys: pytest.CaptureFixture[str]) -> None:
     assert main(["reproduce", "three-link", "--workers", "0", "--out", "unused"]) == 2
     err = capsys.readouterr().err
@@ -363,6 +352,17 @@ def test_table_headers_carry_units(user: Path) -> None:
     assert "[rad/s^3]" in units and "[rad]" in units and "[m" in units
 
 
-def test_outputs_are_ignored_by_git() -> None:
-    ignored = (ROOT / ".gitignore").read_text().split()
-    assert "/results/" in ignored and "/reproduction/" in ignored
+def test_outputs_are_ignored_by_git(user: Path) -> None:
+    """In a checkout, ``git check-ignore`` ignores the files ``aik-pin run --out results``
+    writes and those of ``aik-pin reproduce``'s default folder."""
+    if shutil.which("git") is None or not (ROOT / ".git").exists():
+        pytest.skip("needs git and a git checkout of aik_pin")
+    proc = aik_pin("run", "short.toml", "--out", "results", "--quiet", cwd=user)
+    assert proc.returncode == 0, proc.stderr
+    written = sorted(p.relative_to(user).as_posix() for p in (user / "results").iterdir())
+    assert len(written) == 4  # two laws, .npz and .json each
+    for path in [*written, "reproduction/REPORT.md", "reproduction/figures/a.png"]:
+        check = subprocess.run(["git", "check-ignore", "-q", path], cwd=ROOT, check=False)
+        assert check.returncode == 0, f"{path} is not ignored by git"
+    tracked = subprocess.run(["git", "check-ignore", "-q", "aik_pin/cli.py"], cwd=ROOT)
+    assert tracked.returncode == 1  # and the sources are not

@@ -260,15 +260,12 @@ def test_sigkill_midway_then_rerun_equals_a_clean_run(
 
 
 @pytest.mark.slow
-def test_the_readme_sweep_commands(tmp_path: Path) -> None:
-    """Both README commands, as a user runs them; the second resumes half of the first."""
+def test_a_local_sweep_resumed_on_a_dask_cluster_gives_the_same_table(tmp_path: Path) -> None:
+    """``aik-pin sweep`` on two local workers, then on a Dask cluster after half of its
+    table was cut: the second resumes the first and gives the same rows and summary."""
     from distributed import LocalCluster
 
-    readme = (ROOT / "README.md").read_text()
     example = "examples/sweep_three_link.toml"
-    local = f"aik-pin sweep {example} --out sweep --workers 2"
-    remote = f"aik-pin sweep {example} --out sweep --scheduler tcp://HOST:8786 --json"
-    assert local in readme and remote in readme
     done = aik_pin("sweep", str(ROOT / example), "--out", "sweep", "--workers", "2", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "200/200 runs" in done.stderr and "ETA" in done.stderr

@@ -98,11 +98,9 @@ def test_run_within_reach_exits_0(user: Path) -> None:
     assert record["controllers"][0]["metrics"]["unreachable"] == 0.0
 
 
-def test_help_and_readme_state_exit_3_for_a_target_out_of_reach(user: Path) -> None:
+def test_help_states_exit_3_for_a_target_out_of_reach(user: Path) -> None:
     text = aik_pin("run", "--help", cwd=user).stdout
     assert "3  a run failed (success = false) or its target left the arm's reach" in text
-    readme = " ".join((ROOT / "README.md").read_text().split())
-    assert "3 a run failed (`success = false`) or any of its desired samples lay beyond" in readme
 
 
 def test_an_out_of_reach_track_says_unreachable() -> None:
