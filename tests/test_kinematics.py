@@ -225,8 +225,11 @@ LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
 
 @pytest.mark.parametrize("arm_name", ["three-link", "ur5", "chain"])
-def test_shared_pass_is_bit_identical(arm_name: str) -> None:
-    """``computeJointJacobiansTimeVariation`` gives the same pose and twist as FK (q, v)."""
+def test_shared_pass_equals_forward_kinematics(arm_name: str) -> None:
+    """``computeJointJacobiansTimeVariation`` gives the pose and twist of FK (q, v).
+
+    Two Pinocchio algorithms, which may round differently: to 1e-13 of each signal's size.
+    """
     if arm_name == "three-link":
         arm = robots.three_link()
     elif arm_name == "ur5":
@@ -245,10 +248,13 @@ def test_shared_pass_is_bit_identical(arm_name: str) -> None:
         pin.computeJointJacobiansTimeVariation(model, d_jtv, q, v)
         m_fk = pin.updateFramePlacement(model, d_fk, fid)
         m_jtv = pin.updateFramePlacement(model, d_jtv, fid)
-        assert np.array_equal(m_fk.homogeneous, m_jtv.homogeneous)
+        pose_fk = m_fk.homogeneous
+        scale = max(1.0, float(np.abs(pose_fk).max()))
+        np.testing.assert_allclose(m_jtv.homogeneous, pose_fk, rtol=0, atol=1e-13 * scale)
         t_fk = pin.getFrameVelocity(model, d_fk, fid, LWA).vector
         t_jtv = pin.getFrameVelocity(model, d_jtv, fid, LWA).vector
-        assert np.array_equal(t_fk, t_jtv)
+        scale = max(1.0, float(np.abs(t_fk).max()))
+        np.testing.assert_allclose(t_jtv, t_fk, rtol=0, atol=1e-13 * scale)
 
 
 # ----------------------------------------------------------------------- random chains
