@@ -1,7 +1,8 @@
-"""Nominal closed loops of the laws: eigenvalues derived by hand, then checked against the code.
+"""Tests of :mod:`aik_pin.controllers.analysis`: the nominal closed loop of every law.
 
-With an exact model, ``xddot = J qddot + Jdot qdot = xddot_d + bracket / Kd`` (the laws
-cancel ``Jdot qdot`` and ``J``), so every axis is an independent linear system.
+Second opinion: the closed loops derived by hand. With an exact model, ``xddot = J qddot +
+Jdot qdot = xddot_d + bracket / Kd`` (the laws cancel ``Jdot qdot`` and ``J``), so every
+axis is an independent linear system.
 
 - TIK, eq. (9)/(10), state ``(e, edot)``: ``eddot = -Kd edot - Kp e``.
 - The sliding laws, state ``(w = int e, e, edot, s [, zeta_hat])``:
@@ -15,9 +16,9 @@ cancel ``Jdot qdot`` and ``J``), so every axis is an independent linear system.
 ``zeta_hat - s`` is conserved, so the 5-state CSOSM-AIK matrix has an exact eigenvalue 0; the
 invariant only shifts the equilibrium of ``s`` and ``w`` (``e -> 0`` regardless). Stability is
 therefore judged on the 4-state matrix reduced by that invariant (``zeta_hat = s + c``).
-
-The hand-derived matrices are then compared with the linear map the controller objects
-implement, identified numerically on a 1-D "point mass" (``J = 1``, ``drift = 0``).
+The hand-derived matrices are also compared with the linear map the controller objects
+implement, identified numerically on a 1-D "point mass" (``J = 1``, ``drift = 0``), and with
+simulations of the printed (unstable) forms.
 """
 
 from __future__ import annotations

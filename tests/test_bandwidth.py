@@ -1,4 +1,5 @@
-"""Gains from one number: ``bandwidth`` in a ``[[controller]]`` table and ``Law.matched``."""
+"""Tests of :mod:`aik_pin.controllers.tuning`: gains from one number, ``Law.matched`` and
+``bandwidth`` in a ``[[controller]]`` table."""
 
 from __future__ import annotations
 

@@ -1,7 +1,5 @@
-"""The benchmark still runs: ``python -m benchmarks --quick`` exits 0 and prints its tables.
-
-No timing is asserted: CI machines are noisy. The ratios are in ``docs/PERFORMANCE.md``.
-"""
+"""Tests of ``aik-pin bench`` (:mod:`aik_pin.bench`): it runs, prints its tables and writes
+only into its docs folder; no timing is asserted (machines are noisy)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""Input types through :mod:`aik_pin.checks`: a gain, damping, configuration or trajectory
-argument of the wrong type is an ``AikPinError`` that says what was expected."""
+"""Tests of :mod:`aik_pin.checks` through the public entries: a gain, damping, configuration or
+trajectory argument of the wrong type is an ``AikPinError`` that says what was expected."""
 
 from __future__ import annotations
 

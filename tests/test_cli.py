@@ -1,5 +1,8 @@
-"""The ``aik-pin`` command (:mod:`aik_pin.cli`): exit codes, tables, the ``--json`` record, bad
-files; and the README's Python example."""
+"""Tests of the ``aik-pin`` command (:mod:`aik_pin.cli`): exit codes, tables, the ``--json``
+record, bad files; and the README's Python example.
+
+Second opinion: a case rebuilt from nothing but its ``--json`` record gives the same metrics.
+"""
 
 from __future__ import annotations
 

@@ -1,10 +1,9 @@
-"""The compiled step (aik_pin/sim/kernels.py) against the readable Python path.
+"""Tests of the compiled step (:mod:`aik_pin.sim.compiled`, :mod:`aik_pin.sim.kernels`): every
+law, task, integrator, uncertainty kind and joint limits, in ``track()`` and ``Tracker.step``.
 
-Every law, task, integrator, uncertainty kind, joint limits on, ``track()`` and
-``Tracker.step``: the two paths agree to 1e-12 relative to each recorded signal's size (a
-velocity-level law's ``qddot``: to its command's size over the step, ``|qdot| / dt``).
-``tests/test_compiled_coverage.py`` covers continuous, prismatic and ``nq != nv`` arms.
-The readable path is selected with ``AIK_PIN_COMPILED=0``.
+Second opinion: the readable Python path (``AIK_PIN_COMPILED=0``). The two agree to 1e-12 of
+each recorded signal's size (a velocity-level law's ``qddot``: to its command's size over
+the step, ``|qdot| / dt``). ``tests/test_compiled_coverage.py`` covers the joint kinds.
 """
 
 from __future__ import annotations

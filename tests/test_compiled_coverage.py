@@ -1,11 +1,11 @@
-"""The compiled path on every joint kind: it computes the readable path's numbers, or
+"""Tests of the compiled path on every joint kind: it computes the readable path's numbers, or
 refuses the loop (``compiled.unsupported``) and the readable path runs.
 
 Arms with continuous joints (``nq != nv``: the UR5 with ``shoulder_pan_joint`` continuous),
 prismatic joints and planar chains; every law; every task kind the compiled path accepts;
-``track()`` (both integrators) and ``Tracker.step``. The paths agree to ``TOL`` relative to
-each signal's size, a velocity-level law's ``qddot = (qdot_cmd - qdot) / h`` compared on
-the command's own scale (its rounding is divided by ``h``).
+``track()`` (both integrators) and ``Tracker.step``. Second opinion: the readable path, to
+``TOL`` of each signal's size, a velocity-level law's ``qddot = (qdot_cmd - qdot) / h``
+compared on the command's own scale (its rounding is divided by ``h``).
 """
 
 from __future__ import annotations

@@ -1,11 +1,14 @@
-"""The damped inverse's decision "no damping needed", on both paths.
+"""Tests of :class:`aik_pin.DampedInverse` (:mod:`aik_pin.controllers.linalg`): singular and
+least-squares solves, the fast solve, and the decision "no damping needed" on both paths.
 
 ``DampedInverse.solve_fast`` and the compiled ``_solve`` skip the singular values when the
 trace of the computed ``(J J^T)^-1`` proves ``sigma_min >= threshold``. On a numerically
 rank-deficient ``J`` that computed inverse is rounding noise, and its trace can be negative
 or small: the decision must then fall to the singular values
-(:func:`aik_pin.controllers.linalg.rules_out_damping`). Checked against an independent
-damped solution from numpy's SVD, for Jacobians of every rank.
+(:func:`aik_pin.controllers.linalg.rules_out_damping`).
+
+Second opinions: numpy's least squares, SciPy's null space and an SVD-damped solution from
+numpy, for Jacobians of every rank; the planar task for the pose task on the planar arm.
 """
 
 from __future__ import annotations
@@ -52,7 +55,8 @@ def parallel_axis_arm() -> aik_pin.Arm:
 def test_tracker_damps_a_parallel_axis_arm_straight(
     monkeypatch: pytest.MonkeyPatch, path: str
 ) -> None:
-    """On main about a third of these ticks came back undamped (damping = 0)."""
+    """From 1e-15 rad of the straight pose (rank 1) every tick damps fully, on both paths,
+    with a finite command, though rounding there can fool the trace bound."""
     monkeypatch.setenv(compiled.SWITCH, path)
     arm = parallel_axis_arm()
     x0 = arm.task_pose(np.zeros(6))
@@ -162,7 +166,7 @@ def test_solve_equals_the_svd_damped_solution(
 
 
 def test_tilted_rank_deficient_jacobians_are_damped() -> None:
-    """The issue's case by the thousand: rank-2 3x6 Jacobians of a tilted planar motion,
+    """Two thousand rank-2 3x6 Jacobians of a tilted planar motion,
     whose computed ``(J J^T)^-1`` has a trace of either sign. Both paths damp every one."""
     arm = parallel_axis_arm()
     rng = np.random.default_rng(1)

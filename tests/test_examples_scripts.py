@@ -1,4 +1,5 @@
-"""The Python scripts in ``examples/`` run headless, bounded, and fail cleanly."""
+"""Tests of the Python scripts in ``examples/`` (``custom_urdf.py``, ``online_loop.py``): they run
+headless and bounded, and refuse bad arguments in one line."""
 
 from __future__ import annotations
 

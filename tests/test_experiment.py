@@ -1,4 +1,9 @@
-"""Experiment files: the shipped examples, the schema's mapping to objects, and bad input."""
+"""Tests of :mod:`aik_pin.experiment`: the shipped example files, the schema's mapping to objects,
+and bad input.
+
+Second opinions: the paper's closed forms for the start poses (eqs. 41, 47, 49) and a
+hand-built ``track()`` call.
+"""
 
 from __future__ import annotations
 

@@ -1,13 +1,13 @@
-"""Fuzzing: mutated URDF and TOML inputs end in an ``AikPinError`` or a finite run.
+"""Tests of every input reader under fuzzing: mutated URDF, TOML, result files and calls end in
+an ``AikPinError`` or a finite, consistent run.
 
-The corpora come from the seeded mutators in :mod:`fuzz.mutate` and :mod:`fuzz.toml_mutate`.
-The corpora of :mod:`fuzz.result_mutate` (saved results) and :mod:`fuzz.call_mutate`
-(user trajectories, ``Tracker`` call sequences) end in an ``AikPinError`` or a consistent,
-finite answer; a bad call that returns normally counts as a failure (``accepted``).
-Every case runs in a child process (:mod:`fuzz.isolate`), so a crash or a hang is recorded
-against the input that caused it instead of killing the test session. Pinocchio's own URDF
-parser is also run, unguarded, on the URDF corpus: it dies on cycles (SIGSEGV, Pinocchio
-4.1.0); those inputs must be refused by :func:`aik_pin.model.urdf_check.check_tree`.
+The corpora come from the seeded mutators in :mod:`fuzz.mutate`, :mod:`fuzz.toml_mutate`,
+:mod:`fuzz.result_mutate` (saved results) and :mod:`fuzz.call_mutate` (user trajectories,
+``Tracker`` call sequences); a bad call that returns normally counts as a failure
+(``accepted``). Every case runs in a child process (:mod:`fuzz.isolate`), so a crash or a
+hang is recorded against the input that caused it. Pinocchio's own URDF parser is also run,
+unguarded, on the URDF corpus: it dies on cycles (SIGSEGV, Pinocchio 4.1.0); those inputs
+must be refused by :func:`aik_pin.model.urdf_check.check_tree`.
 """
 
 from __future__ import annotations

@@ -1,6 +1,9 @@
-"""Experiment files that are not regular files, too large, or nested too deeply: ``aik-pin
-run`` and ``aik-pin sweep`` refuse each with one line and exit 2, without reading without
-end (``/dev/zero``), blocking (a FIFO) or a RecursionError (TOML nested 100,000 deep)."""
+"""Tests of :mod:`aik_pin.files` through ``aik-pin run`` and ``sweep``: experiment files that are
+not regular files, too large or nested too deeply are refused in one line, with exit 2.
+
+None may read without end (``/dev/zero``), block (a FIFO) or raise a RecursionError (TOML
+nested 100,000 deep).
+"""
 
 from __future__ import annotations
 

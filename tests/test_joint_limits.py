@@ -1,5 +1,5 @@
-"""``JointLimits``: reading the model, the acceleration rule, checks, continuous joints;
-and the limit report of every result, its files and the command line."""
+"""Tests of :class:`aik_pin.JointLimits` (:mod:`aik_pin.model.limits`) and the limit report of
+every result: reading the model, the acceleration rule, checks, files and the command line."""
 
 from __future__ import annotations
 
@@ -140,7 +140,7 @@ def test_report_within_and_at_bound() -> None:
 
 @pytest.fixture(scope="module")
 def panda_result(panda_position: aik_pin.Arm) -> aik_pin.TrackingResult:
-    """The issue's case without enforcement: joint 1 at 2.8 rad, a 15 cm circle."""
+    """The Panda without enforcement: joint 1 at 2.8 rad, a 15 cm circle."""
     q0 = np.array([2.8, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
     table = {"type": "circle-relative", "radius": 0.15, "period": 3.0, "normal": (0, 0, 1)}
     circle = trajectory_from_table(table, panda_position, q0)
@@ -194,7 +194,7 @@ def test_cli_reports_limits(tmp_path: Path) -> None:
         ("period = 4.0", "period = 3.0"),
         ("duration = 4.0", "duration = 3.0"),
     ):
-        text = text.replace(old, new)  # the case of the issue
+        text = text.replace(old, new)  # the case of panda_result
     (tmp_path / "case.toml").write_text(text)
     proc = subprocess.run(
         [exe, "run", "case.toml", "--json", "--quiet"],

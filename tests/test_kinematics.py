@@ -1,17 +1,19 @@
-"""Kinematics of :class:`aik_pin.Arm` against independent second opinions.
+"""Tests of the kinematics of :class:`aik_pin.Arm` (:mod:`aik_pin.model.arm`): Jacobians,
+``Jdot qdot``, the task acceleration, copies, on the session arms and random chains.
 
-- Task Jacobians against central finite differences of the task pose (``pin.integrate`` for
-  the perturbation). For the ``pose`` task the angular rows are compared with the world
-  angular velocity ``log3(R(q + h dq) R(q - h dq)^T) / (2 h)``.
-- ``Jdot qdot`` against finite differences of ``J(q(t))`` along a smooth joint path, and
-  ``xddot = J qddot + Jdot qdot`` against a second central difference of the forward
-  kinematics along the same path.
-- The closed-form Jacobians of the paper, eqs. (42) and (48).
-- ``Arm.copy()`` shares nothing mutable.
+Second opinions:
 
-Tolerances: central differences with step ``H`` have truncation error ``O(H^2 |x'''|)`` and
-rounding ``O(eps / H)``; with ``H = 1e-6`` both are below 1e-9 for these arms, so the
-bounds below (scaled by the arm's reach) leave two orders of margin.
+- central finite differences of the task pose (``pin.integrate`` for the perturbation); for
+  the ``pose`` task the angular rows against the world angular velocity
+  ``log3(R(q + h dq) R(q - h dq)^T) / (2 h)``;
+- finite differences of ``J(q(t))`` along a smooth joint path, and a second central
+  difference of the forward kinematics for ``xddot = J qddot + Jdot qdot``;
+- the closed-form Jacobians of the paper, eqs. (42) and (48);
+- Pinocchio's ``forwardKinematics`` for the pass the loops share.
+
+Central differences with step ``H`` have truncation error ``O(H^2 |x'''|)`` and rounding
+``O(eps / H)``; with ``H = 1e-6`` both are below 1e-9 for these arms, so the bounds below
+(scaled by the arm's reach) leave two orders of margin.
 """
 
 from __future__ import annotations

@@ -1,11 +1,8 @@
-"""Properties every law must keep (TIK, SOSMIK, CSOSM-AIK, CLIK), and chattering.
+"""Tests of the laws (TIK, SOSMIK, CSOSM-AIK, CLIK): properties each must keep, near and
+through singular and unreachable targets too, and chattering.
 
-- Zero error with an exact model gives exactly the feed-forward command, compared with an
-  independent ``np.linalg.solve``.
-- The nominal tracking error converges on the three-link circle.
-- No NaN or inf, including trajectories through the stretched (singular) three-link arm,
-  and the damping is on wherever the arm is singular.
-- SOSMIK's sign term chatters (index ~ 1/dt), CSOSM-AIK's continuous term does not.
+Second opinions: ``np.linalg.solve`` for the feed-forward command at zero error, numpy's SVD
+for where the arm is singular, each law's ``task_command`` and ``advance`` for its kernel.
 """
 
 from __future__ import annotations
@@ -37,7 +34,7 @@ PAPER: dict[str, LawFactory] = {
     "clik": lambda **kw: CLIK(20.0, **kw),
 }
 #: Gains with fast nominal poles: TIK (s + 20)^2; for the sliding laws the surface
-#: polynomial Kd s^2 + Kp s + Ki = 400 (s + 20)^2, with the K1, Kr of the brief's Table 3.
+#: polynomial Kd s^2 + Kp s + Ki = 400 (s + 20)^2, with Table 3's K1, Kr.
 FAST: dict[str, LawFactory] = {
     "tik": lambda **kw: TIK(400.0, 40.0, **kw),
     "sosmik": lambda **kw: SOSMIK(16000.0, 400.0, 160000.0, 150.0, 50.0, **kw),

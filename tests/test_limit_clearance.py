@@ -1,4 +1,5 @@
-"""The steps ``LimitedInverse`` clears ahead hold only along the state it predicted.
+"""Tests of the steps :class:`LimitedInverse` clears ahead: they hold only along the state it
+predicted.
 
 A clearance is computed from one state; if the next measured state is elsewhere (a robot
 jogged between ticks, a plant that does not follow the command), the box must be formed
@@ -109,9 +110,9 @@ def test_panda_tracker_keeps_joint_1_after_a_jog(
 ) -> None:
     """The tracker starts with joint 1 at 2 rad (0.9 rad from its limit, so about 200 ticks
     are cleared); at the next tick the robot was jogged to 0.02 rad from the limit, moving
-    toward it at 0.5 rad/s along a desired motion that continues past it. Before the fix
-    q_ref[0] went 0.037 rad past the limit; a tracker
-    started at the jogged state (``jogged=False``) stays inside."""
+    toward it at 0.5 rad/s along a desired motion that continues past it. Steps cleared
+    from the first state would let q_ref[0] cross the limit; the jogged tracker,
+    like one started at the jogged state (``jogged=False``), stays inside."""
     arm = panda_position
     limits = JointLimits.from_model(arm.model)
     law = laws_near_20()[name]

@@ -1,5 +1,8 @@
-"""``LimitedInverse``: closed forms, an independent bounded least-squares solver, KKT, and
-the viability bounds against a braking simulation."""
+"""Tests of :class:`LimitedInverse` (:mod:`aik_pin.controllers.limited`), the limited solve.
+
+Second opinions: closed forms, an independent bounded least-squares solver, the KKT
+conditions, and a braking simulation for the viability bounds.
+"""
 
 from __future__ import annotations
 

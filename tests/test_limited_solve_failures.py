@@ -1,9 +1,8 @@
-"""The limited solve's QP on inputs DAQP cannot solve: a typed ``SolverFailure`` with a
+"""Tests of the limited solve on inputs DAQP cannot solve: a typed ``SolverFailure`` with a
 one-line reason, never a bare ``RuntimeError``; in ``track()`` the run ends as diverged.
 
-Each case once raised ``RuntimeError: DAQP failed on the limited solve (exit flag -1)``:
 DAQP sees a finite but runaway linear term (``|H y*|`` from 1e20 to 1e307 against a box of
-+-11 rad/s^2) and reports the QP infeasible.
++-11 rad/s^2) and reports the QP infeasible (exit flag -1).
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Joint limits in the closed loop: every law, random chains, the Panda case, anti-windup.
+"""Tests of joint limits in the closed loop: every law, random chains, the Panda case,
+anti-windup.
 
 - Property tests (hypothesis) on random chains with random limits, every law, circles that
   are reachable, unreachable and too fast: with enforcement ``q`` and ``qdot`` never leave

@@ -1,7 +1,9 @@
-"""A ``<mimic>`` joint on the chain to the frame is refused at load, naming it: aik_pin
-moves every joint of the chain independently, so it would break the coupling (a kinematic
-run let ``|q2 - q1|`` reach 0.52 rad with ``success = True``). A mimic joint off the chain
-(a gripper's finger, locked) is fine."""
+"""Tests of ``<mimic>`` joints in ``load_arm``: one on the chain to the frame is refused, naming
+it; one off the chain (a gripper's finger, locked) is fine.
+
+aik_pin moves every joint of the chain independently, so a mimic on the chain would break
+its coupling (``|q2 - q1|`` free to reach 0.52 rad in a kinematic run).
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""The ``[plant]`` table of experiment files, and the MuJoCo example as a user runs it."""
+"""Tests of the ``[plant]`` table of experiment files (:mod:`aik_pin.experiment.plant`), and the
+MuJoCo example as a user runs it."""
 
 from __future__ import annotations
 

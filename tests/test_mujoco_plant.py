@@ -1,6 +1,7 @@
-"""MuJoCoPlant on its own: MuJoCo's model against Pinocchio's, joint servos, edits, bad input.
+"""Tests of ``MuJoCoPlant`` on its own (:mod:`aik_pin.plants`): its model, joint servos, edits,
+bad input.
 
-The second opinion is Pinocchio: MuJoCo's joint-space inertia (``mj_fullM``) and bias forces
+Second opinion: Pinocchio. MuJoCo's joint-space inertia (``mj_fullM``) and bias forces
 (``qfrc_bias``) must equal ``pin.crba`` and ``pin.rnea(q, v, 0)`` on random states, and with
 exact inertias a computed-torque plant must do what an exact double integrator does.
 """

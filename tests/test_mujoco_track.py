@@ -1,6 +1,6 @@
-"""``track(..., plant=MuJoCoPlant(...))``: the laws on a dynamic plant, end to end.
+"""Tests of ``track(..., plant=MuJoCoPlant(...))``: the laws on a dynamic plant, end to end.
 
-The kinematic plant of ``track()`` is the second opinion: with the URDF's exact inertias and
+Second opinion: the kinematic plant of ``track()``; with the URDF's exact inertias and
 computed torque, MuJoCo must give the same tracking.
 """
 
@@ -57,7 +57,7 @@ def test_exact_inertias_and_computed_torque_match_the_kinematic_plant(law):
     dynamic = _paper_circle(law, MuJoCoPlant())
     assert kinematic.success and dynamic.success
     iae_k, iae_m = np.asarray(kinematic.metrics["IAE"]), np.asarray(dynamic.metrics["IAE"])
-    # the issue asks for 5 %; measured: round-off, at most 1.3e-9 relative (CLIK), any axis
+    # 5 % allowed; measured: round-off, at most 1.3e-9 relative (CLIK), any axis
     np.testing.assert_allclose(iae_m, iae_k, rtol=0.05)
     np.testing.assert_allclose(iae_m, iae_k, rtol=1e-6)
     assert dynamic.integrator == "mujoco"

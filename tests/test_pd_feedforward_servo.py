@@ -1,5 +1,5 @@
-"""The independent-joint PD servo (``pd-feedforward``) on an exact model, alone and under
-the IK.
+"""Tests of the independent-joint PD servo (``pd-feedforward``, :mod:`aik_pin.plants`) on an
+exact model, alone and under the IK.
 
 The servo knows the URDF's inertias exactly but keeps only the diagonal of ``M`` at the
 start, so on a coupled arm its feed-forward is off by ``M^-1 Mbar`` (eigenvalues 0.5 to 9
@@ -89,11 +89,11 @@ def _follow(arm: aik_pin.Arm, plant: MuJoCoPlant, order: int, seconds: float = 1
 def test_the_servo_follows_a_sinusoid_at_any_bandwidth(
     chain: aik_pin.Arm, order: int, bandwidth: float
 ) -> None:
-    """Before the fix, order 1 blew up within 0.03 s at every bandwidth here: its reference
-    corrected the measured velocity error within one period through the feed-forward, whose
-    ``M^-1 Mbar`` gain multiplied that error by up to -8 per tick (200 rad/s survived).
-    Measured after the fix, from 10 to 200 rad/s: 9.2e-3 to 1.0e-3 rad (order 1), 8.9e-3
-    to 5.5e-3 rad (order 2, unchanged); computed torque gives 8.7e-4 and 9.5e-4 rad."""
+    """A reference that corrected the measured velocity error within one period through the
+    feed-forward, whose ``M^-1 Mbar`` gain multiplies that error by up to -8 per tick, would
+    make order 1 unstable. Measured from 10 to 200 rad/s: 9.2e-3 to
+    1.0e-3 rad (order 1), 8.9e-3 to 5.5e-3 rad (order 2); computed torque gives 8.7e-4 and
+    9.5e-4 rad."""
     gap = _follow(chain, MuJoCoPlant("pd-feedforward", joint_bandwidth=bandwidth), order)
     assert gap < 0.02, gap
 
@@ -117,9 +117,8 @@ def _circle(arm: aik_pin.Arm) -> aik_pin.trajectories.Circle:
 
 @pytest.mark.parametrize("bandwidth", [25.0, 100.0])
 def test_clik_on_the_4_joint_chain_does_not_diverge(chain: aik_pin.Arm, bandwidth: float) -> None:
-    """The issue's case: ``CLIK.matched(bandwidth=20)``, no payload; before the fix it
-    diverged at 0.006 s (servo 25 rad/s) and 0.017 s (100 rad/s). Measured after: max |e|
-    1.2e-3 m and 4.2e-4 m; computed torque gives 1.1e-5 m."""
+    """``CLIK.matched(bandwidth=20)``, no payload, servo at 25 and 100 rad/s. Measured: max
+    |e| 1.2e-3 m and 4.2e-4 m; computed torque gives 1.1e-5 m."""
     result = aik_pin.track(
         chain,
         _circle(chain),
@@ -135,7 +134,7 @@ def test_clik_on_the_4_joint_chain_does_not_diverge(chain: aik_pin.Arm, bandwidt
 
 def test_clik_on_the_ur5_at_no_payload_does_not_diverge() -> None:
     """The report's case: ``ur5_circle.toml`` under the independent-joint PD at 0 kg;
-    CLIK diverged at 0.064 s before the fix (max |e| 2.6e-4 m after, over 1 s)."""
+    CLIK stays within 2.6e-4 m over 1 s (measured)."""
     from aik_pin.experiment import load_experiment, run_experiment
     from aik_pin.experiment.plant import PlantSpec
 

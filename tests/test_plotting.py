@@ -1,5 +1,5 @@
-"""Figures of :mod:`aik_pin.plotting`: one legend order for every law, the desired path drawn
-under a close tracker, and a spatial figure's labels inside its canvas."""
+"""Tests of :mod:`aik_pin.plotting`: one legend order for every law, the desired path drawn
+under a close tracker, a spatial figure's labels inside its canvas."""
 
 from __future__ import annotations
 

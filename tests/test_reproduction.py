@@ -1,4 +1,5 @@
-"""The committed reproduction report is what `aik-pin reproduce all` produces today.
+"""Tests of ``aik-pin reproduce`` (:mod:`aik_pin.report`): the committed report is what it
+produces today.
 
 The test regenerates every number of ``docs/REPRODUCTION.md`` and compares them one by one,
 so a change to a law, an experiment file or the integrator that moves a reported number

@@ -1,6 +1,9 @@
-"""Saved results that were cut, edited or crafted: ``TrackingResult.load`` and ``aik-pin
-view --result`` refuse each with a ``ResultFileError`` naming the field, and never raise
-another error (RecursionError, AttributeError, TypeError, MemoryError) or hang."""
+"""Tests of result files that were cut, edited or crafted (:mod:`aik_pin.sim.result_file`):
+``TrackingResult.load`` and ``aik-pin view --result`` refuse each with a ``ResultFileError``.
+
+The error names the field; no other error (RecursionError, AttributeError, TypeError,
+MemoryError) and no hang.
+"""
 
 from __future__ import annotations
 

@@ -1,5 +1,8 @@
-"""``TrackingResult`` and the metrics: read-only arrays, file round trip, broken files, and
-metrics against independent integrals (``np.trapezoid`` and closed forms)."""
+"""Tests of :class:`aik_pin.TrackingResult` (:mod:`aik_pin.sim.results`) and its metrics:
+frozen, read-only data, saving and loading, broken files, file modes.
+
+Second opinions: ``np.trapezoid`` and closed forms for the metrics.
+"""
 
 from __future__ import annotations
 

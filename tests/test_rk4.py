@@ -1,9 +1,9 @@
-"""``track(integrator="rk4")``: the continuous closed loop, checked against independent facts.
+"""Tests of ``track(integrator="rk4")`` (:mod:`aik_pin.sim.integrators`): the continuous closed
+loop.
 
-- Order: on a smooth run the error against a fine reference falls by about 2^4 per halving
-  of the step (semi-implicit Euler: about 2).
-- The linear nominal closed loop has a closed-form solution; RK4 matches it.
-- The adaptive identity ``zeta_hat - s = const`` survives the four stages.
+Second opinions: the order of convergence against a fine reference (about 2^4 per halving of
+the step; semi-implicit Euler about 2), the closed-form solution of the linear nominal loop,
+and the adaptive identity ``zeta_hat - s = const`` through the four stages.
 """
 
 from __future__ import annotations

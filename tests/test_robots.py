@@ -1,5 +1,5 @@
-"""Arms from :mod:`aik_pin.model.robots`: the URDFs ``load_arm`` refuses (checked before
-Pinocchio reads them), the frames and joints it keeps, the names it lists."""
+"""Tests of :mod:`aik_pin.model.robots`: the URDFs ``load_arm`` refuses (checked before Pinocchio
+reads them), the frames and joints it keeps, the names it lists, how an arm prints."""
 
 from __future__ import annotations
 

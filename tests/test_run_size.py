@@ -1,6 +1,9 @@
-"""A run's size is checked before anything is allocated: more samples than the machine's
-available memory, or a step count that overflows the time grid, is an ``InvalidInput``
-with the figure (exit 2 from ``aik-pin run``), refused within a second."""
+"""Tests of a run's size check in ``track()`` (:mod:`aik_pin.sim.simulate`): more samples than
+the available memory, or a step count that overflows the time grid, is refused at once.
+
+The ``InvalidInput`` carries the figure (exit 2 from ``aik-pin run``) and comes within a
+second, before anything is allocated.
+"""
 
 from __future__ import annotations
 

@@ -1,4 +1,5 @@
-"""Sweeps on each engine give the same table; resume, kills, dead workers, the outputs."""
+"""Tests of the sweep engines (:mod:`aik_pin.sweep.engines`): each gives the same table; resume,
+kills, dead workers, the outputs."""
 
 from __future__ import annotations
 

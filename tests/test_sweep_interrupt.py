@@ -1,7 +1,9 @@
-"""A sweep stopped from outside: Ctrl-C returns within 2 s with exit 130 and a resumable
-table; ``kill -9`` of the parent takes its pool workers with it, and the same command
-then resumes (the lock belongs to a live parent only). Each in a child process, bounded
-in time; the sweep runs on local processes only."""
+"""Tests of a sweep stopped from outside: Ctrl-C returns within 2 s with exit 130 and a
+resumable table; ``kill -9`` of the parent takes its pool workers with it.
+
+The same command then resumes (the lock belongs to a live parent only). Each case runs in a
+child process, bounded in time, on local processes only.
+"""
 
 from __future__ import annotations
 

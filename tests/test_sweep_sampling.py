@@ -1,4 +1,7 @@
-"""The ``[sweep]`` table: distributions, per-run samples, the nominal case, bad input."""
+"""Tests of the ``[sweep]`` table (:mod:`aik_pin.sweep.sampling`,
+:mod:`aik_pin.experiment.sweep_table`): distributions, per-run samples, the nominal case, bad
+input.
+"""
 
 from __future__ import annotations
 

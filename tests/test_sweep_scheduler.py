@@ -1,6 +1,9 @@
-"""``--scheduler`` problems: a malformed address is refused at once, an unreachable one
-within ``CONNECT_TIMEOUT`` (5 s), each with one line, exit 2 and no traceback or
-"Exception ignored" noise. Only ports on 127.0.0.1 are used."""
+"""Tests of ``--scheduler`` (:mod:`aik_pin.sweep.scheduler`): a malformed address is refused at
+once, an unreachable one within ``CONNECT_TIMEOUT`` (5 s).
+
+Each with one line, exit 2 and no traceback or "Exception ignored" noise. Only ports on
+127.0.0.1 are used.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,8 @@
-"""A sweep's size: its table is checked once and each run's experiment is built when the
-run runs, so a large sweep starts at once; absurd sizes (over ``MAX_RUNS``, or a table
-the machine's memory or disk cannot hold) are refused with a message within a second."""
+"""Tests of a sweep's size: its table is checked once and each run's experiment is built when
+the run runs, so a large sweep starts at once; absurd sizes are refused within a second.
+
+Absurd: over ``MAX_RUNS``, or a table the machine's memory or disk cannot hold.
+"""
 
 from __future__ import annotations
 
@@ -97,8 +99,9 @@ def test_a_late_run_the_experiment_refuses_stops_the_sweep_naming_it(
 
 
 def test_a_normal_sweep_gives_the_rows_it_gave_before(tmp_path: Path, deadline: None) -> None:
-    """The sampled columns and the outcome of the small sweep as main wrote them before
-    the plan became lazy (seed 7, 2 runs per grid point)."""
+    """The sampled columns and the outcome of the small sweep (seed 7, 2 runs per grid
+    point) are the values a plan built run by run gives: sampling depends on the seed and
+    the run index only."""
     path = small_file(tmp_path, runs=2, duration=0.05)
     ap.sweep(path, tmp_path / "out", workers=1, progress=None)
     table = rows(tmp_path / "out" / "runs.csv")

@@ -1,11 +1,11 @@
-"""A ``Tracker`` chooses and warms its path at ``reset()``; no ``step()`` compiles a kernel
-or switches path (a tick that compiles takes 0.6 s warm and 16 s with a cold numba cache).
+"""Tests of when a ``Tracker`` compiles: it chooses and warms its path at ``reset()``; no
+``step()`` compiles a kernel or switches path.
 
-Not timed (machines are noisy): counted. After the reset, 20,001 ticks (past the old
-switch at ``AUTO_EVALUATIONS``) make no call that builds or compiles the compiled step
-(``ClosedLoop.use_compiled``/``take_compiled``, ``CompiledStep.__init__``/``entry``/
-``warm_tick``) and add no signature to any numba kernel. ``python -m
-aik_pin.bench.tick_latency`` measures the latency itself (docs/PERFORMANCE.md).
+A tick that compiles takes 0.6 s warm and 16 s with a cold numba cache. Not timed (machines
+are noisy): counted. After the reset, 20,001 ticks (past ``AUTO_EVALUATIONS``) make no call
+that builds or compiles the compiled step (``ClosedLoop.use_compiled``/``take_compiled``,
+``CompiledStep.__init__``/``entry``/``warm_tick``) and add no signature to any numba kernel.
+``python -m aik_pin.bench.tick_latency`` measures the latency itself (docs/PERFORMANCE.md).
 """
 
 from __future__ import annotations

@@ -1,16 +1,8 @@
-"""``track()`` on real arms: every law follows a 10 cm circle on the UR5 (position and full
-pose) and the Panda (position) with an exact model; dt convergence; inputs and side effects.
+"""Tests of ``track()`` (:mod:`aik_pin.sim.simulate`): every law on real arms, dt convergence,
+the loop's mechanics, the arguments it refuses, and runs that diverge.
 
-The circle has radius 5 cm (10 cm across), a 4 s period, lies in the world x-z plane and
-starts at the tool's start position; for the pose task the orientation also turns by
-``0.2 sin(pi t / 2)`` rad about world z from the start orientation. The arm starts at rest,
-so the initial velocity error (7.9 cm/s) is the only transient.
-
-Gains: TIK Kp = 400, Kd = 40 and CLIK K = 20 as proposed. SOSMIK / CSOSM-AIK at
-Kp = 500, Kd = 400, Ki = 500 have surface poles at -0.625 +- 0.927j 1/s and leave 3.2 cm /
-1.2 cm errors within the run (bounded below in ``test_table3_gains_are_slow``), so the
-tracking test raises Kp and Ki to make ``Kd s^2 + Kp s + Ki = 400 (s + 20)^2``
-(Kp = 16000, Ki = 160000), keeping K1 = 150 and Kr = 50.
+Second opinions: a plain loop over the public per-step API, and the semi-implicit Euler
+step written out.
 """
 
 from __future__ import annotations
@@ -31,11 +23,19 @@ from aik_pin.errors import InvalidGain
 from aik_pin.trajectories import Circle, preset
 from aik_pin.uncertainty import JacobianOffset, LinkLengths, bind_all
 
+#: The circle of the tracking tests: radius 5 cm (10 cm across), a 4 s period, in the world
+#: x-z plane from the tool's start position; for the pose task the orientation also turns
+#: by ``0.2 sin(pi t / 2)`` rad about world z. The arm starts at rest, so the initial
+#: velocity error (7.9 cm/s) is the only transient.
 RADIUS = 0.05  # [m]
 PERIOD = 4.0  # [s]
 DURATION = 4.0  # [s]
 DT = 1e-3  # [s]
 
+#: TIK Kp = 400, Kd = 40 and CLIK K = 20. SOSMIK and CSOSM-AIK at Table 3's Kp = 500,
+#: Kd = 400, Ki = 500 have surface poles at -0.625 +- 0.927j 1/s and leave 3.2 cm / 1.2 cm
+#: errors within the run (``test_table3_gains_are_slow``), so Kp and Ki are raised to make
+#: ``Kd s^2 + Kp s + Ki = 400 (s + 20)^2`` (Kp = 16000, Ki = 160000), K1 = 150, Kr = 50.
 LAWS: dict[str, Callable[[], Controller]] = {
     "tik": lambda: TIK(400.0, 40.0),
     "sosmik": lambda: SOSMIK(16000.0, 400.0, 160000.0, 150.0, 50.0),
@@ -195,34 +195,27 @@ def test_results_are_deterministic(three_link: Arm):
     np.testing.assert_array_equal(runs[0].qddot, runs[1].qddot)
 
 
-@pytest.mark.parametrize(
-    "kwargs",
-    [
-        {"dt": 0.0},
-        {"dt": -1e-3},
-        {"dt": math.nan},
-        {"duration": 0.0},
-        {"q0": np.zeros(2)},
-        {"q0": np.array([math.nan, 0.0, 0.0])},
-        {"qdot0": np.zeros(4)},
-    ],
-)
-def test_bad_inputs_raise(three_link: Arm, kwargs):
-    args = {"q0": THREE_LINK_Q0, "duration": 0.1, "dt": 1e-3, **kwargs}
-    with pytest.raises(InvalidInput):
-        track(three_link, tr.preset("paper-three-link"), TIK(1.0, 1.0), **args)
+INTEGRATORS = ("semi-implicit-euler", "rk4")
 
 
-def test_trajectory_of_wrong_dimension_raises(three_link: Arm):
-    with pytest.raises(InvalidInput):
-        track(
-            three_link,
-            tr.preset("paper-two-link"),
-            TIK(1.0, 1.0),
-            q0=THREE_LINK_Q0,
-            duration=0.1,
-            dt=1e-3,
-        )
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_velocity_law_qdot_is_the_previous_command(integrator: str):
+    """What the ``qdot`` docstring says: qdot[k + 1] = qdot[k] + dt qddot[k] for CLIK."""
+    dt = 1e-3
+    result = track(
+        aik_pin.model.robots.three_link(),
+        tr.preset("paper-three-link"),
+        CLIK(50),
+        q0=THREE_LINK_Q0,
+        duration=0.05,
+        dt=dt,
+        qdot0=(0.1, 0.2, 0.3),
+        integrator=integrator,
+    )
+    np.testing.assert_array_equal(result.qdot[0], [0.1, 0.2, 0.3])
+    np.testing.assert_allclose(
+        result.qdot[1:], result.qdot[:-1] + dt * result.qddot[:-1], rtol=0, atol=1e-12
+    )
 
 
 def test_unreachable_reference_is_flagged(two_link: Arm):
@@ -311,8 +304,35 @@ def test_track_equals_plain_loop(case: tuple, law: str) -> None:
     np.testing.assert_allclose(result.error, es, rtol=1e-8, atol=1e-11)
 
 
-# --------------------------------------------------- qdot0, a non-finite offset, CLIK qdot
-INTEGRATORS = ("semi-implicit-euler", "rk4")
+# ----------------------------------------------------------------------- arguments track() refuses
+@pytest.mark.parametrize(
+    "kwargs",
+    [
+        {"dt": 0.0},
+        {"dt": -1e-3},
+        {"dt": math.nan},
+        {"duration": 0.0},
+        {"q0": np.zeros(2)},
+        {"q0": np.array([math.nan, 0.0, 0.0])},
+        {"qdot0": np.zeros(4)},
+    ],
+)
+def test_bad_inputs_raise(three_link: Arm, kwargs):
+    args = {"q0": THREE_LINK_Q0, "duration": 0.1, "dt": 1e-3, **kwargs}
+    with pytest.raises(InvalidInput):
+        track(three_link, tr.preset("paper-three-link"), TIK(1.0, 1.0), **args)
+
+
+def test_trajectory_of_wrong_dimension_raises(three_link: Arm):
+    with pytest.raises(InvalidInput):
+        track(
+            three_link,
+            tr.preset("paper-two-link"),
+            TIK(1.0, 1.0),
+            q0=THREE_LINK_Q0,
+            duration=0.1,
+            dt=1e-3,
+        )
 
 
 @pytest.mark.parametrize("qdot0", ["ab", [0.0, "a", 0.0], object()])
@@ -329,56 +349,6 @@ def test_track_rejects_bad_qdot0(qdot0: object):
         )
 
 
-def _nan_offset(q: np.ndarray) -> np.ndarray:
-    return np.full((3, 3), np.nan)
-
-
-@pytest.mark.parametrize("integrator", INTEGRATORS)
-def test_non_finite_offset_stops_the_run_and_keeps_the_samples(integrator: str):
-    three, dt, at = aik_pin.model.robots.three_link(), 1e-3, 0.1
-    run: dict[str, Any] = dict(q0=THREE_LINK_Q0, duration=0.2, dt=dt, integrator=integrator)
-    nominal = track(three, tr.preset("paper-three-link"), CSOSMAIK(450, 200, 400, 150), **run)
-    result = track(
-        three,
-        tr.preset("paper-three-link"),
-        CSOSMAIK(450, 200, 400, 150),
-        uncertainty=JacobianOffset(function=_nan_offset, at=at),
-        **run,
-    )
-    assert not result.success
-    assert "non-finite controller Jacobian" in result.message
-    # Euler stops at the step where the offset is on; RK4 one step before (its last stage)
-    assert at - 1.5 * dt < result.t[-1] < at + 0.5 * dt
-    for name in ("q", "qdot", "qddot", "x", "error", "damping", "xdot"):
-        assert np.all(np.isfinite(getattr(result, name))), name
-    for values in result.states.values():
-        assert np.all(np.isfinite(values))
-    k = result.steps
-    np.testing.assert_allclose(result.q, nominal.q[:k], atol=1e-12)
-    np.testing.assert_allclose(result.error, nominal.error[:k], atol=1e-12)
-
-
-@pytest.mark.parametrize("integrator", INTEGRATORS)
-def test_velocity_law_qdot_is_the_previous_command(integrator: str):
-    """What the ``qdot`` docstring says: qdot[k + 1] = qdot[k] + dt qddot[k] for CLIK."""
-    dt = 1e-3
-    result = track(
-        aik_pin.model.robots.three_link(),
-        tr.preset("paper-three-link"),
-        CLIK(50),
-        q0=THREE_LINK_Q0,
-        duration=0.05,
-        dt=dt,
-        qdot0=(0.1, 0.2, 0.3),
-        integrator=integrator,
-    )
-    np.testing.assert_array_equal(result.qdot[0], [0.1, 0.2, 0.3])
-    np.testing.assert_allclose(
-        result.qdot[1:], result.qdot[:-1] + dt * result.qddot[:-1], rtol=0, atol=1e-12
-    )
-
-
-# ----------------------------------------------------------------------- arguments track() refuses
 def _two_link_case() -> tuple[aik_pin.Arm, aik_pin.trajectories.Circle, np.ndarray]:
     """The two-link arm at q0 = (0.3, 1.2) rad and a 1 cm circle from its tool."""
     arm = aik_pin.model.robots.two_link()
@@ -442,8 +412,6 @@ def test_track_refuses_bad_arguments(case: tuple, changes: dict, match: str) -> 
 
 
 # ----------------------------------------------------------------------- divergence
-
-
 def _no_nan(result: aik_pin.TrackingResult) -> None:
     for field in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "error", "damping"):
         assert not np.any(np.isnan(getattr(result, field))), field
@@ -500,3 +468,32 @@ def test_overflowing_command_gives_finite_metrics() -> None:
     assert not result.success and "joint speed" in result.message
     _no_nan(result)
     assert np.isfinite(result.metrics["chattering"])
+
+
+def _nan_offset(q: np.ndarray) -> np.ndarray:
+    return np.full((3, 3), np.nan)
+
+
+@pytest.mark.parametrize("integrator", INTEGRATORS)
+def test_non_finite_offset_stops_the_run_and_keeps_the_samples(integrator: str):
+    three, dt, at = aik_pin.model.robots.three_link(), 1e-3, 0.1
+    run: dict[str, Any] = dict(q0=THREE_LINK_Q0, duration=0.2, dt=dt, integrator=integrator)
+    nominal = track(three, tr.preset("paper-three-link"), CSOSMAIK(450, 200, 400, 150), **run)
+    result = track(
+        three,
+        tr.preset("paper-three-link"),
+        CSOSMAIK(450, 200, 400, 150),
+        uncertainty=JacobianOffset(function=_nan_offset, at=at),
+        **run,
+    )
+    assert not result.success
+    assert "non-finite controller Jacobian" in result.message
+    # Euler stops at the step where the offset is on; RK4 one step before (its last stage)
+    assert at - 1.5 * dt < result.t[-1] < at + 0.5 * dt
+    for name in ("q", "qdot", "qddot", "x", "error", "damping", "xdot"):
+        assert np.all(np.isfinite(getattr(result, name))), name
+    for values in result.states.values():
+        assert np.all(np.isfinite(values))
+    k = result.steps
+    np.testing.assert_allclose(result.q, nominal.q[:k], atol=1e-12)
+    np.testing.assert_allclose(result.error, nominal.error[:k], atol=1e-12)

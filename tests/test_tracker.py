@@ -1,9 +1,10 @@
-"""``Tracker``: loops written outside aik_pin give ``track()``'s samples, and its errors.
+"""Tests of :class:`aik_pin.Tracker` (:mod:`aik_pin.sim.tracker`): the online API and its
+errors.
 
-The loops below use only Pinocchio and the public ``Tracker`` API, as a user's robot loop
-or simulator would: a semi-implicit Euler plant around ``Tracker.step``, and an RK4 plant
-around ``Tracker.rates``. They are compared with ``track()`` on the three-link eq. (45)
-case (the controller's Jacobian offset from t = 2 s) for every law.
+Second opinion: loops written outside aik_pin, with only Pinocchio and the public
+``Tracker`` API, as a user's robot loop or simulator would (a semi-implicit Euler plant
+around ``Tracker.step``, an RK4 plant around ``Tracker.rates``), against ``track()`` on the
+three-link eq. (45) case (the controller's Jacobian offset from t = 2 s) for every law.
 """
 
 from __future__ import annotations

@@ -1,5 +1,5 @@
-"""A ``Tracker`` on inputs a user or a robot can produce: typed errors, never a traceback
-or a non-finite command.
+"""Tests of a ``Tracker`` on inputs a user or a robot can produce: typed errors, never a
+traceback or a non-finite command.
 
 - ``Tracker.rates`` with a time or states that are not numbers;
 - a user trajectory whose ``sample`` returns ``None``, too few arrays, the wrong shapes or
@@ -100,8 +100,8 @@ def test_a_trajectory_without_sample(arm: aik_pin.Arm) -> None:
 def test_a_huge_gap_between_ticks_is_refused(
     monkeypatch: pytest.MonkeyPatch, arm: aik_pin.Arm, path: str, law: str
 ) -> None:
-    """No period: the horizon is the gap, 1e300 s, and the states advance over it. On main
-    the command came back as ``qdot_ref = inf``."""
+    """No period: the horizon is the gap, 1e300 s, and the states advance over it; the
+    command would be ``qdot_ref = inf``, so the tick raises NonFiniteCommand."""
     monkeypatch.setenv(compiled.SWITCH, path)
     tracker = aik_pin.Tracker(arm, LAWS[law](), preset("paper-three-link"))
     tracker.reset(Q3)

@@ -1,14 +1,12 @@
-"""Property tests of ``Tracker`` commands over random chains, every law, both paths.
+"""Tests of ``Tracker`` commands over random chains (hypothesis), every law, both paths.
 
 Chains: :func:`aik_pin.model.urdfgen.random_chain_urdf` (revolute, prismatic, continuous,
-with fixed joints; the generator of ``tests/test_properties.py``), and planar chains in a
-random tilted plane (all axes parallel, prismatic axes in the plane), whose position
-Jacobian has rank 2 everywhere and picks up rounding in all three rows: the case that
-made the trace bound skip the damping. On every tick of a short loop:
-
-- the command (``qddot``, ``qdot_ref``, ``q_ref``) and the law's states are finite;
-- whenever ``J`` at the measured ``q`` has ``sigma_min`` below the damping threshold (an
-  independent numpy SVD of ``Arm.jacobian``), the tick's damping is > 0.
+with fixed joints), and planar chains in a random tilted plane (all axes parallel,
+prismatic axes in the plane), whose position Jacobian has rank 2 everywhere and picks up
+rounding in all three rows, where the trace bound alone would skip the damping. On every
+tick of a short loop the command (``qddot``, ``qdot_ref``, ``q_ref``) and the law's states
+are finite, and the tick is damped whenever ``J`` at the measured ``q`` has ``sigma_min``
+below the damping threshold. Second opinion: numpy's SVD of ``Arm.jacobian``.
 """
 
 from __future__ import annotations

@@ -1,9 +1,9 @@
-"""Desired trajectories: analytic derivatives against finite differences, and the paper's
-presets against their equations (43), (44), (49), (51), entry by entry.
+"""Tests of :mod:`aik_pin.trajectories`: derivatives, circles, the paper's presets.
 
-Central differences with step ``H = 1e-5`` s: truncation ``~H^2 |x'''| / 6`` is below 1e-8
-for every trajectory here (the fastest is pi rad/s on a 0.25 m circle), rounding
-``~eps |x| / H`` below 1e-9. The bound ``FD_ATOL`` keeps an order of margin.
+Second opinions: central finite differences of the samples, and the paper's equations (43),
+(44), (49), (51), entry by entry. With step ``H = 1e-5`` s the truncation ``~H^2 |x'''| / 6``
+is below 1e-8 for every trajectory here (the fastest is pi rad/s on a 0.25 m circle),
+rounding ``~eps |x| / H`` below 1e-9; the bound ``FD_ATOL`` keeps an order of margin.
 """
 
 from __future__ import annotations

@@ -1,4 +1,4 @@
-"""Trajectories carry their axes and units; one that does not fit the task is refused at
+"""Tests of trajectory axes and units: one that does not fit the task is refused at
 ``track()``, at ``Tracker()`` and from an experiment file (exit 2), naming both."""
 
 from __future__ import annotations

@@ -1,5 +1,9 @@
-"""Uncertainty injection: model edits against closed forms, rates against finite differences,
-schedules at their switch times, the paper's experiments through ``track``, and bad input."""
+"""Tests of :mod:`aik_pin.uncertainty`: model edits, rates, schedules, the paper's experiments
+through ``track()``, and bad input.
+
+Second opinions: closed forms for the edited models (eq. 42), finite differences for the
+rates, the nominal model at shifted joints for joint offsets.
+"""
 
 from __future__ import annotations
 

@@ -1,6 +1,5 @@
-"""A target partly beyond the arm's reach is not a success: every result reports the
-fraction of samples beyond reach, and ``aik-pin run`` exits 3 on it, even with
-``--quiet`` (which hides the reach warning)."""
+"""Tests of targets beyond the arm's reach: every result reports the fraction of samples beyond
+reach, and ``aik-pin run`` exits 3 on it, even with ``--quiet`` (which hides the warning)."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""URDF joint limits that cannot be enforced are refused at load, naming the joint, and a
-velocity limit of 0 (read as no limit) is announced with a warning."""
+"""Tests of URDF joint limits at load: limits that cannot be enforced are refused, naming the
+joint, and a velocity limit of 0 (read as no limit) is announced with a warning."""
 
 from __future__ import annotations
 

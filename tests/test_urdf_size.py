@@ -1,5 +1,5 @@
-"""Large URDFs: the structural check is linear, and what Pinocchio would take minutes to
-parse is refused at once with the count."""
+"""Tests of large URDFs (:mod:`aik_pin.model.urdf_check`): the structural check is linear, and
+what Pinocchio would take minutes to parse is refused at once with the count."""
 
 from __future__ import annotations
 

@@ -1,5 +1,5 @@
-"""urdfdom's own lines ("Error: ... at line 607 in ...joint.cpp") stay off the terminal and
-come back inside the one-line :class:`~aik_pin.errors.InvalidURDF` message."""
+"""Tests of urdfdom's own lines ("Error: ... at line 607 in ...joint.cpp"): they stay off the
+terminal and come back inside the one-line :class:`~aik_pin.errors.InvalidURDF` message."""
 
 from __future__ import annotations
 

@@ -1,9 +1,9 @@
-"""Tests of :mod:`aik_pin.model.urdfgen`: Pinocchio against yourdfpy, and against the paper.
+"""Tests of :mod:`aik_pin.model.urdfgen`: generated URDFs, their names, visuals, files and checks.
 
-Forward kinematics of every generated URDF (and of two example-robot-data arms) is
-computed by two independent parsers, Pinocchio and yourdfpy, and compared frame by frame.
-The built-in arms are also checked against the closed forms of the paper, eqs. (41), (47).
-All random draws are seeded; the tolerance is ``TOL`` on every entry of a 4x4 pose.
+Second opinions: yourdfpy, an independent URDF parser, for the forward kinematics of every
+generated URDF, of random chains and of two example-robot-data arms (compared frame by
+frame), and the paper's closed forms, eqs. (41), (47), for the built-in arms. All random
+draws are seeded; the tolerance is ``TOL`` on every entry of a 4x4 pose.
 """
 
 from __future__ import annotations

@@ -1,4 +1,5 @@
-"""Meshcat playback: scene contents, offline HTML, the loopback server, and a real browser.
+"""Tests of the meshcat playback (:mod:`aik_pin.viewer`): scene contents, the camera, offline
+HTML, the loopback server, and a real browser.
 
 The browser tests open the exported page in headless Chromium (Debian's ``chromium``) and
 read the page's own three.js scene graph and pixels; CI installs Chromium, so there they

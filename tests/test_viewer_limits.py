@@ -1,4 +1,4 @@
-"""The viewer marks a joint while it sits at a bound (a red sphere on the joint)."""
+"""Tests of the viewer's joint-limit markers: a joint gets a red sphere while it sits at a bound."""
 
 from __future__ import annotations
 

@@ -1,6 +1,9 @@
-"""The viewer's server and its outputs: the real port for ``--port 0``, a server that dies
-with ``aik-pin view`` (even by ``kill -9``), a warning naming each missing mesh, and a
-``--html`` page whose folder must exist. Servers listen on 127.0.0.1 only."""
+"""Tests of ``aik-pin view``'s processes and outputs (:mod:`aik_pin.viewer.command`): ``--html``,
+``--port 0``, a server that dies with the command, missing meshes and folders.
+
+The server dies with ``aik-pin view`` even on ``kill -9``, a warning names each missing mesh,
+and a ``--html`` page's folder must exist. Servers listen on 127.0.0.1 only.
+"""
 
 from __future__ import annotations
 

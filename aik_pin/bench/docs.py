@@ -20,7 +20,7 @@ Every loop (a `Tracker.step`, a semi-implicit Euler step, each of RK4's four sta
 the same Pinocchio calls from Python: with no uncertainty bound the plant and the
 controller's copy are equal models and one `computeJointJacobiansTimeVariation` pass
 serves both (it computes the joint placements and velocities with the same operations as
-`forwardKinematics`, which `tests/test_fast_path.py` checks), then
+`forwardKinematics`, which `tests/test_kinematics.py` checks), then
 `updateFramePlacement(...).homogeneous`, `getFrameJacobian` and, for an
 acceleration-level law, `getFrameJacobianTimeVariation`, the full 6xN matrices.
 Everything between these calls and the next ones is one call of a numba function

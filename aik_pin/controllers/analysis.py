@@ -7,7 +7,7 @@ name. The state per axis is ``(e, edot, states...)`` for an acceleration-level l
 ``(e, states...)`` for a velocity-level one; the robust sign term is left out (SOSMIK is
 analysed with ``Kr = 0``).
 
-For the paper's laws (``tests/test_closed_loop.py`` derives them again by hand):
+For the paper's laws (``tests/test_analysis.py`` derives them again by hand):
 
 - TIK: ``eddot = -Kd edot - Kp e`` (eq. 10).
 - SOSMIK: ``wdot = e``, ``sdot = -K1 s + Kd edot + Kp e + Ki w`` (eq. 12) and

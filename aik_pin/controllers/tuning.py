@@ -4,7 +4,7 @@ Table 1 of the paper gives the three laws very different closed loops (TIK's slo
 near ``-Kp/Kd``; the sliding laws' slow poles are the roots of ``Kd s^2 + Kp s + Ki``), so a
 comparison at those gains compares tunings as much as methods. Each law states its own
 rule in its ``matched_gains`` classmethod, next to its description; this module looks the
-law up in the registry. ``tests/test_closed_loop.py`` checks every rule against the poles of
+law up in the registry. ``tests/test_analysis.py`` checks every rule against the poles of
 :mod:`aik_pin.controllers.analysis`.
 """
 
