@@ -16,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 import aik_pin
-from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Command, Tracker, robots, track, uncertainty
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Command, Tracker, track, uncertainty
 from aik_pin import trajectories as tr
 from aik_pin.controllers import LawDescription, Term
 from aik_pin.controllers.analysis import closed_loop_poles
@@ -37,8 +37,9 @@ def eq45() -> uncertainty.JacobianOffset:
 
 
 @pytest.fixture(scope="module")
-def arm() -> aik_pin.Arm:
-    return robots.three_link()
+def arm(three_link: aik_pin.Arm) -> aik_pin.Arm:
+    """The session three-link arm of conftest."""
+    return three_link
 
 
 @pytest.fixture(scope="module")

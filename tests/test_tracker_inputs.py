@@ -18,7 +18,6 @@ import pytest
 
 import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, InvalidInput, NonFiniteCommand
-from aik_pin.model import robots
 from aik_pin.sim import compiled
 from aik_pin.trajectories import preset
 
@@ -59,8 +58,9 @@ BAD_SAMPLES = {
 
 
 @pytest.fixture(scope="module")
-def arm() -> aik_pin.Arm:
-    return robots.three_link()
+def arm(three_link: aik_pin.Arm) -> aik_pin.Arm:
+    """The session three-link arm of conftest."""
+    return three_link
 
 
 def test_rates_with_a_time_that_is_not_a_number(arm: aik_pin.Arm) -> None:

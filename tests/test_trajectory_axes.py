@@ -49,8 +49,9 @@ class Undeclared:
 
 
 @pytest.fixture(scope="module")
-def ur5() -> aik_pin.Arm:
-    return robots.example("ur5")
+def ur5(ur5_position: aik_pin.Arm) -> aik_pin.Arm:
+    """The session UR5 of conftest (position task)."""
+    return ur5_position
 
 
 @pytest.mark.parametrize("name", list(tr.PRESETS))

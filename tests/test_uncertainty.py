@@ -17,7 +17,7 @@ import aik_pin
 from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, InvalidExperiment, InvalidInput, UnknownName
 from aik_pin.errors import AikPinError
 from aik_pin.model.arm import Arm
-from aik_pin.model.robots import anthropomorphic, example, load_arm, three_link, two_link
+from aik_pin.model.robots import load_arm, three_link
 from aik_pin.model.urdfgen import random_chain_urdf
 from aik_pin.trajectories import Circle, preset
 from aik_pin.uncertainty import (
@@ -40,23 +40,24 @@ UR5_Q0 = [0.3, -1.2, 1.6, -1.9, -1.4, 0.2]
 
 
 @pytest.fixture(scope="session")
-def three() -> Arm:
-    return three_link()
+def three(three_link: Arm) -> Arm:
+    """The session arms of conftest, by shorter names."""
+    return three_link
 
 
 @pytest.fixture(scope="session")
-def two() -> Arm:
-    return two_link()
+def two(two_link: Arm) -> Arm:
+    return two_link
 
 
 @pytest.fixture(scope="session")
-def anthro() -> Arm:
-    return anthropomorphic()
+def anthro(anthropomorphic: Arm) -> Arm:
+    return anthropomorphic
 
 
 @pytest.fixture(scope="session")
-def ur5() -> Arm:
-    return example("ur5")
+def ur5(ur5_position: Arm) -> Arm:
+    return ur5_position
 
 
 def snapshot(model: pin.Model) -> list[np.ndarray]:
