@@ -1,17 +1,19 @@
-"""Kinematics of :class:`aik_pin.Arm` against independent second opinions.
+"""Tests of the kinematics of :class:`aik_pin.Arm` (:mod:`aik_pin.model.arm`): Jacobians,
+``Jdot qdot``, the task acceleration, copies, on the session arms and random chains.
 
-- Task Jacobians against central finite differences of the task pose (``pin.integrate`` for
-  the perturbation). For the ``pose`` task the angular rows are compared with the world
-  angular velocity ``log3(R(q + h dq) R(q - h dq)^T) / (2 h)``.
-- ``Jdot qdot`` against finite differences of ``J(q(t))`` along a smooth joint path, and
-  ``xddot = J qddot + Jdot qdot`` against a second central difference of the forward
-  kinematics along the same path.
-- The closed-form Jacobians of the paper, eqs. (42) and (48).
-- ``Arm.copy()`` shares nothing mutable.
+Second opinions:
 
-Tolerances: central differences with step ``H`` have truncation error ``O(H^2 |x'''|)`` and
-rounding ``O(eps / H)``; with ``H = 1e-6`` both are below 1e-9 for these arms, so the
-bounds below (scaled by the arm's reach) leave two orders of margin.
+- central finite differences of the task pose (``pin.integrate`` for the perturbation); for
+  the ``pose`` task the angular rows against the world angular velocity
+  ``log3(R(q + h dq) R(q - h dq)^T) / (2 h)``;
+- finite differences of ``J(q(t))`` along a smooth joint path, and a second central
+  difference of the forward kinematics for ``xddot = J qddot + Jdot qdot``;
+- the closed-form Jacobians of the paper, eqs. (42) and (48);
+- Pinocchio's ``forwardKinematics`` for the pass the loops share.
+
+Central differences with step ``H`` have truncation error ``O(H^2 |x'''|)`` and rounding
+``O(eps / H)``; with ``H = 1e-6`` both are below 1e-9 for these arms, so the bounds below
+(scaled by the arm's reach) leave two orders of margin.
 """
 
 from __future__ import annotations
@@ -21,9 +23,12 @@ import math
 import numpy as np
 import pinocchio as pin
 import pytest
+from chain_helpers import CHAIN_SETTINGS, JOINT_TYPES, random_chain, random_configuration
 from conftest import ARM_FIXTURES
+from hypothesis import given
+from hypothesis import strategies as st
 
-from aik_pin import Arm
+from aik_pin import Arm, robots
 
 N_CONFIGS = 10
 H = 1e-6  # [rad] finite-difference step for first derivatives
@@ -215,3 +220,66 @@ def test_copy_shares_nothing_mutable(three_link: Arm):
     assert np.allclose(
         original.data.oMf[original.frame_id].translation, x_before[:2].tolist() + [0]
     )
+
+
+# ----------------------------------------------------------------------- the shared Pinocchio pass
+LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@pytest.mark.parametrize("arm_name", ["three-link", "ur5", "chain"])
+def test_shared_pass_equals_forward_kinematics(arm_name: str) -> None:
+    """``computeJointJacobiansTimeVariation`` gives the pose and twist of FK (q, v).
+
+    Two Pinocchio algorithms, which may round differently: to 1e-13 of each signal's size.
+    """
+    if arm_name == "three-link":
+        arm = robots.three_link()
+    elif arm_name == "ur5":
+        arm = robots.example("ur5")
+    else:
+        from aik_pin import load_arm
+        from aik_pin.model.urdfgen import uniform_chain_urdf
+
+        arm = load_arm(uniform_chain_urdf(7), task="position")
+    model, fid = arm.model, arm.frame_id
+    d_fk, d_jtv = model.createData(), model.createData()
+    rng = np.random.default_rng(3)
+    for q in robots.random_configurations(arm, 50, seed=3):
+        v = rng.normal(size=model.nv)
+        pin.forwardKinematics(model, d_fk, q, v)
+        pin.computeJointJacobiansTimeVariation(model, d_jtv, q, v)
+        m_fk = pin.updateFramePlacement(model, d_fk, fid)
+        m_jtv = pin.updateFramePlacement(model, d_jtv, fid)
+        pose_fk = m_fk.homogeneous
+        scale = max(1.0, float(np.abs(pose_fk).max()))
+        np.testing.assert_allclose(m_jtv.homogeneous, pose_fk, rtol=0, atol=1e-13 * scale)
+        t_fk = pin.getFrameVelocity(model, d_fk, fid, LWA).vector
+        t_jtv = pin.getFrameVelocity(model, d_jtv, fid, LWA).vector
+        scale = max(1.0, float(np.abs(t_fk).max()))
+        np.testing.assert_allclose(t_jtv, t_fk, rtol=0, atol=1e-13 * scale)
+
+
+# ----------------------------------------------------------------------- random chains
+@CHAIN_SETTINGS
+@given(st.integers(0, 10**6), st.integers(2, 8), JOINT_TYPES, st.booleans())
+def test_jacobian_and_drift_match_finite_differences(
+    seed: int, n: int, types: list[str], fixed: bool
+) -> None:
+    _, arm = random_chain(seed, n, types, fixed)
+    rng = np.random.default_rng(seed)
+    q, _ = random_configuration(arm, rng)
+    v = rng.normal(size=arm.nv)
+    eps = 1e-6
+    q_plus, q_minus = arm.integrate(q, eps * v), arm.integrate(q, -eps * v)
+    jac, drift = arm.jacobian_and_drift(q, v)
+    fd_vel = (arm.task_pose(q_plus) - arm.task_pose(q_minus)) / (2 * eps)
+    fd_drift = (arm.jacobian(q_plus) @ v - arm.jacobian(q_minus) @ v) / (2 * eps)
+    scale = 1.0 + np.abs(jac).max() * np.abs(v).max()
+    np.testing.assert_allclose(jac @ v, fd_vel, atol=1e-5 * scale)
+    np.testing.assert_allclose(drift, fd_drift, atol=1e-5 * scale**2)
+    # the Jacobian itself, column by column
+    for i in range(arm.nv):
+        step = np.zeros(arm.nv)
+        step[i] = eps
+        column = arm.task_pose(arm.integrate(q, step)) - arm.task_pose(arm.integrate(q, -step))
+        np.testing.assert_allclose(jac[:, i], column / (2 * eps), atol=1e-5 * scale)

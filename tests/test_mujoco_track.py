@@ -1,6 +1,6 @@
-"""``track(..., plant=MuJoCoPlant(...))``: the laws on a dynamic plant, end to end.
+"""Tests of ``track(..., plant=MuJoCoPlant(...))``: the laws on a dynamic plant, end to end.
 
-The kinematic plant of ``track()`` is the second opinion: with the URDF's exact inertias and
+Second opinion: the kinematic plant of ``track()``; with the URDF's exact inertias and
 computed torque, MuJoCo must give the same tracking.
 """
 
@@ -17,6 +17,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+from cli_helpers import console_script
 
 import aik_pin
 from aik_pin import TrackingResult, robots, trajectories
@@ -56,7 +57,7 @@ def test_exact_inertias_and_computed_torque_match_the_kinematic_plant(law):
     dynamic = _paper_circle(law, MuJoCoPlant())
     assert kinematic.success and dynamic.success
     iae_k, iae_m = np.asarray(kinematic.metrics["IAE"]), np.asarray(dynamic.metrics["IAE"])
-    # the issue asks for 5 %; measured: round-off, at most 1.3e-9 relative (CLIK), any axis
+    # 5 % allowed; measured: round-off, at most 1.3e-9 relative (CLIK), any axis
     np.testing.assert_allclose(iae_m, iae_k, rtol=0.05)
     np.testing.assert_allclose(iae_m, iae_k, rtol=1e-6)
     assert dynamic.integrator == "mujoco"
@@ -121,16 +122,11 @@ def test_rk4_is_refused_with_a_plant():
         load_experiment(text)
 
 
-def _console_script() -> str:
-    script = Path(sys.executable).with_name("aik-pin")
-    return str(script) if script.is_file() else (shutil.which("aik-pin") or "aik-pin")
-
-
 def test_readme_command_runs_the_mujoco_example(tmp_path):
     (tmp_path / "examples").mkdir()
     shutil.copy(ROOT / "examples" / "three_link_mujoco.toml", tmp_path / "examples")
     proc = subprocess.run(
-        [_console_script(), "run", "examples/three_link_mujoco.toml", "--out", "out"],
+        [console_script(), "run", "examples/three_link_mujoco.toml", "--out", "out"],
         capture_output=True,
         text=True,
         cwd=tmp_path,

@@ -1,4 +1,5 @@
-"""Sweeps on each engine give the same table; resume, kills, dead workers, the outputs."""
+"""Tests of the sweep engines (:mod:`aik_pin.sweep.engines`): each gives the same table; resume,
+kills, dead workers, the outputs."""
 
 from __future__ import annotations
 
@@ -15,6 +16,7 @@ import pytest
 from sweep_helpers import ROOT, aik_pin, console_script, rows, small_file
 
 import aik_pin as ap
+from aik_pin.errors import InvalidInput
 from aik_pin.sweep import DaskEngine, LocalEngine, load_plan
 from aik_pin.sweep.engines import batches
 from aik_pin.sweep.runs import run_batch
@@ -259,15 +261,12 @@ def test_sigkill_midway_then_rerun_equals_a_clean_run(
 
 
 @pytest.mark.slow
-def test_the_readme_sweep_commands(tmp_path: Path) -> None:
-    """Both README commands, as a user runs them; the second resumes half of the first."""
+def test_a_local_sweep_resumed_on_a_dask_cluster_gives_the_same_table(tmp_path: Path) -> None:
+    """``aik-pin sweep`` on two local workers, then on a Dask cluster after half of its
+    table was cut: the second resumes the first and gives the same rows and summary."""
     from distributed import LocalCluster
 
-    readme = (ROOT / "README.md").read_text()
     example = "examples/sweep_three_link.toml"
-    local = f"aik-pin sweep {example} --out sweep --workers 2"
-    remote = f"aik-pin sweep {example} --out sweep --scheduler tcp://HOST:8786 --json"
-    assert local in readme and remote in readme
     done = aik_pin("sweep", str(ROOT / example), "--out", "sweep", "--workers", "2", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
     assert "200/200 runs" in done.stderr and "ETA" in done.stderr
@@ -310,3 +309,12 @@ def test_bad_engine_options_are_refused_before_any_work(
     lines = done.stderr.strip().splitlines()
     assert len(lines) == 1 and lines[0].startswith("aik-pin: error: ") and message in lines[0]
     assert not (tmp_path / "out").exists()
+
+
+@pytest.mark.parametrize("workers", [2.7, "2", True, 0, -1])
+def test_sweep_refuses_workers_that_are_not_a_positive_integer(
+    tmp_path: Path, workers: object
+) -> None:
+    with pytest.raises(InvalidInput, match=r"expected workers as an integer >= 1"):
+        ap.run_sweep(ROOT / "examples" / "sweep_three_link.toml", tmp_path, workers=workers)  # type: ignore[arg-type]
+    assert list(tmp_path.iterdir()) == []

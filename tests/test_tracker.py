@@ -1,9 +1,10 @@
-"""``Tracker``: loops written outside aik_pin give ``track()``'s samples, and its errors.
+"""Tests of :class:`aik_pin.Tracker` (:mod:`aik_pin.sim.tracker`): the online API and its
+errors.
 
-The loops below use only Pinocchio and the public ``Tracker`` API, as a user's robot loop
-or simulator would: a semi-implicit Euler plant around ``Tracker.step``, and an RK4 plant
-around ``Tracker.rates``. They are compared with ``track()`` on the three-link eq. (45)
-case (the controller's Jacobian offset from t = 2 s) for every law.
+Second opinion: loops written outside aik_pin, with only Pinocchio and the public
+``Tracker`` API, as a user's robot loop or simulator would (a semi-implicit Euler plant
+around ``Tracker.step``, an RK4 plant around ``Tracker.rates``), against ``track()`` on the
+three-link eq. (45) case (the controller's Jacobian offset from t = 2 s) for every law.
 """
 
 from __future__ import annotations
@@ -15,7 +16,7 @@ import pinocchio as pin
 import pytest
 
 import aik_pin
-from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Command, Tracker, robots, track, uncertainty
+from aik_pin import CLIK, CSOSMAIK, SOSMIK, TIK, Command, Tracker, track, uncertainty
 from aik_pin import trajectories as tr
 from aik_pin.controllers import LawDescription, Term
 from aik_pin.controllers.analysis import closed_loop_poles
@@ -36,8 +37,9 @@ def eq45() -> uncertainty.JacobianOffset:
 
 
 @pytest.fixture(scope="module")
-def arm() -> aik_pin.Arm:
-    return robots.three_link()
+def arm(three_link: aik_pin.Arm) -> aik_pin.Arm:
+    """The session three-link arm of conftest."""
+    return three_link
 
 
 @pytest.fixture(scope="module")

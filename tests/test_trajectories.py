@@ -1,9 +1,9 @@
-"""Desired trajectories: analytic derivatives against finite differences, and the paper's
-presets against their equations (43), (44), (49), (51), entry by entry.
+"""Tests of :mod:`aik_pin.trajectories`: derivatives, circles, the paper's presets.
 
-Central differences with step ``H = 1e-5`` s: truncation ``~H^2 |x'''| / 6`` is below 1e-8
-for every trajectory here (the fastest is pi rad/s on a 0.25 m circle), rounding
-``~eps |x| / H`` below 1e-9. The bound ``FD_ATOL`` keeps an order of margin.
+Second opinions: central finite differences of the samples, and the paper's equations (43),
+(44), (49), (51), entry by entry. With step ``H = 1e-5`` s the truncation ``~H^2 |x'''| / 6``
+is below 1e-8 for every trajectory here (the fastest is pi rad/s on a 0.25 m circle),
+rounding ``~eps |x| / H`` below 1e-9; the bound ``FD_ATOL`` keeps an order of margin.
 """
 
 from __future__ import annotations
@@ -164,3 +164,17 @@ def test_pose_trajectory_orientation_is_exp_of_angle():
     rot0 = np.asarray(traj.rotation0)
     for rvec, a in zip(x[:, 3:], angle, strict=True):
         np.testing.assert_allclose(pin.exp3(rvec), pin.exp3(axis * a) @ rot0, atol=1e-12)
+
+
+# ----------------------------------------------------------------------- a circle's plane vectors
+def test_a_3d_circle_needs_no_plane_vectors() -> None:
+    circle = tr.Circle(center=(0.4, 0.1, 0.5), radius=0.1, period=2.0)
+    assert circle.u == (1.0, 0.0, 0.0) and circle.v == (0.0, 1.0, 0.0)
+    x, _, _ = circle.sample([0.0])
+    assert x.tolist() == [[0.5, 0.1, 0.5]]
+    assert tr.Circle(center=(1.0, 1.0), radius=0.6, period=10.0).u == (1.0, 0.0)
+
+
+def test_a_circle_blames_the_vector_the_user_passed() -> None:
+    with pytest.raises(InvalidInput, match=r"circle v of 3 coordinates like its center"):
+        tr.Circle(center=(0.4, 0.1, 0.5), radius=0.1, period=2.0, u=(1, 0, 0), v=(0, 1))

@@ -1,4 +1,4 @@
-"""Trajectories carry their axes and units; one that does not fit the task is refused at
+"""Tests of trajectory axes and units: one that does not fit the task is refused at
 ``track()``, at ``Tracker()`` and from an experiment file (exit 2), naming both."""
 
 from __future__ import annotations
@@ -49,8 +49,9 @@ class Undeclared:
 
 
 @pytest.fixture(scope="module")
-def ur5() -> aik_pin.Arm:
-    return robots.example("ur5")
+def ur5(ur5_position: aik_pin.Arm) -> aik_pin.Arm:
+    """The session UR5 of conftest (position task)."""
+    return ur5_position
 
 
 @pytest.mark.parametrize("name", list(tr.PRESETS))
