@@ -11,6 +11,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
+import wheel_helpers
 
 from aik_pin import Arm, robots
 
@@ -136,3 +137,10 @@ def user(tmp_path: Path) -> Path:
     (tmp_path / "short.toml").write_text(SHORT)
     (tmp_path / "far.toml").write_text(FAR)
     return tmp_path
+
+
+@pytest.fixture(scope="session")
+def installed_wheel(tmp_path_factory: pytest.TempPathFactory) -> wheel_helpers.Installed:
+    """aik_pin's wheel in a fresh venv: checked as a core install, then with the extras
+    ``aik-pin reproduce all`` needs (:mod:`wheel_helpers`). Minutes: slow tests only."""
+    return wheel_helpers.install(tmp_path_factory.mktemp("wheel"))

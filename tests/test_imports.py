@@ -8,7 +8,7 @@
 - every :class:`~aik_pin.errors.MissingExtra` site, with the module made unimportable
   (``sys.modules[name] = None``), says the right ``pip install "aik_pin[EXTRA]"``; the
   CLI prints it as one line and exits 2;
-- (slow) a fresh venv with ``pip install`` of this checkout and no extra tracks a circle.
+- (slow) the wheel installed without extras in a fresh venv tracks a circle.
 """
 
 from __future__ import annotations
@@ -17,15 +17,14 @@ import ast
 import json
 import os
 import re
-import shutil
 import subprocess
 import sys
 import textwrap
-import time
 import tomllib
 from pathlib import Path
 
 import pytest
+import wheel_helpers
 from sweep_helpers import small_file
 
 import aik_pin
@@ -338,65 +337,17 @@ def test_module_level_sites_and_their_commands(tmp_path: Path) -> None:
 
 
 # ----------------------------------------------------------------------- a bare install
-COPY_IGNORE = shutil.ignore_patterns(
-    ".git", ".venv", "__pycache__", "build", "dist", "*.egg-info", ".*_cache", "reproduction"
-)
-
-BARE_CHECK = """
-import importlib.util, json, math, sys
-import aik_pin
-from aik_pin import MissingExtra
-out = {"file": aik_pin.__file__}
-TRACK
-out["success"] = bool(result.success)
-out["max_abs"] = [float(v) for v in result.metrics["max_abs"]]
-out["installed"] = [m for m in ("matplotlib", "numba", "meshcat", "distributed")
-                    if importlib.util.find_spec(m) is not None]
-try:
-    import aik_pin.plotting
-    out["plotting"] = "imported"
-except MissingExtra as exc:
-    out["plotting"] = str(exc)
-print(json.dumps(out))
-"""
-
-
 @pytest.mark.slow
-def test_a_bare_install_tracks_and_names_the_missing_extras(tmp_path: Path) -> None:
-    """205 s measured on this two-core machine (load average about 5), most of it pip."""
-    start = time.perf_counter()
-    source = tmp_path / "src"
-    shutil.copytree(ROOT, source, ignore=COPY_IGNORE)  # the build leaves the checkout alone
-    venv = tmp_path / "venv"
-    subprocess.run([sys.executable, "-m", "venv", str(venv)], check=True, timeout=300)
-    python = venv / "bin" / "python"
-    env = {k: v for k, v in os.environ.items() if not k.startswith(("PYTHON", "VIRTUAL_ENV"))}
-    pip = subprocess.run(
-        [str(python), "-m", "pip", "install", "--quiet", str(source)],
-        capture_output=True,
-        text=True,
-        env=env,
-        timeout=1800,
-    )
-    assert pip.returncode == 0, pip.stderr[-3000:]
-    work = tmp_path / "elsewhere"
-    work.mkdir()
-    proc = subprocess.run(
-        [str(python), "-c", BARE_CHECK.replace("\nTRACK\n", TRACK.replace("DURATION", "0.5"))],
-        capture_output=True,
-        text=True,
-        env=env,
-        cwd=work,
-        timeout=600,
-    )
-    assert proc.returncode == 0, proc.stderr[-3000:]
-    out = json.loads(proc.stdout)
-    assert Path(out["file"]).is_relative_to(venv)
+def test_a_core_install_tracks_and_names_the_missing_extras(
+    installed_wheel: wheel_helpers.Installed,
+) -> None:
+    """The wheel installed without extras (:func:`wheel_helpers.install`, checked before
+    the extras are added): it tracks, brings no optional package, and names the extra."""
+    out = installed_wheel.core
+    assert Path(out["file"]).is_relative_to(installed_wheel.venv)
     assert out["success"] and max(out["max_abs"]) < 0.2, out
     assert out["installed"] == []
     assert out["plotting"] == (
         "drawing a figure needs the matplotlib package; install it with: "
         'pip install "aik_pin[plot]"'
     )
-    elapsed = time.perf_counter() - start
-    print(f"bare install and check: {elapsed:.0f} s")

@@ -1,27 +1,34 @@
 """Tests of ``aik-pin reproduce`` (:mod:`aik_pin.report`): the committed report is what it
 produces today.
 
-The test regenerates every number of ``docs/REPRODUCTION.md`` and compares them one by one,
-so a change to a law, an experiment file or the integrator that moves a reported number
-fails here until the report is regenerated with
+The test regenerates every number of ``docs/REPRODUCTION.md`` and compares them one by one
+within :data:`RTOL` (and :data:`ATOL` for numbers at rounding level), so a change to a law,
+an experiment file or the integrator that moves a reported number by more than that fails
+here until the report is regenerated with
 ``aik-pin reproduce all --out reproduction --update-docs``.
 """
 
 from __future__ import annotations
 
 import re
-import subprocess
-import sys
 from pathlib import Path
 
 import numpy as np
 import pytest
+import wheel_helpers
 
 from aik_pin.report import DOCS
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The README's bound on what ``aik-pin reproduce all`` writes by default [bytes].
 MAX_OUTPUT = 20 * 1024 * 1024
+
+#: Relative change of a reported number that counts as stale: the report's claims are
+#: ratios, signs and orders of magnitude, and none changes by less than 1 %.
+RTOL = 1e-2
+#: Absolute floor: numbers at rounding level (differences between two paths, about 1e-15)
+#: differ between CPUs (with or without FMA) and are not results.
+ATOL = 1e-9
 
 NUMBER = re.compile(r"(?<![\w.])[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?(?![\w.])")
 # Version strings differ between machines and are not results.
@@ -36,22 +43,13 @@ def numbers(text: str) -> list[float]:
 
 
 @pytest.fixture(scope="module")
-def fresh_report(tmp_path_factory: pytest.TempPathFactory) -> Path:
-    """``aik-pin reproduce all --out reproduction`` as the README runs it: the installed
-    console script, from a folder outside the checkout."""
-    cwd = tmp_path_factory.mktemp("user")
-    script = Path(sys.executable).with_name("aik-pin")
-    proc = subprocess.run(
-        [str(script), "reproduce", "all", "--out", "reproduction"],
-        cwd=cwd,
-        capture_output=True,
-        text=True,
-        timeout=1200,
-        check=False,
-    )
+def fresh_report(installed_wheel: wheel_helpers.Installed) -> Path:
+    """``aik-pin reproduce all --out r``: the installed console script, from a folder outside
+    the checkout (the session's wheel install, :mod:`wheel_helpers`)."""
+    proc = installed_wheel.reproduce()
     assert proc.returncode == 0, proc.stderr[-2000:]
-    assert proc.stdout.strip() == str(Path("reproduction") / "REPORT.md")
-    return cwd / "reproduction" / "REPORT.md"
+    assert proc.stdout.strip() == str(Path("r") / "REPORT.md")
+    return installed_wheel.user / "r" / "REPORT.md"
 
 
 def _size(folder: Path) -> int:
@@ -64,8 +62,7 @@ def test_committed_report_is_not_stale(fresh_report: Path) -> None:
     fresh = numbers(fresh_report.read_text())
     assert len(committed) == len(fresh), "the report's structure changed; regenerate it"
     committed_arr, fresh_arr = np.array(committed), np.array(fresh)
-    # four significant digits are printed: allow a change in the last one
-    close = np.isclose(committed_arr, fresh_arr, rtol=2e-3, atol=1e-12)
+    close = np.isclose(committed_arr, fresh_arr, rtol=RTOL, atol=ATOL)
     stale = [(c, f) for c, f, ok in zip(committed, fresh, close, strict=True) if not ok]
     assert not stale, f"{len(stale)} stale numbers, e.g. {stale[:5]}"
 

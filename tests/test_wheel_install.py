@@ -11,83 +11,22 @@ from __future__ import annotations
 
 import os
 import re
-import shutil
 import subprocess
-import sys
-import time
 import zipfile
-from dataclasses import dataclass
 from pathlib import Path
 
 import pytest
+from wheel_helpers import Installed
 
 pytestmark = pytest.mark.slow
 
 ROOT = Path(__file__).resolve().parents[1]
-#: What ``aik-pin reproduce all`` needs beyond the core (figures; the MuJoCo study). pip
-#: installs the wheel with a warning for an extra that the project does not define.
-EXTRAS = "[plot,mujoco]"
-#: Not copied into the build folder: history, environments, caches and earlier builds.
-NOT_SOURCES = shutil.ignore_patterns(
-    ".git", ".venv", "venv", "build", "dist", "*.egg-info", "__pycache__", ".*_cache",
-    ".hypothesis", "reproduction", "results", "out",
-)  # fmt: skip
-
-
-@dataclass(frozen=True)
-class Installed:
-    """The wheel, the venv it is installed in, and a folder outside the checkout."""
-
-    wheel: Path
-    venv: Path
-    user: Path
-
-    def run(self, *args: str, timeout: float = 600) -> subprocess.CompletedProcess[str]:
-        """``aik-pin ARGS`` (or ``python ARGS`` when the first is ``-m``) of the venv, in
-        :attr:`user`, with nothing of the checkout on the import path."""
-        bin_dir = self.venv / "bin"
-        command = [str(bin_dir / "python")] if args[0] == "-m" else [str(bin_dir / "aik-pin")]
-        env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-        env["PATH"] = f"{bin_dir}{os.pathsep}{env.get('PATH', '')}"
-        started = time.perf_counter()
-        proc = subprocess.run(
-            [*command, *args],
-            cwd=self.user,
-            env=env,
-            capture_output=True,
-            text=True,
-            timeout=timeout,
-            check=False,
-        )
-        print(f"wheel: {' '.join(args)} took {time.perf_counter() - started:.1f} s")
-        return proc
-
-
-def _step(what: str, command: list[str], cwd: Path, timeout: float) -> None:
-    started = time.perf_counter()
-    env = {k: v for k, v in os.environ.items() if k not in ("PYTHONPATH", "VIRTUAL_ENV")}
-    proc = subprocess.run(
-        command, cwd=cwd, env=env, capture_output=True, text=True, timeout=timeout, check=False
-    )
-    assert proc.returncode == 0, f"{what} failed:\n{proc.stdout[-2000:]}\n{proc.stderr[-3000:]}"
-    print(f"wheel: {what} took {time.perf_counter() - started:.1f} s")
 
 
 @pytest.fixture(scope="module")
-def installed(tmp_path_factory: pytest.TempPathFactory) -> Installed:
-    """Build the wheel from a copy of the checkout (so no ``build/`` lands in it, and none
-    left there is packed), install it with its extras into a fresh venv."""
-    base = tmp_path_factory.mktemp("wheel")
-    source, dist, venv, user = base / "source", base / "dist", base / "venv", base / "user"
-    shutil.copytree(ROOT, source, ignore=NOT_SOURCES)
-    user.mkdir()
-    pip_wheel = [sys.executable, "-m", "pip", "wheel", "--no-deps", "-q", "-w", str(dist), "."]
-    _step("pip wheel", pip_wheel, source, 900)
-    (wheel,) = dist.glob("aik_pin-*.whl")
-    _step("venv", [sys.executable, "-m", "venv", str(venv)], base, 300)
-    install = [str(venv / "bin" / "python"), "-m", "pip", "install", "-q", f"{wheel}{EXTRAS}"]
-    _step("pip install", install, base, 1800)
-    return Installed(wheel, venv, user)
+def installed(installed_wheel: Installed) -> Installed:
+    """The session's wheel install, with its extras (:mod:`wheel_helpers`)."""
+    return installed_wheel
 
 
 @pytest.fixture(scope="module")
@@ -152,7 +91,7 @@ def test_a_copied_example_runs(installed: Installed, copied: Path) -> None:
 
 
 def test_reproduce_all_writes_the_report_and_its_figures(installed: Installed) -> None:
-    proc = installed.run("reproduce", "all", "--out", "r", timeout=3600)
+    proc = installed.reproduce()
     assert proc.returncode == 0, proc.stderr[-3000:]
     report = installed.user / "r" / "REPORT.md"
     assert proc.stdout.strip() == str(Path("r") / "REPORT.md")
