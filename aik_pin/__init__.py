@@ -34,6 +34,8 @@ Where things live:
 
 from . import trajectories, uncertainty
 from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
+from .controllers.law import LawDescription, Term
+from .controllers.registry import register_law
 from .errors import (
     AikPinError,
     InvalidExperiment,
@@ -72,15 +74,18 @@ __all__ = [
     "InvalidURDF",
     "JointLimits",
     "KinematicPlant",
+    "LawDescription",
     "NonFiniteCommand",
     "Plant",
     "ResultFileError",
     "SolverFailure",
     "Task",
+    "Term",
     "Tracker",
     "TrackingResult",
     "UnknownName",
     "load_arm",
+    "register_law",
     "robots",
     "sweep",
     "track",

@@ -87,7 +87,8 @@ def metrics_table(results: Sequence[Any]) -> str:
         row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
         row += "  ".join(_fmt(list(r.metrics[n])) for n in names)
         row += f"  {float(r.metrics['chattering']):10.4g}"
-        lines.append(row + f"  {100 * unreachable_fraction(r):11.3g}  {describe_limits(r.limits)}")
+        reach = 100 * unreachable_fraction(r)
+        lines.append(row + f"  {reach:11.3g}  {describe_limits(r.limit_report)}")
     for r in results:
         if not r.success:
             lines.append(f"{r.label}: {r.message}")

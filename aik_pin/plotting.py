@@ -110,7 +110,7 @@ def _limit_bands(ax: plt.Axes, result: TrackingResult, joint: int) -> None:
     Only for a joint whose configuration entry is its coordinate (not a continuous joint)
     and whose plotted range comes near a limit, so that the band does not flatten the curve.
     """
-    record = result.limits.get("limits") if result.limits else None
+    record = result.limit_report.get("limits") if result.limit_report else None
     if not record or joint >= len(record["lower"]):
         return
     lower, upper = record["lower"][joint], record["upper"][joint]

@@ -179,7 +179,7 @@ def write_docs(
         parts += [
             "## Step cost with joint limits [us per step]",
             "",
-            "The same ur5 circle with `track(..., limits=True)`: the URDF's position and",
+            "The same ur5 circle with `track(..., joint_limits=True)`: the URDF's position and",
             "velocity limits and the default acceleration limits (velocity / 0.2 s). Far",
             "from every bound, one check clears the steps ahead over which no bound can bind",
             "(then only the command's own acceleration cap is tested); DAQP runs only when",

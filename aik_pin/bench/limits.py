@@ -1,6 +1,6 @@
 """Step cost with joint limits enforced: aik_pin with and without, and pink with its limits.
 
-On the ur5 circle of :func:`~benchmarks.cases.ur5_case`: ``track(..., limits=True)``
+On the ur5 circle of :func:`~benchmarks.cases.ur5_case`: ``track(..., joint_limits=True)``
 enforces the URDF's position and velocity limits and the default acceleration limits
 (:mod:`aik_pin.model.limits`); pink's ``solve_ik`` keeps its default configuration and
 velocity limits (its DAQP QP runs every step).
@@ -39,7 +39,7 @@ def limits_rows(cfg: dict[str, Any], log: TextIO) -> list[LimitsRow]:
         free, limited, pinks = [], [], []
         for _ in range(cfg["repeats"]):
             free.append(aik_step_us(case, law, steps)[0])
-            limited.append(aik_step_us(case, law, steps, limits=True)[0])
+            limited.append(aik_step_us(case, law, steps, joint_limits=True)[0])
             if with_pink:
                 pinks.append(pink_step_us(case, cfg["pink_steps"]))
         row = LimitsRow(

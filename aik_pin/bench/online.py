@@ -38,7 +38,7 @@ ROOT = Path(__file__).resolve().parents[2]
 def tracker_loop_us(case: Case, law: str, steps: int) -> float:
     """A user's loop around ``Tracker.step`` with a double-integrator plant [us per tick]."""
     dt = case.dt
-    tracker = aik_pin.Tracker(case.arm, LAWS[law](), case.trajectory, period=dt)
+    tracker = aik_pin.Tracker(case.arm, case.trajectory, LAWS[law](), period=dt)
 
     def loop() -> None:
         q, v = case.q0.copy(), np.zeros(case.arm.nv)

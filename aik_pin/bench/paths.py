@@ -89,7 +89,7 @@ def _path_cases() -> list[tuple[str, str, Any, str, dict[str, Any], bool]]:
             "the limited solve's box test, DAQP when a bound holds",
             ur5,
             "csosm-aik",
-            {"limits": True},
+            {"joint_limits": True},
             True,
         ),
         ("ur5 csosm-aik, pose task", "all (the log map)", pose, "csosm-aik", {}, False),
@@ -208,7 +208,7 @@ arm, q0 = robots.three_link(), np.array([np.pi, -np.pi / 2, -np.pi / 2])
 for integrator in ("semi-implicit-euler", "rk4"):
     aik_pin.track(arm, preset("paper-three-link"), aik_pin.TIK(Kp=450.0, Kd=450.0), q0=q0,
                   duration=0.01, dt=1e-3, integrator=integrator)
-tracker = aik_pin.Tracker(arm, aik_pin.TIK(Kp=450.0, Kd=450.0), preset("paper-three-link"))
+tracker = aik_pin.Tracker(arm, preset("paper-three-link"), aik_pin.TIK(Kp=450.0, Kd=450.0))
 tracker.reset(q0)
 tracker.step(0.0, q0, np.zeros(3))
 print(imported - start, time.perf_counter() - imported)

@@ -44,7 +44,7 @@ def child(path: str, ticks: int) -> dict[str, Any]:
     circle = Circle(tuple(x0 - [0.05, 0, 0]), 0.05, 2.0, u=(1.0, 0, 0), v=(0, 1.0, 0))
     dt = 1e-3
     tracker = aik_pin.Tracker(
-        arm, aik_pin.TIK.matched(20.0), circle, period=dt, compiled=path == "compiled"
+        arm, circle, aik_pin.TIK.matched(20.0), period=dt, compiled=path == "compiled"
     )
     start = time.perf_counter()
     tracker.reset(q0)

@@ -54,7 +54,7 @@ def track_case(case: Case, law: str, steps: int, **kwargs: object) -> TrackingRe
 def aik_step_us(case: Case, law: str, steps: int, **kwargs: object) -> tuple[float, TrackingResult]:
     """Whole ``track()`` call (set-up, loop, result) divided by its samples [us].
 
-    ``kwargs`` go to ``track()`` (e.g. ``limits=True``).
+    ``kwargs`` go to ``track()`` (e.g. ``joint_limits=True``).
     """
     seconds, result = _timed(track_case, case, law, steps, **kwargs)
     assert isinstance(result, TrackingResult)  # noqa: S101 - internal invariant

@@ -6,7 +6,7 @@ from .csosm_aik import CSOSMAIK
 from .law import LawDescription, Term
 from .limited import LimitedInverse
 from .linalg import DampedInverse
-from .registry import LAWS, law_class, law_title, register_law
+from .registry import LAWS, law_class, law_title, register_law, registered_laws
 from .sosmik import SOSMIK
 from .tik import TIK
 
@@ -25,4 +25,5 @@ __all__ = [
     "law_class",
     "law_title",
     "register_law",
+    "registered_laws",
 ]

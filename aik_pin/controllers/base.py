@@ -27,6 +27,7 @@ import numpy as np
 
 from ..checks import nonnegative_number
 from ..errors import InvalidGain, InvalidInput
+from ..renames import RenamedAttribute, renamed_keywords, renamed_method
 from .gains import check_bandwidth, check_gain, gain_vector
 from .law import LawDescription
 from .linalg import DampedInverse
@@ -62,17 +63,24 @@ class LawKernel:
     robust: slice
 
 
+@renamed_keywords(damping="inverse")
 class Controller(ABC):
     """Base class of the laws.
 
-    A subclass sets ``law`` (its registry key), ``title`` (how figures name it),
-    ``order``, ``state_names``, ``gain_names`` and ``option_values``, and writes its
-    structure once in :meth:`describe`. Everything else (the readable command, the step
-    matrix, the nominal closed loop, gains from a bandwidth) is derived here or in
-    :mod:`aik_pin.controllers.analysis`.
+    A law is a subclass that sets ``law`` (its registry key), ``title`` (how figures name
+    it), ``order``, ``state_names``, ``gain_names`` and ``option_values``; its constructor
+    passes its keyword options through :meth:`check_option` to attributes of the same names,
+    its gains to :meth:`set_gains` and the remaining keywords to this class; and it writes
+    its structure once in :meth:`describe`, as a
+    :class:`~aik_pin.controllers.law.LawDescription` of terms. :meth:`matched_gains` is
+    optional.
+    Everything else (the readable command, the step matrix, the nominal closed loop, gains
+    from a bandwidth) is derived here or in :mod:`aik_pin.controllers.analysis`;
+    :func:`~aik_pin.controllers.registry.register_law` makes the law known to experiment
+    files.
 
     Args:
-        damping: Damped inverse used for ``J``; the default damps only near singularities.
+        inverse: Damped inverse used for ``J``; the default damps only near singularities.
         posture_gain: Null-space stiffness ``K_n`` [1/s^2] (order 2) or [1/s] (order 1).
     """
 
@@ -84,28 +92,47 @@ class Controller(ABC):
     #: Keyword options and their allowed values, e.g. ``{"form": ("proof", "printed")}``.
     option_values: ClassVar[dict[str, tuple[str, ...]]] = {}
 
-    def __init__(self, *, damping: DampedInverse | None = None, posture_gain: float = 10.0):
+    #: Deprecated name of :attr:`inverse`.
+    damping = RenamedAttribute("damping", "inverse")
+
+    def __init__(self, *, inverse: DampedInverse | None = None, posture_gain: float = 10.0):
         gain = nonnegative_number(posture_gain, "posture_gain", InvalidGain)
-        if damping is not None and not isinstance(damping, DampedInverse):
+        if inverse is not None and not isinstance(inverse, DampedInverse):
             raise InvalidInput(
-                f"expected damping to be a DampedInverse, got {type(damping).__name__}"
+                f"expected inverse to be a DampedInverse, got {type(inverse).__name__}"
             )
-        self.damping = damping if damping is not None else DampedInverse()
+        self.inverse = inverse if inverse is not None else DampedInverse()
         self.posture_gain = gain
         self.posture_damping = 2.0 * math.sqrt(gain)  # D_n [1/s]
         self.dim = 0
         self.states: dict[str, np.ndarray] = {}
         self._raw_gains: dict[str, Any] = {}
+        self._zero_ok: tuple[str, ...] = ()
         self.gains: dict[str, np.ndarray] = {}
         self.description: LawDescription | None = None
         self._rates: dict[str, np.ndarray] = {}
 
     # ------------------------------------------------------------------ set-up
-    def _set_gains(self, zero_ok: tuple[str, ...] = (), **gains: Any) -> None:
+    def set_gains(self, zero_ok: tuple[str, ...] = (), **gains: Any) -> None:
+        """Check and keep the law's gains, by name (those of :attr:`gain_names`).
+
+        Each gain is a positive finite number or a vector of them, one per task axis; its
+        length is checked against the task in :meth:`bind`. They reach :meth:`describe`
+        as vectors of shape (m,).
+
+        Args:
+            zero_ok: Names of the gains that may also be 0 (e.g. SOSMIK's ``Kr``).
+            **gains: The gains, e.g. ``Kp=400.0, Kd=[40.0, 40.0]``.
+
+        Raises:
+            InvalidGain: A gain is not positive (or 0 where allowed), or not finite.
+        """
         for name, value in gains.items():
             check_gain(value, name, allow_zero=name in zero_ok)
         self._raw_gains = dict(gains)
-        self._zero_ok = zero_ok
+        self._zero_ok = tuple(zero_ok)
+
+    _set_gains = renamed_method("_set_gains", "set_gains")
 
     @property
     def gain_dim(self) -> int:
@@ -155,28 +182,35 @@ class Controller(ABC):
         """The law's description for a task of dimension ``dim``, without binding."""
         return self.describe(self.gains_for(dim))
 
-    def _option(self, name: str, value: str) -> str:
-        """Check a keyword option against :attr:`option_values` and return it."""
+    def check_option(self, name: str, value: str) -> str:
+        """A keyword option checked against :attr:`option_values` (returned as it is).
+
+        Raises:
+            InvalidInput: ``value`` is not one of ``option_values[name]``.
+        """
         allowed = self.option_values[name]
         if value not in allowed:
             raise InvalidInput(f"unknown {name} {value!r}; expected one of: {', '.join(allowed)}")
         return value
 
+    _option = renamed_method("_option", "check_option")
+
     def options(self) -> dict[str, Any]:
-        """Law name, gains and options, JSON-serialisable (recorded in results)."""
+        """Law name, gains and options, JSON-serialisable (recorded in results).
+
+        The options are the attributes named by :attr:`option_values`. The damped inverse's
+        settings are recorded under the key ``"damping"``, the key of result files.
+        """
         return {
             "law": self.law,
             "gains": {k: np.asarray(v, dtype=float).tolist() for k, v in self._raw_gains.items()},
             "damping": {
-                "threshold": self.damping.threshold,
-                "max_damping": self.damping.max_damping,
+                "threshold": self.inverse.threshold,
+                "max_damping": self.inverse.max_damping,
             },
             "posture_gain": self.posture_gain,
-            **self._extra_options(),
+            **{name: getattr(self, name) for name in self.option_values if hasattr(self, name)},
         }
-
-    def _extra_options(self) -> dict[str, Any]:
-        return {}
 
     # ------------------------------------------------------------------ the law
     @abstractmethod
@@ -276,14 +310,15 @@ class Controller(ABC):
             qdot: Joint velocity, shape (nv,), for the posture damping.
 
         Returns:
-            ``qddot`` (order 2) or ``qdot`` (order 1), shape (nv,), and the damping used.
+            ``qddot`` (order 2) or ``qdot`` (order 1), shape (nv,), and the damping factor
+            ``lambda`` used (0: an exact solve).
         """
         u = self.task_command(e, edot, xdot_d, xddot_d)
         posture = None
         if q_offset is not None and jac.shape[0] < jac.shape[1]:
             posture = self.posture(q_offset, qdot)
         rhs = u - drift if self.order == 2 else u
-        return self.damping.solve(jac, rhs, posture)
+        return self.inverse.solve(jac, rhs, posture)
 
     def posture(
         self,
@@ -300,7 +335,7 @@ class Controller(ABC):
 
         Args:
             q_offset: ``q (-) q_rest``, shape (nv,).
-            qdot: Joint velocity, shape (nv,), for the damping of order-2 laws.
+            qdot: Joint velocity, shape (nv,), for the posture damping of order-2 laws.
             out: Buffer for the result (may be ``q_offset`` itself), for the step loops.
             work: Scratch buffer of shape (nv,), so that no array is allocated.
         """

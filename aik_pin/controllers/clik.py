@@ -22,7 +22,7 @@ class CLIK(Controller):
 
     Args:
         K: Error gain [1/s], scalar or shape (m,).
-        **kwargs: ``damping`` and ``posture_gain`` of :class:`Controller`.
+        **kwargs: ``inverse`` and ``posture_gain`` of :class:`Controller`.
     """
 
     law = "clik"
@@ -32,7 +32,7 @@ class CLIK(Controller):
 
     def __init__(self, K: ArrayLike, **kwargs: Any):  # noqa: N803
         super().__init__(**kwargs)
-        self._set_gains(K=K)
+        self.set_gains(K=K)
 
     def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
         return LawDescription(order=1, dim=gains["K"].size, command=(Term("e", gains["K"]),))

@@ -28,7 +28,7 @@ class CSOSMAIK(SlidingSurfaceLaw):
         Kp, Kd, Ki, K1: Gains as in :class:`~aik_pin.controllers.sosmik.SOSMIK`.
         form: ``"proof"`` (default) or ``"printed"`` (the paper's signs; unstable).
         adaptive_gain: ``"eq26"`` (default, ``Kd zeta_hat``) or ``"eq40"`` (``zeta_hat``).
-        **kwargs: ``damping`` and ``posture_gain`` of the base class.
+        **kwargs: ``inverse`` and ``posture_gain`` of the base class.
     """
 
     law = "csosm-aik"
@@ -52,13 +52,9 @@ class CSOSMAIK(SlidingSurfaceLaw):
         adaptive_gain: str = "eq26",
         **kwargs: Any,
     ):
-        super().__init__(**kwargs)
-        self._set_form(form)
-        self.adaptive_gain = self._option("adaptive_gain", adaptive_gain)
-        self._set_gains(Kp=Kp, Kd=Kd, Ki=Ki, K1=K1)
-
-    def _extra_options(self) -> dict[str, Any]:
-        return {"form": self.form, "adaptive_gain": self.adaptive_gain}
+        super().__init__(form=form, **kwargs)
+        self.adaptive_gain = self.check_option("adaptive_gain", adaptive_gain)
+        self.set_gains(Kp=Kp, Kd=Kd, Ki=Ki, K1=K1)
 
     def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
         law = self.surface(gains)

@@ -13,9 +13,9 @@ solved by DAQP (a dual active-set solver for small dense QPs). Expanded, the cos
 ``||J y - rhs||^2 + mu^2 ||y - y*||^2`` up to a constant, whose unconstrained minimiser is
 ``y*`` itself: the task comes first, and among commands with the same task residual the one
 nearest the law's posture-carrying solution wins (the lower-priority posture objective).
-``mu`` is the damping ``lambda`` when the inverse damps (the cost is then exactly the damped
-least-squares one), else ``sqrt(regularization * |J|_F^2 / nv)``, small enough that the
-task residual moves by a relative ``~regularization`` at most. The bounds are never
+``mu`` is the damping factor ``lambda`` when the inverse damps (the cost is then exactly
+the damped least-squares one), else ``sqrt(regularization * |J|_F^2 / nv)``, small enough
+that the task residual moves by a relative ``~regularization`` at most. The bounds are never
 applied by clipping ``y*``: clipping would throw away the redundancy that can keep the task.
 
 **Acceleration-level laws** (order 2, ``y = qddot``). The plant is the semi-implicit Euler
@@ -60,6 +60,7 @@ import numpy as np
 
 from ..errors import InvalidInput, SolverFailure
 from ..model.limits import JointLimits
+from ..renames import RenamedAttribute, renamed_keywords
 from .linalg import DampedInverse
 
 #: Configuration-limit gain of velocity-level laws: each step covers at most this fraction
@@ -95,13 +96,14 @@ _DAQP_FLAGS = {
 }
 
 
+@renamed_keywords(limits="joint_limits", damping="inverse")
 class LimitedInverse:
     """The damped inverse with the joint limits as box bounds (see the module docstring).
 
     Args:
-        limits: The joint limits to keep.
+        joint_limits: The joint limits to keep.
         order: 2 for acceleration-level laws (``y = qddot``), 1 for velocity-level ones.
-        damping: The damped inverse whose solution is kept when no bound is active.
+        inverse: The damped inverse whose solution is kept when no bound is active.
         regularization: Weight of ``||y - y*||^2`` relative to the mean squared column norm
             of ``J`` when the inverse does not damp.
         configuration_gain: ``g`` of the velocity-level configuration limit, in (0, 1].
@@ -116,16 +118,21 @@ class LimitedInverse:
     that does not follow) gets the full check. :meth:`reset` forgets the cleared steps.
     """
 
+    #: Deprecated names of :attr:`joint_limits` and :attr:`inverse`.
+    limits = RenamedAttribute("limits", "joint_limits")
+    damping = RenamedAttribute("damping", "inverse")
+
     def __init__(
         self,
-        limits: JointLimits,
+        joint_limits: JointLimits,
         order: int,
-        damping: DampedInverse | None = None,
+        inverse: DampedInverse | None = None,
         *,
         regularization: float = 1e-6,
         configuration_gain: float = CONFIGURATION_GAIN,
         lookahead: int = LOOKAHEAD,
     ):
+        limits = joint_limits
         if not isinstance(limits, JointLimits):
             raise InvalidInput(f"expected JointLimits, got {type(limits).__name__}")
         if order not in (1, 2):
@@ -136,8 +143,8 @@ class LimitedInverse:
             raise InvalidInput(f"expected 0 < configuration_gain <= 1, got {configuration_gain!r}")
         if isinstance(lookahead, bool) or not isinstance(lookahead, int) or lookahead < 0:
             raise InvalidInput(f"expected lookahead as an integer >= 0, got {lookahead!r}")
-        self.limits, self.order, self.lookahead = limits, int(order), lookahead
-        self.damping = damping if damping is not None else DampedInverse()
+        self.joint_limits, self.order, self.lookahead = limits, int(order), lookahead
+        self.inverse = inverse if inverse is not None else DampedInverse()
         self.regularization = float(regularization)
         self.configuration_gain = float(configuration_gain)
         keep_position = limits.enforce_position
@@ -201,15 +208,16 @@ class LimitedInverse:
         """
         if h <= 0.0 or self.lookahead == 0:
             return 0
-        p, speed0 = self.limits.positions(q), np.abs(qdot)
+        p, speed0 = self.joint_limits.positions(q), np.abs(qdot)
         n = self.lookahead
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.order == 2:  # the most steps the velocity bound allows, to start with
-                room = float(np.min((self._velocity - speed0) / (h * self.limits.acceleration)))
+                accel = self.joint_limits.acceleration
+                room = float(np.min((self._velocity - speed0) / (h * accel)))
                 n = int(min(room, n)) if room >= 1.0 else 0
             while n > 0:
                 if self.order == 2:
-                    speed = speed0 + (n * h) * self.limits.acceleration
+                    speed = speed0 + (n * h) * self.joint_limits.acceleration
                     need = speed * ((n + 1) * h + speed * self._half_inv_accel)
                     fits = bool(np.all(speed <= self._velocity))
                 else:
@@ -228,7 +236,7 @@ class LimitedInverse:
             qdot: Joint velocity, shape (nv,).
             h: Control period over which the command is held [s].
         """
-        lim, p = self.limits, self.limits.positions(q)
+        lim, p = self.joint_limits, self.joint_limits.positions(q)
         d_up, d_low = self._upper - p, p - self._lower
         with np.errstate(invalid="ignore", divide="ignore"):
             if self.order == 1:
@@ -274,16 +282,16 @@ class LimitedInverse:
                 for an evaluation off the loop's path (an RK4 stage).
 
         Returns:
-            ``(y, damping, active)``: the command (``qddot`` or ``qdot``) of shape (nv,), the
-            damping ``lambda`` of the inverse, and a bool array (nv,) true where a joint's
-            command sits on its bound. A non-finite ``jac`` or ``rhs`` gives a non-finite
-            ``y`` (for the caller to stop), as :class:`DampedInverse` does.
+            ``(y, damping_factor, active)``: the command (``qddot`` or ``qdot``) of shape
+            (nv,), the damping factor ``lambda`` of the inverse, and a bool array (nv,) true
+            where a joint's command sits on its bound. A non-finite ``jac`` or ``rhs`` gives
+            a non-finite ``y`` (for the caller to stop), as :class:`DampedInverse` does.
 
         Raises:
             SolverFailure: A bound holds and the QP cannot be solved: its cost overflows,
                 the law's command is a runaway (:data:`RUNAWAY`), or DAQP fails.
         """
-        y, lam = self.damping.solve_fast(jac, rhs, posture, work)
+        y, lam = self.inverse.solve_fast(jac, rhs, posture, work)
         return self.limit(y, lam, jac, q, qdot, h, ahead)
 
     def limit(
@@ -296,7 +304,7 @@ class LimitedInverse:
         h: float,
         ahead: bool = True,
     ) -> tuple[np.ndarray, float, np.ndarray]:
-        """:meth:`solve` from the damped inverse's command ``y`` (damping ``lam``) on: the
+        """:meth:`solve` from the damped inverse's command ``y`` (damping factor ``lam``) on: the
         box test and, when a bound holds, the QP. ``y`` is returned itself when it fits."""
         q, qdot = np.asarray(q, dtype=float), np.asarray(qdot, dtype=float)
         if ahead and self._cleared > 0:

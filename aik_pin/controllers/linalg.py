@@ -4,12 +4,12 @@ Square tasks away from singular configurations are solved exactly, so the laws a
 paper's. Near a singularity, or for a task with fewer rows than joints, the inverse is the
 damped pseudo-inverse ``J^T (J J^T + lambda^2 I)^-1`` with a null-space term.
 
-The damping grows smoothly as the smallest singular value ``sigma_min`` of ``J`` (the
-distance to the nearest singular configuration, in task units per joint unit) falls below
-``threshold``: ``lambda^2 = lambda_max^2 (1 - (sigma_min / threshold)^2)``, else 0 (the
-rule of Nakamura and Hanafusa, with ``sigma_min`` in place of the manipulability, which
-barely moves when only one direction is lost). ``solve_fast`` computes the singular
-values only when a cheap bound cannot rule damping out.
+The damping factor ``lambda`` grows smoothly as the smallest singular value ``sigma_min`` of
+``J`` (the distance to the nearest singular configuration, in task units per joint unit)
+falls below ``threshold``: ``lambda^2 = lambda_max^2 (1 - (sigma_min / threshold)^2)``,
+else 0 (the rule of Nakamura and Hanafusa, with ``sigma_min`` in place of the
+manipulability, which barely moves when only one direction is lost). ``solve_fast``
+computes the singular values only when a cheap bound cannot rule damping out.
 
 When the (damped) system is still singular, e.g. ``max_damping = 0`` at a singular
 configuration or a task with more rows than joints, the solve falls back to the
@@ -26,6 +26,7 @@ import numpy as np
 from scipy.linalg.lapack import dgesv
 
 from ..checks import nonnegative_number
+from ..renames import renamed_method
 
 #: Relative cut-off of the pseudo-inverse fallback: singular values below it count as 0.
 RCOND = 1e-10
@@ -41,7 +42,8 @@ class DampedInverse:
     Attributes:
         threshold: Smallest singular value of ``J`` below which damping starts [task units
             per joint unit, e.g. m/rad].
-        max_damping: Damping ``lambda_max`` reached at a singular configuration.
+        max_damping: Damping factor ``lambda_max`` reached at a singular configuration
+            [task units per joint unit, as ``J``].
     """
 
     threshold: float = 0.05
@@ -51,8 +53,8 @@ class DampedInverse:
         for name in ("threshold", "max_damping"):
             object.__setattr__(self, name, nonnegative_number(getattr(self, name), name))
 
-    def damping(self, jac: np.ndarray) -> float:
-        """Damping factor ``lambda`` for a Jacobian of shape (m, n)."""
+    def damping_factor(self, jac: np.ndarray) -> float:
+        """Damping factor ``lambda`` for a Jacobian of shape (m, n) (0: no damping)."""
         if self.max_damping == 0.0 or self.threshold == 0.0:
             return 0.0
         m, n = jac.shape
@@ -62,6 +64,8 @@ class DampedInverse:
         if sigma_min >= self.threshold:
             return 0.0
         return self.max_damping * math.sqrt(1.0 - (sigma_min / self.threshold) ** 2)
+
+    damping = renamed_method("damping", "damping_factor")
 
     def solve(
         self, jac: np.ndarray, rhs: np.ndarray, posture: np.ndarray | None = None
@@ -75,14 +79,14 @@ class DampedInverse:
                 shape (n,). Ignored for square, undamped solves (the null space is empty).
 
         Returns:
-            ``y`` of shape (n,), and the damping ``lambda`` that was used. A singular
+            ``y`` of shape (n,), and the damping factor ``lambda`` used. A singular
             system gives the least-squares solution (see :func:`least_squares`); a
             non-finite ``jac`` or ``rhs`` gives a non-finite ``y``, for the caller to stop.
         """
         m, n = jac.shape
         if not (np.all(np.isfinite(jac)) and np.all(np.isfinite(rhs))):
             return np.full(n, np.nan), 0.0
-        lam = self.damping(jac)
+        lam = self.damping_factor(jac)
         if m > n and lam == 0.0:  # J J^T has rank n < m: least squares
             return least_squares(jac, rhs, posture), 0.0
         try:

@@ -1,9 +1,19 @@
 """The one list of laws: the experiment schema, figures, tuning and analysis read it.
 
-A law is registered under its ``law`` key; :func:`register_law` adds one of the user's.
+A law is registered under its ``law`` key. :func:`register_law` adds one in this process
+(a class decorator); an installed package adds its laws to every process, ``aik-pin``
+included, through the entry-point group :data:`ENTRY_POINT_GROUP`, e.g. in its
+``pyproject.toml``::
+
+    [project.entry-points."aik_pin.laws"]
+    my-law = "my_package.my_law:MyLaw"
+
+Those entries are loaded on the first lookup (:func:`registered_laws`).
 """
 
 from __future__ import annotations
+
+from importlib.metadata import entry_points
 
 from ..errors import InvalidInput, UnknownName, names_list
 from .base import Controller
@@ -12,8 +22,16 @@ from .csosm_aik import CSOSMAIK
 from .sosmik import SOSMIK
 from .tik import TIK
 
-#: Every registered law by key, in the order figures and tables list them.
+#: Every registered law by key, in the order figures and tables list them. Read it through
+#: :func:`registered_laws`, which adds the installed packages' laws first.
 LAWS: dict[str, type[Controller]] = {cls.law: cls for cls in (TIK, SOSMIK, CSOSMAIK, CLIK)}
+
+#: Entry-point group of installed packages' laws: each entry names a Controller subclass.
+ENTRY_POINT_GROUP = "aik_pin.laws"
+
+#: Entry points that could not be registered, by name: why (for the unknown-law message).
+BROKEN_ENTRY_POINTS: dict[str, str] = {}
+_entry_points_loaded = False
 
 
 def register_law(cls: type[Controller]) -> type[Controller]:
@@ -33,6 +51,31 @@ def register_law(cls: type[Controller]) -> type[Controller]:
     return cls
 
 
+def registered_laws() -> dict[str, type[Controller]]:
+    """:data:`LAWS`, with the laws of installed packages' entry points registered first.
+
+    An entry point that fails to import or is not a :class:`Controller` subclass is left
+    out and noted in :data:`BROKEN_ENTRY_POINTS`; asking for its law then says why.
+    """
+    global _entry_points_loaded
+    if not _entry_points_loaded:
+        _entry_points_loaded = True
+        for entry in entry_points(group=ENTRY_POINT_GROUP):
+            try:
+                register_law(entry.load())
+            except Exception as exc:  # noqa: BLE001 - any import error of a foreign package
+                BROKEN_ENTRY_POINTS[entry.name] = f"{entry.value}: {type(exc).__name__}: {exc}"
+    return LAWS
+
+
+def unknown_law(law: object) -> str:
+    """The message for a law that is not registered: the known ones, and any broken entry."""
+    message = f"unknown law {law!r}; expected one of: {names_list(list(registered_laws()))}"
+    if isinstance(law, str) and law in BROKEN_ENTRY_POINTS:
+        message += f" (the entry point {law!r} did not load: {BROKEN_ENTRY_POINTS[law]})"
+    return message
+
+
 def law_class(law: str) -> type[Controller]:
     """The class registered under ``law``.
 
@@ -40,14 +83,12 @@ def law_class(law: str) -> type[Controller]:
         UnknownName: No such law; the message lists the registered ones.
     """
     try:
-        return LAWS[law]
+        return registered_laws()[law]
     except (KeyError, TypeError):
-        raise UnknownName(
-            f"unknown law {law!r}; expected one of: {names_list(list(LAWS))}"
-        ) from None
+        raise UnknownName(unknown_law(law)) from None
 
 
 def law_title(law: str) -> str:
     """How figures and tables name a law (its ``title``), or the key itself."""
-    cls = LAWS.get(law)
+    cls = registered_laws().get(law)
     return (cls.title or cls.law) if cls is not None else law

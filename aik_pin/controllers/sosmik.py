@@ -38,7 +38,7 @@ class SOSMIK(SlidingSurfaceLaw):
         Kr: Robust gain; ``Kr / Kd`` is an acceleration [m/s^2 or rad/s^2]; 0 switches
             the sign term off.
         form: ``"proof"`` (default) or ``"printed"``.
-        **kwargs: ``damping`` and ``posture_gain`` of the base class.
+        **kwargs: ``inverse`` and ``posture_gain`` of the base class.
     """
 
     law = "sosmik"
@@ -57,9 +57,8 @@ class SOSMIK(SlidingSurfaceLaw):
         form: str = "proof",
         **kwargs: Any,
     ):
-        super().__init__(**kwargs)
-        self._set_form(form)
-        self._set_gains(zero_ok=("Kr",), Kp=Kp, Kd=Kd, Ki=Ki, K1=K1, Kr=Kr)
+        super().__init__(form=form, **kwargs)
+        self.set_gains(zero_ok=("Kr",), Kp=Kp, Kd=Kd, Ki=Ki, K1=K1, Kr=Kr)
 
     def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
         # eq. (25): + Kr sign(sdot) inside the bracket, divided by Kd like the rest

@@ -29,17 +29,19 @@ class SlidingSurfaceLaw(Controller):
     where the sign is ``+`` for ``form="proof"`` (what the step from (18) to (20) needs) and
     ``-`` for ``form="printed"``. The printed sign gives the nominal closed loop a real
     eigenvalue in the right half-plane (see ``docs/REPRODUCTION.md``).
+
+    Args:
+        form: ``"proof"`` (default) or ``"printed"``.
+        **kwargs: ``inverse`` and ``posture_gain`` of :class:`Controller`.
     """
 
     state_names: ClassVar[tuple[str, ...]] = ("integral", "s")
     option_values: ClassVar[dict[str, tuple[str, ...]]] = {"form": FORMS}
 
-    def _set_form(self, form: str) -> None:
-        self.form = self._option("form", form)
+    def __init__(self, *, form: str = "proof", **kwargs: Any):
+        super().__init__(**kwargs)
+        self.form = self.check_option("form", form)
         self.sign = 1.0 if form == "proof" else -1.0
-
-    def _extra_options(self) -> dict[str, Any]:
-        return {"form": self.form}
 
     def surface(self, gains: dict[str, np.ndarray]) -> LawDescription:
         """The part both laws share, with the robust term left to the subclass."""

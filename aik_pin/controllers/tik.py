@@ -21,7 +21,7 @@ class TIK(Controller):
     Args:
         Kp: Proportional gain [1/s^2], scalar or shape (m,).
         Kd: Derivative gain [1/s], scalar or shape (m,).
-        **kwargs: ``damping`` and ``posture_gain`` of :class:`Controller`.
+        **kwargs: ``inverse`` and ``posture_gain`` of :class:`Controller`.
     """
 
     law = "tik"
@@ -31,7 +31,7 @@ class TIK(Controller):
 
     def __init__(self, Kp: ArrayLike, Kd: ArrayLike, **kwargs: Any):  # noqa: N803
         super().__init__(**kwargs)
-        self._set_gains(Kp=Kp, Kd=Kd)
+        self.set_gains(Kp=Kp, Kd=Kd)
 
     def describe(self, gains: dict[str, np.ndarray]) -> LawDescription:
         # eq. (9): a = xddot_d + Kd edot + Kp e

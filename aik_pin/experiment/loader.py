@@ -20,12 +20,13 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import LAWS, Controller, DampedInverse
+from ..controllers import Controller, DampedInverse, registered_laws
 from ..errors import AikPinError, InvalidExperiment
 from ..files import read_text
 from ..model import robots
 from ..model.arm import Arm
 from ..model.tasks import get_task
+from ..renames import RenamedAttribute, renamed_keywords
 from ..sim.metrics import unreachable_fraction
 from ..sim.results import TrackingResult
 from ..sim.simulate import track
@@ -43,6 +44,7 @@ from .schema import (
     check_controller_table,
     check_keys,
     frozen,
+    inverse_table,
     parse_robot,
     parse_simulation,
     parse_trajectory,
@@ -51,6 +53,7 @@ from .sweep_table import SweepSpec, split_sweep
 from .trajectory import trajectory_from_table
 
 
+@renamed_keywords(limits="joint_limits")
 @dataclass(frozen=True)
 class Experiment:
     """A parsed experiment file.
@@ -64,7 +67,8 @@ class Experiment:
         controllers: One spec per ``[[controller]]``, in file order.
         uncertainty: One description per ``[[uncertainty]]``, in file order.
         source: The TOML file, or ``None`` for text.
-        limits: The ``[limits]`` table (enforced joint limits), or ``None`` without one.
+        joint_limits: The ``[limits]`` table (the joint limits to enforce), or ``None``
+            without one.
         plant: The ``[plant]`` table: the engine the laws drive (kinematic by default).
         sweep: The ``[sweep]`` table, or ``None``; the other fields then hold the nominal
             case (``aik-pin run`` runs it, ``aik-pin sweep`` draws the runs).
@@ -78,9 +82,12 @@ class Experiment:
     controllers: tuple[ControllerSpec, ...]
     uncertainty: tuple[Uncertainty, ...]
     source: Path | None = None
-    limits: LimitsSpec | None = None
+    joint_limits: LimitsSpec | None = None
     plant: PlantSpec = PlantSpec()
     sweep: SweepSpec | None = None
+
+    #: Deprecated name of :attr:`joint_limits`.
+    limits = RenamedAttribute("limits", "joint_limits")
 
 
 def _read(path_or_text: str | os.PathLike[str]) -> tuple[str, Path | None]:
@@ -212,7 +219,7 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
         controllers=tuple(controllers),
         uncertainty=uncertainty,
         source=path,
-        limits=_limits_table(data, simulation),
+        joint_limits=_limits_table(data, simulation),
         plant=plant,
         sweep=sweep,
     )
@@ -242,7 +249,7 @@ def build_controller(
     if isinstance(table, ControllerSpec):
         table = table.table
     law, _ = check_controller_table(table, where)
-    cls = LAWS[law]
+    cls = registered_laws()[law]
     kwargs: dict[str, Any] = {}
     for gain in () if "bandwidth" in table else cls.gain_names:
         value = table[gain]
@@ -252,8 +259,9 @@ def build_controller(
             kwargs[option] = table[option]
     if "posture_gain" in table:
         kwargs["posture_gain"] = float(table["posture_gain"])
-    if "damping" in table:
-        kwargs["damping"] = DampedInverse(**{k: float(v) for k, v in table["damping"].items()})
+    inverse = inverse_table(table, where)
+    if inverse is not None:
+        kwargs["inverse"] = DampedInverse(**{k: float(v) for k, v in inverse.items()})
     try:
         if "bandwidth" in table:  # every nominal pole at -bandwidth (the law's own rule)
             return cls.matched(float(table["bandwidth"]), **kwargs)
@@ -345,7 +353,7 @@ def run_experiment(
     q0 = initial_configuration(exp, arm)
     trajectory = build_trajectory(exp, arm, q0)
     sim = exp.simulation
-    limits = None if exp.limits is None else build_limits(exp.limits, arm)
+    limits = None if exp.joint_limits is None else build_limits(exp.joint_limits, arm)
     results = []
     for i, spec in enumerate(exp.controllers, start=1):
         where = f"[[controller]] #{i} ({spec.law})"
@@ -365,7 +373,7 @@ def run_experiment(
             integrator=sim.integrator,
             plant=build_plant(exp.plant),  # a fresh plant per law
             label=spec.label,
-            limits=limits,
+            joint_limits=limits,
         )
         results.append(result)
         if progress is not None:

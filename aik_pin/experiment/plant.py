@@ -8,12 +8,13 @@ timestep = 2.5e-4                    # MuJoCo's step [s]; the IK runs at [simula
 joint_bandwidth = 100.0              # joint servo bandwidth [rad/s]
 payload = 0.5                        # end-effector payload [kg]      (plant only)
 mass_scale = 1.0                     # factor on link masses          (plant only)
-damping = 0.0                        # joint damping [N m s/rad], one or one per joint
+joint_damping = 0.0                  # joint damping [N m s/rad], one or one per joint
 friction = 0.0                       # Coulomb joint friction [N m], one or one per joint
 ```
 
 The keys after ``engine`` apply to ``engine = "mujoco"`` only (see
-:class:`aik_pin.plants.MuJoCoPlant`). A file asking for MuJoCo without the ``[mujoco]``
+:class:`aik_pin.plants.MuJoCoPlant`); ``damping`` is the older name of ``joint_damping``,
+still read. A file asking for MuJoCo without the ``[mujoco]``
 extra is refused when it is loaded, with the install command.
 """
 
@@ -36,6 +37,7 @@ MUJOCO_KEYS = (
     "joint_bandwidth",
     "payload",
     "mass_scale",
+    "joint_damping",
     "damping",
     "friction",
 )
@@ -85,13 +87,18 @@ def parse_plant(table: Any) -> PlantSpec:
     for key in ("timestep", "joint_bandwidth", "mass_scale"):
         if key in options:
             kwargs[key] = as_number(options[key], key, where, positive=True)
-    for key in ("payload", "damping", "friction"):
+    if "joint_damping" in options and "damping" in options:
+        raise InvalidExperiment(
+            f"{where}: give joint_damping once (damping is its older name), not both"
+        )
+    for key in ("payload", "joint_damping", "damping", "friction"):
         if key not in options:
             continue
         value = options[key]
         numbers = as_numbers(value, key, where) if isinstance(value, list) else None
-        kwargs[key] = numbers if numbers is not None else as_number(value, key, where)
-        if min(numbers or (kwargs[key],)) < 0.0:
+        name = "joint_damping" if key == "damping" else key
+        kwargs[name] = numbers if numbers is not None else as_number(value, key, where)
+        if min(numbers or (kwargs[name],)) < 0.0:
             raise InvalidExperiment(f"{where}: expected {key} >= 0, got {value!r}")
     if isinstance(kwargs.get("payload"), tuple):
         raise InvalidExperiment(f"{where}: expected payload to be one number [kg]")

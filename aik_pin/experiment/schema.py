@@ -14,7 +14,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from ..controllers.registry import LAWS
+from ..controllers.registry import registered_laws, unknown_law
 from ..errors import InvalidExperiment
 from ..model.robots import BUILTINS
 from ..model.tasks import TASK_NAMES
@@ -66,11 +66,38 @@ SIMULATION_KEYS = (
     "max_joint_speed",
 )
 
-#: Gains and keyword options of each registered law (read from the registry of laws).
-LAW_GAINS = MappingProxyType({law: cls.gain_names for law, cls in LAWS.items()})
-LAW_OPTIONS = MappingProxyType({law: tuple(cls.option_values) for law, cls in LAWS.items()})
-COMMON_CONTROLLER_KEYS = ("law", "label", "posture_gain", "damping", "bandwidth")
-DAMPING_KEYS = ("threshold", "max_damping")
+#: Keys of every ``[[controller]]`` table besides its law's gains and options. ``inverse``
+#: is the damped inverse's table; ``damping`` is its older name, still read.
+COMMON_CONTROLLER_KEYS = ("law", "label", "posture_gain", "inverse", "damping", "bandwidth")
+INVERSE_KEYS = ("threshold", "max_damping")
+
+
+def law_gains() -> Mapping[str, tuple[str, ...]]:
+    """Gains of each registered law, by law (read from the registry, user laws included)."""
+    return MappingProxyType({law: cls.gain_names for law, cls in registered_laws().items()})
+
+
+def law_options() -> Mapping[str, tuple[str, ...]]:
+    """Keyword options of each registered law, by law."""
+    return MappingProxyType(
+        {law: tuple(cls.option_values) for law, cls in registered_laws().items()}
+    )
+
+
+def inverse_table(table: Mapping[str, Any], where: str) -> Mapping[str, Any] | None:
+    """The damped inverse's table of a ``[[controller]]``: ``inverse``, or its older name
+    ``damping``; ``None`` without either.
+
+    Raises:
+        InvalidExperiment: Both are given.
+    """
+    if "inverse" in table and "damping" in table:
+        raise InvalidExperiment(
+            f"{where}: give the damped inverse's table once, as inverse = {{...}} "
+            "(damping = {...} is its older name)"
+        )
+    key = "inverse" if "inverse" in table else "damping"
+    return as_table(table[key], f"{where} {key}") if key in table else None
 
 
 # ----------------------------------------------------------------------- primitives
@@ -292,13 +319,14 @@ def parse_simulation(table: Mapping[str, Any]) -> SimulationSpec:
 def check_controller_table(table: Any, where: str) -> tuple[str, str]:
     """Check the keys and types of a ``[[controller]]`` table; return ``(law, label)``."""
     table = as_table(table, where)
+    laws = registered_laws()
     if "law" not in table:
-        raise InvalidExperiment(f"{where}: missing key 'law'; expected one of: {', '.join(LAWS)}")
+        raise InvalidExperiment(f"{where}: missing key 'law'; expected one of: {', '.join(laws)}")
     law = as_string(table["law"], "law", where)
-    if law not in LAWS:
-        raise InvalidExperiment(f"{where}: unknown law {law!r}; expected one of: {', '.join(LAWS)}")
+    if law not in laws:
+        raise InvalidExperiment(f"{where}: {unknown_law(law)}")
     where = f"{where} ({law})"
-    gains, options = LAWS[law].gain_names, tuple(LAWS[law].option_values)
+    gains, options = laws[law].gain_names, tuple(laws[law].option_values)
     check_keys(table, (*COMMON_CONTROLLER_KEYS, *gains, *options), where)
     if "bandwidth" in table:
         as_number(table["bandwidth"], "bandwidth", where, positive=True)
@@ -320,11 +348,12 @@ def check_controller_table(table: Any, where: str) -> tuple[str, str]:
             as_string(table[option], option, where)
     if "posture_gain" in table:
         as_number(table["posture_gain"], "posture_gain", where)
-    if "damping" in table:
-        damping = as_table(table["damping"], f"{where} damping")
-        check_keys(damping, DAMPING_KEYS, f"{where} damping")
-        for key, value in damping.items():
-            as_number(value, key, f"{where} damping")
+    inverse = inverse_table(table, where)
+    if inverse is not None:
+        name = "inverse" if "inverse" in table else "damping"
+        check_keys(inverse, INVERSE_KEYS, f"{where} {name}")
+        for key, value in inverse.items():
+            as_number(value, key, f"{where} {name}")
     label = str(table.get("label", law))
     if not label.strip():
         raise InvalidExperiment(f"{where}: expected a non-empty label, got {label!r}")

@@ -26,7 +26,7 @@ from typing import Any
 
 from ..errors import InvalidExperiment
 from ..uncertainty.parse import KINDS
-from .schema import LAW_GAINS, check_keys
+from .schema import check_keys, law_gains
 
 DISTRIBUTIONS = ("uniform", "normal", "choice", "grid")
 SWEEP_KEYS = ("runs", "seed")
@@ -245,7 +245,7 @@ def _not_numeric(path: Path) -> str:
     if section == "controller" and len(path) in (3, 4):
         key = path[2]
         scalars = {"posture_gain", "bandwidth"}
-        gains = sorted({g for gs in LAW_GAINS.values() for g in gs} | scalars)
+        gains = sorted({g for gs in law_gains().values() for g in gs} | scalars)
         if key in gains and (len(path) == 3 or key not in scalars):
             return ""
         return f"[[controller]] numeric keys: the gains ({', '.join(gains)})"

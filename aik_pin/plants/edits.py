@@ -7,7 +7,7 @@ nominal URDF values, so computed torque is then wrong, as on a real arm:
   ``payload_radius`` [m] centred on the frame), e.g. a carried tool;
 - ``mass_scale``: a factor on every link's mass and rotational inertia (the same shapes,
   denser or lighter), applied before the payload is added;
-- ``damping``: viscous joint damping [N m s/rad or N s/m], one value or one per joint;
+- ``joint_damping``: viscous joint damping [N m s/rad or N s/m], one value or one per joint;
 - ``friction``: Coulomb (dry) joint friction [N m or N], one value or one per joint.
 """
 
@@ -21,8 +21,10 @@ from typing import Any
 import numpy as np
 
 from ..errors import InvalidInput
+from ..renames import RenamedAttribute, renamed_keywords
 
 
+@renamed_keywords(damping="joint_damping")
 @dataclass(frozen=True)
 class DynamicEdits:
     """Dynamic parameters of the plant that differ from the URDF.
@@ -31,15 +33,18 @@ class DynamicEdits:
         payload: End-effector payload mass [kg], ``>= 0``.
         payload_radius: Radius of the payload's solid sphere [m], ``> 0``.
         mass_scale: Factor on link masses and inertias, ``> 0``.
-        damping: Joint damping, a number or one per joint, ``>= 0``.
+        joint_damping: Viscous joint damping, a number or one per joint, ``>= 0``.
         friction: Joint Coulomb friction, a number or one per joint, ``>= 0``.
     """
 
     payload: float = 0.0
     payload_radius: float = 0.02
     mass_scale: float = 1.0
-    damping: float | tuple[float, ...] = 0.0
+    joint_damping: float | tuple[float, ...] = 0.0
     friction: float | tuple[float, ...] = 0.0
+
+    #: Deprecated name of :attr:`joint_damping`.
+    damping = RenamedAttribute("damping", "joint_damping")
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "payload", _number(self.payload, "payload", minimum=0.0))
@@ -47,11 +52,11 @@ class DynamicEdits:
             self, "payload_radius", _number(self.payload_radius, "payload_radius", positive=True)
         )
         object.__setattr__(self, "mass_scale", _number(self.mass_scale, "mass_scale", True))
-        for name in ("damping", "friction"):
+        for name in ("joint_damping", "friction"):
             object.__setattr__(self, name, _per_joint(getattr(self, name), name))
 
     def per_joint(self, name: str, nv: int) -> np.ndarray:
-        """``damping`` or ``friction`` as one value per joint, shape (nv,)."""
+        """``joint_damping`` or ``friction`` as one value per joint, shape (nv,)."""
         value = getattr(self, name)
         if isinstance(value, tuple):
             if len(value) != nv:
@@ -61,16 +66,19 @@ class DynamicEdits:
 
     def is_nominal(self) -> bool:
         """True when the plant has exactly the URDF's dynamics."""
-        zero = all(np.all(np.asarray(getattr(self, k)) == 0.0) for k in ("damping", "friction"))
+        zero = all(
+            np.all(np.asarray(getattr(self, k)) == 0.0) for k in ("joint_damping", "friction")
+        )
         return self.payload == 0.0 and self.mass_scale == 1.0 and zero
 
     def record(self) -> dict[str, Any]:
-        """JSON-able description."""
+        """JSON-able description (the joint damping under its key in result files,
+        ``damping``)."""
         return {
             "payload": self.payload,
             "payload_radius": self.payload_radius,
             "mass_scale": self.mass_scale,
-            "damping": _jsonable(self.damping),
+            "damping": _jsonable(self.joint_damping),
             "friction": _jsonable(self.friction),
         }
 

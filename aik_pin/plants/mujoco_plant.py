@@ -18,8 +18,8 @@ replaced by the plant's (``0`` by default; the nominal controller knows none).
 
 A tracker's plant-side kinematic uncertainty (``target="plant"``, e.g. longer links) edits
 the copy of the arm through which the tracker measures the end effector; MuJoCo's links
-and inertias keep the URDF's geometry. The plant's own edits (payload, masses, damping,
-friction) are its dynamic uncertainty.
+and inertias keep the URDF's geometry. The plant's own edits (payload, masses, joint
+damping, friction) are its dynamic uncertainty.
 """
 
 from __future__ import annotations
@@ -32,6 +32,7 @@ import numpy as np
 from ..errors import InvalidInput
 from ..model.arm import Arm
 from ..model.robots import random_configurations
+from ..renames import renamed_keywords
 from .edits import DynamicEdits
 from .joint_control import JointController
 from .joint_control import joint_controller as make_joint_controller
@@ -58,6 +59,7 @@ class JointCommand(Protocol):
     def qdot_ref(self) -> np.ndarray: ...
 
 
+@renamed_keywords(damping="joint_damping")
 class MuJoCoPlant:
     """A MuJoCo arm under a joint-level controller, following the IK's commands.
 
@@ -69,7 +71,7 @@ class MuJoCoPlant:
             name.
         payload: End-effector payload [kg] (plant only; see :mod:`aik_pin.plants.edits`).
         mass_scale: Factor on the plant's link masses and inertias.
-        damping: Plant joint damping [N m s/rad], one value or one per joint.
+        joint_damping: Plant viscous joint damping [N m s/rad], one value or one per joint.
         friction: Plant Coulomb joint friction [N m], one value or one per joint.
         urdf: URDF text to build from; the arm's own (``Arm.urdf``) by default.
 
@@ -87,7 +89,7 @@ class MuJoCoPlant:
         joint_bandwidth: float = 100.0,
         payload: float = 0.0,
         mass_scale: float = 1.0,
-        damping: float | tuple[float, ...] = 0.0,
+        joint_damping: float | tuple[float, ...] = 0.0,
         friction: float | tuple[float, ...] = 0.0,
         urdf: str | None = None,
     ):
@@ -99,7 +101,10 @@ class MuJoCoPlant:
         self.timestep = float(timestep)
         self.controller = make_joint_controller(joint_controller, joint_bandwidth)
         self.edits = DynamicEdits(
-            payload=payload, mass_scale=mass_scale, damping=damping, friction=friction
+            payload=payload,
+            mass_scale=mass_scale,
+            joint_damping=joint_damping,
+            friction=friction,
         )
         self.urdf = urdf
         self.model: Any = None
@@ -138,7 +143,7 @@ class MuJoCoPlant:
         model.opt.gravity[:] = np.asarray(arm.model.gravity.linear)
         model.opt.integrator = int(mj.mjtIntegrator.mjINT_EULER)
         self.joints = joints = JointMap(arm, model, mj)
-        model.dof_damping[joints.dofs] = self.edits.per_joint("damping", arm.nv)
+        model.dof_damping[joints.dofs] = self.edits.per_joint("joint_damping", arm.nv)
         model.dof_frictionloss[joints.dofs] = self.edits.per_joint("friction", arm.nv)
         self.model, self.data = model, mj.MjData(model)
         self.arm = arm

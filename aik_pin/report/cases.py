@@ -88,7 +88,7 @@ def run_case(item: Case, results_dir: str, examples: str) -> list[str]:
             exp, uncertainty=tuple(from_table(u) for u in item["uncertainty"])
         )
     if not item.get("limits", True):
-        exp = dataclasses.replace(exp, limits=None)
+        exp = dataclasses.replace(exp, joint_limits=None)
     if item.get("plant") is not None:
         exp = dataclasses.replace(exp, plant=parse_plant(item["plant"]))
     stems = []

@@ -36,7 +36,7 @@ def limits_cases() -> list[Case]:
 def _row(run: str, r: TrackingResult) -> list[str]:
     error = np.linalg.norm(r.error, axis=1)
     settled = error[r.t >= SETTLED]
-    report = r.limits
+    report = r.limit_report
     return [
         r.label,
         run,
@@ -60,7 +60,7 @@ def limits_section(runs: Runs, figures: Path, out: Path) -> str:
         for run, results in groups.items()
         for r in results[i : i + 1]
     ]
-    upper = groups["with limits"][0].limits["limits"]["upper"][0]
+    upper = groups["with limits"][0].limit_report["limits"]["upper"][0]
     path = plotting.save(
         plotting.joint_panels(groups, 0, "Panda joint 1, 15 cm circle from q1 = 2.8 rad"),
         figures / f"{EXPERIMENT}_q1.png",
@@ -93,7 +93,7 @@ def limits_section(runs: Runs, figures: Path, out: Path) -> str:
             "without limits and with the file's `[limits]` table (the URDF's position and "
             "velocity limits, accelerations at the default velocity / 0.2 s). The error is "
             "the norm of the position error; the excursions and the time at a bound are the "
-            "report every result carries (`TrackingResult.limits`).",
+            "report every result carries (`TrackingResult.limit_report`).",
             table(head, rows),
             f"After the start transient (t >= {SETTLED:g} s) the largest error of any law is "
             f"{1e3 * worst_on:.3g} mm with limits and {1e3 * worst_off:.3g} mm without: the "

@@ -35,7 +35,7 @@ from .compiled import CompiledStep
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
 
-#: ``rates(t, desired, q, v, z, commit=True) -> (command, damping)``.
+#: ``rates(t, desired, q, v, z, commit=True) -> (command, damping_factor)``.
 RatesFn = Callable[..., tuple[np.ndarray, float]]
 
 
@@ -62,13 +62,14 @@ class ClosedLoop:
         bound: Uncertainties bound to either arm (:func:`aik_pin.uncertainty.bind_all`).
         controller: A law bound to the task; its states are read from ``z``, not from it.
         rest: Rest posture ``q_rest`` of the null-space term, shape (nq,).
-        limits: The limited solve that replaces the damped inverse when the joint limits
-            are enforced (:class:`~aik_pin.controllers.limited.LimitedInverse`), or ``None``.
-        anti_windup: With ``limits``, stop the law's states on the task axes a limit holds
+        limited_inverse: The limited solve that replaces the damped inverse when the joint
+            limits are enforced (:class:`~aik_pin.controllers.limited.LimitedInverse`), or
+            ``None``.
+        anti_windup: With ``limited_inverse``, stop the law's states on the task axes a limit holds
             back (:func:`~aik_pin.controllers.antiwindup.freeze_windup`).
 
     Attributes:
-        rates: ``rates(t, desired, q, v, z, commit=True) -> (command, damping)``, with
+        rates: ``rates(t, desired, q, v, z, commit=True) -> (command, damping_factor)``, with
             ``desired = [x_d, xdot_d, ff]`` of shape (3m,) and ``z`` the stacked states of
             shape (S m,). ``commit=False`` (RK4's inner stages) leaves the unwrapping
             reference of angles where it was.
@@ -80,7 +81,7 @@ class ClosedLoop:
         horizon: ``h`` [s] of the limited solve: how long the command is held (the caller
             sets it; :class:`~aik_pin.sim.tracker.Tracker` does at each tick).
         active: The last call's joints held at a bound, shape (nv,) (all False without
-            ``limits``).
+            ``limited_inverse``).
     """
 
     def __init__(
@@ -90,10 +91,11 @@ class ClosedLoop:
         bound: list[Bound],
         controller: Controller,
         rest: np.ndarray,
-        limits: LimitedInverse | None = None,
+        limited_inverse: LimitedInverse | None = None,
         anti_windup: bool = True,
     ):
-        self.limits, self.anti_windup, self.horizon = limits, anti_windup, 0.0
+        self.limited_inverse, self.anti_windup = limited_inverse, anti_windup
+        self.horizon = 0.0
         self.active = np.zeros(measured.nv, dtype=bool)
         self.measured, self.model, self.bound, self.controller = measured, model, bound, controller
         self.m, self.nv, self.order = measured.task.dim, measured.nv, controller.order
@@ -188,7 +190,7 @@ class ClosedLoop:
             self.previous_x,
             self.last_model,
         )
-        solve, order, rest = ctrl.damping.solve_fast, ctrl.order, self.rest
+        solve, order, rest = ctrl.inverse.solve_fast, ctrl.order, self.rest
         redundant, posture_of = m < plant.nv, ctrl.posture
         tmp_nv, work = np.empty(plant.nv), solve_workspace(m)
         fk, jtv, ufp, gfv = (
@@ -206,8 +208,9 @@ class ClosedLoop:
             gfj, gfjtv = _as_columns(gfj), _as_columns(gfjtv)
         dot, subtract, multiply, add, copyto = np.dot, np.subtract, np.multiply, np.add, np.copyto
         # joint limits: the limited solve, and the anti-windup on the state rates
-        limited = None if self.limits is None else self.limits.solve
-        none_active = None if self.limits is None else self.limits.none_active
+        limiter = self.limited_inverse
+        limited = None if limiter is None else limiter.solve
+        none_active = None if limiter is None else limiter.none_active
         hold_back, zdot_block = self.anti_windup and self.n_states > 0, self.zdot.reshape(-1, m)
         this = self
 

@@ -148,7 +148,7 @@ class CompiledStep:
         ints[k.I_ROBUST] = -1 if kern.robust_gain is None else kern.robust.start
         ints[k.I_REDUNDANT] = m < nv
         ints[k.I_VECTOR], ints[k.I_UNWRAP] = self.vector, task.unwrapped
-        ints[k.I_GIVEN], ints[k.I_LIMITED] = self.given, loop.limits is not None
+        ints[k.I_GIVEN], ints[k.I_LIMITED] = self.given, loop.limited_inverse is not None
         for name, index in (
             ("z", k.I_OZ),
             ("y", k.I_OY),
@@ -167,8 +167,8 @@ class CompiledStep:
         rows = list(task.rows)
         ints[k.I_ROWS : k.I_ROWS + m] = rows
         ints[k.I_ROWS + m : k.I_ROWS + 2 * m] = range(m) if self.given else rows
-        floats[k.F_THRESHOLD] = ctrl.damping.threshold
-        floats[k.F_MAX_DAMPING] = ctrl.damping.max_damping
+        floats[k.F_THRESHOLD] = ctrl.inverse.threshold
+        floats[k.F_MAX_DAMPING] = ctrl.inverse.max_damping
         floats[k.F_KN], floats[k.F_DN] = ctrl.posture_gain, ctrl.posture_damping
         if kern.robust_gain is not None:
             par[rows_l + 2, :m] = kern.robust_gain
@@ -314,11 +314,11 @@ class CompiledStep:
         rows = self.task_jacobian(jac)
         rhs = loop.kernel.out[: loop.m]
         if code == k.SOLVE_IN_PYTHON:
-            cmd, lam = loop.controller.damping.solve(rows, rhs, self.posture)
+            cmd, lam = loop.controller.inverse.solve(rows, rhs, self.posture)
             self.python_solves += 1
             self.cmd[:] = cmd
             self.buf[self.lam_index] = lam
-        limits = loop.limits
+        limits = loop.limited_inverse
         if limits is None:
             return
         y, lam, active = limits.limit(

@@ -127,6 +127,6 @@ def describe(record: Any) -> str:
 def result_fields(
     limits: JointLimits, q: np.ndarray, qdot: np.ndarray, *, enforced: bool = False
 ) -> dict[str, Any]:
-    """``limits`` and ``at_bound`` of a :class:`~aik_pin.sim.results.TrackingResult`."""
+    """``limit_report`` and ``at_bound`` of a :class:`~aik_pin.sim.results.TrackingResult`."""
     record, mask = limits_report(limits, q, qdot, enforced=enforced)
-    return {"limits": record, "at_bound": mask}
+    return {"limit_report": record, "at_bound": mask}

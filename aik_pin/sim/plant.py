@@ -86,7 +86,7 @@ def drive(
         rec.x_xdot[k], rec.e[k], rec.lam[k], rec.qdd[k] = (
             loop.measured_state,
             cmd.error,
-            cmd.damping,
+            cmd.damping_factor,
             cmd.qddot,
         )
         q_next, v_next = plant.advance(cmd, dt)

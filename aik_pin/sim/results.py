@@ -21,6 +21,7 @@ from typing import Any
 import numpy as np
 
 from ..errors import ResultFileError
+from ..renames import RenamedAttribute, renamed_keywords
 from .limits_report import summary as limits_summary
 from .metrics import metric_units
 from .result_file import (
@@ -33,6 +34,13 @@ from .result_file import (
     read_arrays,
     read_sidecar,
 )
+
+#: Fields stored on disk under their older names (npz arrays and sidecar keys), so that
+#: files written before and after the renaming read alike.
+DISK_NAMES = {"damping_factor": "damping", "limit_report": "limits"}
+#: The result's array fields, in the order of the files'
+#: (:data:`~aik_pin.sim.result_file.ARRAY_FIELDS`, which names them as on disk).
+ARRAYS = tuple({v: k for k, v in DISK_NAMES.items()}.get(n, n) for n in ARRAY_FIELDS)
 
 
 def _frozen(arr: np.ndarray) -> np.ndarray:
@@ -57,9 +65,13 @@ def deep_freeze(value: Any) -> Any:
     return value
 
 
-@dataclass(frozen=True)
+@renamed_keywords(damping="damping_factor", limits="limit_report")
+@dataclass(frozen=True, repr=False)
 class TrackingResult:
     """What one ``track()`` run produced. Every array is read-only.
+
+    ``print(result)`` and ``repr(result)`` give one line each (label, law, outcome and the
+    headline metrics); the fields below hold the rest.
 
     Attributes:
         t: Sample times [s], shape (N,).
@@ -72,7 +84,8 @@ class TrackingResult:
         x, x_d: Measured and desired task coordinates, shape (N, m).
         xdot, xdot_d: Measured and desired task velocities, shape (N, m).
         error: Task error ``x_d (-) x`` (log map for orientations), shape (N, m).
-        damping: Damping ``lambda`` of the inverse at each step (0: exact), shape (N,).
+        damping_factor: Damping factor ``lambda`` of the inverse at each step (0: an exact
+            solve), shape (N,).
         unreachable: True where the desired position lies beyond the arm's reach, shape (N,).
         states: Controller states by name (``s``, ``integral``, ``zeta_hat``), shape (N, m).
         axes, units: Name and unit of each task coordinate.
@@ -96,7 +109,7 @@ class TrackingResult:
         plant: What moved the joints: ``{"engine": "kinematic"}`` (the double integrator
             of :func:`aik_pin.track`) or another plant's record (engine, rates, joint
             controller, dynamic edits), read-only like ``options``.
-        limits: The joint-limit report (:func:`aik_pin.sim.limits_report.limits_report`):
+        limit_report: The joint-limit report (:func:`aik_pin.sim.limits_report.limits_report`):
             per joint the largest excursion beyond the position [rad or m] and velocity
             [rad/s or m/s] limits, the fraction of time at a bound, ``within``,
             ``enforced`` and the limits used; empty for a result that was not checked.
@@ -113,7 +126,7 @@ class TrackingResult:
     xdot: np.ndarray
     xdot_d: np.ndarray
     error: np.ndarray
-    damping: np.ndarray
+    damping_factor: np.ndarray
     unreachable: np.ndarray
     states: Mapping[str, np.ndarray]
     axes: tuple[str, ...]
@@ -133,18 +146,22 @@ class TrackingResult:
     label: str = ""
     warnings: tuple[str, ...] = field(default_factory=tuple)
     plant: Mapping[str, Any] = field(default_factory=lambda: {"engine": "kinematic"})
-    limits: Mapping[str, Any] = field(default_factory=dict)
+    limit_report: Mapping[str, Any] = field(default_factory=dict)
     at_bound: np.ndarray | None = None
 
+    #: Deprecated names of :attr:`damping_factor` and :attr:`limit_report`.
+    damping = RenamedAttribute("damping", "damping_factor")
+    limits = RenamedAttribute("limits", "limit_report")
+
     def __post_init__(self) -> None:
-        for name in ARRAY_FIELDS:
+        for name in ARRAYS:
             object.__setattr__(self, name, _frozen(getattr(self, name)))
         if self.at_bound is not None:
             mask = np.asarray(self.at_bound, dtype=bool)
             if mask.shape != self.qdot.shape:
                 raise ValueError(f"expected at_bound of shape {self.qdot.shape}, got {mask.shape}")
             object.__setattr__(self, "at_bound", _frozen(mask))
-        object.__setattr__(self, "limits", deep_freeze(self.limits))
+        object.__setattr__(self, "limit_report", deep_freeze(self.limit_report))
         object.__setattr__(
             self, "states", MappingProxyType({k: _frozen(v) for k, v in self.states.items()})
         )
@@ -166,7 +183,33 @@ class TrackingResult:
 
         Independent of :attr:`success`, which says only whether the run diverged.
         """
-        return bool(self.limits["within"]) if self.limits else None
+        return bool(self.limit_report["within"]) if self.limit_report else None
+
+    def __str__(self) -> str:
+        """One line: label, law, outcome, and IAE and max |e| per axis with their units."""
+        units = metric_units(self.units)
+
+        def per_axis(name: str) -> str:
+            values = np.atleast_1d(np.asarray(self.metrics.get(name, ()), dtype=float))
+            unit = units.get(name, ())
+            return ", ".join(
+                f"{axis} {value:.3g} {u}"
+                for axis, value, u in zip(self.axes, values, unit, strict=False)
+            )
+
+        outcome = "ok" if self.success else f"FAILED ({self.message})"
+        end = float(self.t[-1]) if self.steps else 0.0
+        return (
+            f"{self.label or self.law} ({self.law}): {outcome}, {self.steps} samples to "
+            f"t = {end:.4g} s; IAE {per_axis('IAE')}; max |e| {per_axis('max_abs')}"
+        )
+
+    def __repr__(self) -> str:
+        """One line: ``TrackingResult(label=..., law=..., success=..., steps=..., dt=...)``."""
+        return (
+            f"TrackingResult(label={self.label!r}, law={self.law!r}, success={self.success}, "
+            f"steps={self.steps}, dt={self.dt!r}, arm={self.arm!r}, task={self.task!r})"
+        )
 
     def summary(self) -> dict[str, Any]:
         """JSON-ready summary: what ran (arm, frame, task, integrator, dt [s], last time t_end
@@ -191,7 +234,7 @@ class TrackingResult:
             "message": self.message,
             "metrics": {k: np.asarray(v).tolist() for k, v in self.metrics.items()},
             "metric_units": metric_units(self.units),
-            "limits": limits_summary(self.limits),
+            "limits": limits_summary(self.limit_report),
         }
 
     # ------------------------------------------------------------------ files
@@ -205,14 +248,14 @@ class TrackingResult:
             ResultFileError: A file cannot be written (the message names it).
         """
         npz_path, json_path = result_paths(path)
-        arrays = {name: getattr(self, name) for name in ARRAY_FIELDS}
+        arrays = {DISK_NAMES.get(name, name): getattr(self, name) for name in ARRAYS}
         arrays.update({f"state.{k}": v for k, v in self.states.items()})
         if self.at_bound is not None:
             arrays["at_bound"] = self.at_bound
         meta = {f.name: getattr(self, f.name) for f in fields(self)}
-        for name in (*ARRAY_FIELDS, "states", "at_bound"):
+        for name in (*ARRAYS, "states", "at_bound"):
             meta.pop(name)
-        meta = jsonable(meta)
+        meta = {DISK_NAMES.get(name, name): value for name, value in jsonable(meta).items()}
         meta["format"] = FORMAT
         meta["state_names"] = list(self.states)
         text = json.dumps(meta, indent=1, allow_nan=False)
@@ -255,9 +298,9 @@ class TrackingResult:
         check_limits(meta.get("limits") or {}, nv, json_path)
         states = {k: arrays[f"state.{k}"] for k in meta.pop("state_names")}
         meta.pop("format")
-        kwargs: dict[str, Any] = {n: arrays[n] for n in ARRAY_FIELDS}
+        kwargs: dict[str, Any] = {name: arrays[DISK_NAMES.get(name, name)] for name in ARRAYS}
         kwargs["at_bound"] = arrays.get("at_bound")
-        meta["limits"] = meta.get("limits") or {}
+        kwargs["limit_report"] = meta.pop("limits", None) or {}
         for key in ("axes", "units", "joint_names", "warnings"):
             meta[key] = tuple(meta.get(key, ()))
         meta["uncertainty"] = tuple(meta.get("uncertainty", ()))

@@ -20,6 +20,7 @@ from ..controllers.base import Controller
 from ..errors import InvalidInput, SolverFailure
 from ..model.arm import Arm
 from ..model.limits import JointLimits
+from ..renames import renamed_keywords
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty
 from .closed_loop import ClosedLoop, stack_desired
@@ -102,6 +103,7 @@ def unreachable_mask(arm: Arm, x_d: np.ndarray) -> np.ndarray:
     return dist > arm.reach() + 1e-9
 
 
+@renamed_keywords(limits="joint_limits")
 def track(
     arm: Arm,
     trajectory: Trajectory,
@@ -119,7 +121,7 @@ def track(
     integrator: str = INTEGRATOR,
     plant: Plant | None = None,
     label: str = "",
-    limits: JointLimits | bool | None = None,
+    joint_limits: JointLimits | bool | None = None,
     anti_windup: bool = True,
 ) -> TrackingResult:
     """Track ``trajectory`` with ``controller`` on ``arm``.
@@ -146,12 +148,12 @@ def track(
         plant: Another :class:`~aik_pin.sim.plant.Plant` to move the joints (it integrates
             itself between ticks); ``None`` is the kinematic plant.
         label: Label stored in the result.
-        limits: Joint limits to enforce (a :class:`~aik_pin.model.limits.JointLimits`, or
-            ``True`` for the URDF's), with the semi-implicit Euler integrator or a plant.
-            Every result reports the limits either way (``result.limits``), against these
-            or, when none are enforced, the arm's URDF limits.
-        anti_windup: With ``limits``, freeze the law's states on the task axes a limit holds
-            back (see :func:`aik_pin.controllers.antiwindup.freeze_windup`).
+        joint_limits: Joint limits to enforce (a :class:`~aik_pin.model.limits.JointLimits`,
+            or ``True`` for the URDF's), with the semi-implicit Euler integrator or a plant.
+            Every result reports the limits either way (``result.limit_report``), against
+            these or, when none are enforced, the arm's URDF limits.
+        anti_windup: With ``joint_limits``, freeze the law's states on the task axes a limit
+            holds back (see :func:`aik_pin.controllers.antiwindup.freeze_windup`).
 
     Returns:
         The :class:`TrackingResult`; on divergence it holds the samples up to the stop.
@@ -185,7 +187,7 @@ def track(
     check_run_memory(samples, arm, len(controller.state_names), rk4=rk4_mid, dt=dt)
     t = time_grid(duration, dt)
     x_d, xdot_d, xddot_d = sample_trajectory(trajectory, t, m)
-    enforced = enforced_limits(arm, limits)
+    enforced = enforced_limits(arm, joint_limits)
     if enforced is not None and plant is None and integrator != INTEGRATOR:
         raise InvalidInput(
             "joint limits are enforced over the step the command is held (semi-implicit "
@@ -193,12 +195,12 @@ def track(
         )
     tracker = Tracker(
         arm,
-        controller,
         trajectory,
+        controller,
         uncertainty=uncertainty,
         q_rest=q_rest,
         period=dt,
-        limits=enforced,
+        joint_limits=enforced,
         anti_windup=anti_windup,
         compiled=False,  # the run's own choice below, by its length
     )
@@ -247,7 +249,7 @@ def track(
         xdot=rec.x_xdot[sl, m:],
         xdot_d=xdot_d[sl],
         error=out_e,
-        damping=rec.lam[sl],
+        damping_factor=rec.lam[sl],
         unreachable=unreachable[sl],
         states={k: v[sl] for k, v in rec.states_by_name(k_end).items()},
         axes=task.axes,

@@ -24,6 +24,7 @@ from ..controllers.limited import LimitedInverse
 from ..errors import InvalidInput, NonFiniteCommand
 from ..model.arm import Arm
 from ..model.limits import JointLimits
+from ..renames import RenamedAttribute, renamed_keywords, warn_deprecated, warn_renamed
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, bind_all
 from . import compiled
@@ -51,7 +52,8 @@ class Command(NamedTuple):
         x_d: Desired task pose, shape (m,).
         x: Measured task pose, shape (m,).
         error: Task error ``x_d - x`` (the log map for orientations), shape (m,).
-        damping: Damping ``lambda`` of the inverse (0 away from singular configurations).
+        damping_factor: Damping factor ``lambda`` of the inverse (0 away from singular
+            configurations).
         horizon: ``h`` [s]: the tracker's ``period``, else the time since the previous tick.
         order: What the law commands: 2 the acceleration ``qddot``, 1 the velocity
             ``qdot_ref`` (a plant's servo follows each differently).
@@ -64,32 +66,53 @@ class Command(NamedTuple):
     x_d: np.ndarray
     x: np.ndarray
     error: np.ndarray
-    damping: float
+    damping_factor: float
     horizon: float
     order: int = 2
 
+    @property
+    def damping(self) -> float:
+        """Deprecated name of :attr:`damping_factor`."""
+        warn_renamed("Command.damping", "Command.damping_factor")
+        return self.damping_factor
 
+    def __repr__(self) -> str:
+        """One line: the time, what the law commands and the error's size."""
+        name, value = ("qddot", self.qddot) if self.order == 2 else ("qdot_ref", self.qdot_ref)
+        size = float(np.max(np.abs(value), initial=0.0))
+        return (
+            f"Command(t={self.t:.6g} s, max |{name}| = {size:.3g}, "
+            f"|error| = {float(np.linalg.norm(self.error)):.3g}, "
+            f"damping_factor={self.damping_factor:.3g}, horizon={self.horizon:.3g} s)"
+        )
+
+
+@renamed_keywords(limits="joint_limits")
 class Tracker:
     """A law on an arm, along a trajectory, one control tick at a time.
+
+    ``Tracker(arm, trajectory, controller)`` takes them in the order of
+    :func:`~aik_pin.sim.simulate.track`. The older order ``Tracker(arm, controller,
+    trajectory)`` still works, with a :class:`DeprecationWarning`.
 
     Args:
         arm: The nominal arm (its URDF). Neither it nor its model is modified: the tracker
             measures the task pose on one copy and gives the controller another, which
             ``uncertainty`` may perturb (``target="plant"`` edits the measured copy).
-        controller: A law; the tracker binds it to the task and resets it in :meth:`reset`.
         trajectory: Desired task trajectory; its ``dim`` must equal the task's.
+        controller: A law; the tracker binds it to the task and resets it in :meth:`reset`.
         uncertainty: Perturbations of the controller's copy or of the measured arm.
         q_rest: Rest posture of the null-space term of redundant tasks; the ``q`` of
             :meth:`reset` by default.
         period: Tick period [s] of a fixed-rate loop: the horizon of the reference in
             :class:`Command`, and the grid on which the trajectory is sampled in blocks.
             ``None``: the horizon is the time since the previous tick.
-        limits: Joint limits to enforce: a :class:`~aik_pin.model.limits.JointLimits`, or
-            ``True`` for the arm's URDF limits (``JointLimits.from_model``). The command is
-            then the limited solve's (:mod:`aik_pin.controllers.limited`) over the
+        joint_limits: Joint limits to enforce: a :class:`~aik_pin.model.limits.JointLimits`,
+            or ``True`` for the arm's URDF limits (``JointLimits.from_model``). The command
+            is then the limited solve's (:mod:`aik_pin.controllers.limited`) over the
             horizon ``h``; without a ``period`` that is the time since the previous tick,
             and the first tick bounds only the acceleration.
-        anti_windup: With ``limits``, the law's states stop on the task axes a limit holds
+        anti_windup: With ``joint_limits``, the law's states stop on the task axes a limit holds
             back (:func:`~aik_pin.controllers.antiwindup.freeze_windup`).
         compiled: The path of every tick, chosen at :meth:`reset` and fixed until the next
             one: ``True`` the compiled step (:mod:`aik_pin.sim.compiled`) where it covers
@@ -110,23 +133,33 @@ class Tracker:
             passes such a vector to :meth:`rates`.
         measured_arm, model_arm: The tracker's two copies of ``arm`` (measured pose; the
             controller's model).
+        joint_limits: The enforced :class:`~aik_pin.model.limits.JointLimits`, or ``None``.
     """
+
+    #: Deprecated name of :attr:`joint_limits`.
+    limits = RenamedAttribute("limits", "joint_limits")
 
     def __init__(
         self,
         arm: Arm,
-        controller: Controller,
         trajectory: Trajectory,
+        controller: Controller,
         *,
         uncertainty: Sequence[Uncertainty] | Uncertainty | None = None,
         q_rest: ArrayLike | None = None,
         period: float | None = None,
-        limits: JointLimits | bool | None = None,
+        joint_limits: JointLimits | bool | None = None,
         anti_windup: bool = True,
         compiled: bool | None = None,
     ):
         if not isinstance(arm, Arm):
             raise InvalidInput(f"expected an aik_pin Arm, got {type(arm).__name__}")
+        if isinstance(trajectory, Controller) and not isinstance(controller, Controller):
+            warn_deprecated(
+                "Tracker(arm, controller, trajectory) is deprecated; "
+                "use Tracker(arm, trajectory, controller)"
+            )
+            trajectory, controller = controller, trajectory
         if not isinstance(controller, Controller):
             raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
         self.arm, self.controller, self.trajectory = arm, controller, trajectory
@@ -134,7 +167,8 @@ class Tracker:
             raise InvalidInput(f"expected compiled = True, False or None, got {compiled!r}")
         self.compiled_choice = compiled
         self.period = None if period is None else positive_number(period, "period [s]")
-        self.limits, self.anti_windup = enforced_limits(arm, limits), bool(anti_windup)
+        self.joint_limits = enforced_limits(arm, joint_limits)
+        self.anti_windup = bool(anti_windup)
         self.q_rest = None if q_rest is None else arm.check_configuration(q_rest, "q_rest")
         m = arm.task.dim
         if getattr(trajectory, "dim", None) != m:
@@ -178,8 +212,8 @@ class Tracker:
         ctrl.reset(**(states or {}))
         rest = q.copy() if self.q_rest is None else self.q_rest
         limited = None
-        if self.limits is not None:
-            limited = LimitedInverse(self.limits, ctrl.order, ctrl.damping)
+        if self.joint_limits is not None:
+            limited = LimitedInverse(self.joint_limits, ctrl.order, ctrl.inverse)
         self.loop = ClosedLoop(
             self.measured_arm, self.model_arm, self.bound, ctrl, rest, limited, self.anti_windup
         )
@@ -241,7 +275,7 @@ class Tracker:
         desired = self.desired.at(t)
         h = self.period if self.period is not None else since
         loop.horizon = h
-        cmd, damping = loop.rates(t, desired, q, qdot, z)
+        cmd, damping_factor = loop.rates(t, desired, q, qdot, z)
         np.copyto(self._zdot, loop.zdot)
         self._t = t
         if loop.order == 2:
@@ -263,7 +297,7 @@ class Tracker:
             x_d=desired[:m].copy(),
             x=loop.x.copy(),
             error=loop.error.copy(),
-            damping=damping,
+            damping_factor=damping_factor,
             horizon=h,
             order=loop.order,
         )
@@ -340,7 +374,8 @@ class Tracker:
 
 
 def enforced_limits(arm: Arm, limits: JointLimits | bool | None) -> JointLimits | None:
-    """The joint limits to enforce: ``None``/``False`` none, ``True`` the arm's URDF limits.
+    """The joint limits to enforce (a ``joint_limits`` argument): ``None``/``False`` none,
+    ``True`` the arm's URDF limits.
 
     Raises:
         InvalidInput: Not a :class:`JointLimits` or a bool, or limits for another arm.
@@ -350,7 +385,9 @@ def enforced_limits(arm: Arm, limits: JointLimits | bool | None) -> JointLimits 
     if limits is True:
         return JointLimits.from_model(arm.model)
     if not isinstance(limits, JointLimits):
-        raise InvalidInput(f"expected limits = JointLimits or True, got {type(limits).__name__}")
+        raise InvalidInput(
+            f"expected joint_limits = JointLimits or True, got {type(limits).__name__}"
+        )
     if limits.nv != arm.nv:
         raise InvalidInput(f"expected JointLimits for {arm.nv} joints, got {limits.nv}")
     return limits
