@@ -24,6 +24,12 @@ from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
 
 DOCS = Path(__file__).resolve().parents[2] / "docs"
 COMMAND = "python -m benchmarks --write-docs"
+#: ``aik-pin bench --help`` (plain text: argparse prints it as it is).
+DESCRIPTION = (
+    "Step costs of aik_pin against the bare Pinocchio calls and pink, scaling with joints "
+    "and steps, memory, and sweep throughput per engine. The tables go to stdout, progress "
+    "to stderr. BLAS runs on one thread."
+)
 
 #: Sizes of a full and a quick run.
 FULL: dict[str, Any] = {
@@ -125,10 +131,18 @@ def paper_runs(cfg: dict[str, Any]) -> dict[str, tuple[int, float]]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; print the tables; with ``--write-docs`` regenerate the docs."""
-    parser = argparse.ArgumentParser(prog="aik-pin bench", description=__doc__)
+    parser = argparse.ArgumentParser(prog="aik-pin bench", description=DESCRIPTION)
     parser.add_argument("--quick", action="store_true", help="short run (CI), < 30 s")
-    parser.add_argument("--write-docs", action="store_true", help="write docs/PERFORMANCE.md")
-    parser.add_argument("--docs-dir", type=Path, default=DOCS, help="where the docs go")
+    parser.add_argument(
+        "--write-docs", action="store_true", help="write PERFORMANCE.md and its plots"
+    )
+    parser.add_argument(
+        "--docs-dir",
+        type=Path,
+        default=DOCS,
+        metavar="DIR",
+        help="folder of --write-docs (default: the checkout's docs/)",
+    )
     args = parser.parse_args(argv)
     cfg = QUICK if args.quick else FULL
     log = sys.stderr
