@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
     )
     law = LAWS[args.law].matched(args.bandwidth)
     calibration = uncertainty.RandomPlacements(std_translation=2e-3, std_rotation=0.01, seed=1)
-    tracker = aik_pin.Tracker(arm, law, circle, uncertainty=calibration, period=1.0 / RATE)
+    tracker = aik_pin.Tracker(arm, circle, law, uncertainty=calibration, period=1.0 / RATE)
 
     qdot = np.zeros(arm.nv)
     tracker.reset(q, qdot)

@@ -227,8 +227,8 @@ def test_tracker_step_equals_the_readable_path(
         def run(kind: str = kind, limits: Any = limits) -> np.ndarray:
             tracker = aik_pin.Tracker(
                 arm,
-                LAWS[law](),
                 trajectory,
+                LAWS[law](),
                 uncertainty=UNCERTAINTIES[kind](),
                 period=None if jitter else dt,
                 limits=limits,
@@ -264,7 +264,7 @@ def test_damped_steps_stay_compiled_and_python_solves_are_counted(
     q, v = np.array([0.0, 0.02]), np.zeros(2)  # stretched out: sigma_min ~ 0.026 m/rad
     x0 = arm.task_pose(q)
     inward = Circle((x0[0] - 0.3, x0[1]), 0.3, 2.0)
-    tracker = aik_pin.Tracker(arm, LAWS["tik"](), inward, period=1e-3)
+    tracker = aik_pin.Tracker(arm, inward, LAWS["tik"](), period=1e-3)
     tracker.reset(q, v)
     damped = 0
     for k in range(600):
@@ -280,7 +280,7 @@ def test_damped_steps_stay_compiled_and_python_solves_are_counted(
     q2 = np.full(2, 0.3)
     x2 = chain.task_pose(q2)
     circle = Circle(tuple(x2 - [0.02, 0, 0]), 0.02, 2.0, u=(1.0, 0, 0), v=(0, 1.0, 0))
-    tracker = aik_pin.Tracker(chain, LAWS["tik"](), circle, period=1e-3)
+    tracker = aik_pin.Tracker(chain, circle, LAWS["tik"](), period=1e-3)
     tracker.reset(q2)
     for k in range(50):
         tracker.step(k * 1e-3, q2, np.zeros(2))
@@ -292,11 +292,11 @@ def test_reference_path_is_selected_by_the_switch(monkeypatch: pytest.MonkeyPatc
     arm, trajectory, q0 = _case("planar")
     for value, expected in (("0", False), ("1", True)):
         monkeypatch.setenv(compiled.SWITCH, value)
-        tracker = aik_pin.Tracker(arm, LAWS["tik"](), trajectory, period=1e-3)
+        tracker = aik_pin.Tracker(arm, trajectory, LAWS["tik"](), period=1e-3)
         tracker.reset(q0)
         assert (tracker.loop is not None and tracker.loop.compiled is not None) == expected
     pose_arm, pose_trajectory, _ = _case("pose")
-    tracker = aik_pin.Tracker(pose_arm, LAWS["tik"](), pose_trajectory)
+    tracker = aik_pin.Tracker(pose_arm, pose_trajectory, LAWS["tik"]())
     tracker.reset(Q5)
     assert tracker.loop is not None and tracker.loop.compiled is None
 
@@ -322,7 +322,7 @@ def test_loop_switches_path_between_calls(monkeypatch: pytest.MonkeyPatch, law: 
     arm, trajectory, q0 = _case("planar")
 
     def run(switch_at: int | None) -> np.ndarray:
-        tracker = aik_pin.Tracker(arm, LAWS[law](), trajectory, period=1e-3, compiled=False)
+        tracker = aik_pin.Tracker(arm, trajectory, LAWS[law](), period=1e-3, compiled=False)
         q, v = q0.copy(), np.zeros(arm.nv)
         tracker.reset(q, v)
         assert tracker.loop is not None

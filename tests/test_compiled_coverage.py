@@ -211,7 +211,7 @@ def test_tracker_on_every_joint_kind(
     taken: list[bool] = []
 
     def run() -> np.ndarray:
-        tracker = aik_pin.Tracker(arm, LAWS[law](), trajectory, period=None if jitter else DT)
+        tracker = aik_pin.Tracker(arm, trajectory, LAWS[law](), period=None if jitter else DT)
         rows = tick_rows(tracker, q0.copy(), 300, jitter)
         assert tracker.loop is not None
         taken.append(tracker.loop.compiled is not None)

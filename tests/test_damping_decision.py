@@ -54,7 +54,7 @@ def test_tracker_damps_a_parallel_axis_arm_straight(
     circle = Circle(tuple(x0 - [0.1, 0, 0]), 0.1, 2.0, u=(1.0, 0, 0), v=(0, 1.0, 0))
     rng = np.random.default_rng(0)
     for _ in range(100):
-        tracker = aik_pin.Tracker(arm, TIK.matched(20.0), circle, period=1e-3)
+        tracker = aik_pin.Tracker(arm, circle, TIK.matched(20.0), period=1e-3)
         q = 1e-15 * rng.normal(size=6)
         tracker.reset(q)
         assert tracker.loop is not None and (tracker.loop.compiled is not None) == (path == "1")

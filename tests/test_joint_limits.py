@@ -279,10 +279,10 @@ def test_track_and_tracker_check_their_limits(panda_position: aik_pin.Arm) -> No
         )
     with pytest.raises(InvalidInput, match="JointLimits for 7 joints, got 1"):
         aik_pin.Tracker(
-            panda_position, law, circle, limits=JointLimits([-1.0], [1.0], [1.0], [1.0])
+            panda_position, circle, law, limits=JointLimits([-1.0], [1.0], [1.0], [1.0])
         )
     with pytest.raises(InvalidInput, match="JointLimits or True"):
-        aik_pin.Tracker(panda_position, law, circle, limits="urdf")  # type: ignore[arg-type]
+        aik_pin.Tracker(panda_position, circle, law, limits="urdf")  # type: ignore[arg-type]
 
 
 def test_online_tracker_keeps_the_limits_with_a_variable_tick(
@@ -295,7 +295,7 @@ def test_online_tracker_keeps_the_limits_with_a_variable_tick(
         {"type": "circle-relative", "radius": 0.15, "period": 3.0}, panda_position, q0
     )
     limits = JointLimits.from_model(panda_position.model)
-    tracker = aik_pin.Tracker(panda_position, aik_pin.TIK(Kp=400.0, Kd=40.0), circle, limits=True)
+    tracker = aik_pin.Tracker(panda_position, circle, aik_pin.TIK(Kp=400.0, Kd=40.0), limits=True)
     rng = np.random.default_rng(0)
     q, qdot, t = q0.copy(), np.zeros(7), 0.0
     tracker.reset(q, qdot)

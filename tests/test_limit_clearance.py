@@ -128,7 +128,7 @@ def test_panda_tracker_keeps_joint_1_after_a_jog(
     qa, w = q0.copy(), np.zeros(7)
     qa[0], w[0] = limits.upper[0] - 0.02, 0.5
     tracker = aik_pin.Tracker(
-        arm, law, JointLine(arm, qa, w, H), period=H, limits=limits, q_rest=qa
+        arm, JointLine(arm, qa, w, H), law, period=H, limits=limits, q_rest=qa
     )
     q, v = (q0.copy(), np.zeros(7)) if jogged else (qa.copy(), w.copy())
     tracker.reset(q, v)
@@ -248,7 +248,7 @@ def test_random_chains_keep_their_limits_through_state_jumps(
         tuple(x0 - 0.1 * u_svd[:, 0]), 0.1, 1.0, tuple(u_svd[:, 0]), tuple(u_svd[:, 1])
     )
     for name, law in laws().items():
-        tracker = aik_pin.Tracker(arm, law, circle, period=H, limits=limits)
+        tracker = aik_pin.Tracker(arm, circle, law, period=H, limits=limits)
         tracker.reset(q0)
         q, v = q0.copy(), np.zeros(arm.nv)
         for k in range(150):

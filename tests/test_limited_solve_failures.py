@@ -78,7 +78,7 @@ def test_a_tracker_after_a_1e300_s_gap_raises_a_typed_error(
 ) -> None:
     """No period: the states advance by the gap, and the law's command by as much."""
     tracker = aik_pin.Tracker(
-        panda_position, matched_controller(law, 20.0), _circle(panda_position, 0.05), limits=True
+        panda_position, _circle(panda_position, 0.05), matched_controller(law, 20.0), limits=True
     )
     tracker.reset(Q0)
     v = np.zeros(7)

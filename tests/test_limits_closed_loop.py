@@ -138,7 +138,7 @@ def panda_runs() -> dict[str, list[aik_pin.TrackingResult]]:
 
     return {
         "on": run_experiment(exp),
-        "off": run_experiment(dataclasses.replace(exp, limits=None)),
+        "off": run_experiment(dataclasses.replace(exp, joint_limits=None)),
     }
 
 

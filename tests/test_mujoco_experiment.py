@@ -56,7 +56,7 @@ def test_mujoco_keys_are_parsed():
         "timestep": 5e-4,
         "payload": 0.5,
         "mass_scale": 1.2,
-        "damping": (0.1, 0.2, 0.3),
+        "joint_damping": (0.1, 0.2, 0.3),
         "friction": 0.02,
         "joint_bandwidth": 80.0,
     }

@@ -77,7 +77,7 @@ def test_no_tick_compiles_or_switches_path(
     else:
         monkeypatch.setenv(compiled.SWITCH, switch)
     arm, circle = _ur5()
-    tracker = aik_pin.Tracker(arm, TIK.matched(20.0), circle, period=1e-3)
+    tracker = aik_pin.Tracker(arm, circle, TIK.matched(20.0), period=1e-3)
     calls = _count(monkeypatch)
     tracker.reset(Q5)
     assert tracker.loop is not None
@@ -115,14 +115,14 @@ def test_the_path_is_chosen_at_reset(monkeypatch: pytest.MonkeyPatch) -> None:
         ("auto", None, "compiled"),
     ):
         monkeypatch.setenv(compiled.SWITCH, switch)
-        tracker = aik_pin.Tracker(arm, TIK.matched(20.0), circle, compiled=choice)
+        tracker = aik_pin.Tracker(arm, circle, TIK.matched(20.0), compiled=choice)
         tracker.reset(Q5)
         assert tracker.path == expected, (switch, choice)
     monkeypatch.setenv(compiled.SWITCH, "0")
     tracker.reset(Q5)
     assert tracker.path == "readable"
     with pytest.raises(aik_pin.InvalidInput, match="compiled"):
-        aik_pin.Tracker(arm, TIK.matched(20.0), circle, compiled="yes")  # type: ignore[arg-type]
+        aik_pin.Tracker(arm, circle, TIK.matched(20.0), compiled="yes")  # type: ignore[arg-type]
 
 
 def test_track_keeps_its_choice_by_the_run(monkeypatch: pytest.MonkeyPatch) -> None:

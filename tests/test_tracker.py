@@ -47,7 +47,7 @@ def circle() -> tr.Trajectory:
 
 def euler_loop(arm, law, circle, steps: int):
     """A user's loop: a double-integrator plant, semi-implicit Euler, one tick per step."""
-    tracker = Tracker(arm, law, circle, uncertainty=eq45(), period=DT)
+    tracker = Tracker(arm, circle, law, uncertainty=eq45(), period=DT)
     q, v = Q0.copy(), np.zeros(3)
     tracker.reset(q, v)
     rows = []
@@ -78,7 +78,7 @@ def test_an_outside_euler_loop_equals_track(arm, circle, name: str) -> None:
 
 def rk4_loop(arm, law, circle, steps: int):
     """A user's RK4 plant over ``Tracker.rates``; the states are the tracker's own."""
-    tracker = Tracker(arm, law, circle, uncertainty=eq45(), period=DT)
+    tracker = Tracker(arm, circle, law, uncertainty=eq45(), period=DT)
     q, v = Q0.copy(), np.zeros(3)
     tracker.reset(q, v)
     z = tracker.z.copy()
@@ -183,7 +183,7 @@ def test_a_law_written_only_as_a_description_runs_and_is_analysed(arm, integrato
 
 # ----------------------------------------------------------------------- the online API
 def test_step_returns_a_frozen_command_with_its_reference(arm, circle) -> None:
-    tracker = Tracker(arm, LAWS["tik"](), circle, period=DT)
+    tracker = Tracker(arm, circle, LAWS["tik"](), period=DT)
     tracker.reset(Q0)
     cmd = tracker.step(0.0, Q0, np.zeros(3))
     assert isinstance(cmd, Command) and cmd.horizon == DT
@@ -195,7 +195,7 @@ def test_step_returns_a_frozen_command_with_its_reference(arm, circle) -> None:
 
 
 def test_a_variable_tick_advances_the_states_by_the_time_between_calls(arm, circle) -> None:
-    tracker = Tracker(arm, LAWS["csosm-aik"](), circle)
+    tracker = Tracker(arm, circle, LAWS["csosm-aik"]())
     tracker.reset(Q0)
     q = Q0 + 0.01
     tracker.step(0.0, q, np.zeros(3))
@@ -220,23 +220,23 @@ def test_a_variable_tick_advances_the_states_by_the_time_between_calls(arm, circ
     ],
 )
 def test_bad_ticks_are_aik_pin_errors(arm, circle, call, message: str) -> None:
-    tracker = Tracker(arm, LAWS["tik"](), circle)
+    tracker = Tracker(arm, circle, LAWS["tik"]())
     with pytest.raises(aik_pin.InvalidInput, match=message):
         call(tracker)
 
 
 def test_an_unbound_law_is_bound_by_the_tracker_and_bad_gains_fail_early(arm, circle) -> None:
     with pytest.raises(aik_pin.InvalidGain, match="shape"):
-        Tracker(arm, TIK(Kp=[1.0, 2.0], Kd=1.0), circle)
+        Tracker(arm, circle, TIK(Kp=[1.0, 2.0], Kd=1.0))
     with pytest.raises(aik_pin.InvalidInput, match="bind"):
         TIK(Kp=1.0, Kd=1.0).task_command(np.zeros(3), np.zeros(3), np.zeros(3), np.zeros(3))
     with pytest.raises(aik_pin.InvalidInput, match="dimension 3"):
-        Tracker(arm, TIK(Kp=1.0, Kd=1.0), tr.Circle(center=(0.0, 0.0), radius=0.1, period=1.0))
+        Tracker(arm, tr.Circle(center=(0.0, 0.0), radius=0.1, period=1.0), TIK(Kp=1.0, Kd=1.0))
 
 
 @pytest.mark.parametrize("bad", ["0.1", None, float("nan"), float("inf")])
 def test_a_bad_tick_time_is_refused_before_anything_moves(arm, circle, bad) -> None:
-    tracker = Tracker(arm, LAWS["tik"](), circle)
+    tracker = Tracker(arm, circle, LAWS["tik"]())
     tracker.reset(Q0)
     with pytest.raises(aik_pin.InvalidInput, match="t \\[s\\]"):
         tracker.step(bad, Q0, np.zeros(3))
@@ -244,7 +244,7 @@ def test_a_bad_tick_time_is_refused_before_anything_moves(arm, circle, bad) -> N
 
 
 def test_the_first_tick_cannot_precede_the_reset_time(arm, circle) -> None:
-    tracker = Tracker(arm, LAWS["tik"](), circle)
+    tracker = Tracker(arm, circle, LAWS["tik"]())
     tracker.reset(Q0, t=5.0)
     with pytest.raises(aik_pin.InvalidInput, match="reset time"):
         tracker.step(4.0, Q0, np.zeros(3))

@@ -64,7 +64,7 @@ def arm() -> aik_pin.Arm:
 
 
 def test_rates_with_a_time_that_is_not_a_number(arm: aik_pin.Arm) -> None:
-    tracker = aik_pin.Tracker(arm, LAWS["sosmik"](), preset("paper-three-link"))
+    tracker = aik_pin.Tracker(arm, preset("paper-three-link"), LAWS["sosmik"]())
     tracker.reset(Q3)
     z = np.zeros_like(tracker.z)
     for t in ("x", None, math.nan, [0.0]):
@@ -79,7 +79,7 @@ def test_a_user_trajectory_with_bad_samples(arm: aik_pin.Arm, kind: str) -> None
     trajectory = UserTrajectory(BAD_SAMPLES[kind])
     expected = "expected|shape|not finite"
     with pytest.raises(InvalidInput, match=expected):
-        tracker = aik_pin.Tracker(arm, LAWS["tik"](), trajectory, period=1e-3)
+        tracker = aik_pin.Tracker(arm, trajectory, LAWS["tik"](), period=1e-3)
         tracker.reset(Q3)
         tracker.step(0.0, Q3, np.zeros(3))
     with pytest.raises(InvalidInput, match=expected):
@@ -90,7 +90,7 @@ def test_a_trajectory_without_sample(arm: aik_pin.Arm) -> None:
     class NoSample:
         dim = 3
 
-    tracker = aik_pin.Tracker(arm, LAWS["tik"](), NoSample())  # type: ignore[arg-type]
+    tracker = aik_pin.Tracker(arm, NoSample(), LAWS["tik"]())  # type: ignore[arg-type]
     with pytest.raises(InvalidInput, match="sample"):
         tracker.reset(Q3)
 
@@ -103,7 +103,7 @@ def test_a_huge_gap_between_ticks_is_refused(
     """No period: the horizon is the gap, 1e300 s, and the states advance over it. On main
     the command came back as ``qdot_ref = inf``."""
     monkeypatch.setenv(compiled.SWITCH, path)
-    tracker = aik_pin.Tracker(arm, LAWS[law](), preset("paper-three-link"))
+    tracker = aik_pin.Tracker(arm, preset("paper-three-link"), LAWS[law]())
     tracker.reset(Q3)
     assert tracker.loop is not None and (tracker.loop.compiled is not None) == (path == "1")
     q, v = Q3.copy(), np.zeros(3)
@@ -125,7 +125,7 @@ def test_ticks_with_huge_but_finite_gaps_stay_finite_or_are_refused(
     NonFiniteCommand."""
     monkeypatch.setenv(compiled.SWITCH, path)
     for gap in 10.0 ** np.arange(0, 301, 20):
-        tracker = aik_pin.Tracker(arm, LAWS["csosm-aik"](), preset("paper-three-link"))
+        tracker = aik_pin.Tracker(arm, preset("paper-three-link"), LAWS["csosm-aik"]())
         tracker.reset(Q3)
         cmd = tracker.step(0.0, Q3, np.zeros(3))
         try:

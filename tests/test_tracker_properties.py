@@ -76,7 +76,7 @@ def check_ticks(arm: aik_pin.Arm, q0: np.ndarray, monkeypatch: pytest.MonkeyPatc
         for name, make in LAWS.items():
             law = make()
             threshold = law.damping.threshold
-            tracker = aik_pin.Tracker(arm, law, circle, period=1e-3)
+            tracker = aik_pin.Tracker(arm, circle, law, period=1e-3)
             q, v = q0.copy(), np.zeros(arm.nv)
             tracker.reset(q, v)
             for k in range(TICKS):

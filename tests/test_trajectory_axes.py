@@ -73,24 +73,24 @@ def test_track_refuses_an_angle_tracked_as_a_position(ur5: aik_pin.Arm) -> None:
 
 def test_tracker_refuses_it_at_construction(ur5: aik_pin.Arm) -> None:
     with pytest.raises(InvalidInput, match=BOTH):
-        Tracker(ur5, CLIK(K=20.0), tr.preset("paper-three-link"))
+        Tracker(ur5, tr.preset("paper-three-link"), CLIK(K=20.0))
 
 
 def test_a_3d_circle_is_not_a_planar_pose() -> None:
     circle = tr.Circle(center=(0.5, 0.5, 0.0), radius=0.1, period=2.0, u=(1, 0, 0), v=(0, 1, 0))
     with pytest.raises(InvalidInput, match=r"coordinate 3 is z \[m\] where the task has phi"):
-        Tracker(robots.three_link(), CLIK(K=20.0), circle)
+        Tracker(robots.three_link(), circle, CLIK(K=20.0))
 
 
 def test_stacked_parts_declare_their_own_axes() -> None:
     arm = robots.three_link()
     circle = tr.Circle(center=(0.25, 0.5), radius=0.25, period=2.0)
     assert tr.Stacked((circle, tr.Sinusoid(axis="phi", unit="rad"))).axes == ("x", "y", "phi")
-    Tracker(arm, CLIK(K=20.0), tr.Stacked((circle, tr.Sinusoid())))  # phi undeclared: accepted
+    Tracker(arm, tr.Stacked((circle, tr.Sinusoid())), CLIK(K=20.0))  # phi undeclared: accepted
     with pytest.raises(InvalidInput, match=r"\(x \[m\], y \[m\], z \[m\]\)"):
-        Tracker(arm, CLIK(K=20.0), tr.Stacked((circle, tr.Sinusoid(axis="z", unit="m"))))
+        Tracker(arm, tr.Stacked((circle, tr.Sinusoid(axis="z", unit="m"))), CLIK(K=20.0))
     with pytest.raises(InvalidInput, match=r"\(x \[m\], y \[m\], phi \[deg\]\)"):
-        Tracker(arm, CLIK(K=20.0), tr.Stacked((circle, tr.Sinusoid(axis="phi", unit="deg"))))
+        Tracker(arm, tr.Stacked((circle, tr.Sinusoid(axis="phi", unit="deg"))), CLIK(K=20.0))
 
 
 def test_a_trajectory_without_axes_is_accepted_by_dimension(ur5: aik_pin.Arm) -> None:
@@ -99,7 +99,7 @@ def test_a_trajectory_without_axes_is_accepted_by_dimension(ur5: aik_pin.Arm) ->
     bad = Undeclared()
     bad.axes = ("x", "y")  # type: ignore[attr-defined]
     with pytest.raises(InvalidInput, match=r"trajectory axes as 3 names"):
-        Tracker(ur5, CLIK(K=5.0), bad)
+        Tracker(ur5, bad, CLIK(K=5.0))
 
 
 def test_experiment_trajectories_declare_the_task_axes(tmp_path: Path) -> None:

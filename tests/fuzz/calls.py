@@ -267,7 +267,7 @@ def check_tracker(payload: bytes, frame: str = "") -> Outcome:
         made: list[aik_pin.Tracker] = []
         first = _attempt(
             bool(spec.get("bad")),
-            lambda: made.append(aik_pin.Tracker(target, ctrl, traj, **kwargs)),
+            lambda: made.append(aik_pin.Tracker(target, traj, ctrl, **kwargs)),
             "the Tracker's arguments",
         )
         if not made:
@@ -340,7 +340,7 @@ def check_trajectory(payload: bytes, frame: str = "") -> Outcome:
 
 def _ticks(a: aik_pin.Arm, traj: Any, q0: np.ndarray, spec: dict[str, Any]) -> None:
     ctrl = CONTROLLERS[spec["law"]].matched(20.0)
-    tracker = aik_pin.Tracker(a, ctrl, traj, period=spec["period"] or 0.005)
+    tracker = aik_pin.Tracker(a, traj, ctrl, period=spec["period"] or 0.005)
     tracker.reset(q0)
     for k in range(3):
         _check_command(tracker.step(0.005 * k, q0, np.zeros(a.nv)), None)
