@@ -19,7 +19,8 @@ are accepted as follows, each declared once, where the new name is defined:
   trajectory, controller)``, told apart by type in ``Tracker.__init__``;
 - methods, by :func:`renamed_method`: ``DampedInverse.damping(jac)`` ->
   ``damping_factor(jac)``, ``Controller._set_gains`` -> ``set_gains``,
-  ``Controller._option`` -> ``check_option``.
+  ``Controller._option`` -> ``check_option``; ``SlidingSurfaceLaw._set_form(form)`` ->
+  its constructor's ``form=``.
 
 The warning points at the first caller outside aik_pin, so that Python shows it there.
 Files on disk keep their keys (see ``docs/DESIGN.md``).

@@ -243,6 +243,10 @@ def test_old_methods_of_a_law_still_work(three_link: aik_pin.Arm) -> None:
     with pytest.warns(DeprecationWarning, match=r"use CSOSMAIK\.check_option\(\)"):
         assert aik_pin.CSOSMAIK(1.0, 1.0, 1.0, 1.0)._option("form", "printed") == "printed"
     assert law.gains_for(3)["Kp"].tolist() == [4.0, 4.0, 4.0]
+    sosmik = aik_pin.SOSMIK(1.0, 1.0, 1.0, 1.0, 0.0)
+    with pytest.warns(DeprecationWarning, match=r"use SlidingSurfaceLaw\(form=\.\.\.\)"):
+        sosmik._set_form("printed")
+    assert (sosmik.form, sosmik.sign, sosmik.options()["form"]) == ("printed", -1.0, "printed")
 
 
 def test_an_old_and_a_new_keyword_together_are_refused(three_link: aik_pin.Arm, circle: Any):

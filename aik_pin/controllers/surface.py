@@ -7,6 +7,7 @@ from typing import Any, ClassVar
 import numpy as np
 
 from ..errors import InvalidGain
+from ..renames import warn_renamed
 from .base import Controller
 from .law import LawDescription, Term
 
@@ -40,6 +41,12 @@ class SlidingSurfaceLaw(Controller):
 
     def __init__(self, *, form: str = "proof", **kwargs: Any):
         super().__init__(**kwargs)
+        self.form = self.check_option("form", form)
+        self.sign = 1.0 if form == "proof" else -1.0
+
+    def _set_form(self, form: str) -> None:
+        """Deprecated: pass ``form=`` to :class:`SlidingSurfaceLaw`'s constructor."""
+        warn_renamed(f"{type(self).__name__}._set_form()", "SlidingSurfaceLaw(form=...)")
         self.form = self.check_option("form", form)
         self.sign = 1.0 if form == "proof" else -1.0
 
