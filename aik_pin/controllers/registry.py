@@ -8,7 +8,8 @@ included, through the entry-point group :data:`ENTRY_POINT_GROUP`, e.g. in its
     [project.entry-points."aik_pin.laws"]
     my-law = "my_package.my_law:MyLaw"
 
-Those entries are loaded on the first lookup (:func:`registered_laws`).
+Those entries are loaded once, on the first lookup of a law that is not registered yet or
+of the whole list (:func:`registered_laws`): a run of the built-in laws never scans them.
 """
 
 from __future__ import annotations
@@ -68,6 +69,14 @@ def registered_laws() -> dict[str, type[Controller]]:
     return LAWS
 
 
+def find_law(law: object) -> type[Controller] | None:
+    """The class registered under ``law``, looked up among the installed packages' laws
+    too when it is not registered yet; ``None`` when there is none."""
+    if not isinstance(law, str):
+        return None
+    return LAWS.get(law) or registered_laws().get(law)
+
+
 def unknown_law(law: object) -> str:
     """The message for a law that is not registered: the known ones, and any broken entry."""
     message = f"unknown law {law!r}; expected one of: {names_list(list(registered_laws()))}"
@@ -82,13 +91,13 @@ def law_class(law: str) -> type[Controller]:
     Raises:
         UnknownName: No such law; the message lists the registered ones.
     """
-    try:
-        return registered_laws()[law]
-    except (KeyError, TypeError):
-        raise UnknownName(unknown_law(law)) from None
+    cls = find_law(law)
+    if cls is None:
+        raise UnknownName(unknown_law(law))
+    return cls
 
 
 def law_title(law: str) -> str:
     """How figures and tables name a law (its ``title``), or the key itself."""
-    cls = registered_laws().get(law)
+    cls = find_law(law)
     return (cls.title or cls.law) if cls is not None else law

@@ -20,7 +20,7 @@ from typing import Any
 
 import numpy as np
 
-from ..controllers import Controller, DampedInverse, registered_laws
+from ..controllers import Controller, DampedInverse, law_class
 from ..errors import AikPinError, InvalidExperiment
 from ..files import read_text
 from ..model import robots
@@ -249,7 +249,7 @@ def build_controller(
     if isinstance(table, ControllerSpec):
         table = table.table
     law, _ = check_controller_table(table, where)
-    cls = registered_laws()[law]
+    cls = law_class(law)
     kwargs: dict[str, Any] = {}
     for gain in () if "bandwidth" in table else cls.gain_names:
         value = table[gain]

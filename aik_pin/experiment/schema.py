@@ -14,7 +14,7 @@ from pathlib import Path
 from types import MappingProxyType
 from typing import Any
 
-from ..controllers.registry import registered_laws, unknown_law
+from ..controllers.registry import find_law, registered_laws, unknown_law
 from ..errors import InvalidExperiment
 from ..model.robots import BUILTINS
 from ..model.tasks import TASK_NAMES
@@ -319,14 +319,15 @@ def parse_simulation(table: Mapping[str, Any]) -> SimulationSpec:
 def check_controller_table(table: Any, where: str) -> tuple[str, str]:
     """Check the keys and types of a ``[[controller]]`` table; return ``(law, label)``."""
     table = as_table(table, where)
-    laws = registered_laws()
     if "law" not in table:
-        raise InvalidExperiment(f"{where}: missing key 'law'; expected one of: {', '.join(laws)}")
+        laws = ", ".join(registered_laws())
+        raise InvalidExperiment(f"{where}: missing key 'law'; expected one of: {laws}")
     law = as_string(table["law"], "law", where)
-    if law not in laws:
+    cls = find_law(law)
+    if cls is None:
         raise InvalidExperiment(f"{where}: {unknown_law(law)}")
     where = f"{where} ({law})"
-    gains, options = laws[law].gain_names, tuple(laws[law].option_values)
+    gains, options = cls.gain_names, tuple(cls.option_values)
     check_keys(table, (*COMMON_CONTROLLER_KEYS, *gains, *options), where)
     if "bandwidth" in table:
         as_number(table["bandwidth"], "bandwidth", where, positive=True)
