@@ -45,6 +45,8 @@ from typing import TYPE_CHECKING, Any
 
 from . import trajectories, uncertainty
 from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
+from .controllers.law import LawDescription, Term
+from .controllers.registry import register_law
 from .errors import (
     AikPinError,
     InvalidDynamics,
@@ -93,16 +95,19 @@ __all__ = [
     "InvalidURDF",
     "JointLimits",
     "KinematicPlant",
+    "LawDescription",
     "MissingExtra",
     "NonFiniteCommand",
     "Plant",
     "ResultFileError",
     "SolverFailure",
     "Task",
+    "Term",
     "Tracker",
     "TrackingResult",
     "UnknownName",
     "load_arm",
+    "register_law",
     "robots",
     "run_sweep",
     "sweep",

@@ -26,6 +26,12 @@ from .online import baseline_rows, online_rows
 from .timing import aik_step_us, floor_step_us, pink_available, pink_step_us
 
 COMMAND = "python -m benchmarks --write-docs"
+#: ``aik-pin bench --help`` (plain text: argparse prints it as it is).
+DESCRIPTION = (
+    "Step costs of aik_pin against the bare Pinocchio calls and pink, scaling with joints "
+    "and steps, memory, and sweep throughput per engine. The tables go to stdout, progress "
+    "to stderr. BLAS runs on one thread."
+)
 
 #: What the benchmark needs of the ``bench`` extra: the compiled path, the sweep engines'
 #: measure (a Dask cluster, the workers' CPU time), the figures. pink is optional.
@@ -131,11 +137,16 @@ def paper_runs(cfg: dict[str, Any]) -> dict[str, tuple[int, float]]:
 
 def main(argv: list[str] | None = None) -> int:
     """Run the benchmark; print the tables; with ``--write-docs`` regenerate the docs."""
-    parser = argparse.ArgumentParser(prog="aik-pin bench", description=__doc__)
-    parser.add_argument("--quick", action="store_true", help="short run (CI), < 30 s")
-    parser.add_argument("--write-docs", action="store_true", help="write docs/PERFORMANCE.md")
+    parser = argparse.ArgumentParser(prog="aik-pin bench", description=DESCRIPTION)
+    parser.add_argument("--quick", action="store_true", help="short run (CI), about a minute")
     parser.add_argument(
-        "--docs-dir", type=Path, help="where the docs go (default: docs/ of the source checkout)"
+        "--write-docs", action="store_true", help="write PERFORMANCE.md and its plots"
+    )
+    parser.add_argument(
+        "--docs-dir",
+        type=Path,
+        metavar="DIR",
+        help="folder of --write-docs (default: the checkout's docs/)",
     )
     args = parser.parse_args(argv)
     for module in NEEDS:
