@@ -45,6 +45,7 @@ def test_a_bandwidth_gives_the_matched_gains_of_every_law(tmp_path: Path) -> Non
         assert result.success
 
 
+@pytest.mark.slow
 def test_the_installed_command_shows_those_gains_in_its_json(tmp_path: Path) -> None:
     script = shutil.which("aik-pin", path=str(Path(sys.executable).parent))
     assert script, "the aik-pin console script is not installed next to this python"

@@ -87,6 +87,7 @@ def test_run_eq45_json() -> None:
     assert len(re.findall(r"\[\d/3\]", proc.stderr)) == 3
 
 
+@pytest.mark.slow
 def test_run_table_and_out(short_file: Path, tmp_path: Path) -> None:
     out = tmp_path / "results"
     proc = _cli("run", str(short_file), "--out", str(out))
@@ -102,6 +103,7 @@ def test_run_table_and_out(short_file: Path, tmp_path: Path) -> None:
     assert "saved" in proc.stderr
 
 
+@pytest.mark.slow
 def test_run_json_quiet_matches_the_saved_results(short_file: Path, tmp_path: Path) -> None:
     proc = _cli("run", str(short_file), "--json", "--quiet", "--out", str(tmp_path))
     assert proc.returncode == 0 and proc.stderr == ""
@@ -224,6 +226,7 @@ def _readme_python_blocks() -> list[str]:
     return re.findall(r"```python\n(.*?)```", text, flags=re.DOTALL)
 
 
+@pytest.mark.slow
 def test_readme_python_example_runs() -> None:
     blocks = _readme_python_blocks()
     assert blocks, "README.md has no python code block"
@@ -250,6 +253,7 @@ def test_cli_prints_one_line_and_exits_2(tmp_path: Path, capsys: pytest.CaptureF
 
 
 # ------------------------------------------------ the installed command in a user's folder
+@pytest.mark.slow
 def test_run_exits_3_on_an_unreachable_case_with_full_json(user: Path) -> None:
     proc = aik_pin("run", "far.toml", "--json", cwd=user)
     assert proc.returncode == 3, proc.stderr
@@ -266,6 +270,7 @@ def test_run_exits_3_on_an_unreachable_case_with_full_json(user: Path) -> None:
     assert len(warnings) == 1 and warnings[0].startswith("aik-pin: warning: 270 of 401 desired")
 
 
+@pytest.mark.slow
 def test_run_exits_3_and_prints_the_whole_table(user: Path) -> None:
     proc = aik_pin("run", "far.toml", cwd=user)
     assert proc.returncode == 3
@@ -317,6 +322,7 @@ def _toml_from_record(record: dict[str, Any]) -> str:
     return "\n".join(lines) + "\n"
 
 
+@pytest.mark.slow
 def test_json_carries_units_and_enough_to_rerun_the_case(user: Path) -> None:
     proc = aik_pin("run", "short.toml", "--json", "--quiet", cwd=user)
     assert proc.returncode == 0, proc.stderr
@@ -342,6 +348,7 @@ def test_json_carries_units_and_enough_to_rerun_the_case(user: Path) -> None:
             np.testing.assert_allclose(second["metrics"][name], first["metrics"][name], rtol=1e-12)
 
 
+@pytest.mark.slow
 def test_table_headers_carry_units(user: Path) -> None:
     proc = aik_pin("run", "short.toml", "--quiet", cwd=user)
     assert proc.returncode == 0
@@ -355,6 +362,7 @@ def test_table_headers_carry_units(user: Path) -> None:
     assert "[rad/s^3]" in units and "[rad]" in units and "[m" in units
 
 
+@pytest.mark.slow
 def test_outputs_are_ignored_by_git(user: Path) -> None:
     """In a checkout, ``git check-ignore`` ignores the files ``aik-pin run --out results``
     writes and those of ``aik-pin reproduce``'s default folder."""

@@ -27,6 +27,7 @@ def _run(*args: str) -> subprocess.CompletedProcess[str]:
     )
 
 
+@pytest.mark.slow
 def test_custom_urdf_runs_on_ur5_and_prints_every_law() -> None:
     done = _run("--headless", "--duration", "0.6")
     assert done.returncode == 0, done.stderr
@@ -50,6 +51,7 @@ def test_custom_urdf_bad_frame_is_one_line_and_exit_2() -> None:
     assert "Traceback" not in done.stderr
 
 
+@pytest.mark.slow
 def test_online_loop_prints_the_error_as_it_goes_and_exits_0() -> None:
     done = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "online_loop.py"), "--duration", "0.5"],
@@ -73,6 +75,7 @@ def test_online_loop_prints_the_error_as_it_goes_and_exits_0() -> None:
         (["--duration", "-1"], "--duration: expected a finite number > 0"),
     ],
 )
+@pytest.mark.slow
 def test_the_online_loop_refuses_bad_arguments_in_one_line(args: list[str], said: str) -> None:
     proc = subprocess.run(
         [sys.executable, str(ROOT / "examples" / "online_loop.py"), *args]

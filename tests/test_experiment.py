@@ -104,6 +104,7 @@ def test_every_example_parses_and_builds(path: Path) -> None:
 
 
 @pytest.mark.parametrize("path", EXAMPLE_FILES, ids=lambda p: p.stem)
+@pytest.mark.slow
 def test_every_example_runs_successfully(path: Path) -> None:
     """At the file's own duration; dt = 1e-3 s (at most) keeps the suite fast."""
     exp = load_experiment(path)

@@ -34,6 +34,9 @@ from fuzz.toml_mutate import TOML_MUTATIONS, toml_corpus
 from aik_pin.errors import InvalidURDF
 from aik_pin.model.urdf_check import check_tree
 
+#: The corpora take seconds to build and run: system tests, run with ``-m slow``.
+pytestmark = pytest.mark.slow
+
 #: Known failures by case name (none: the diverging CLIK run with gain 1e308 that reported
 #: chattering = inf now gives a finite index, see test_properties.py).
 KNOWN_BAD: dict[str, str] = {}

@@ -110,6 +110,7 @@ def test_import_time_lines_are_parsed() -> None:
     assert cumulative_seconds(stderr) == pytest.approx({"pinocchio": 0.15, "aik_pin": 0.42})
 
 
+@pytest.mark.slow
 def test_no_optional_package_is_imported_until_a_feature_uses_it(tmp_path: Path) -> None:
     code = textwrap.dedent(
         f"""
@@ -312,6 +313,7 @@ print(json.dumps(out))
 """
 
 
+@pytest.mark.slow
 def test_module_level_sites_and_their_commands(tmp_path: Path) -> None:
     experiment = ROOT / "examples" / "three_link_eq45.toml"
     track = TRACK.replace("DURATION", "0.1")

@@ -183,6 +183,7 @@ def test_report_survives_save_and_load(
     assert old.summary()["limits"] is None
 
 
+@pytest.mark.slow
 def test_cli_reports_limits(tmp_path: Path) -> None:
     """The installed console script, from a folder outside the checkout."""
     exe = shutil.which("aik-pin")
@@ -252,6 +253,7 @@ def test_bad_limits_table(table: str, match: str) -> None:
         run_experiment(load_experiment(text))
 
 
+@pytest.mark.slow
 def test_limits_table_reaches_track() -> None:
     from aik_pin.experiment import load_experiment, run_experiment
 

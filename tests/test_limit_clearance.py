@@ -212,6 +212,7 @@ def _null_space_jump(
 
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(st.integers(0, 10**6), st.integers(2, 6), JOINT_TYPES)
+@pytest.mark.slow
 def test_random_chains_keep_their_limits_through_state_jumps(
     seed: int, n: int, types: list[str]
 ) -> None:

@@ -157,6 +157,7 @@ def test_viability_bound_is_the_root_of_the_stopping_condition() -> None:
 
 @SETTINGS
 @given(st.integers(0, 10_000), st.sampled_from([1e-3, 1e-2, 0.05]))
+@pytest.mark.slow
 def test_bounds_are_recursively_feasible(seed: int, h: float) -> None:
     """Any command inside the box, step after step, keeps q and qdot within the limits
     and the box non-empty; braking at the end stops before the bound."""
@@ -246,6 +247,7 @@ def test_freeze_windup_stops_the_states_only_on_held_axes() -> None:
 
 @SETTINGS
 @given(st.integers(0, 10_000), st.sampled_from([1, 2]))
+@pytest.mark.slow
 def test_clearing_steps_ahead_changes_no_command(seed: int, order: int) -> None:
     """A closed loop of random tasks: the solver that clears steps ahead returns exactly
     the commands of the one that forms the box every step."""

@@ -58,6 +58,7 @@ def _sample_excursions(limits: JointLimits, result: aik_pin.TrackingResult) -> t
     JOINT_TYPES,
     st.sampled_from(["reachable", "unreachable", "too fast"]),
 )
+@pytest.mark.slow
 def test_random_chains_keep_their_limits(seed: int, n: int, types: list[str], kind: str) -> None:
     arm = aik_pin.load_arm(random_chain_urdf(seed, n, joint_types=types), "ee", "position")
     rng = np.random.default_rng(seed)
@@ -132,6 +133,7 @@ def panda_runs() -> dict[str, list[aik_pin.TrackingResult]]:
     }
 
 
+@pytest.mark.slow
 def test_panda_without_limits_reports_the_excursion(panda_runs: dict) -> None:
     for r in panda_runs["off"]:
         assert r.success and r.within_limits is False and not r.limits["enforced"]
@@ -155,6 +157,7 @@ def test_panda_with_limits_keeps_them_and_the_task(panda_runs: dict) -> None:
         assert error_on < 2.0 * error_off + 1e-5, (on.label, error_on, error_off)
 
 
+@pytest.mark.slow
 def test_panda_example_on_the_command_line(tmp_path: Path) -> None:
     """The README's command, with the installed console script, outside the checkout."""
     exe = shutil.which("aik-pin")
@@ -212,6 +215,7 @@ class JointPath:
 
 
 @pytest.mark.parametrize("name", ["sosmik", "csosm-aik", "tik"])
+@pytest.mark.slow
 def test_anti_windup_after_a_second_on_a_limit(two_link: aik_pin.Arm, name: str) -> None:
     """Joint 1 capped at 0.6 rad while the target asks for 0.9 rad from 0.15 s to 1.3 s."""
     qa, qb = np.array([0.3, 1.2]), np.array([0.9, 0.6])

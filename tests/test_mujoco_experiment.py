@@ -91,6 +91,7 @@ def test_mujoco_engine_without_the_extra_says_how_to_install(monkeypatch):
     assert load_experiment(BASE).plant == PlantSpec()  # the kinematic plant needs nothing
 
 
+@pytest.mark.slow
 def test_cli_without_the_extra_is_one_line_and_exit_2(tmp_path):
     # a Python whose `import mujoco` fails: a sitecustomize shadowing the module
     (tmp_path / "shadow").mkdir()

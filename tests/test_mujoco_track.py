@@ -52,6 +52,7 @@ def _paper_circle(law: str, plant: MuJoCoPlant | None, duration: float = 4.0):
 
 
 @pytest.mark.parametrize("law", LAWS)
+@pytest.mark.slow
 def test_exact_inertias_and_computed_torque_match_the_kinematic_plant(law):
     kinematic = _paper_circle(law, None)
     dynamic = _paper_circle(law, MuJoCoPlant())
@@ -76,6 +77,7 @@ def test_a_payload_degrades_every_law_on_the_three_link_arm():
 
 
 @pytest.mark.parametrize("name", ["ur5_circle", "panda_circle"])
+@pytest.mark.slow
 def test_example_arms_track_the_10_cm_circle_in_mujoco_with_every_law(name):
     exp = load_experiment(ROOT / "examples" / f"{name}.toml")
     exp = dataclasses.replace(exp, plant=PlantSpec("mujoco"))
@@ -87,6 +89,7 @@ def test_example_arms_track_the_10_cm_circle_in_mujoco_with_every_law(name):
         assert r.plant["meshes_dropped"] > 0  # their URDFs name Collada and STL meshes
 
 
+@pytest.mark.slow
 def test_results_with_a_plant_are_ordinary_results(tmp_path):
     from aik_pin import plotting, viewer
 
@@ -122,6 +125,7 @@ def test_rk4_is_refused_with_a_plant():
         load_experiment(text)
 
 
+@pytest.mark.slow
 def test_readme_command_runs_the_mujoco_example(tmp_path):
     (tmp_path / "examples").mkdir()
     shutil.copy(ROOT / "examples" / "three_link_mujoco.toml", tmp_path / "examples")
@@ -139,6 +143,7 @@ def test_readme_command_runs_the_mujoco_example(tmp_path):
         assert saved.success and saved.plant["engine"] == "mujoco"
 
 
+@pytest.mark.slow
 def test_online_loop_with_mujoco_prints_the_error_as_it_goes():
     done = subprocess.run(
         [

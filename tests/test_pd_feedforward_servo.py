@@ -86,6 +86,7 @@ def _follow(arm: aik_pin.Arm, plant: MuJoCoPlant, order: int, seconds: float = 1
 
 @pytest.mark.parametrize("bandwidth", BANDWIDTHS)
 @pytest.mark.parametrize("order", [1, 2])
+@pytest.mark.slow
 def test_the_servo_follows_a_sinusoid_at_any_bandwidth(
     chain: aik_pin.Arm, order: int, bandwidth: float
 ) -> None:

@@ -276,6 +276,7 @@ def _not_regular(saved: Path, folder: Path, which: str, kind: str) -> Path:
     return stem
 
 
+@pytest.mark.slow
 def test_result_files_that_are_not_regular_files_neither_hang_load_nor_view(
     saved: Path, tmp_path: Path
 ) -> None:

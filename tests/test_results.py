@@ -300,6 +300,7 @@ def test_save_wraps_os_errors_with_the_path(perturbed: TrackingResult, tmp_path:
 
 # ----------------------------------------------------------------------- file modes
 @pytest.mark.parametrize(("umask", "mode"), [(0o022, 0o644), (0o077, 0o600), (0o002, 0o664)])
+@pytest.mark.slow
 def test_result_files_follow_the_umask(user: Path, umask: int, mode: int) -> None:
     proc = aik_pin("run", "short.toml", "--out", "results", "--quiet", cwd=user, umask=umask)
     assert proc.returncode == 0, proc.stderr

@@ -108,6 +108,7 @@ def test_joints_off_the_chain_are_locked() -> None:
 
 
 # ----------------------------------------------------------------------- printing an arm
+@pytest.mark.slow
 def test_print_arm_is_one_line() -> None:
     code = "from aik_pin import robots; print(robots.example('ur5')); print([robots.two_link()])"
     out = subprocess.run(

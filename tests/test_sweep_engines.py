@@ -57,6 +57,7 @@ def test_two_local_workers_give_the_same_rows(
     assert rows(tmp_path / "out" / "runs.csv") == table
 
 
+@pytest.mark.slow
 def test_a_dask_local_cluster_gives_the_same_rows(
     reference: tuple[Path, list[dict[str, str]]], tmp_path: Path
 ) -> None:
@@ -113,6 +114,7 @@ def test_a_dead_local_worker_has_its_runs_rerun(
     assert any(r["run"] == "3" for r in table)
 
 
+@pytest.mark.slow
 def test_a_dead_dask_worker_has_its_runs_rerun(
     reference: tuple[Path, list[dict[str, str]]],
 ) -> None:
@@ -146,6 +148,7 @@ def test_a_dead_dask_worker_has_its_runs_rerun(
     assert [r["IAE_y"] for r in got[5]] == [r["IAE_y"] for r in fresh]
 
 
+@pytest.mark.slow
 def test_a_torn_table_resumes_without_duplicates(
     reference: tuple[Path, list[dict[str, str]]], tmp_path: Path
 ) -> None:
@@ -161,6 +164,7 @@ def test_a_torn_table_resumes_without_duplicates(
     assert rows(csv_path) == table
 
 
+@pytest.mark.slow
 def test_out_refuses_another_file_or_seed_unless_force(
     reference: tuple[Path, list[dict[str, str]]], tmp_path: Path
 ) -> None:
@@ -206,6 +210,7 @@ def test_summary_from_the_table(reference: tuple[Path, list[dict[str, str]]]) ->
     assert (out / "sweep.png").stat().st_size > 10_000
 
 
+@pytest.mark.slow
 def test_failed_runs_exit_3_with_every_output(tmp_path: Path) -> None:
     path = small_file(tmp_path)
     path.write_text(path.read_text().replace("dt = 1e-3", "dt = 1e-3\nmax_error = 0.001"))
@@ -300,6 +305,7 @@ def test_a_local_sweep_resumed_on_a_dask_cluster_gives_the_same_table(tmp_path: 
         (("--scheduler", "tcp://127.0.0.1:9", "--workers", "2"), "has its own"),
     ],
 )
+@pytest.mark.slow
 def test_bad_engine_options_are_refused_before_any_work(
     tmp_path: Path, extra: tuple[str, ...], message: str
 ) -> None:

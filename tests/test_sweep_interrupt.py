@@ -83,6 +83,7 @@ def _resume(sweep_file: Path, cwd: Path) -> subprocess.CompletedProcess[str]:
     )  # fmt: skip
 
 
+@pytest.mark.slow
 def test_ctrl_c_returns_within_2_s_and_leaves_a_resumable_table(
     sweep_file: Path, tmp_path: Path, cleanup: list[subprocess.Popen[str]]
 ) -> None:
@@ -109,6 +110,7 @@ def test_ctrl_c_returns_within_2_s_and_leaves_a_resumable_table(
     assert "runs already in out" in done.stderr
 
 
+@pytest.mark.slow
 def test_kill_9_of_the_parent_takes_its_workers_and_the_same_command_resumes(
     sweep_file: Path, tmp_path: Path, cleanup: list[subprocess.Popen[str]]
 ) -> None:

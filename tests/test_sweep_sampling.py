@@ -101,6 +101,7 @@ def test_load_experiment_gives_the_nominal_case(tmp_path: Path) -> None:
     assert exp.uncertainty[2].scale == 0.5  # type: ignore[attr-defined]  # the grid's first
 
 
+@pytest.mark.slow
 def test_aik_pin_run_runs_the_nominal_case(tmp_path: Path) -> None:
     path = small_file(tmp_path)
     done = aik_pin("run", str(path), "--json", cwd=tmp_path)
@@ -148,6 +149,7 @@ def test_bad_input_is_refused(tmp_path: Path, old: str, new: str, message: str) 
 
 
 @pytest.mark.parametrize("case", [0, 2, 5, 10, 15, 16])
+@pytest.mark.slow
 def test_the_command_refuses_bad_input_before_any_work(tmp_path: Path, case: int) -> None:
     old, new, message = BAD[case]
     path = _bad_file(tmp_path, old, new)

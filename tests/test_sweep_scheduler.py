@@ -80,6 +80,7 @@ def test_a_port_with_nothing_listening_is_refused_at_once(
     assert "cannot reach the scheduler" in err and "refused" in err, err
 
 
+@pytest.mark.slow
 def test_a_port_that_never_answers_is_refused_within_the_timeout(
     tmp_path: Path, silent_port: int
 ) -> None:

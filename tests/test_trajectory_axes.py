@@ -115,6 +115,7 @@ def test_experiment_trajectories_declare_the_task_axes(tmp_path: Path) -> None:
         run_experiment(exp)
 
 
+@pytest.mark.slow
 def test_the_cli_exits_2_naming_both(tmp_path: Path) -> None:
     assert ROOT not in tmp_path.parents
     (tmp_path / "m.toml").write_text(MISMATCH)

@@ -68,6 +68,7 @@ def test_track_reports_the_fraction_beyond_reach() -> None:
 
 
 @pytest.mark.parametrize("quiet", [False, True], ids=["verbose", "quiet"])
+@pytest.mark.slow
 def test_run_exits_3_with_the_fraction_in_the_table(user: Path, quiet: bool) -> None:
     proc = aik_pin("run", "far.toml", *(["--quiet"] if quiet else []), cwd=user)
     assert proc.returncode == 3, proc.stderr
@@ -79,6 +80,7 @@ def test_run_exits_3_with_the_fraction_in_the_table(user: Path, quiet: bool) -> 
     assert "clik: unreachable: 209 of 301 desired samples lie beyond the arm's reach" in proc.stdout
 
 
+@pytest.mark.slow
 def test_run_json_reports_the_fraction_and_exits_3(user: Path) -> None:
     proc = aik_pin("run", "far.toml", "--json", "--quiet", cwd=user)
     assert proc.returncode == 3, proc.stderr

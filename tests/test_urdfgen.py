@@ -280,6 +280,7 @@ def test_check_flags_a_stale_file_without_writing(
     assert paths[0].read_text(encoding="utf-8") == "<robot/>"
 
 
+@pytest.mark.slow
 def test_module_entry_point_checks_repo_files() -> None:
     run = subprocess.run(
         [sys.executable, "-m", "aik_pin.model.urdfgen", "--check"], capture_output=True, text=True

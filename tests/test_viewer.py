@@ -77,6 +77,7 @@ def _placements(arm: ap.Arm, q: np.ndarray) -> dict[str, np.ndarray]:
 
 
 # ------------------------------------------------------------------ page contents (no browser)
+@pytest.mark.slow
 def test_page_is_self_contained(page_file: Path) -> None:
     page = page_file.read_text()
     assert "<script src" not in page and "<link" not in page
@@ -154,6 +155,7 @@ def test_bad_inputs_are_refused(three: list[ap.TrackingResult]) -> None:
     assert viewer.arm_for(three[0]).name == "three-link"
 
 
+@pytest.mark.slow
 def test_view_command_writes_html_from_saved_results(
     three: list[ap.TrackingResult], tmp_path: Path
 ) -> None:
@@ -176,6 +178,7 @@ def _listening(pid: int) -> list[tuple[str, int]]:
     return [(c.laddr.ip, c.laddr.port) for c in conns if c.status == psutil.CONN_LISTEN]
 
 
+@pytest.mark.slow
 def test_live_server_binds_loopback_serves_and_stops(three: list[ap.TrackingResult]) -> None:
     player = viewer.play(three[2])
     try:
@@ -287,6 +290,7 @@ def _shot(pg) -> np.ndarray:  # noqa: ANN001
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_browser_loads_nothing_from_the_network(page) -> None:  # noqa: ANN001
     assert page.blocked_requests == []
     assert page.evaluate("() => viewer.renderer.getContext() !== null")
@@ -348,6 +352,7 @@ def test_browser_pixels_show_the_circle_and_the_links(page, three) -> None:  # n
 
 
 @pytest.mark.browser
+@pytest.mark.slow
 def test_screenshot_writes_a_png(page_file: Path, tmp_path: Path) -> None:
     _need_chromium()
     from PIL import Image
@@ -366,6 +371,7 @@ def test_screenshot_writes_a_png(page_file: Path, tmp_path: Path) -> None:
 
 
 @pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM])
+@pytest.mark.slow
 def test_view_command_serves_until_interrupted(
     three: list[ap.TrackingResult], tmp_path: Path, sig: signal.Signals
 ) -> None:

@@ -8,6 +8,7 @@ import re
 from pathlib import Path
 
 import numpy as np
+import pytest
 
 import aik_pin
 from aik_pin import TIK, robots, trajectories, viewer
@@ -19,6 +20,7 @@ def scene_bytes(page: Path) -> bytes:
     return b"".join(base64.b64decode(b) for b in blobs)
 
 
+@pytest.mark.slow
 def test_a_joint_held_at_its_bound_gets_a_marker(tmp_path: Path) -> None:
     arm = robots.three_link()  # joint limits +-pi; the paper's q0 puts joint 1 on pi
     q0 = [math.pi, -math.pi / 2, -math.pi / 2]
@@ -33,6 +35,7 @@ def test_a_joint_held_at_its_bound_gets_a_marker(tmp_path: Path) -> None:
         assert f"aik/limits/tik/{arm.model.names[joint]}".encode() not in scene
 
 
+@pytest.mark.slow
 def test_an_arm_away_from_its_bounds_has_no_marker(tmp_path: Path) -> None:
     arm = robots.example("ur5")
     q0 = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])

@@ -74,6 +74,7 @@ def _kill_all(processes: list[psutil.Process], proc: subprocess.Popen[str]) -> N
     proc.wait(10)
 
 
+@pytest.mark.slow
 def test_port_0_prints_the_port_it_serves_on(result_stem: Path, tmp_path: Path) -> None:
     proc, port = _serve(result_stem, tmp_path, "--port", "0")
     server = psutil.Process(proc.pid).children(recursive=True)
@@ -85,6 +86,7 @@ def test_port_0_prints_the_port_it_serves_on(result_stem: Path, tmp_path: Path) 
         _kill_all(server, proc)
 
 
+@pytest.mark.slow
 def test_kill_9_of_view_takes_its_server_along(result_stem: Path, tmp_path: Path) -> None:
     proc, port = _serve(result_stem, tmp_path)
     server = psutil.Process(proc.pid).children(recursive=True)
@@ -128,6 +130,7 @@ Kd = 600.0
 """
 
 
+@pytest.mark.slow
 def test_a_missing_mesh_is_a_warning_naming_the_file(
     tmp_path: Path, capsys: pytest.CaptureFixture[str]
 ) -> None:
@@ -164,6 +167,7 @@ def saved(tmp_path_factory: pytest.TempPathFactory) -> Path:
     return npz
 
 
+@pytest.mark.slow
 def test_view_html_writes_the_page_and_exits(saved: Path, tmp_path: Path) -> None:
     start = time.monotonic()
     proc = aik_pin("view", "--result", str(saved), "--html", "tik.html", cwd=tmp_path, timeout=60)
@@ -187,6 +191,7 @@ def test_view_serves_only_without_html_or_with_serve() -> None:
     assert not serves(parse(["view", "--result", "a.npz", "--no-serve"]))
 
 
+@pytest.mark.slow
 def test_view_html_leaves_no_server_behind(saved: Path, tmp_path: Path) -> None:
     """The export starts a loopback server for a moment; it is gone when the command ends."""
     before = {p.pid for p in psutil.process_iter()}
@@ -200,6 +205,7 @@ def test_view_html_leaves_no_server_behind(saved: Path, tmp_path: Path) -> None:
     assert loopback == []
 
 
+@pytest.mark.slow
 def test_view_missing_result_names_the_file_given(tmp_path: Path) -> None:
     proc = aik_pin("view", "--result", "nope.npz", "--html", "x.html", cwd=tmp_path, timeout=60)
     assert proc.returncode == 2
