@@ -1,6 +1,7 @@
 """``import aik_pin`` is fast and lean; each optional feature names its extra when missing.
 
-- the import time, Pinocchio's own import left out, best of 3 (the machine is shared);
+- the import time after Pinocchio's own import (and numpy's, which it brings), best of 3
+  (the machine is shared);
 - none of the optional packages is imported by ``import aik_pin`` or a short ``track()``;
 - the extras of ``pyproject.toml``: ``all`` is every runtime extra, the core has none of
   their packages, and every :func:`aik_pin.extras.require` names an extra that installs
@@ -84,19 +85,19 @@ def cumulative_seconds(stderr: str) -> dict[str, float]:
 
 
 def test_import_time_without_pinocchio_is_under_budget(tmp_path: Path) -> None:
+    """Pinocchio (with numpy, which it imports) is imported first; ``aik_pin``'s cumulative
+    time is then what aik_pin adds to it."""
     env = _env(tmp_path)
-    warm = _python("import aik_pin", env, tmp_path)  # writes the bytecode cache
+    code = "import pinocchio; import aik_pin"
+    warm = _python(code, env, tmp_path)  # writes the bytecode cache
     assert warm.returncode == 0, warm.stderr
-    own, numpy = [], []
+    own = []
     for _ in range(3):
-        proc = _python("import aik_pin", env, tmp_path, "-X", "importtime")
+        proc = _python(code, env, tmp_path, "-X", "importtime")
         assert proc.returncode == 0, proc.stderr[-2000:]
-        times = cumulative_seconds(proc.stderr)
-        own.append(times["aik_pin"] - times.get("pinocchio", 0.0))
-        numpy.append(times.get("numpy", 0.0))
+        own.append(cumulative_seconds(proc.stderr)["aik_pin"])
     assert min(own) < IMPORT_BUDGET, (
-        f"import aik_pin without pinocchio took {[round(t, 3) for t in own]} s (numpy's own "
-        f"import in those runs: {[round(t, 3) for t in numpy]} s; load average "
+        f"import aik_pin after pinocchio took {[round(t, 3) for t in own]} s (load average "
         f"{os.getloadavg()[0]:.1f} on {os.cpu_count()} cores)"
     )
 
