@@ -237,8 +237,9 @@ def test_in_process_sites(tmp_path: Path, monkeypatch: pytest.MonkeyPatch) -> No
     from aik_pin.sweep.figure import sweep_plot
     from aik_pin.viewer.browser import open_page
 
-    for name in ("matplotlib", "mujoco", "playwright", "psutil"):
-        monkeypatch.setitem(sys.modules, name, None)
+    blocked = ("matplotlib", "mujoco", "playwright", "psutil")
+    for name in [m for m in sys.modules if m.split(".")[0] in blocked] + list(blocked):
+        monkeypatch.setitem(sys.modules, name, None)  # submodules too, if imported before
     values = {"a": {k: np.ones(2) for k in ("IAE", "max_abs")} | {"success": np.ones(2, bool)}}
     with pytest.raises(MissingExtra, match=_says("plot")):
         sweep_plot(values, {"a": "tik"}, tmp_path / "s.png", title="t", units="m")
@@ -285,7 +286,8 @@ def test_sweep_command_without_matplotlib_is_one_line(
 
 
 #: Run in a fresh interpreter where no optional package can be imported: the sites that
-#: import their extra with the module itself (plotting, report, viewer, kernels).
+#: import their extra with the module itself (plotting, report, kernels) or with the
+#: first name used (the viewer), and ``python -m aik_pin.viewer`` without meshcat.
 MODULE_SITES = """
 import contextlib, io, json, math, os, sys, importlib
 for name in {heavy}:
@@ -293,12 +295,23 @@ for name in {heavy}:
 from aik_pin.cli import main
 from aik_pin.errors import MissingExtra
 out = {{}}
-for module in ("aik_pin.plotting", "aik_pin.report", "aik_pin.viewer", "aik_pin.sim.kernels"):
+for module, name in (("aik_pin.plotting", None), ("aik_pin.report", None),
+                     ("aik_pin.viewer", "play"), ("aik_pin.sim.kernels", None)):
     try:
-        importlib.import_module(module)
+        found = importlib.import_module(module)
+        if name is not None:
+            getattr(found, name)
         out[module] = "imported"
     except MissingExtra as exc:
         out[module] = str(exc)
+import runpy
+sys.argv = ["aik_pin.viewer", "docs"]
+err = io.StringIO()
+with contextlib.redirect_stderr(err):
+    try:
+        runpy.run_module("aik_pin.viewer", run_name="__main__", alter_sys=True)
+    except SystemExit as exc:
+        out["viewer docs"] = [exc.code, err.getvalue()]
 for argv in (["reproduce", "two-link", "--out", "rep"], ["view", "--no-serve", "x.toml"],
              ["run", {experiment!r}, "--view"]):
     err = io.StringIO()
@@ -327,6 +340,10 @@ def test_module_level_sites_and_their_commands(tmp_path: Path) -> None:
     assert out["aik_pin.plotting"] == f"drawing a figure {plot}"
     assert out["aik_pin.report"] == f"aik-pin reproduce {plot}"
     assert out["aik_pin.viewer"] == f"the meshcat viewer {viewer}"
+    assert out["viewer docs"] == [
+        2,
+        f"python -m aik_pin.viewer: error: the meshcat viewer {viewer}\n",
+    ]
     assert out["aik_pin.sim.kernels"] == (
         f"the compiled step needs the numba package; install it with: {install_command('fast')}"
     )

@@ -20,9 +20,9 @@ from pathlib import Path
 from typing import Any
 
 ROOT = Path(__file__).resolve().parents[1]
-#: Added after the core checks: figures, the MuJoCo study and the compiled step (with
-#: which ``docs/REPRODUCTION.md`` was written).
-EXTRAS = "[plot,mujoco,fast]"
+#: Added after the core checks: every runtime extra, as the README's set-up installs them
+#: (``docs/REPRODUCTION.md`` was written with them: the compiled step, the MuJoCo study).
+EXTRAS = "[all]"
 #: Not copied into the build folder: history, environments, caches and earlier builds.
 NOT_SOURCES = shutil.ignore_patterns(
     ".git", ".venv", "venv", "build", "dist", "site", "*.egg-info", "__pycache__", ".*_cache",

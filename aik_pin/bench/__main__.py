@@ -149,14 +149,14 @@ def main(argv: list[str] | None = None) -> int:
         help="folder of --write-docs (default: the checkout's docs/)",
     )
     args = parser.parse_args(argv)
-    for module in NEEDS:
-        require(module, "bench", "aik-pin bench")
     if args.write_docs and args.docs_dir is None:  # refused before anything is measured
         try:
             args.docs_dir = resources.docs_dir(f"{parser.prog} --write-docs", "pass --docs-dir DIR")
         except AikPinError as exc:
             print(f"{parser.prog}: error: {exc}", file=sys.stderr)
             return 2
+    for module in NEEDS:
+        require(module, "bench", "aik-pin bench")
     cfg = QUICK if args.quick else FULL
     log = sys.stderr
     with ExitStack() as stack:

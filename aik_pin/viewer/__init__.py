@@ -10,7 +10,8 @@
 - :func:`screenshot` renders an exported page in headless Chromium (system ``chromium``
   and playwright, of the ``test`` extra).
 
-Importing this package needs the ``viewer`` extra (meshcat).
+These names need the ``viewer`` extra (meshcat): the first one used imports it, or raises
+:class:`~aik_pin.errors.MissingExtra` with the ``pip install`` command.
 
 Regenerate the screenshots ``docs/viewer_*.png`` (three-link, anthropomorphic, two-link,
 UR5, Panda)::
@@ -18,11 +19,36 @@ UR5, Panda)::
     python -m aik_pin.viewer docs
 """
 
+from __future__ import annotations
+
+import importlib
+from typing import TYPE_CHECKING, Any
+
 from ..extras import require
 
-require("meshcat", "viewer", "the meshcat viewer")
-from .browser import screenshot  # noqa: E402
-from .command import main, serve, view_command  # noqa: E402
-from .playback import Player, arm_for, play, to_html  # noqa: E402
+if TYPE_CHECKING:
+    from .browser import screenshot
+    from .command import main, serve, view_command
+    from .playback import Player, arm_for, play, to_html
+
+#: Each public name and the module that defines it.
+_WHERE = {
+    "Player": "playback",
+    "arm_for": "playback",
+    "play": "playback",
+    "to_html": "playback",
+    "screenshot": "browser",
+    "main": "command",
+    "serve": "command",
+    "view_command": "command",
+}
 
 __all__ = ["Player", "arm_for", "main", "play", "screenshot", "serve", "to_html", "view_command"]
+
+
+def __getattr__(name: str) -> Any:
+    """Import the viewer (and meshcat) on first use of one of its names."""
+    if name not in _WHERE:
+        raise AttributeError(f"module {__name__!r} has no attribute {name!r}")
+    require("meshcat", "viewer", "the meshcat viewer")
+    return getattr(importlib.import_module(f".{_WHERE[name]}", __name__), name)
