@@ -35,7 +35,7 @@ def tick_rows(
         cmd = tracker.step(t, q, v)
         q, v = cmd.q_ref, cmd.qdot_ref
         parts = (cmd.qddot, cmd.qdot_ref, cmd.q_ref, cmd.x_d, cmd.x, cmd.error)
-        rows.append(np.concatenate([*parts, [cmd.damping, cmd.horizon]]))
+        rows.append(np.concatenate([*parts, [cmd.damping_factor, cmd.horizon]]))
         t += dt * (1.0 + 0.3 * math.sin(k)) if jitter else dt
     return np.array(rows)
 

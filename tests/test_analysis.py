@@ -248,7 +248,7 @@ def test_printed_form_diverges_and_stops_cleanly(three_link: Arm, paper_circle, 
     assert "diverged" in res.message
     # measured: stops at t = 2.6 s (SOSMIK, Kr = 0) and 1.02 s (CSOSM-AIK)
     assert res.t[-1] < 3.5
-    for name in ("q", "qdot", "qddot", "x", "xdot", "error", "damping"):
+    for name in ("q", "qdot", "qddot", "x", "xdot", "error", "damping_factor"):
         assert np.all(np.isfinite(getattr(res, name))), name
     for value in res.states.values():
         assert np.all(np.isfinite(value))

@@ -12,7 +12,7 @@ from aik_pin import trajectories as tr
 BAD_INPUTS = [
     (InvalidGain, lambda: TIK(1, 1, posture_gain="x")),
     (InvalidGain, lambda: TIK(1, 1, posture_gain=None)),
-    (InvalidInput, lambda: TIK(1, 1, damping="none")),
+    (InvalidInput, lambda: TIK(1, 1, inverse="none")),
     (InvalidInput, lambda: DampedInverse("a")),  # type: ignore[arg-type]
     (InvalidInput, lambda: DampedInverse(0.05, None)),  # type: ignore[arg-type]
     (InvalidInput, lambda: aik_pin.model.robots.three_link().check_configuration("ab", "q0")),

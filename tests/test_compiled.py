@@ -35,7 +35,7 @@ from aik_pin.uncertainty import (
 )
 
 TOL = 1e-12
-FIELDS = ("q", "qdot", "qddot", "x", "xdot", "error", "damping")
+FIELDS = ("q", "qdot", "qddot", "x", "xdot", "error", "damping_factor")
 LAWS: dict[str, Callable[[], Any]] = {
     "tik": lambda: TIK(Kp=450.0, Kd=450.0),
     "sosmik": lambda: SOSMIK(Kp=450.0, Kd=250.0, Ki=300.0, K1=150.0, Kr=600.0),
@@ -147,7 +147,7 @@ def test_untouched_joint_limits_equal_the_readable_path(
     arm, trajectory = _ur5_circle("position")
     limits = JointLimits.from_model(arm.model, acceleration=1e4)
     reference, fast = both_paths(
-        monkeypatch, lambda: _track(arm, trajectory, Q5, law, limits=limits, duration=0.5)
+        monkeypatch, lambda: _track(arm, trajectory, Q5, law, joint_limits=limits, duration=0.5)
     )
     _assert_equal(reference, fast)
 
@@ -168,7 +168,7 @@ def test_joint_limits_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, l
     limits = dataclasses.replace(JointLimits.from_model(arm.model), **{_BOUND[held]: bound})
 
     def run(q0: np.ndarray = Q5) -> Any:
-        return _track(arm, trajectory, q0, law, limits=limits, duration=0.5)
+        return _track(arm, trajectory, q0, law, joint_limits=limits, duration=0.5)
 
     reference, fast = both_paths(monkeypatch, run)
     monkeypatch.setenv(compiled.SWITCH, "0")
@@ -199,7 +199,7 @@ def test_tracker_step_equals_the_readable_path(
                 LAWS[law](),
                 uncertainty=UNCERTAINTIES[kind](),
                 period=None if jitter else dt,
-                limits=limits,
+                joint_limits=limits,
             )
             return tick_rows(tracker, q0.copy(), dt, 200, jitter)
 
@@ -217,7 +217,7 @@ def test_damped_steps_equal_the_readable_path(monkeypatch: pytest.MonkeyPatch, l
     x0 = arm.task_pose(q0)
     inward = Circle((x0[0] - 0.3, x0[1]), 0.3, 2.0)
     reference, fast = both_paths(monkeypatch, lambda: _track(arm, inward, q0, law, duration=0.6))
-    assert np.any(reference.damping > 0.0)
+    assert np.any(reference.damping_factor > 0.0)
     _assert_equal(reference, fast)
 
 
@@ -238,7 +238,7 @@ def test_damped_steps_stay_compiled_and_python_solves_are_counted(
     for k in range(600):
         cmd = tracker.step(k * 1e-3, q, v)
         q, v = cmd.q_ref, cmd.qdot_ref
-        damped += cmd.damping > 0.0
+        damped += cmd.damping_factor > 0.0
     assert tracker.loop is not None and tracker.loop.compiled is not None
     assert damped > 0 and tracker.loop.compiled.python_solves == 0
 
@@ -301,7 +301,7 @@ def test_loop_switches_path_between_calls(monkeypatch: pytest.MonkeyPatch, law: 
             cmd = tracker.step(k * 1e-3, q, v)
             q, v = cmd.q_ref, cmd.qdot_ref
             parts = (cmd.qddot, cmd.qdot_ref, cmd.q_ref, cmd.x_d, cmd.x, cmd.error)
-            rows.append(np.concatenate([*parts, [cmd.damping, cmd.horizon]]))
+            rows.append(np.concatenate([*parts, [cmd.damping_factor, cmd.horizon]]))
         return np.array(rows)
 
     reference, mixed = run(None), run(50)

@@ -137,7 +137,7 @@ def assert_close(reference: np.ndarray, fast: np.ndarray, scale: np.ndarray, wha
 
 def _track_fields(result: Any, velocity_level: bool) -> dict[str, np.ndarray]:
     fields = {f: np.asarray(getattr(result, f)) for f in ("q", "qdot", "x", "xdot", "error")}
-    fields["damping"] = np.asarray(result.damping)
+    fields["damping_factor"] = np.asarray(result.damping_factor)
     fields["qddot"] = np.asarray(result.qddot) * (result.dt if velocity_level else 1.0)
     for name, value in result.states.items():
         fields["state " + name] = np.asarray(value)

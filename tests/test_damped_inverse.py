@@ -68,7 +68,7 @@ def test_tracker_damps_a_parallel_axis_arm_straight(
         tracker.reset(q)
         assert tracker.loop is not None and (tracker.loop.compiled is not None) == (path == "1")
         cmd = tracker.step(0.0, q, np.zeros(6))
-        assert cmd.damping == pytest.approx(INVERSE.max_damping, rel=1e-9)
+        assert cmd.damping_factor == pytest.approx(INVERSE.max_damping, rel=1e-9)
         assert np.all(np.isfinite(cmd.qddot)) and float(np.max(np.abs(cmd.qddot))) < 1e3
 
 
@@ -265,13 +265,13 @@ def test_undamped_two_link_at_its_singularity_does_not_raise(integrator: str):
     result = track(
         arm,
         tr.Circle(center=(2.4, 0.1), radius=0.05, period=2.0),
-        TIK(100, 20, damping=UNDAMPED),
+        TIK(100, 20, inverse=UNDAMPED),
         q0=(0.0, 0.0),
         duration=0.5,
         dt=1e-3,
         integrator=integrator,
     )
-    for name in ("q", "qdot", "qddot", "x", "error", "damping"):
+    for name in ("q", "qdot", "qddot", "x", "error", "damping_factor"):
         assert np.all(np.isfinite(getattr(result, name))), name
 
 
@@ -286,8 +286,8 @@ def test_undamped_pose_task_on_the_planar_arm_equals_the_planar_task(integrator:
         (tr.Circle(center=(0.05, 0.5), u=(-1, 0), v=(0, 1), **circle), tr.Sinusoid())
     )
     run: dict[str, Any] = dict(q0=THREE_LINK_Q0, duration=0.5, dt=1e-3, integrator=integrator)
-    r_pose = track(pose, tr.PoseTrajectory(spatial), TIK(100, 20, damping=UNDAMPED), **run)
-    r_planar = track(three, planar, TIK(100, 20, damping=UNDAMPED), **run)
+    r_pose = track(pose, tr.PoseTrajectory(spatial), TIK(100, 20, inverse=UNDAMPED), **run)
+    r_planar = track(three, planar, TIK(100, 20, inverse=UNDAMPED), **run)
     assert r_pose.success and r_planar.success
     np.testing.assert_allclose(r_pose.q, r_planar.q, atol=1e-12)
     np.testing.assert_allclose(r_pose.error[:, [0, 1, 5]], r_planar.error, atol=1e-12)

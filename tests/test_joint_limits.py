@@ -154,8 +154,8 @@ def test_every_result_reports_its_limits(panda_result: aik_pin.TrackingResult) -
     assert res.success and res.within_limits is False
     limits = JointLimits.from_model(robots.example("panda").model)
     pos, vel = _direct_report(limits, res.q, res.qdot)
-    assert res.limits["enforced"] is False
-    np.testing.assert_allclose(res.limits["position_violation"], pos, atol=1e-15)
+    assert res.limit_report["enforced"] is False
+    np.testing.assert_allclose(res.limit_report["position_violation"], pos, atol=1e-15)
     assert 0.09 < pos[0] < 0.12 and np.all(pos[1:] == 0.0)
     assert res.at_bound is not None and res.at_bound.shape == res.qdot.shape
     assert res.summary()["limits"]["saturated_fraction"][0] == pytest.approx(
@@ -258,10 +258,10 @@ def test_limits_table_reaches_track() -> None:
     text = re.sub(r"# acceleration = .*", "acceleration = 6.0", BASE)
     text = re.sub(r"# margin = .*", "margin = 0.05", text)
     exp = load_experiment(text)
-    assert exp.limits is not None and exp.limits.acceleration == 6.0
+    assert exp.joint_limits is not None and exp.joint_limits.acceleration == 6.0
     result = run_experiment(exp)[0]
-    record = result.limits["limits"]
-    assert result.limits["enforced"] and record["margin"] == 0.05
+    record = result.limit_report["limits"]
+    assert result.limit_report["enforced"] and record["margin"] == 0.05
     assert list(record["acceleration"]) == [6.0] * 7
     assert result.q[:, 0].max() <= 2.8973 - 0.05 + 1e-9  # the margin is kept
     assert np.abs(result.qddot).max() <= 6.0 * (1 + 1e-9)
@@ -275,14 +275,21 @@ def test_track_and_tracker_check_their_limits(panda_position: aik_pin.Arm) -> No
     law = aik_pin.TIK(Kp=400.0, Kd=40.0)
     with pytest.raises(InvalidInput, match="semi-implicit Euler"):
         aik_pin.track(
-            panda_position, circle, law, q0=q0, duration=0.1, dt=1e-3, limits=True, integrator="rk4"
+            panda_position,
+            circle,
+            law,
+            q0=q0,
+            duration=0.1,
+            dt=1e-3,
+            joint_limits=True,
+            integrator="rk4",
         )
     with pytest.raises(InvalidInput, match="JointLimits for 7 joints, got 1"):
         aik_pin.Tracker(
-            panda_position, circle, law, limits=JointLimits([-1.0], [1.0], [1.0], [1.0])
+            panda_position, circle, law, joint_limits=JointLimits([-1.0], [1.0], [1.0], [1.0])
         )
     with pytest.raises(InvalidInput, match="JointLimits or True"):
-        aik_pin.Tracker(panda_position, circle, law, limits="urdf")  # type: ignore[arg-type]
+        aik_pin.Tracker(panda_position, circle, law, joint_limits="urdf")  # type: ignore[arg-type]
 
 
 def test_online_tracker_keeps_the_limits_with_a_variable_tick(
@@ -295,7 +302,9 @@ def test_online_tracker_keeps_the_limits_with_a_variable_tick(
         {"type": "circle-relative", "radius": 0.15, "period": 3.0}, panda_position, q0
     )
     limits = JointLimits.from_model(panda_position.model)
-    tracker = aik_pin.Tracker(panda_position, circle, aik_pin.TIK(Kp=400.0, Kd=40.0), limits=True)
+    tracker = aik_pin.Tracker(
+        panda_position, circle, aik_pin.TIK(Kp=400.0, Kd=40.0), joint_limits=True
+    )
     rng = np.random.default_rng(0)
     q, qdot, t = q0.copy(), np.zeros(7), 0.0
     tracker.reset(q, qdot)

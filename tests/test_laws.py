@@ -42,7 +42,7 @@ FAST: dict[str, LawFactory] = {
     "clik": lambda **kw: CLIK(20.0, **kw),
 }
 LAWS = sorted(PAPER)
-ARRAYS = ("t", "q", "qdot", "qddot", "x", "xdot", "error", "damping")
+ARRAYS = ("t", "q", "qdot", "qddot", "x", "xdot", "error", "damping_factor")
 
 
 def _all_finite(res) -> bool:
@@ -160,7 +160,7 @@ def _smallest_sv(arm: Arm, q: np.ndarray) -> np.ndarray:
 @pytest.mark.parametrize("law", LAWS)
 def test_command_at_the_stretched_arm_is_finite_and_damped(three_link: Arm, law: str):
     damping = DampedInverse()
-    controller = PAPER[law](damping=damping)
+    controller = PAPER[law](inverse=damping)
     controller.bind(3)
     rng = np.random.default_rng(5)
     for q1 in (0.0, 0.7, -2.0):
@@ -186,16 +186,16 @@ def test_start_at_the_singular_configuration(three_link: Arm, law: str):
     res = track(
         three_link,
         _stretch(math.pi / 2),
-        PAPER[law](damping=damping),
+        PAPER[law](inverse=damping),
         q0=np.zeros(3),
         duration=2.0,
         dt=1e-3,
     )
     assert _all_finite(res)
-    assert res.damping[0] == pytest.approx(damping.max_damping, rel=1e-3)
+    assert res.damping_factor[0] == pytest.approx(damping.max_damping, rel=1e-3)
     singular = _smallest_sv(three_link, res.q) < damping.threshold
     assert singular[0]
-    assert np.all(res.damping[singular] > 0.0)
+    assert np.all(res.damping_factor[singular] > 0.0)
 
 
 @pytest.mark.parametrize("gains", ["paper", "fast"])
@@ -215,7 +215,7 @@ def test_reference_through_the_stretched_arm(three_link: Arm, law: str, gains: s
     res = track(
         three_link,
         _stretch(-math.pi / 2),
-        table[law](damping=damping),
+        table[law](inverse=damping),
         q0=_three_link_ik(1.2, 0.0, 0.0),
         duration=2.0,
         dt=1e-3,
@@ -223,14 +223,14 @@ def test_reference_through_the_stretched_arm(three_link: Arm, law: str, gains: s
     assert _all_finite(res)
     assert not res.unreachable.any()
     sigma = _smallest_sv(three_link, res.q)
-    np.testing.assert_array_equal(res.damping > 0.0, sigma < damping.threshold)
+    np.testing.assert_array_equal(res.damping_factor > 0.0, sigma < damping.threshold)
     assert res.success, res.message
     bounds = {
         "fast": {"tik": 2e-4, "sosmik": 1e-4, "csosm-aik": 2e-4, "clik": 3e-3},
         "paper": {"tik": 1e-3, "sosmik": 2e-2, "csosm-aik": 3e-3, "clik": 3e-3},
     }
     assert np.abs(res.error).max() < bounds[gains][law]
-    assert (res.damping > 0).sum() > 100  # the damped region is actually visited
+    assert (res.damping_factor > 0).sum() > 100  # the damped region is actually visited
 
 
 # ----------------------------------------------------------------------- chattering
@@ -429,16 +429,16 @@ SING_DT, SING_DURATION = 1e-3, 2.0  # [s]
 WIDE_DAMPING = aik_pin.DampedInverse(threshold=0.1, max_damping=0.05)
 
 
-FIELDS = ("q", "qdot", "qddot", "x", "xdot", "error", "damping")
+FIELDS = ("q", "qdot", "qddot", "x", "xdot", "error", "damping_factor")
 
 
 def laws_with(damping: aik_pin.DampedInverse | None) -> dict[str, aik_pin.Controller]:
     """:func:`laws` with a given damped inverse (``None``: the default)."""
     return {
-        "tik": TIK(Kp=450.0, Kd=450.0, damping=damping),
-        "sosmik": SOSMIK(Kp=450.0, Kd=250.0, Ki=300.0, K1=150.0, Kr=600.0, damping=damping),
-        "csosm-aik": CSOSMAIK(Kp=450.0, Kd=200.0, Ki=400.0, K1=150.0, damping=damping),
-        "clik": CLIK(K=50.0, damping=damping),
+        "tik": TIK(Kp=450.0, Kd=450.0, inverse=damping),
+        "sosmik": SOSMIK(Kp=450.0, Kd=250.0, Ki=300.0, K1=150.0, Kr=600.0, inverse=damping),
+        "csosm-aik": CSOSMAIK(Kp=450.0, Kd=200.0, Ki=400.0, K1=150.0, inverse=damping),
+        "clik": CLIK(K=50.0, inverse=damping),
     }
 
 
@@ -480,8 +480,8 @@ def test_through_the_stretched_singularity_with_damping(three_link: aik_pin.Arm,
     result = _through_singularity(three_link, laws_with(WIDE_DAMPING)[name])
     _honest(result)
     assert result.success
-    assert result.damping[np.abs(result.t - 1.0) < 0.02].min() > 0.0  # engaged at q = 0
-    assert result.damping[result.t < 0.5].max() == 0.0  # and not far from it
+    assert result.damping_factor[np.abs(result.t - 1.0) < 0.02].min() > 0.0  # engaged at q = 0
+    assert result.damping_factor[result.t < 0.5].max() == 0.0  # and not far from it
     assert np.abs(result.error).max() < 0.01  # [m, rad]; measured at most 3.6e-3 (SOSMIK)
 
 
@@ -490,7 +490,7 @@ def test_default_damping_engages_at_the_stretched_singularity(
     three_link: aik_pin.Arm, name: str
 ) -> None:
     result = _through_singularity(three_link, laws()[name])
-    assert result.damping.max() > 0.0 and result.success
+    assert result.damping_factor.max() > 0.0 and result.success
 
 
 @pytest.mark.parametrize("damped", [False, True], ids=["default-damping", "wide-damping"])
@@ -521,4 +521,4 @@ def test_trajectory_partly_outside_the_workspace(
     assert np.abs(result.error[beyond, 0]).max() >= gap[beyond].max() - 1e-9
     if damped:
         assert result.success
-        assert result.damping[beyond].max() > 0.0
+        assert result.damping_factor[beyond].max() > 0.0

@@ -120,7 +120,7 @@ def test_panda_tracker_keeps_joint_1_after_a_jog(
     qa, w = q0.copy(), np.zeros(7)
     qa[0], w[0] = limits.upper[0] - 0.02, 0.5
     tracker = aik_pin.Tracker(
-        arm, JointLine(arm, qa, w, H), law, period=H, limits=limits, q_rest=qa
+        arm, JointLine(arm, qa, w, H), law, period=H, joint_limits=limits, q_rest=qa
     )
     q, v = (q0.copy(), np.zeros(7)) if jogged else (qa.copy(), w.copy())
     tracker.reset(q, v)

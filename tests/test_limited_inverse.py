@@ -75,7 +75,7 @@ def test_damped_cost_is_the_damped_least_squares_one() -> None:
     """With damping on, the QP's cost is |J y - rhs|^2 + lambda^2 |y - p|^2 exactly."""
     damping = DampedInverse(threshold=10.0, max_damping=0.3)  # always damps here
     limits = JointLimits(-np.ones(3), np.ones(3), np.full(3, 5.0), np.array([0.5, 50.0, 50.0]))
-    inv = LimitedInverse(limits, order=2, damping=damping)
+    inv = LimitedInverse(limits, order=2, inverse=damping)
     rng = np.random.default_rng(3)
     jac, rhs, p = rng.normal(size=(2, 3)), np.array([3.0, -2.0]), rng.normal(size=3)
     y, lam, _ = inv.solve(jac, rhs, p, np.zeros(3), np.zeros(3), H)

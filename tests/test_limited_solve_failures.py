@@ -49,7 +49,7 @@ def test_a_circle_of_1e20_m_ends_the_run_as_diverged(panda_position: aik_pin.Arm
             q0=Q0,
             duration=0.05,
             dt=1e-3,
-            limits=True,
+            joint_limits=True,
         )
     _diverged_on_the_solve(result)
     assert "ran away" in result.message
@@ -66,7 +66,7 @@ def test_gains_of_1e308_end_the_run_as_diverged(
         q0=Q0,
         duration=0.05,
         dt=1e-3,
-        limits=True,
+        joint_limits=True,
     )
     _diverged_on_the_solve(result)
 
@@ -77,7 +77,10 @@ def test_a_tracker_after_a_1e300_s_gap_raises_a_typed_error(
 ) -> None:
     """No period: the states advance by the gap, and the law's command by as much."""
     tracker = aik_pin.Tracker(
-        panda_position, _circle(panda_position, 0.05), matched_controller(law, 20.0), limits=True
+        panda_position,
+        _circle(panda_position, 0.05),
+        matched_controller(law, 20.0),
+        joint_limits=True,
     )
     tracker.reset(Q0)
     v = np.zeros(7)
@@ -145,7 +148,7 @@ def test_a_30_joint_arm_on_mujoco_with_limits_ends_with_a_result(servo: str) -> 
             q0=q0,
             duration=0.1,
             dt=1e-3,
-            limits=True,
+            joint_limits=True,
             plant=MuJoCoPlant(servo),
         )
     if servo == "computed-torque":

@@ -89,14 +89,14 @@ def test_random_chains_keep_their_limits(seed: int, n: int, types: list[str], ki
     for name, law in laws_near_20().items():
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", RuntimeWarning)
-            on = aik_pin.track(arm, circle, law, q0=q0, duration=0.4, dt=1e-3, limits=limits)
+            on = aik_pin.track(arm, circle, law, q0=q0, duration=0.4, dt=1e-3, joint_limits=limits)
             off = aik_pin.track(arm, circle, law, q0=q0, duration=0.4, dt=1e-3)
-        assert on.limits["enforced"] and on.within_limits, (name, kind, on.limits)
+        assert on.limit_report["enforced"] and on.within_limits, (name, kind, on.limit_report)
         assert np.all(np.isfinite(on.q)) and np.all(np.isfinite(on.qdot))
         _inside(limits, on)
         pos, vel = _sample_excursions(JointLimits.from_model(arm.model), off)
-        np.testing.assert_allclose(off.limits["position_violation"], pos, atol=1e-9)
-        np.testing.assert_allclose(off.limits["velocity_violation"], vel, atol=1e-9)
+        np.testing.assert_allclose(off.limit_report["position_violation"], pos, atol=1e-9)
+        np.testing.assert_allclose(off.limit_report["velocity_violation"], vel, atol=1e-9)
         assert off.within_limits == bool(np.all(pos <= 1e-9) and np.all(vel <= 1e-9))
 
 
@@ -113,9 +113,15 @@ def test_untouched_limits_change_nothing(ur5_position: aik_pin.Arm, name: str) -
     limits = JointLimits.from_model(ur5_position.model, acceleration=1e4)
     free = aik_pin.track(ur5_position, circle, laws_near_20()[name], q0=q0, duration=1.0, dt=1e-3)
     held = aik_pin.track(
-        ur5_position, circle, laws_near_20()[name], q0=q0, duration=1.0, dt=1e-3, limits=limits
+        ur5_position,
+        circle,
+        laws_near_20()[name],
+        q0=q0,
+        duration=1.0,
+        dt=1e-3,
+        joint_limits=limits,
     )
-    assert held.limits["enforced"] and not np.any(held.at_bound)
+    assert held.limit_report["enforced"] and not np.any(held.at_bound)
     for field in ("q", "qdot", "qddot", "error"):
         np.testing.assert_allclose(getattr(held, field), getattr(free, field), atol=1e-9, rtol=0)
 
@@ -134,9 +140,9 @@ def panda_runs() -> dict[str, list[aik_pin.TrackingResult]]:
 
 def test_panda_without_limits_reports_the_excursion(panda_runs: dict) -> None:
     for r in panda_runs["off"]:
-        assert r.success and r.within_limits is False and not r.limits["enforced"]
-        assert 0.08 < r.limits["position_violation"][0] < 0.12, r.label
-        assert r.limits["max_position_violation"] == r.limits["position_violation"][0]
+        assert r.success and r.within_limits is False and not r.limit_report["enforced"]
+        assert 0.08 < r.limit_report["position_violation"][0] < 0.12, r.label
+        assert r.limit_report["max_position_violation"] == r.limit_report["position_violation"][0]
 
 
 def test_panda_with_limits_keeps_them_and_the_task(panda_runs: dict) -> None:
@@ -144,10 +150,10 @@ def test_panda_with_limits_keeps_them_and_the_task(panda_runs: dict) -> None:
     the redundancy absorbs joint 1's bound."""
     limits = JointLimits.from_model(robots.example("panda").model)
     for on, off in zip(panda_runs["on"], panda_runs["off"], strict=True):
-        assert on.success and on.within_limits is True and on.limits["enforced"]
+        assert on.success and on.within_limits is True and on.limit_report["enforced"]
         _inside(limits, on)
         assert on.q[:, 0].max() == pytest.approx(limits.upper[0], abs=1e-6)  # it does reach it
-        assert on.limits["saturated_fraction"][0] > 0.1
+        assert on.limit_report["saturated_fraction"][0] > 0.1
         settled = on.t >= 0.5
         error_on = np.linalg.norm(on.error[settled], axis=1).max()
         error_off = np.linalg.norm(off.error[settled], axis=1).max()
@@ -225,7 +231,7 @@ def test_anti_windup_after_a_second_on_a_limit(two_link: aik_pin.Arm, name: str)
             q0=qa,
             duration=3.0,
             dt=1e-3,
-            limits=limits,
+            joint_limits=limits,
             anti_windup=aw,
         )
         for aw in (True, False)

@@ -111,12 +111,12 @@ def test_damping_and_friction_replace_the_urdf_values():
     _reset(plant, arm)
     assert np.all(plant.model.dof_damping == 0.0) and np.all(plant.model.dof_frictionloss == 0)
     damping = tuple(0.1 * (i + 1) for i in range(arm.nv))
-    plant = MuJoCoPlant(damping=damping, friction=0.4)
+    plant = MuJoCoPlant(joint_damping=damping, friction=0.4)
     _reset(plant, arm)
     np.testing.assert_allclose(plant.model.dof_damping, damping)
     np.testing.assert_allclose(plant.model.dof_frictionloss, 0.4)
     with pytest.raises(InvalidInput, match="damping of 1 or 7 numbers"):
-        _reset(MuJoCoPlant(damping=(0.1, 0.2)), arm)
+        _reset(MuJoCoPlant(joint_damping=(0.1, 0.2)), arm)
 
 
 def _follow(arm, plant: MuJoCoPlant, seconds: float = 1.5, dt: float = 1e-3):
@@ -240,7 +240,7 @@ def test_without_the_extra_says_how_to_install(monkeypatch):
         ({}, 0.1, 1e-9),  # no loss: 2 * 0.05
         ({"friction": 0.0005}, 0.075, 0.0075),  # Coulomb: (0.002 - 0.0005) / 0.001 * 0.05
         ({"friction": 0.05}, 0.0, 0.005),  # friction above the torque: it sticks
-        ({"damping": 0.5}, 0.004, 0.0006),  # time constant 2 ms: v -> 0.002 / 0.5
+        ({"joint_damping": 0.5}, 0.004, 0.0006),  # time constant 2 ms: v -> 0.002 / 0.5
     ],
 )
 def test_friction_and_damping_act_on_the_mujoco_arm(edit, expected, tolerance):

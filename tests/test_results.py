@@ -45,7 +45,7 @@ def _hand_made(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> TrackingR
         xdot=zeros,
         xdot_d=zeros,
         error=error,
-        damping=np.zeros(n),
+        damping_factor=np.zeros(n),
         unreachable=np.zeros(n, dtype=bool),
         states={"s": zeros},
         axes=tuple(f"a{i}" for i in range(m)),

@@ -84,7 +84,7 @@ def test_every_law_tracks_a_circle(case: str, law: str, request: pytest.FixtureR
     res = _run(arm, q0, LAWS[law]())
     assert res.success, res.message
     assert np.allclose(res.error[0, :3], 0.0, atol=1e-12)  # starts on the circle
-    assert res.damping.max() == 0.0  # well away from singularities
+    assert res.damping_factor.max() == 0.0  # well away from singularities
     pos = np.linalg.norm(res.error[:, :3], axis=1)
     late = res.t > 1.0
     assert pos.max() < 1.5e-3
@@ -413,7 +413,7 @@ def test_track_refuses_bad_arguments(case: tuple, changes: dict, match: str) -> 
 
 # ----------------------------------------------------------------------- divergence
 def _no_nan(result: aik_pin.TrackingResult) -> None:
-    for field in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "error", "damping"):
+    for field in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "error", "damping_factor"):
         assert not np.any(np.isnan(getattr(result, field))), field
 
 
@@ -490,7 +490,7 @@ def test_non_finite_offset_stops_the_run_and_keeps_the_samples(integrator: str):
     assert "non-finite controller Jacobian" in result.message
     # Euler stops at the step where the offset is on; RK4 one step before (its last stage)
     assert at - 1.5 * dt < result.t[-1] < at + 0.5 * dt
-    for name in ("q", "qdot", "qddot", "x", "error", "damping", "xdot"):
+    for name in ("q", "qdot", "qddot", "x", "error", "damping_factor", "xdot"):
         assert np.all(np.isfinite(getattr(result, name))), name
     for values in result.states.values():
         assert np.all(np.isfinite(values))

@@ -156,7 +156,7 @@ class Damper(aik_pin.Controller):
 
     def __init__(self, Kp, Kd, Ki, **kwargs):  # noqa: N803
         super().__init__(**kwargs)
-        self._set_gains(Kp=Kp, Kd=Kd, Ki=Ki)
+        self.set_gains(Kp=Kp, Kd=Kd, Ki=Ki)
 
     def describe(self, gains):
         command = (Term("e", gains["Kp"]), Term("edot", gains["Kd"]), Term("w", gains["Ki"]))

@@ -73,7 +73,7 @@ def check_ticks(arm: aik_pin.Arm, q0: np.ndarray, monkeypatch: pytest.MonkeyPatc
         monkeypatch.setenv(compiled.SWITCH, path)
         for name, make in LAWS.items():
             law = make()
-            threshold = law.damping.threshold
+            threshold = law.inverse.threshold
             tracker = aik_pin.Tracker(arm, circle, law, period=1e-3)
             q, v = q0.copy(), np.zeros(arm.nv)
             tracker.reset(q, v)
@@ -86,7 +86,7 @@ def check_ticks(arm: aik_pin.Arm, q0: np.ndarray, monkeypatch: pytest.MonkeyPatc
                 s = np.linalg.svd(jac, compute_uv=False)
                 sigma_min = 0.0 if jac.shape[0] > jac.shape[1] else float(s[-1])
                 if sigma_min < threshold * (1.0 - 1e-6):
-                    assert cmd.damping > 0.0, f"{where}: sigma_min {sigma_min:.3g}"
+                    assert cmd.damping_factor > 0.0, f"{where}: sigma_min {sigma_min:.3g}"
                 q, v = cmd.q_ref, cmd.qdot_ref
 
 

@@ -662,7 +662,7 @@ def test_ur5_random_perturbations_run_and_replay(ur5: Arm, ur5_circle: Circle, l
             "seed": seed,
         }
         replay = run(from_table(record))
-        for name in ("q", "qdot", "x", "error", "damping"):
+        for name in ("q", "qdot", "x", "error", "damping_factor"):
             np.testing.assert_array_equal(getattr(replay, name), getattr(result, name))
         assert not np.array_equal(result.q, nominal.q)
         # a centimetre-scale model error changes the tracking error by a small amount only

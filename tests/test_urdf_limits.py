@@ -51,7 +51,7 @@ def test_a_continuous_joint_and_a_locked_side_joint_need_no_position_limits() ->
 
 
 def test_loaded_limits_build_and_track() -> None:
-    """Sound limits load without a warning and ``track(limits=True)`` accepts them."""
+    """Sound limits load without a warning and ``track(joint_limits=True)`` accepts them."""
     with warnings.catch_warnings():
         warnings.simplefilter("error")
         arm = aik_pin.load_arm(
@@ -62,7 +62,7 @@ def test_loaded_limits_build_and_track() -> None:
     x0 = arm.task_pose(np.array([0.1, 0.3]))
     target = aik_pin.trajectories.Circle(center=tuple(x0 - [0.01, 0]), radius=0.01, period=2)
     result = aik_pin.track(
-        arm, target, aik_pin.CLIK(K=5.0), q0=[0.1, 0.3], duration=0.05, dt=1e-3, limits=True
+        arm, target, aik_pin.CLIK(K=5.0), q0=[0.1, 0.3], duration=0.05, dt=1e-3, joint_limits=True
     )
     assert result.success and result.within_limits and not result.unreachable.any()
 

@@ -173,7 +173,7 @@ def _check_command(cmd: aik_pin.Command, limits: Any) -> None:
     for field in ("qddot", "qdot_ref", "q_ref", "x_d", "x", "error"):
         if not np.all(np.isfinite(getattr(cmd, field))):
             raise Failure("nan", f"non-finite {field} in a command")
-    if not (math.isfinite(cmd.damping) and math.isfinite(cmd.horizon)):
+    if not (math.isfinite(cmd.damping_factor) and math.isfinite(cmd.horizon)):
         raise Failure("nan", "non-finite damping or horizon in a command")
     if limits is not None:
         q = np.asarray(cmd.q_ref)
@@ -251,13 +251,15 @@ def check_tracker(payload: bytes, frame: str = "") -> Outcome:
     def run() -> Outcome:
         a, traj = arm(name), _trajectory(spec)
         ctrl = CONTROLLERS[spec["law"]].matched(20.0)
-        kwargs: dict[str, Any] = {"period": spec["period"], "limits": spec["limits"] or None}
+        kwargs: dict[str, Any] = {"period": spec["period"], "joint_limits": spec["limits"] or None}
         target: Any = a
         ctor = spec.get("ctor")
         if ctor is not None:
             value = ctor["value"]
-            if ctor["what"] in ("period", "q_rest", "limits"):
+            if ctor["what"] in ("period", "q_rest"):
                 kwargs[ctor["what"]] = value
+            elif ctor["what"] == "limits":
+                kwargs["joint_limits"] = value
             elif ctor["what"] == "controller":
                 ctrl = value
             elif ctor["what"] == "trajectory":
@@ -273,7 +275,7 @@ def check_tracker(payload: bytes, frame: str = "") -> Outcome:
         if not made:
             return first, ""
         tracker = made[0]
-        limits = tracker.limits
+        limits = tracker.joint_limits
         outcomes = [first]
         for op in spec.get("ops", []):
             outcomes.append(
@@ -318,7 +320,13 @@ def check_trajectory(payload: bytes, frame: str = "") -> Outcome:
             must,
             lambda: results.append(
                 aik_pin.track(
-                    a, traj, ctrl, q0=q0, duration=0.02, dt=0.005, limits=spec["limits"] or None
+                    a,
+                    traj,
+                    ctrl,
+                    q0=q0,
+                    duration=0.02,
+                    dt=0.005,
+                    joint_limits=spec["limits"] or None,
                 )
             ),
             "track() along the trajectory",
@@ -347,7 +355,18 @@ def _ticks(a: aik_pin.Arm, traj: Any, q0: np.ndarray, spec: dict[str, Any]) -> N
 
 
 def _finite(result: aik_pin.TrackingResult) -> str:
-    for field in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "xdot_d", "error", "damping"):
+    for field in (
+        "t",
+        "q",
+        "qdot",
+        "qddot",
+        "x",
+        "x_d",
+        "xdot",
+        "xdot_d",
+        "error",
+        "damping_factor",
+    ):
         if not np.all(np.isfinite(getattr(result, field))):
             return f"non-finite {field} in the result"
     return ""
@@ -364,7 +383,7 @@ def consistent(result: aik_pin.TrackingResult) -> str:
     if n < 0 or len(result.units) != m:
         return "t is not one-dimensional, or axes and units differ in length"
     shapes = {"x": (n, m), "x_d": (n, m), "xdot": (n, m), "xdot_d": (n, m), "error": (n, m)}
-    shapes.update(damping=(n,), unreachable=(n,))
+    shapes.update(damping_factor=(n,), unreachable=(n,))
     for field, shape in shapes.items():
         if getattr(result, field).shape != shape:
             return f"{field} has shape {getattr(result, field).shape}, expected {shape}"
@@ -373,7 +392,18 @@ def consistent(result: aik_pin.TrackingResult) -> str:
         return "q or qdot has the wrong shape"
     if result.qddot.shape != (n, nv):
         return "qddot has the wrong shape"
-    for field in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "xdot_d", "error", "damping"):
+    for field in (
+        "t",
+        "q",
+        "qdot",
+        "qddot",
+        "x",
+        "x_d",
+        "xdot",
+        "xdot_d",
+        "error",
+        "damping_factor",
+    ):
         arr = getattr(result, field)
         if arr.dtype.kind != "f" or not np.all(np.isfinite(arr)):
             return f"{field} is not finite floats"
@@ -382,7 +412,7 @@ def consistent(result: aik_pin.TrackingResult) -> str:
     for key, arr in result.states.items():
         if arr.shape != (n, m) or not np.all(np.isfinite(arr)):
             return f"state {key} has shape {arr.shape} or is not finite"
-    if result.within_limits is not None and type(result.limits["within"]) is not bool:
+    if result.within_limits is not None and type(result.limit_report["within"]) is not bool:
         return "limits.within is not a bool"
     return ""
 

@@ -40,7 +40,7 @@ def _guard(run: Callable[[], str]) -> Outcome:
 
 
 def _finite_result(result: aik_pin.TrackingResult) -> str:
-    for name in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "error", "damping"):
+    for name in ("t", "q", "qdot", "qddot", "x", "x_d", "xdot", "error", "damping_factor"):
         if not np.all(np.isfinite(getattr(result, name))):
             return f"non-finite {name} in the tracking result"
     for name, arr in result.states.items():

@@ -84,7 +84,7 @@ def seeds() -> tuple[tuple[str, bytes, bytes], ...]:
         tuple((x0 - [0.05, 0.0, 0.0]).tolist()), 0.05, 2.0, (1.0, 0.0, 0.0), (0.0, 1.0, 0.0)
     )
     runs["ur5_clik_limits"] = aik_pin.track(
-        ur5, circle, aik_pin.CLIK(10.0), q0=q_ur5, duration=0.05, dt=0.005, limits=True
+        ur5, circle, aik_pin.CLIK(10.0), q0=q_ur5, duration=0.05, dt=0.005, joint_limits=True
     )
     out = []
     with tempfile.TemporaryDirectory(prefix="aik_pin_seed_") as folder:
