@@ -20,7 +20,7 @@ from conftest import THREE_LINK_Q0
 from aik_pin import CSOSMAIK, SOSMIK, Arm, ResultFileError, TrackingResult, track
 from aik_pin import trajectories as tr
 from aik_pin.sim.metrics import tracking_metrics
-from aik_pin.sim.results import ARRAY_FIELDS, jsonable
+from aik_pin.sim.results import ARRAYS, jsonable
 from aik_pin.uncertainty import LinkLengths
 
 
@@ -63,7 +63,7 @@ def _hand_made(t: np.ndarray, error: np.ndarray, qddot: np.ndarray) -> TrackingR
 
 
 # ----------------------------------------------------------------------- read-only
-@pytest.mark.parametrize("name", ARRAY_FIELDS)
+@pytest.mark.parametrize("name", ARRAYS)
 def test_arrays_are_read_only(result: TrackingResult, name: str):
     arr = getattr(result, name)
     with pytest.raises(ValueError):
@@ -91,7 +91,7 @@ def test_save_load_round_trip(result: TrackingResult, tmp_path: Path):
     npz, sidecar = result.save(tmp_path / "run")
     assert npz.exists() and sidecar.exists()
     loaded = TrackingResult.load(tmp_path / "run.json")
-    for name in ARRAY_FIELDS:
+    for name in ARRAYS:
         np.testing.assert_array_equal(getattr(loaded, name), getattr(result, name))
         assert getattr(loaded, name).dtype == getattr(result, name).dtype
         assert not getattr(loaded, name).flags.writeable
