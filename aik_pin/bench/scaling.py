@@ -77,9 +77,9 @@ def steps_table(counts: Sequence[int], law: str, case: Case | None = None) -> li
 
 def result_bytes(result: object) -> int:
     """Bytes of every array a :class:`~aik_pin.TrackingResult` holds."""
-    from aik_pin.sim.results import ARRAY_FIELDS
+    from aik_pin.sim.results import ARRAYS
 
-    total = sum(getattr(result, name).nbytes for name in ARRAY_FIELDS)
+    total = sum(getattr(result, name).nbytes for name in ARRAYS)
     total += sum(v.nbytes for v in result.states.values())  # type: ignore[attr-defined]
     return int(total)
 
