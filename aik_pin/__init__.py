@@ -9,6 +9,12 @@ Where things live:
   (structural URDF checks before Pinocchio reads a file), :mod:`aik_pin.model.limits`
   (:class:`JointLimits`).
 - :mod:`aik_pin.trajectories` — desired trajectories and the paper's presets.
+- The multi-task step: :mod:`aik_pin.kinematics` (:class:`Snapshot`: one Pinocchio pass,
+  frames' placements, Jacobians and drifts), :mod:`aik_pin.tasks` (:class:`FrameTask`,
+  :class:`PostureTask`, :class:`JointTask`, :class:`ComTask`), :mod:`aik_pin.limits`
+  (configuration, velocity, acceleration rows), :mod:`aik_pin.ik` (the stack of tasks with
+  their laws, the prioritized solve, :func:`solve`, the multi-task loop
+  :func:`track_tasks`).
 - :mod:`aik_pin.controllers` — the laws :class:`TIK`, :class:`SOSMIK`, :class:`CSOSMAIK`,
   :class:`CLIK`, each written once as a description (:mod:`aik_pin.controllers.law`), the
   registry of laws, the damped inverse, :mod:`aik_pin.controllers.analysis` (nominal
@@ -43,7 +49,7 @@ from __future__ import annotations
 import importlib
 from typing import TYPE_CHECKING, Any
 
-from . import trajectories, uncertainty
+from . import limits, tasks, trajectories, uncertainty
 from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
 from .controllers.law import LawDescription, Term
 from .controllers.registry import register_law
@@ -60,6 +66,8 @@ from .errors import (
     SolverFailure,
     UnknownName,
 )
+from .ik import TaskRun, solve, track_tasks
+from .kinematics import Snapshot
 from .model import robots
 from .model.arm import Arm
 from .model.limits import JointLimits
@@ -67,6 +75,7 @@ from .model.robots import load_arm
 from .model.tasks import Task
 from .sim import Command, KinematicPlant, Plant, Tracker, TrackingResult
 from .sim.simulate import track
+from .tasks import ComTask, FrameTask, JointTask, PostureTask
 
 if TYPE_CHECKING:
     from . import sweep
@@ -81,7 +90,16 @@ _LAZY = {"sweep": "aik_pin.sweep", "run_sweep": "aik_pin.sweep.api"}
 __all__ = [
     "CLIK",
     "CSOSMAIK",
+    "ComTask",
     "Command",
+    "FrameTask",
+    "JointTask",
+    "PostureTask",
+    "Snapshot",
+    "TaskRun",
+    "limits",
+    "solve",
+    "tasks",
     "SOSMIK",
     "TIK",
     "AikPinError",
@@ -112,6 +130,7 @@ __all__ = [
     "run_sweep",
     "sweep",
     "track",
+    "track_tasks",
     "trajectories",
     "uncertainty",
 ]

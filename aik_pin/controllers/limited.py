@@ -249,8 +249,8 @@ class LimitedInverse:
             amax = lim.acceleration
             if h <= 0.0:
                 return -amax, amax.copy()
-            w_hi = np.minimum(_stopping_speed(d_up, amax, h), self._velocity)
-            w_lo = np.maximum(-_stopping_speed(d_low, amax, h), -self._velocity)
+            w_hi = np.minimum(stopping_speed(d_up, amax, h), self._velocity)
+            w_lo = np.maximum(-stopping_speed(d_low, amax, h), -self._velocity)
             lo, hi = (w_lo - qdot) / h, (w_hi - qdot) / h
             empty = lo > hi
             if empty.any():
@@ -392,7 +392,7 @@ def _check_qp(
         )
 
 
-def _stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
+def stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.ndarray:
     """Largest next velocity from which a joint stops within ``distance`` [rad/s or m/s].
 
     The positive root of ``w^2 + 2 a h w - 2 a d = 0`` (see the module docstring), as

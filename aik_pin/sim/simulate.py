@@ -158,6 +158,11 @@ def track(
     Returns:
         The :class:`TrackingResult`; on divergence it holds the samples up to the stop.
     """
+    if _is_tasks(trajectory):
+        raise InvalidInput(
+            "track() follows one trajectory; run a list of tasks with "
+            "aik_pin.track_tasks(arm, tasks, law, ...)"
+        )
     dt = positive_number(dt, "dt")
     duration = positive_number(duration, "duration")
     error_bound = error_bounds(arm, max_error)
@@ -276,6 +281,15 @@ def track(
             enforced=enforced is not None,
         ),
     )
+
+
+def _is_tasks(value: object) -> bool:
+    """True for a task of :mod:`aik_pin.tasks` or a list of them."""
+    from ..tasks.base import KinematicTask
+
+    if isinstance(value, KinematicTask):
+        return True
+    return isinstance(value, (list, tuple)) and any(isinstance(v, KinematicTask) for v in value)
 
 
 def unreachable_message(

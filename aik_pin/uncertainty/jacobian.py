@@ -7,6 +7,7 @@ from dataclasses import dataclass
 from typing import Any
 
 import numpy as np
+import pinocchio as pin
 
 from ..checks import real_number
 from ..errors import InvalidInput
@@ -79,15 +80,29 @@ class JacobianOffset(Uncertainty):
         return keys
 
     def bind(self, arm: Arm) -> Bound:
+        return self.bind_rows(arm.task.dim, arm.model, arm.integrate)
+
+    def bind_rows(
+        self,
+        dim: int,
+        model: Any,
+        integrate: Callable[[np.ndarray, np.ndarray], np.ndarray] | None = None,
+    ) -> Bound:
+        """Bind to ``dim`` task rows of a Pinocchio ``model`` (a multi-task frame task's)."""
+        if integrate is None:
+
+            def integrate(q: np.ndarray, dq: np.ndarray) -> np.ndarray:
+                return np.asarray(pin.integrate(model, q, dq))
+
         if self.builtin:
             offset = builtin_offset(self.builtin)
         else:
             fn = expression_offset(self.expr) if self.expr else self.function
             if fn is None:
                 raise InvalidInput("jacobian-offset has no offset to apply")
-            offset = with_finite_difference_rate(fn, arm.integrate)
-        probe, _ = offset(arm.neutral(), np.zeros(arm.nv))
-        expected = (arm.task.dim, arm.nv)
+            offset = with_finite_difference_rate(fn, integrate)
+        probe, _ = offset(np.asarray(pin.neutral(model)), np.zeros(model.nv))
+        expected = (int(dim), int(model.nv))
         if np.shape(probe) != expected:
             raise InvalidInput(
                 f"Jacobian offset has shape {np.shape(probe)}, but the arm's task Jacobian has "

@@ -1,0 +1,170 @@
+r"""The prioritized least-squares solve of the multi-task step.
+
+Every task contributes rows ``sqrt(w) J y = sqrt(w) rhs`` (``y = qddot`` or ``qdot``);
+tasks of one priority form a *level*, met together in the least-squares sense, and a
+level works only in the null space of the levels above it.
+
+**Without binding limits: null-space projection.** Level by level, with ``N`` the projector
+onto what the levels above leave free (``N = I`` at the top) and ``y`` their solution:
+``y += (A_k N)^#_lambda (b_k - A_k y)``, then ``N`` loses the row space of ``A_k N``. The
+inverse is the damped pseudo-inverse from the SVD of ``A_k N``: singular values below
+``RCOND`` times the largest are structural (a direction the levels above use) and are
+dropped; the damping factor ``lambda`` follows the smallest kept singular value by the rule
+of :class:`~aik_pin.controllers.linalg.DampedInverse` (:func:`damping_for`). A top level
+that is met exactly is met to rounding whatever the lower levels ask: their step lies in
+the null space of its rows.
+
+**With binding limits: a cascade of QPs** (DAQP). When the projected command leaves the
+limit rows, level k solves
+``min ||A_k y - b_k||^2 + mu^2 ||y - y*||^2`` over ``y = y_(k-1) + Z u`` subject to the
+limit rows, where ``y*`` is the projected (unlimited) command and ``Z`` spans the null space
+of the levels above at their limited solution; ``mu`` is the level's damping factor, or a
+small regularization (``1e-6`` of the mean squared column norm of ``A_k Z``) that keeps the
+QP strictly convex. A limit can therefore cost a lower level its task but never a higher
+one more than the limit itself forces. Projection is the choice when nothing binds
+because it is exact and needs no solver; the cascade is the choice when something binds,
+because projection cannot respect inequalities.
+"""
+
+from __future__ import annotations
+
+import math
+
+import daqp
+import numpy as np
+
+from ..errors import SolverFailure
+
+#: Relative cut-off: singular values of a level below this times its largest are
+#: directions the levels above already use.
+RCOND = 1e-9
+
+#: DAQP's stand-in for an infinite bound.
+_INF = 1e30
+
+
+def damping_for(sigma_min: float, threshold: float, max_damping: float) -> float:
+    """``lambda = max_damping sqrt(1 - (sigma_min / threshold)^2)`` below ``threshold``,
+    else 0 (the rule of :class:`~aik_pin.controllers.linalg.DampedInverse`)."""
+    if max_damping <= 0.0 or threshold <= 0.0 or sigma_min >= threshold:
+        return 0.0
+    return max_damping * math.sqrt(1.0 - (sigma_min / threshold) ** 2)
+
+
+def prioritized_projection(
+    a: np.ndarray, b: np.ndarray, starts: np.ndarray, threshold: float, max_damping: float
+) -> tuple[np.ndarray, float]:
+    """The projection solve (module docstring) of the stacked rows ``a y = b``.
+
+    The free space of the levels above is kept as an orthonormal basis ``Z`` (``N = Z
+    Z^T``): level k solves ``min ||A_k Z u - r||^2`` by the damped pseudo-inverse from the
+    SVD of ``A_k Z`` (m_k x f, smaller than ``A_k N``), ``y += Z u``, and ``Z`` keeps the
+    right singular vectors of the dropped and missing singular values.
+
+    Args:
+        a: Weighted rows of every level, top level first, shape (M, nv).
+        b: Their right-hand sides, shape (M,).
+        starts: Row where each level starts, then M, shape (L + 1,).
+        threshold, max_damping: The damping rule's constants.
+
+    Returns:
+        ``y`` of shape (nv,), and the largest damping factor of any level.
+    """
+    nv = a.shape[1]
+    y = np.zeros(nv)
+    basis = np.eye(nv)
+    lam_max = 0.0
+    levels = starts.size - 1
+    for k in range(levels):
+        if basis.shape[1] == 0:
+            break
+        rows_a = a[starts[k] : starts[k + 1]]
+        residual = b[starts[k] : starts[k + 1]] - rows_a @ y
+        u, s, vt = np.linalg.svd(rows_a @ basis, full_matrices=k + 1 < levels)
+        rank = 0
+        if s.size > 0 and s[0] > 0.0:
+            rank = int(np.sum(s > RCOND * s[0]))
+        if rank > 0:
+            lam = damping_for(float(s[rank - 1]), threshold, max_damping)
+            lam_max = max(lam_max, lam)
+            gain = s[:rank] / (s[:rank] * s[:rank] + lam * lam)
+            step = vt[:rank].T @ (gain * (u[:, :rank].T @ residual))
+            y = y + basis @ step
+        if k + 1 < levels:
+            basis = basis @ np.ascontiguousarray(vt[rank:].T)
+    return y, lam_max
+
+
+def within(y: np.ndarray, box: tuple[np.ndarray, np.ndarray], rows: list, tol: float) -> bool:
+    """True when ``y`` satisfies the box and every general row to ``tol`` (relative)."""
+    lo, hi = box
+    slack = tol * (1.0 + np.abs(y))
+    if np.any(y < lo - slack) or np.any(y > hi + slack):
+        return False
+    for r in rows:
+        g = r.matrix @ y
+        pad = tol * (1.0 + np.abs(g))
+        if np.any(g < r.lower - pad) or np.any(g > r.upper + pad):
+            return False
+    return True
+
+
+def limited_cascade(
+    a: np.ndarray,
+    b: np.ndarray,
+    starts: np.ndarray,
+    lam: float,
+    y_star: np.ndarray,
+    box: tuple[np.ndarray, np.ndarray],
+    rows: list,
+    regularization: float = 1e-6,
+) -> np.ndarray:
+    """The cascade of QPs (module docstring) under the box ``lo <= y <= hi`` and the general
+    ``rows`` (each with ``matrix``, ``lower``, ``upper``).
+
+    Raises:
+        SolverFailure: DAQP finds a level's QP infeasible or fails otherwise.
+    """
+    nv = a.shape[1]
+    lo, hi = box
+    mats = [np.eye(nv)] + [r.matrix for r in rows]
+    lows = np.concatenate([lo] + [r.lower for r in rows])
+    highs = np.concatenate([hi] + [r.upper for r in rows])
+    g_all = np.vstack(mats)
+    y = np.zeros(nv)
+    basis = np.eye(nv)
+    for k in range(starts.size - 1):
+        if basis.shape[1] == 0:
+            break
+        rows_a = a[starts[k] : starts[k + 1]]
+        rows_b = b[starts[k] : starts[k + 1]]
+        az = rows_a @ basis
+        mu2 = (
+            lam * lam if (k == 0 and lam > 0.0) else regularization * (np.vdot(az, az) / nv + 1e-12)
+        )
+        hessian = az.T @ az + mu2 * (basis.T @ basis)
+        linear = az.T @ (rows_a @ y - rows_b) + mu2 * (basis.T @ (y - y_star))
+        g = g_all @ basis
+        gy = g_all @ y
+        upper = np.minimum(highs - gy, _INF)
+        lower = np.maximum(lows - gy, -_INF)
+        sol, _, flag, _ = daqp.solve(
+            np.ascontiguousarray(hessian),
+            np.ascontiguousarray(linear),
+            np.ascontiguousarray(g),
+            np.ascontiguousarray(upper),
+            np.ascontiguousarray(lower),
+            np.zeros(g.shape[0], dtype=np.intc),
+            primal_tol=1e-12,
+        )
+        if flag != 1:
+            raise SolverFailure(
+                f"DAQP failed on priority level {k} of the limited multi-task solve (exit flag "
+                f"{flag}): the limits leave no command"
+            )
+        y = y + basis @ np.asarray(sol, dtype=float)
+        if k + 1 < starts.size - 1:
+            _, s, vt = np.linalg.svd(az, full_matrices=True)
+            rank = int(np.sum(s > RCOND * s[0])) if s.size and s[0] > 0.0 else 0
+            basis = basis @ vt[rank:].T
+    return y

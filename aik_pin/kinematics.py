@@ -1,0 +1,131 @@
+"""``Snapshot``: the kinematics of one ``(q, v)``, from one Pinocchio pass per model.
+
+Tasks (:mod:`aik_pin.tasks`) and limits (:mod:`aik_pin.limits`) read everything they need
+from a snapshot: the configuration ``q`` [nq], the velocity ``v`` [nv], and per frame its
+placement, ``LOCAL_WORLD_ALIGNED`` Jacobian ``J`` (origin at the frame, world axes) and
+drift ``Jdot v``, so that the frame's classical acceleration is ``J qddot + Jdot v``
+[m/s^2, rad/s^2]. :meth:`Snapshot.update` runs ``computeJointJacobiansTimeVariation`` once;
+each frame's quantities are then read from ``data`` without recomputation, once per update
+(cached by frame id), and the centre of mass on first request.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+import pinocchio as pin
+
+from .errors import UnknownName, names_list
+
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
+
+@dataclass(frozen=True)
+class FrameState:
+    """One frame at one ``(q, v)``.
+
+    Attributes:
+        placement: World placement ``oMf``.
+        jacobian: ``J`` in ``LOCAL_WORLD_ALIGNED``, rows ``[v_x, v_y, v_z, w_x, w_y, w_z]``,
+            shape (6, nv).
+        drift: ``Jdot v`` [m/s^2, rad/s^2], shape (6,).
+        twist: ``J v`` [m/s, rad/s], shape (6,).
+    """
+
+    placement: pin.SE3
+    jacobian: np.ndarray
+    drift: np.ndarray
+    twist: np.ndarray
+
+
+@dataclass(frozen=True)
+class ComState:
+    """The centre of mass at one ``(q, v)``: position [m], ``J_com`` (3, nv), ``Jdot v``
+    [m/s^2] and velocity [m/s]."""
+
+    position: np.ndarray
+    jacobian: np.ndarray
+    drift: np.ndarray
+    velocity: np.ndarray
+
+
+class Snapshot:
+    """The kinematics of a model at one ``(q, v)``.
+
+    Args:
+        model: The Pinocchio model (the plant's, or the controller's own copy).
+        data: Its data; a new one by default.
+
+    Attributes:
+        q: Configuration of the last :meth:`update`, shape (nq,).
+        v: Velocity of the last :meth:`update`, shape (nv,).
+    """
+
+    def __init__(self, model: pin.Model, data: pin.Data | None = None):
+        self.model = model
+        self.data = data if data is not None else model.createData()
+        self.q = np.asarray(pin.neutral(model), dtype=float)
+        self.v = np.zeros(model.nv)
+        self._frames: dict[int, FrameState] = {}
+        self._com: ComState | None = None
+        self._com_data: pin.Data | None = None
+
+    @property
+    def nq(self) -> int:
+        """Size of ``q``."""
+        return int(self.model.nq)
+
+    @property
+    def nv(self) -> int:
+        """Size of ``v`` (degrees of freedom)."""
+        return int(self.model.nv)
+
+    def update(self, q: np.ndarray, v: np.ndarray) -> Snapshot:
+        """One kinematics pass at ``(q, v)``; forgets the frames read before. Returns self."""
+        self.q, self.v = q, v
+        pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
+        self._frames.clear()
+        self._com = None
+        return self
+
+    def frame_id(self, name: str) -> int:
+        """The id of frame ``name``.
+
+        Raises:
+            UnknownName: The model has no such frame (the message lists some that exist).
+        """
+        if not isinstance(name, str) or not self.model.existFrame(name):
+            frames = [f.name for f in self.model.frames]
+            raise UnknownName(f"frame {name!r} not in model; frames: {names_list(frames)}")
+        return int(self.model.getFrameId(name))
+
+    def frame(self, frame_id: int) -> FrameState:
+        """Placement, ``J``, ``Jdot v`` and twist of a frame (by id) at the last update."""
+        found = self._frames.get(frame_id)
+        if found is not None:
+            return found
+        model, data, nv = self.model, self.data, self.nv
+        placement = pin.updateFramePlacement(model, data, frame_id).copy()
+        jac = pin.getFrameJacobian(model, data, frame_id, _LWA).reshape(6, nv)
+        jdot = pin.getFrameJacobianTimeVariation(model, data, frame_id, _LWA).reshape(6, nv)
+        state = FrameState(placement, jac, jdot @ self.v, jac @ self.v)
+        self._frames[frame_id] = state
+        return state
+
+    def com(self) -> ComState:
+        """Centre of mass, its Jacobian, drift and velocity at the last update.
+
+        ``centerOfMass(q, v, 0)`` gives the acceleration at ``qddot = 0``, which is the drift.
+        It runs on a second ``Data``, so that the frames' quantities stay those of the pass.
+        """
+        if self._com is None:
+            if self._com_data is None:
+                self._com_data = self.model.createData()
+            model, data, q, v = self.model, self._com_data, self.q, self.v
+            pin.centerOfMass(model, data, q, v, np.zeros(self.nv))
+            position, velocity = data.com[0].copy(), data.vcom[0].copy()
+            drift = data.acom[0].copy()
+            jac = pin.jacobianCenterOfMass(model, data, q).reshape(3, self.nv).copy()
+            self._com = ComState(position, jac, drift, velocity)
+        return self._com
