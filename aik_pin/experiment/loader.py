@@ -280,10 +280,12 @@ def build_arm(spec: RobotSpec | Experiment) -> Arm:
     if isinstance(spec, Experiment):
         spec = spec.robot
     if spec.source == "urdf":
-        return robots.load_arm(spec.name, spec.frame, spec.task, package_dirs=spec.package_dirs)
+        return robots.load_arm(
+            spec.name, spec.frame, spec.task, package_dirs=spec.package_dirs, root=spec.root
+        )
     if spec.source == "example":
-        return robots.example(spec.name, spec.frame, spec.task)
-    arm = robots.BUILTINS[spec.name](**dict(spec.params))
+        return robots.example(spec.name, spec.frame, spec.task, root=spec.root)
+    arm = robots.BUILTINS[spec.name](**dict(spec.params), root=spec.root)
     if (spec.frame or arm.frame) == arm.frame and spec.task == arm.task.name:
         return arm
     return robots.arm_from_model(

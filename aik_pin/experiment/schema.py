@@ -16,7 +16,7 @@ from typing import Any
 
 from ..controllers.registry import find_law, registered_laws, unknown_law
 from ..errors import InvalidExperiment
-from ..model.robots import BUILTINS
+from ..model.robots import BUILTINS, ROOTS
 from ..model.tasks import TASK_NAMES
 from ..sim.simulate import INTEGRATORS
 from ..trajectories import PRESETS
@@ -46,7 +46,18 @@ BUILTIN_PARAMS = {
     "two-link": ("l1", "l2"),
 }
 ROBOT_SOURCES = ("builtin", "urdf", "example")
-ROBOT_KEYS = (*ROBOT_SOURCES, "frame", "task", "package_dirs", "lengths", "a2", "a3", "l1", "l2")
+ROBOT_KEYS = (
+    *ROBOT_SOURCES,
+    "frame",
+    "task",
+    "root",
+    "package_dirs",
+    "lengths",
+    "a2",
+    "a3",
+    "l1",
+    "l2",
+)
 
 TRAJECTORY_TYPES = ("circle", "circle-relative")
 TRAJECTORY_KEYS = {
@@ -198,6 +209,7 @@ class RobotSpec:
         task: Task name (``planar``, ``planar-position``, ``position``, ``pose``).
         params: Parameters of a built-in arm (``lengths``, ``a2``, ``a3``, ``l1``, ``l2``).
         package_dirs: Folders for ``package://`` meshes of a URDF.
+        root: ``"fixed"``, ``"planar"`` or ``"free-flyer"`` (see :func:`aik_pin.load_arm`).
     """
 
     source: str
@@ -206,6 +218,7 @@ class RobotSpec:
     task: str
     params: Mapping[str, Any]
     package_dirs: tuple[str, ...] = ()
+    root: str = "fixed"
 
 
 @dataclass(frozen=True)
@@ -251,6 +264,11 @@ def parse_robot(table: Mapping[str, Any], base_dir: Path) -> RobotSpec:
         raise InvalidExperiment(
             f"{where}: unknown task {task!r}; expected one of: {', '.join(TASK_NAMES)}"
         )
+    root = as_string(table.get("root", "fixed"), "root", where)
+    if root not in ROOTS:
+        raise InvalidExperiment(
+            f"{where}: unknown root {root!r}; expected one of: {', '.join(ROOTS)}"
+        )
     if source == "builtin" and name not in BUILTINS:
         raise InvalidExperiment(
             f"{where}: unknown builtin {name!r}; expected one of: {', '.join(BUILTINS)}"
@@ -279,7 +297,7 @@ def parse_robot(table: Mapping[str, Any], base_dir: Path) -> RobotSpec:
         )
     if source == "urdf":
         name = str(base_dir / name)
-    return RobotSpec(source, name, frame, task, MappingProxyType(params), dirs)
+    return RobotSpec(source, name, frame, task, MappingProxyType(params), dirs, root)
 
 
 def parse_simulation(table: Mapping[str, Any]) -> SimulationSpec:

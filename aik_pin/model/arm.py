@@ -38,6 +38,14 @@ SUPPORTED_JOINTS = (
     "JointModelPrismaticUnaligned",
 )
 
+#: Pinocchio joint models of a prismatic joint (their travel adds to the reach).
+PRISMATIC_JOINTS = ("JointModelPX", "JointModelPY", "JointModelPZ", "JointModelPrismaticUnaligned")
+
+#: Root joints an arm may have as its first joint only: Pinocchio model -> ``Arm.root``.
+#: A planar root stores ``(x, y, cos, sin)`` for 3 velocities ``(vx, vy, wz)`` in its own
+#: frame; a free-flyer stores ``(xyz, quaternion xyzw)`` for 6 (linear, then angular).
+ROOT_JOINTS = {"JointModelPlanar": "planar", "JointModelFreeFlyer": "free-flyer"}
+
 
 @dataclass
 class Arm:
@@ -51,6 +59,8 @@ class Arm:
         visual_model: Visual geometry, or ``None`` when the URDF has none.
         collision_model: Collision geometry, or ``None``.
         source: Where the arm came from (a path, ``"<xml>"``, ``"builtin:three-link"``...).
+        root: (property) ``"fixed"``, ``"planar"`` or ``"free-flyer"``: the joint that
+            carries the arm's base, read from the model (see :data:`ROOT_JOINTS`).
         urdf: The URDF text the model was built from, or ``""`` (a physics plant such as
             :class:`aik_pin.plants.MuJoCoPlant` builds its own model from it).
     """
@@ -74,6 +84,13 @@ class Arm:
         self.frame_id = int(self.model.getFrameId(self.frame))
         for joint_id in range(1, self.model.njoints):
             kind = self.model.joints[joint_id].shortname()
+            if kind in ROOT_JOINTS:
+                if joint_id == 1:
+                    continue
+                raise InvalidURDF(
+                    f"joint {self.model.names[joint_id]!r} is a {kind}; aik_pin accepts a "
+                    "planar or free-flyer joint only as the root (the first joint)"
+                )
             if kind not in SUPPORTED_JOINTS:
                 raise InvalidURDF(
                     f"joint {self.model.names[joint_id]!r} is a {kind}; aik_pin arms are chains "
@@ -82,9 +99,10 @@ class Arm:
         self.data = self.model.createData()
 
     def __repr__(self) -> str:
-        """One line: name, joints, frame, task and reach."""
+        """One line: name, joints, root, frame, task and reach."""
+        root = "" if self.root == "fixed" else f", {self.root} root"
         return (
-            f"Arm({self.name!r}, {self.nv} joints, frame {self.frame!r}, "
+            f"Arm({self.name!r}, {self.nv} joints{root}, frame {self.frame!r}, "
             f"task {self.task.name!r} ({', '.join(self.task.axes)}), reach {self.reach():.3g} m)"
         )
 
@@ -98,6 +116,18 @@ class Arm:
     def nv(self) -> int:
         """Number of joint velocities (degrees of freedom)."""
         return int(self.model.nv)
+
+    @property
+    def root(self) -> str:
+        """``"fixed"``, ``"planar"`` or ``"free-flyer"``: the base's joint to the world."""
+        if self.model.njoints < 2:
+            return "fixed"
+        return ROOT_JOINTS.get(self.model.joints[1].shortname(), "fixed")
+
+    @property
+    def root_nv(self) -> int:
+        """Degrees of freedom of the root joint: 0 (fixed), 3 (planar) or 6 (free-flyer)."""
+        return 0 if self.root == "fixed" else int(self.model.joints[1].nv)
 
     @property
     def joint_names(self) -> tuple[str, ...]:
@@ -211,14 +241,17 @@ class Arm:
         """Upper bound on the distance from the first joint to the frame [m].
 
         The sum of the joint-to-joint and joint-to-frame distances along the chain,
-        plus the travel of prismatic joints at their upper limits.
+        plus the travel of prismatic joints at their upper limits. For an arm on a planar
+        or free-flyer root the first joint is the root, so this is the reach of the chain
+        above the root (from the root's origin); the root's own travel is unbounded and
+        not counted.
         """
         total = 0.0
         for joint_id in range(2, self.model.njoints):
             total += float(np.linalg.norm(self.model.jointPlacements[joint_id].translation))
         total += float(np.linalg.norm(self.model.frames[self.frame_id].placement.translation))
         for joint_id in range(1, self.model.njoints):
-            if self.model.joints[joint_id].shortname().startswith("JointModelP"):
+            if self.model.joints[joint_id].shortname() in PRISMATIC_JOINTS:
                 idx = self.model.joints[joint_id].idx_q
                 total += float(
                     max(

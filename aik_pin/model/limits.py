@@ -6,6 +6,13 @@ Pinocchio stores as ``(cos, sin)`` in ``q`` (two configuration entries for one v
 has no position bound; :meth:`JointLimits.positions` reads each joint's coordinate out of
 ``q`` so that ``nq != nv`` is handled in one place.
 
+A planar or free-flyer root (:data:`aik_pin.model.arm.ROOT_JOINTS`) gives one entry per
+degree of freedom, named ``root_joint.x`` and so on, none with a position bound: the planar
+root's ``(x, y, yaw)`` come from ``q``'s ``(x, y, cos, sin)`` (yaw stored like a continuous
+joint), the free-flyer's ``(x, y, z, rx, ry, rz)`` from ``(xyz, quaternion xyzw)``, the
+rotation as a rotation vector [rad]. Their velocity limits are Pinocchio's where finite and
+below :data:`ROOT_SPEED_CEILING`; Pinocchio's default (the largest double) means none.
+
 URDF gives position and velocity limits but no acceleration limits. The default rule is
 ``acceleration = velocity / ramp_time`` with ``ramp_time = 0.2`` s (:data:`RAMP_TIME`): a
 joint may reach its top speed from rest in 0.2 s. For the Panda (velocity limits 2.175
@@ -26,10 +33,20 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInput, names_list
+from .arm import ROOT_JOINTS
 
 #: Time a joint takes to reach its velocity limit from rest under the default acceleration
 #: rule ``acceleration = velocity / RAMP_TIME`` [s].
 RAMP_TIME = 0.2
+
+#: A root joint's velocity limit at or above this [m/s or rad/s] means none (inf).
+ROOT_SPEED_CEILING = 1e6
+
+#: Names of each root's degrees of freedom, in velocity order.
+ROOT_DOFS = {
+    "JointModelPlanar": ("x", "y", "yaw"),
+    "JointModelFreeFlyer": ("x", "y", "z", "rx", "ry", "rz"),
+}
 
 #: Acceleration overrides: one number for all joints, one per joint, or by joint name.
 AccelerationSpec = float | Sequence[float] | Mapping[str, float] | None
@@ -72,6 +89,8 @@ class JointLimits:
         names: Joint names, for messages.
         q_index: Index in ``q`` of each joint's first configuration entry.
         continuous: True where a joint is stored as ``(cos, sin)`` (two entries of ``q``).
+        rotation: True on a free-flyer root's three rotation entries, read together from
+            the quaternion ``q[q_index : q_index + 4]`` of the first (``()``: none).
         enforce_position, enforce_velocity: Whether enforcement keeps the position and the
             velocity bounds (the acceleration bound of order-2 laws always holds). Reports
             measure every bound either way.
@@ -85,6 +104,7 @@ class JointLimits:
     names: tuple[str, ...] = ()
     q_index: tuple[int, ...] = ()
     continuous: tuple[bool, ...] = field(default=())
+    rotation: tuple[bool, ...] = field(default=())
     enforce_position: bool = True
     enforce_velocity: bool = True
 
@@ -100,7 +120,14 @@ class JointLimits:
         names = tuple(self.names) or tuple(f"joint{i + 1}" for i in range(n))
         q_index = tuple(int(i) for i in self.q_index) or tuple(range(n))
         continuous = tuple(bool(c) for c in self.continuous) or (False,) * n
-        for what, seq in (("names", names), ("q_index", q_index), ("continuous", continuous)):
+        rotation = tuple(bool(r) for r in self.rotation) or (False,) * n
+        checked = (
+            ("names", names),
+            ("q_index", q_index),
+            ("continuous", continuous),
+            ("rotation", rotation),
+        )
+        for what, seq in checked:
             if len(seq) != n:
                 raise InvalidInput(f"expected {what} of {n} entries, got {len(seq)}")
         margin = self.margin
@@ -112,6 +139,8 @@ class JointLimits:
         for i, name in enumerate(names):
             if continuous[i] and (math.isfinite(lo[i]) or math.isfinite(hi[i])):
                 raise InvalidInput(f"joint {name!r} is continuous: it has no position bound")
+            if rotation[i] and (math.isfinite(lo[i]) or math.isfinite(hi[i])):
+                raise InvalidInput(f"{name!r} is a root rotation: it has no position bound")
             if lo[i] == math.inf or hi[i] == -math.inf:
                 raise InvalidInput(f"joint {name!r}: lower must be < inf and upper > -inf")
             if not hi[i] - lo[i] > 2.0 * margin:
@@ -138,6 +167,7 @@ class JointLimits:
         object.__setattr__(self, "names", names)
         object.__setattr__(self, "q_index", q_index)
         object.__setattr__(self, "continuous", continuous)
+        object.__setattr__(self, "rotation", rotation)
 
     # ----------------------------------------------------------------- construction
     @classmethod
@@ -153,22 +183,38 @@ class JointLimits:
         """Position and velocity limits of a Pinocchio model (from its URDF).
 
         Args:
-            model: The arm's model; 1-DoF joints (revolute, continuous, prismatic).
+            model: The arm's model; 1-DoF joints (revolute, continuous, prismatic) after an
+                optional planar or free-flyer root.
             acceleration: ``None`` for the default rule (``velocity / RAMP_TIME``), one
                 number for every joint, nv numbers, or ``{joint name: limit}`` overriding
                 the rule for some joints [rad/s^2 or m/s^2].
             margin: Distance kept from each position bound when enforced [rad or m].
             enforce_position, enforce_velocity: Which bounds enforcement keeps.
 
-        A velocity limit of 0 or less (a URDF without one) means no bound.
+        A velocity limit of 0 or less (a URDF without one) means no bound; so does a root
+        joint's limit at or above :data:`ROOT_SPEED_CEILING`.
 
         Raises:
             InvalidInput: A joint with more than one degree of freedom, an unknown joint
                 name, or a bound that fails the checks of the constructor.
         """
         lower, upper, velocity, names, q_index, continuous = [], [], [], [], [], []
+        rotation: list[bool] = []
         for joint_id in range(1, model.njoints):
             joint, name = model.joints[joint_id], str(model.names[joint_id])
+            kind = joint.shortname()
+            if kind in ROOT_JOINTS and joint_id == 1:
+                for k, dof in enumerate(ROOT_DOFS[kind]):
+                    speed = float(model.velocityLimit[joint.idx_v + k])
+                    sensible = 0.0 < speed < ROOT_SPEED_CEILING
+                    lower.append(-math.inf)
+                    upper.append(math.inf)
+                    velocity.append(speed if sensible else math.inf)
+                    names.append(f"{name}.{dof}")
+                    q_index.append(int(joint.idx_q + min(k, 3)))
+                    continuous.append(dof == "yaw")
+                    rotation.append(dof in ("rx", "ry", "rz"))
+                continue
             if joint.nv != 1:
                 raise InvalidInput(f"joint {name!r} has {joint.nv} degrees of freedom; expected 1")
             unbounded = joint.nq == 2  # continuous: (cos, sin)
@@ -180,6 +226,7 @@ class JointLimits:
             names.append(name)
             q_index.append(int(iq))
             continuous.append(unbounded)
+            rotation.append(False)
         accel = default_acceleration(np.array(velocity))
         accel = _override(accel, acceleration, tuple(names))
         return cls(
@@ -191,6 +238,7 @@ class JointLimits:
             names=tuple(names),
             q_index=tuple(q_index),
             continuous=tuple(continuous),
+            rotation=tuple(rotation),
             enforce_position=enforce_position,
             enforce_velocity=enforce_velocity,
         )
@@ -206,6 +254,7 @@ class JointLimits:
             names=self.names,
             q_index=self.q_index,
             continuous=self.continuous,
+            rotation=self.rotation,
             enforce_position=self.enforce_position,
             enforce_velocity=self.enforce_velocity,
         )
@@ -229,8 +278,9 @@ class JointLimits:
     def positions(self, q: np.ndarray) -> np.ndarray:
         """Joint coordinates from a configuration, shape (nv,) (or (N, nv) for (N, nq)).
 
-        Bounded joints read ``q[q_index]``; continuous joints give ``atan2(sin, cos)``
-        [rad], which no bound constrains.
+        Bounded joints read ``q[q_index]``; continuous joints (and a planar root's yaw) give
+        ``atan2(sin, cos)`` [rad], a free-flyer root's rotation its rotation vector [rad];
+        no bound constrains either.
         """
         q = np.asarray(q, dtype=float)
         out = q[..., list(self.q_index)].copy()
@@ -238,6 +288,12 @@ class JointLimits:
             if is_continuous:
                 j = self.q_index[i]
                 out[..., i] = np.arctan2(q[..., j + 1], q[..., j])
+        first = [
+            i for i, r in enumerate(self.rotation) if r and (i == 0 or not self.rotation[i - 1])
+        ]
+        for i in first:
+            j = self.q_index[i]
+            out[..., i : i + 3] = rotation_vector(q[..., j : j + 4])
         return out
 
     def record(self) -> dict[str, Any]:
@@ -256,6 +312,21 @@ class JointLimits:
             "enforce_position": self.enforce_position,
             "enforce_velocity": self.enforce_velocity,
         }
+
+
+def rotation_vector(quaternion: np.ndarray) -> np.ndarray:
+    """Rotation vector [rad] of unit quaternions ``(x, y, z, w)``, shape (..., 3); the angle
+    is in ``[0, pi]``."""
+    xyz, w = quaternion[..., :3], quaternion[..., 3]
+    sign = np.where(w < 0.0, -1.0, 1.0)  # q and -q are the same rotation: take w >= 0
+    xyz, w = xyz * sign[..., None], w * sign
+    s = np.linalg.norm(xyz, axis=-1)
+    angle = 2.0 * np.arctan2(s, w)
+    with np.errstate(invalid="ignore", divide="ignore"):
+        scale = np.where(
+            s > 1e-12, angle / np.where(s > 1e-12, s, 1.0), 2.0 / np.maximum(w, 1e-300)
+        )
+    return xyz * scale[..., None]
 
 
 def default_acceleration(velocity: np.ndarray) -> np.ndarray:

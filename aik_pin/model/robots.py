@@ -3,7 +3,10 @@
 ``load_arm`` keeps only the chain that moves the end-effector frame: joints that do not
 support the frame (a gripper's fingers, a second arm) are locked at their neutral position
 with ``pin.buildReducedModel``, so the task Jacobian has no zero columns. Joints must be
-1-DoF (revolute, continuous or prismatic); a floating base or a spherical joint is refused.
+1-DoF (revolute, continuous or prismatic); a spherical joint is refused. ``root=`` puts the
+arm's base on a planar joint (a mobile base moving in the world's ``(x, y)`` plane and
+turning about ``z``) or a free-flyer (:data:`ROOTS`); Pinocchio adds that joint in front of
+the URDF's root link.
 What urdfdom prints while Pinocchio parses goes into the :class:`InvalidURDF` message (or a
 warning), not onto the terminal.
 """
@@ -26,15 +29,35 @@ import numpy as np
 import pinocchio as pin
 
 from .. import files
-from ..errors import InvalidURDF, UnknownName, names_list
-from .arm import Arm
+from ..errors import InvalidInput, InvalidURDF, UnknownName, names_list
+from .arm import ROOT_JOINTS, Arm
 from .tasks import Task, get_task
 from .urdf_check import check_size, check_tree
 
-#: Default end-effector frame of example-robot-data arms.
 #: Largest URDF file read [bytes]: far above the 20,000 elements of ``check_size``.
 URDF_LIMIT = 64 << 20
 
+#: The joint that carries an arm's base: ``root=`` of :func:`load_arm` and the other sources.
+ROOTS: dict[str, Callable[[], pin.JointModel] | None] = {
+    "fixed": None,
+    "planar": pin.JointModelPlanar,
+    "free-flyer": pin.JointModelFreeFlyer,
+}
+
+
+def root_joint(root: str) -> pin.JointModel | None:
+    """The Pinocchio joint model of ``root`` (``None`` for ``"fixed"``).
+
+    Raises:
+        InvalidInput: ``root`` is not one of :data:`ROOTS`.
+    """
+    if not isinstance(root, str) or root not in ROOTS:
+        raise InvalidInput(f"unknown root {root!r}; expected one of: {', '.join(ROOTS)}")
+    factory = ROOTS[root]
+    return None if factory is None else factory()
+
+
+#: Default end-effector frame of example-robot-data arms.
 EXAMPLE_FRAMES = {
     "ur3": "tool0",
     "ur5": "tool0",
@@ -127,11 +150,14 @@ def _stderr_captured() -> Iterator[list[str]]:
             lines.extend(" ".join(line.split()) for line in text.splitlines() if line.strip())
 
 
-def _build_model(text: str, where: str) -> pin.Model:
-    """``pin.buildModelFromXML(text)`` with urdfdom's messages in the error, not on stderr."""
+def _build_model(text: str, where: str, root: pin.JointModel | None = None) -> pin.Model:
+    """``pin.buildModelFromXML(text[, root])`` with urdfdom's messages in the error, not on
+    stderr."""
     with _stderr_captured() as printed:
         try:
-            model = pin.buildModelFromXML(text)
+            model = (
+                pin.buildModelFromXML(text) if root is None else pin.buildModelFromXML(text, root)
+            )
         except Exception as exc:  # noqa: BLE001 - Boost.Python maps C++ errors to many types
             error: Exception | None = exc
         else:
@@ -184,6 +210,8 @@ def check_chain_limits(model: pin.Model, where: str) -> None:
     """
     for joint_id in range(1, model.njoints):
         joint, name = model.joints[joint_id], str(model.names[joint_id])
+        if joint.shortname() in ROOT_JOINTS:
+            continue  # the root has no position bound (see aik_pin.model.limits)
         unit = "m" if joint.shortname().startswith("JointModelP") else "rad"
         if joint.nq == 1:  # continuous joints, stored as (cos, sin), have no position bound
             lower = float(model.lowerPositionLimit[joint.idx_q])
@@ -199,6 +227,23 @@ def check_chain_limits(model: pin.Model, where: str) -> None:
                 f"as no velocity limit, so enforced limits will not bound its speed [{unit}/s]",
                 UserWarning,
                 stacklevel=4,
+            )
+
+
+def check_root(model: pin.Model, root: str, where: str) -> None:
+    """Refuse a planar or free-flyer joint other than the root that ``root`` asked for.
+
+    Raises:
+        InvalidURDF: Such a joint comes from the URDF itself (a ``floating`` or ``planar``
+            joint), or the model's first joint is not the ``root`` asked for.
+    """
+    for joint_id in range(1, model.njoints):
+        kind = model.joints[joint_id].shortname()
+        if kind in ROOT_JOINTS and not (joint_id == 1 and ROOT_JOINTS[kind] == root):
+            raise InvalidURDF(
+                f"{where}: joint {model.names[joint_id]!r} is a {kind}; aik_pin arms are "
+                "chains of 1-DoF joints on a root of its own (load_arm(..., root='planar' "
+                "or 'free-flyer'), with the URDF's root link as the base)"
             )
 
 
@@ -250,6 +295,7 @@ def load_arm(
     *,
     name: str | None = None,
     package_dirs: Sequence[str] = (),
+    root: str = "fixed",
 ) -> Arm:
     """Load a serial arm from a URDF file path or an XML string.
 
@@ -259,8 +305,11 @@ def load_arm(
         task: ``"planar"``, ``"planar-position"``, ``"position"`` or ``"pose"``.
         name: Arm name; the URDF's robot name by default.
         package_dirs: Folders in which ``package://`` mesh paths are resolved.
+        root: ``"fixed"`` (the URDF's root link is the world), ``"planar"`` (a mobile base
+            in the world's ``(x, y)`` plane, turning about ``z``) or ``"free-flyer"``.
 
     Raises:
+        InvalidInput: ``root`` is not one of :data:`ROOTS`.
         InvalidURDF: Missing file, not XML, not a chain of 1-DoF joints, no moving joint,
             a joint of the chain with position limits ``lower >= upper``, or a ``<mimic>``
             joint on the chain (named in the message).
@@ -269,8 +318,10 @@ def load_arm(
     Warns:
         UserWarning: A joint of the chain has velocity limit 0 (read as no limit).
     """
+    joint = root_joint(root)
     text, path, mimics = _read_urdf(urdf)
-    model = _build_model(text, path or "the URDF string")
+    model = _build_model(text, path or "the URDF string", joint)
+    check_root(model, root, path or "<xml string>")
     dirs = list(package_dirs) + ([str(Path(path).parent)] if path else [])
     visual = _geometry(model, text, path, pin.GeometryType.VISUAL, dirs)
     collision = _geometry(model, text, path, pin.GeometryType.COLLISION, dirs)
@@ -297,25 +348,26 @@ def _urdfgen() -> ModuleType:
     return urdfgen
 
 
-def three_link(lengths: Sequence[float] = (0.5, 0.5, 0.5)) -> Arm:
+def three_link(lengths: Sequence[float] = (0.5, 0.5, 0.5), *, root: str = "fixed") -> Arm:
     """Planar three-link arm of section 4.1 (eq. 41); task ``(x, y, phi)``, frame ``ee``."""
-    return load_arm(_urdfgen().three_link_urdf(lengths), "ee", "planar", name="three-link")
+    urdf = _urdfgen().three_link_urdf(lengths)
+    return load_arm(urdf, "ee", "planar", name="three-link", root=root)
 
 
-def anthropomorphic(a2: float = 5.0, a3: float = 5.0) -> Arm:
+def anthropomorphic(a2: float = 5.0, a3: float = 5.0, *, root: str = "fixed") -> Arm:
     """Anthropomorphic 3-DOF arm of section 4.2 (eq. 47); task ``(x, y, z)``, frame ``ee``.
 
     The paper gives no link lengths; 5 m each is aik_pin's documented choice (see
     ``docs/REPRODUCTION.md``: it keeps eq. (49)'s circle inside the workspace).
     """
-    return load_arm(
-        _urdfgen().anthropomorphic_urdf(a2, a3), "ee", "position", name="anthropomorphic"
-    )
+    urdf = _urdfgen().anthropomorphic_urdf(a2, a3)
+    return load_arm(urdf, "ee", "position", name="anthropomorphic", root=root)
 
 
-def two_link(l1: float = 1.2, l2: float = 1.3) -> Arm:
+def two_link(l1: float = 1.2, l2: float = 1.3, *, root: str = "fixed") -> Arm:
     """Planar two-link arm of section 4.3; task ``(x, y)``, frame ``ee``."""
-    return load_arm(_urdfgen().two_link_urdf(l1, l2), "ee", "planar-position", name="two-link")
+    urdf = _urdfgen().two_link_urdf(l1, l2)
+    return load_arm(urdf, "ee", "planar-position", name="two-link", root=root)
 
 
 BUILTINS: dict[str, Callable[..., Arm]] = {
@@ -325,47 +377,64 @@ BUILTINS: dict[str, Callable[..., Arm]] = {
 }
 
 
-def builtin(name: str) -> Arm:
-    """A built-in arm by name (see :data:`BUILTINS`)."""
+def builtin(name: str, *, root: str = "fixed") -> Arm:
+    """A built-in arm by name (see :data:`BUILTINS`) on a ``root`` (see :func:`load_arm`)."""
     try:
         factory = BUILTINS[name]
     except (KeyError, TypeError):
         raise UnknownName(
             f"unknown builtin arm {name!r}; expected one of: {names_list(list(BUILTINS))}"
         ) from None
-    return factory()
+    return factory(root=root)
 
 
 @functools.lru_cache(maxsize=8)
 def _example_models(
-    name: str,
+    name: str, root: str = "fixed"
 ) -> tuple[pin.Model, pin.GeometryModel, pin.GeometryModel, str]:
-    """example-robot-data's models of ``name`` (meshes included) and its URDF text, loaded
-    once per process."""
+    """example-robot-data's models of ``name`` (meshes included) on ``root`` and its URDF
+    text, loaded once per process.
+
+    ``"fixed"`` is example-robot-data's own model (a free-flyer for its floating robots);
+    another root rebuilds the model from the robot's URDF with that root joint.
+    """
     import example_robot_data as erd
 
-    robot = erd.load(name)
-    urdf_path = erd.robots_loader.ROBOTS[name]().df_path
+    loader = erd.robots_loader.ROBOTS[name]()
+    urdf_path = loader.df_path
     text = Path(urdf_path).read_text(encoding="utf-8") if urdf_path.endswith(".urdf") else ""
+    if root == "fixed":
+        robot = erd.load(name)
+    elif not text:
+        raise InvalidInput(f"example robot {name!r} has no URDF, so it cannot take root {root!r}")
+    else:
+        dirs = [str(Path(loader.model_path).parent.parent)]
+        robot = pin.RobotWrapper.BuildFromURDF(urdf_path, dirs, root_joint(root))
     return robot.model, robot.visual_model, robot.collision_model, text
 
 
-def example(name: str, frame: str | None = None, task: str | Task = "position") -> Arm:
-    """An arm from example-robot-data, e.g. ``example("ur5")`` (frame ``tool0``).
+def example(
+    name: str, frame: str | None = None, task: str | Task = "position", *, root: str = "fixed"
+) -> Arm:
+    """An arm from example-robot-data, e.g. ``example("ur5")`` (frame ``tool0``), on a
+    ``root`` (see :func:`load_arm`), e.g. ``example("ur5", root="planar")``.
 
-    The robot is loaded once per process; every call returns an arm on fresh copies of its
-    models.
+    The robot is loaded once per process and root; every call returns an arm on fresh
+    copies of its models.
 
     Raises:
         UnknownName: ``name`` is not one of example-robot-data's robots, or the frame is
             not in its model.
+        InvalidInput: ``root`` is not one of :data:`ROOTS`.
     """
     import example_robot_data as erd
 
+    root_joint(root)  # checked before anything is loaded
     available = sorted(erd.robots_loader.ROBOTS)
     if not isinstance(name, str) or name not in available:
         raise UnknownName(f"unknown example robot {name!r}; available: {names_list(available)}")
-    model, visual, collision, text = _example_models(name)
+    model, visual, collision, text = _example_models(name, root)
+    check_root(model, root, f"example-robot-data:{name}")
     return arm_from_model(
         model.copy(),
         frame if frame is not None else EXAMPLE_FRAMES.get(name),

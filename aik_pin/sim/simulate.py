@@ -96,7 +96,19 @@ def check_run_memory(samples: int, arm: Arm, n_states: int, *, rk4: bool, dt: fl
 
 
 def unreachable_mask(arm: Arm, x_d: np.ndarray) -> np.ndarray:
-    """True where the desired position lies beyond the arm's reach from its first joint."""
+    """True where the desired position lies beyond the arm's reach from its first joint.
+
+    A free-flyer root reaches everywhere: never. A planar root moves in the world's
+    ``(x, y)`` plane without bound, so only the height counts: ``|z_d - z_root|`` beyond
+    the reach of the chain above the root (:meth:`~aik_pin.model.arm.Arm.reach`).
+    """
+    if arm.root == "free-flyer":
+        return np.zeros(x_d.shape[0], dtype=bool)
+    if arm.root == "planar":
+        if 2 not in arm.task.rows:
+            return np.zeros(x_d.shape[0], dtype=bool)
+        height = float(arm.model.jointPlacements[1].translation[2])
+        return np.abs(x_d[:, arm.task.rows.index(2)] - height) > arm.reach() + 1e-9
     rows = [i for i, r in enumerate(arm.task.rows) if r < 3]
     base = np.asarray(arm.model.jointPlacements[1].translation)[[arm.task.rows[i] for i in rows]]
     dist = np.linalg.norm(x_d[:, rows] - base, axis=1)
@@ -293,7 +305,9 @@ def error_bounds(arm: Arm, max_error: float | None) -> np.ndarray:
     """Per-axis error bound of the divergence check, shape (m,).
 
     ``max_error`` for every axis when given; otherwise the arm's reach on position axes
-    [m] and pi on angles [rad].
+    [m] and pi on angles [rad]. On a planar or free-flyer root the reach is that of the
+    chain above the root (:meth:`~aik_pin.model.arm.Arm.reach`): an error that large means
+    the frame is farther from the desired point than the arm alone could fold back.
     """
     if max_error is not None:
         return np.full(arm.task.dim, positive_number(max_error, "max_error"))
