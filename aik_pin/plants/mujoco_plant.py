@@ -123,9 +123,14 @@ class MuJoCoPlant:
         Raises:
             InvalidDynamics: The URDF has a moving link without mass, or MuJoCo refuses it.
             InvalidInput: MuJoCo's kinematics differ from the arm's (``urdf=`` describes
-                another arm).
+                another arm), or the arm is on a planar or free-flyer root.
         """
         mj = self._mujoco
+        if arm.root != "fixed":
+            raise InvalidInput(
+                f"the MuJoCo plant supports fixed-base arms only; arm {arm.name!r} is on a "
+                f"{arm.root} root (use the kinematic plant)"
+            )
         q = arm.check_configuration(q, "q")
         qdot = arm.check_velocity(qdot, "qdot")
         for what, values in (("q", q), ("qdot", qdot)):

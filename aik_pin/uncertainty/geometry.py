@@ -30,9 +30,10 @@ _GEOMETRIES: weakref.WeakValueDictionary[int, Geometry] = weakref.WeakValueDicti
 
 
 def chain_joints(arm: Arm) -> list[int]:
-    """Ids of the moving joints that support the end-effector frame, root first."""
+    """Ids of the moving joints that support the end-effector frame, root first; without a
+    planar or free-flyer root, so a mobile arm has the links of the same arm on a fixed base."""
     parent = int(arm.model.frames[arm.frame_id].parentJoint)
-    return [int(j) for j in arm.model.supports[parent]][1:]
+    return [int(j) for j in arm.model.supports[parent]][1 if arm.root == "fixed" else 2 :]
 
 
 def link_slots(arm: Arm) -> list[Slot]:

@@ -153,6 +153,12 @@ class JointOffsets(Uncertainty):
             "offsets (one per joint)",
             broadcast=False,
         )
+        if arm.root_nv and np.any(offsets[: arm.root_nv] != 0.0):
+            raise InvalidInput(
+                f"joint-offsets: the motions of a {arm.root} root do not commute, so expected 0 "
+                f"for its {arm.root_nv} entries, got {offsets[: arm.root_nv].tolist()} "
+                "(use 'random' to misplace the base)"
+            )
         model = arm.model
         q_off = arm.integrate(arm.neutral(), offsets)
         slots: list[Slot] = [("joint", j) for j in range(1, model.njoints)]
