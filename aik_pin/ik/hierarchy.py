@@ -52,8 +52,12 @@ def damping_for(sigma_min: float, threshold: float, max_damping: float) -> float
 
 
 def prioritized_projection(
-    a: np.ndarray, b: np.ndarray, starts: np.ndarray, threshold: float, max_damping: float
-) -> tuple[np.ndarray, float]:
+    a: np.ndarray,
+    b: np.ndarray,
+    starts: np.ndarray,
+    threshold: np.ndarray,
+    max_damping: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
     """The projection solve (module docstring) of the stacked rows ``a y = b``.
 
     The free space of the levels above is kept as an orthonormal basis ``Z`` (``N = Z
@@ -65,16 +69,16 @@ def prioritized_projection(
         a: Weighted rows of every level, top level first, shape (M, nv).
         b: Their right-hand sides, shape (M,).
         starts: Row where each level starts, then M, shape (L + 1,).
-        threshold, max_damping: The damping rule's constants.
+        threshold, max_damping: The damping rule's constants, one per level, shapes (L,).
 
     Returns:
-        ``y`` of shape (nv,), and the largest damping factor of any level.
+        ``y`` of shape (nv,), and each level's damping factor, shape (L,).
     """
     nv = a.shape[1]
     y = np.zeros(nv)
     basis = np.eye(nv)
-    lam_max = 0.0
     levels = starts.size - 1
+    lams = np.zeros(levels)
     for k in range(levels):
         if basis.shape[1] == 0:
             break
@@ -85,14 +89,14 @@ def prioritized_projection(
         if s.size > 0 and s[0] > 0.0:
             rank = int(np.sum(s > RCOND * s[0]))
         if rank > 0:
-            lam = damping_for(float(s[rank - 1]), threshold, max_damping)
-            lam_max = max(lam_max, lam)
+            lam = damping_for(float(s[rank - 1]), threshold[k], max_damping[k])
+            lams[k] = lam
             gain = s[:rank] / (s[:rank] * s[:rank] + lam * lam)
             step = vt[:rank].T @ (gain * (u[:, :rank].T @ residual))
             y = y + basis @ step
         if k + 1 < levels:
             basis = basis @ np.ascontiguousarray(vt[rank:].T)
-    return y, lam_max
+    return y, lams
 
 
 def within(y: np.ndarray, box: tuple[np.ndarray, np.ndarray], rows: list, tol: float) -> bool:
@@ -113,7 +117,7 @@ def limited_cascade(
     a: np.ndarray,
     b: np.ndarray,
     starts: np.ndarray,
-    lam: float,
+    lams: np.ndarray,
     y_star: np.ndarray,
     box: tuple[np.ndarray, np.ndarray],
     rows: list,
@@ -139,9 +143,8 @@ def limited_cascade(
         rows_a = a[starts[k] : starts[k + 1]]
         rows_b = b[starts[k] : starts[k + 1]]
         az = rows_a @ basis
-        mu2 = (
-            lam * lam if (k == 0 and lam > 0.0) else regularization * (np.vdot(az, az) / nv + 1e-12)
-        )
+        lam = float(lams[k])
+        mu2 = lam * lam if lam > 0.0 else regularization * (np.vdot(az, az) / nv + 1e-12)
         hessian = az.T @ az + mu2 * (basis.T @ basis)
         linear = az.T @ (rows_a @ y - rows_b) + mu2 * (basis.T @ (y - y_star))
         g = g_all @ basis

@@ -71,7 +71,8 @@ class TaskStack:
             its own states).
         model: The Pinocchio model the tasks' names refer to.
         limits: Limits on the command.
-        inverse: The damping rule (threshold, max_damping) of every level.
+        inverse: The damping rule (threshold, max_damping) of the levels whose first task
+            has no law of its own; such a level damps by its law's inverse.
     """
 
     def __init__(
@@ -126,6 +127,12 @@ class TaskStack:
             starts.append(starts[-1] + sum(tasks[i].dim for i in level))
         self.starts = np.array(starts, dtype=np.intp)
         self.sqrt_weights = [np.sqrt(t.weights) for t in tasks]
+        rules = [
+            tasks[level[0]].law.inverse if tasks[level[0]].law is not None else self.inverse
+            for level in self.level_tasks
+        ]
+        self.thresholds = np.array([r.threshold for r in rules])
+        self.max_dampings = np.array([r.max_damping for r in rules])
         self.state_sizes = [
             len(c.state_names) * t.dim for c, t in zip(self.laws, tasks, strict=True)
         ]
@@ -199,8 +206,9 @@ class TaskStack:
             rows, w = self.rows[i], self.sqrt_weights[i]
             a[rows] = w[:, None] * jac
             b[rows] = w * rhs
-        thr, lam_max = self.inverse.threshold, self.inverse.max_damping
-        y, lam = num.prioritized_projection(a, b, self.starts, thr, lam_max)
+        y, lams = num.prioritized_projection(
+            a, b, self.starts, self.thresholds, self.max_dampings
+        )
         limited = False
         active = np.zeros(model.nv, dtype=bool)
         if self.limits:
@@ -209,10 +217,11 @@ class TaskStack:
             general = [r for r in found if r.matrix is not None]
             box = box_of(boxes, model.nv)
             if np.all(np.isfinite(y)) and not hierarchy.within(y, box, general, 1e-12):
-                y = hierarchy.limited_cascade(a, b, self.starts, lam, y, box, general)
+                y = hierarchy.limited_cascade(a, b, self.starts, lams, y, box, general)
                 limited = True
                 tol = 1e-9 * (1.0 + np.abs(y))
                 active = (y >= box[1] - tol) | (y <= box[0] + tol)
+        lam = float(np.max(lams)) if lams.size else 0.0
         return StepResult(y, lam, limited, active, tuple(readings), tuple(rates))
 
 
