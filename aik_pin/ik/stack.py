@@ -127,15 +127,17 @@ class TaskStack:
             starts.append(starts[-1] + sum(tasks[i].dim for i in level))
         self.starts = np.array(starts, dtype=np.intp)
         self.sqrt_weights = [np.sqrt(t.weights) for t in tasks]
-        rules = [
-            tasks[level[0]].law.inverse if tasks[level[0]].law is not None else self.inverse
-            for level in self.level_tasks
-        ]
+        rules = [self._level_inverse(level) for level in self.level_tasks]
         self.thresholds = np.array([r.threshold for r in rules])
         self.max_dampings = np.array([r.max_damping for r in rules])
         self.state_sizes = [
             len(c.state_names) * t.dim for c, t in zip(self.laws, tasks, strict=True)
         ]
+
+    def _level_inverse(self, level: list[int]) -> DampedInverse:
+        """The damping rule of a level: its first task's own law's, else the stack's."""
+        own = self.tasks[level[0]].law
+        return own.inverse if own is not None else self.inverse
 
     @property
     def n_states(self) -> int:
