@@ -68,12 +68,13 @@ class Controller(ABC):
     """Base class of the laws.
 
     A law is a subclass that sets ``law`` (its registry key), ``title`` (how figures name
-    it), ``order``, ``state_names``, ``gain_names`` and ``option_values``; its constructor
-    passes its keyword options through :meth:`check_option` to attributes of the same names,
-    its gains to :meth:`set_gains` and the remaining keywords to this class; and it writes
-    its structure once in :meth:`describe`, as a
-    :class:`~aik_pin.controllers.law.LawDescription` of terms. :meth:`matched_gains` is
-    optional.
+    it), ``gain_names`` and ``option_values``; its constructor passes its keyword options
+    through :meth:`check_option` to attributes of the same names, its gains to
+    :meth:`set_gains` and the remaining keywords to this class; and it writes its structure
+    once in :meth:`describe`, as a :class:`~aik_pin.controllers.law.LawDescription` of
+    terms. Its :attr:`order` and :attr:`state_names` are read from that description; a
+    class that still declares them is checked against it when it binds (:meth:`bind`).
+    :meth:`matched_gains` is optional.
     Everything else (the readable command, the step matrix, the nominal closed loop, gains
     from a bandwidth) is derived here or in :mod:`aik_pin.controllers.analysis`;
     :func:`~aik_pin.controllers.registry.register_law` makes the law known to experiment
@@ -86,8 +87,6 @@ class Controller(ABC):
 
     law: ClassVar[str] = ""
     title: ClassVar[str] = ""
-    order: ClassVar[int] = 2
-    state_names: ClassVar[tuple[str, ...]] = ()
     gain_names: ClassVar[tuple[str, ...]] = ()
     #: Keyword options and their allowed values, e.g. ``{"form": ("proof", "printed")}``.
     option_values: ClassVar[dict[str, tuple[str, ...]]] = {}
@@ -111,6 +110,46 @@ class Controller(ABC):
         self.gains: dict[str, np.ndarray] = {}
         self.description: LawDescription | None = None
         self._rates: dict[str, np.ndarray] = {}
+
+    # ------------------------------------------------------------------ structure
+    @property
+    def order(self) -> int:
+        """2: the law commands ``qddot``; 1: it commands ``qdot`` (its description's order)."""
+        return self.structure().order
+
+    @property
+    def state_names(self) -> tuple[str, ...]:
+        """The law's states, in the order they are stored (its description's states)."""
+        return self.structure().states
+
+    def structure(self) -> LawDescription:
+        """The bound description, or before :meth:`bind` the one for the gains' dimension
+        (:attr:`gain_dim`): where :attr:`order` and :attr:`state_names` come from.
+
+        Raises:
+            InvalidInput: The class declares an ``order`` or ``state_names`` that its
+                description contradicts.
+        """
+        if self.description is not None:
+            return self.description
+        return self._checked(self.describe_for(self.gain_dim))
+
+    def _checked(self, description: LawDescription) -> LawDescription:
+        """``description``, once any ``order`` or ``state_names`` the class declares agrees
+        with it (such a class attribute hides the derived property, so it must)."""
+        for name, described in (("order", description.order), ("state_names", description.states)):
+            declared = getattr(type(self), name)
+            if isinstance(declared, property):
+                continue
+            if (tuple(declared) if isinstance(declared, list) else declared) != described:
+                who = (
+                    f"law {self.law!r} ({type(self).__name__})" if self.law else type(self).__name__
+                )
+                raise InvalidInput(
+                    f"{who} declares {name} = {declared!r} but its describe() gives "
+                    f"{name} = {described!r}; drop the class's {name}: it comes from describe()"
+                )
+        return description
 
     # ------------------------------------------------------------------ set-up
     def set_gains(self, zero_ok: tuple[str, ...] = (), **gains: Any) -> None:
@@ -155,10 +194,12 @@ class Controller(ABC):
 
         Raises:
             InvalidGain: A gain vector does not have ``dim`` entries.
+            InvalidInput: The class declares an ``order`` or ``state_names`` that
+                :meth:`describe` contradicts.
         """
         gains = self.gains_for(dim)
-        self.dim, self.gains = int(dim), gains
-        self.description = self.describe(gains)
+        description = self._checked(self.describe(gains))
+        self.dim, self.gains, self.description = int(dim), gains, description
         self.reset()
 
     def reset(self, **initial: np.ndarray) -> None:

@@ -27,7 +27,6 @@ class CLIK(Controller):
 
     law = "clik"
     title = "CLIK"
-    order = 1
     gain_names = ("K",)
 
     def __init__(self, K: ArrayLike, **kwargs: Any):  # noqa: N803

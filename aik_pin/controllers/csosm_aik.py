@@ -33,8 +33,6 @@ class CSOSMAIK(SlidingSurfaceLaw):
 
     law = "csosm-aik"
     title = "CSOSM-AIK"
-    order = 2
-    state_names = ("integral", "s", "zeta_hat")
     gain_names = ("Kp", "Kd", "Ki", "K1")
     option_values: ClassVar[dict[str, tuple[str, ...]]] = {
         "form": FORMS,
@@ -63,7 +61,7 @@ class CSOSMAIK(SlidingSurfaceLaw):
         return dataclasses.replace(
             law,
             command=(*law.command, Term("zeta_hat", self.sign * c)),
-            states=self.state_names,
+            states=(*law.states, "zeta_hat"),
             rates=(*law.rates, law.rates[1]),  # eq. (38): d/dt zeta_hat = sdot
         )
 

@@ -43,7 +43,6 @@ class SOSMIK(SlidingSurfaceLaw):
 
     law = "sosmik"
     title = "SOSMIK"
-    order = 2
     gain_names = ("Kp", "Kd", "Ki", "K1", "Kr")
 
     def __init__(  # noqa: N803

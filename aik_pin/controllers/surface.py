@@ -36,7 +36,6 @@ class SlidingSurfaceLaw(Controller):
         **kwargs: ``inverse`` and ``posture_gain`` of :class:`Controller`.
     """
 
-    state_names: ClassVar[tuple[str, ...]] = ("integral", "s")
     option_values: ClassVar[dict[str, tuple[str, ...]]] = {"form": FORMS}
 
     def __init__(self, *, form: str = "proof", **kwargs: Any):
@@ -69,7 +68,7 @@ class SlidingSurfaceLaw(Controller):
             ),
         )
         return LawDescription(
-            order=2, dim=g["Kp"].size, command=command, states=self.state_names[:2], rates=rates
+            order=2, dim=g["Kp"].size, command=command, states=("integral", "s"), rates=rates
         )
 
     @classmethod

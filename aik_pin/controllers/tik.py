@@ -26,7 +26,6 @@ class TIK(Controller):
 
     law = "tik"
     title = "TIK"
-    order = 2
     gain_names = ("Kp", "Kd")
 
     def __init__(self, Kp: ArrayLike, Kd: ArrayLike, **kwargs: Any):  # noqa: N803
