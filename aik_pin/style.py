@@ -2,6 +2,8 @@
 
 from __future__ import annotations
 
+from collections.abc import Iterator, Mapping
+
 from .controllers.registry import LAWS
 
 #: Colour of each law, as ``#rrggbb``: the same in every figure and in the viewer.
@@ -12,8 +14,23 @@ LAW_COLOURS = {
     "clik": "#9467bd",
 }
 
+
+class _LawNames(Mapping[str, str]):
+    """Each registered law's ``title`` by key, read from the registry at each lookup (so a
+    law registered after import is named too; no entry point is scanned for a label)."""
+
+    def __getitem__(self, law: str) -> str:
+        return LAWS[law].title or law
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(list(LAWS))
+
+    def __len__(self) -> int:
+        return len(LAWS)
+
+
 #: How each law is named in figures and legends: its ``title`` in the registry of laws.
-LAW_NAMES = {law: cls.title or law for law, cls in LAWS.items()}
+LAW_NAMES: Mapping[str, str] = _LawNames()
 
 
 def law_rank(law: str) -> int:

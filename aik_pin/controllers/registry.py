@@ -82,6 +82,8 @@ def unknown_law(law: object) -> str:
     message = f"unknown law {law!r}; expected one of: {names_list(list(registered_laws()))}"
     if isinstance(law, str) and law in BROKEN_ENTRY_POINTS:
         message += f" (the entry point {law!r} did not load: {BROKEN_ENTRY_POINTS[law]})"
+    else:
+        message += " (a law of your own: name its module in the experiment file's imports)"
     return message
 
 

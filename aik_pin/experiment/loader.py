@@ -32,6 +32,8 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
+from .imports import KEY as IMPORTS_KEY
+from .imports import import_modules, module_names
 from .limits import LimitsSpec, build_limits, parse_limits
 from .plant import PlantSpec, build_plant, parse_plant
 from .schema import (
@@ -72,6 +74,8 @@ class Experiment:
         plant: The ``[plant]`` table: the engine the laws drive (kinematic by default).
         sweep: The ``[sweep]`` table, or ``None``; the other fields then hold the nominal
             case (``aik-pin run`` runs it, ``aik-pin sweep`` draws the runs).
+        imports: The modules of the top-level ``imports`` key, imported before the tables
+            were checked (:mod:`aik_pin.experiment.imports`).
     """
 
     name: str
@@ -85,6 +89,7 @@ class Experiment:
     joint_limits: LimitsSpec | None = None
     plant: PlantSpec = PlantSpec()
     sweep: SweepSpec | None = None
+    imports: tuple[str, ...] = ()
 
     #: Deprecated name of :attr:`joint_limits`.
     limits = RenamedAttribute("limits", "joint_limits")
@@ -117,7 +122,8 @@ def load_experiment(path_or_text: str | os.PathLike[str]) -> Experiment:
 
     Raises:
         InvalidExperiment: Missing file, TOML syntax error, unknown key, wrong type,
-            missing table. Controller gain errors are :class:`~aik_pin.errors.InvalidGain`.
+            missing table, a module of ``imports`` that fails to import. Controller gain
+            errors are :class:`~aik_pin.errors.InvalidGain`.
     """
     text, path = _read(path_or_text)
     shown = str(path) if path is not None else "<text>"
@@ -158,8 +164,10 @@ def parse_toml(text: str, shown: str) -> dict[str, Any]:
 def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> Experiment:
     """Check a parsed TOML document and build the experiment (see :func:`load_experiment`).
 
-    A ``[sweep]`` table is checked and kept in :attr:`Experiment.sweep`; its distributions
-    take their nominal values (:mod:`aik_pin.experiment.sweep_table`).
+    The modules of ``imports`` are imported first (with the file's folder on ``sys.path``),
+    so the laws they register are known to every check. A ``[sweep]`` table is checked and
+    kept in :attr:`Experiment.sweep`; its distributions take their nominal values
+    (:mod:`aik_pin.experiment.sweep_table`).
 
     Args:
         data: The document, as ``tomllib`` returns it (not changed).
@@ -167,6 +175,8 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
     """
     shown = str(path) if path is not None else "<text>"
     check_keys(data, TOP_KEYS, "top level")
+    imports = module_names(data[IMPORTS_KEY], shown) if IMPORTS_KEY in data else ()
+    import_modules(imports, path.parent if path is not None else None, shown)
     data, sweep = split_sweep(data, shown)
     for table in ("robot", "trajectory", "simulation"):
         if table not in data:
@@ -222,6 +232,7 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
         joint_limits=_limits_table(data, simulation),
         plant=plant,
         sweep=sweep,
+        imports=imports,
     )
 
 

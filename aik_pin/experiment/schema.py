@@ -22,6 +22,7 @@ from ..sim.simulate import INTEGRATORS
 from ..trajectories import PRESETS
 
 TOP_KEYS = (
+    "imports",
     "name",
     "description",
     "robot",

@@ -24,6 +24,7 @@ from collections.abc import Mapping
 from dataclasses import dataclass
 from typing import Any
 
+from ..controllers.registry import find_law, unknown_law
 from ..errors import InvalidExperiment
 from ..uncertainty.parse import KINDS
 from .schema import check_keys, law_gains
@@ -123,6 +124,7 @@ def split_sweep(data: Mapping[str, Any], where: str) -> tuple[dict[str, Any], Sw
     """
     nominal = copy.deepcopy(dict(data))
     table = nominal.pop("sweep", None)
+    _check_laws(nominal, where)
     found: list[Distribution] = []
     _walk(nominal, (), found, where)
     if table is None:
@@ -165,6 +167,20 @@ def _check_sweep_table(table: Any, where: str) -> tuple[int, int]:
             )
         out.append(value)
     return out[0], out[1]
+
+
+def _check_laws(data: Mapping[str, Any], where: str) -> None:
+    """Refuse a ``[[controller]]`` with a distribution whose law is not registered (the
+    registry, read now, says which gains it has)."""
+    tables = data.get("controller")
+    for i, table in enumerate(tables if isinstance(tables, list) else [], start=1):
+        if not isinstance(table, Mapping) or not isinstance(table.get("law"), str):
+            continue
+        values = [
+            v for value in table.values() for v in (value if isinstance(value, list) else [value])
+        ]
+        if any(is_distribution(v) for v in values) and find_law(table["law"]) is None:
+            raise InvalidExperiment(f"{where}: [[controller]] #{i}: {unknown_law(table['law'])}")
 
 
 def _walk(value: Any, path: Path, found: list[Distribution], where: str) -> None:
@@ -245,7 +261,7 @@ def _not_numeric(path: Path) -> str:
     if section == "controller" and len(path) in (3, 4):
         key = path[2]
         scalars = {"posture_gain", "bandwidth"}
-        gains = sorted({g for gs in law_gains().values() for g in gs} | scalars)
+        gains = sorted({g for gs in law_gains().values() for g in gs} | scalars)  # read now
         if key in gains and (len(path) == 3 or key not in scalars):
             return ""
         return f"[[controller]] numeric keys: the gains ({', '.join(gains)})"

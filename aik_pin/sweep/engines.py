@@ -10,7 +10,9 @@ each run is computed from the plan and its index alone (:mod:`.runs`).
   Workers die with the parent (:func:`aik_pin.lifetime.die_with_parent`, even after
   ``kill -9``) and ignore Ctrl-C: on an interrupt or an error the parent ends them at once.
 - :class:`DaskEngine`: an existing ``dask.distributed`` scheduler. Its workers import
-  aik_pin and receive the file's text, not its path. The scheduler reschedules the tasks
+  aik_pin and receive the file's text, not its path, with the modules of its ``imports``
+  and the file's folder, which each batch imports first (a module installed on the worker
+  or a folder the worker can read). The scheduler reschedules the tasks
   of a worker that dies (``distributed.scheduler.allowed-failures`` times).
 """
 

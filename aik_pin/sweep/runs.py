@@ -1,7 +1,8 @@
 """One batch of a sweep's runs, in whatever process runs it: samples in, table rows out.
 
 This is the task both engines ship to their workers. It needs only the plan (the file's
-text) and run indices, and returns plain rows, so a Dask worker needs nothing but aik_pin.
+text, and the modules of its ``imports`` with the folder to find them in) and run indices,
+and returns plain rows, so a Dask worker needs nothing but aik_pin and those modules.
 """
 
 from __future__ import annotations
@@ -33,8 +34,10 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
         ``wall_s`` (the run's wall time [s]).
 
     Raises:
+        InvalidExperiment: A module of the file's ``imports`` fails to import here.
         AikPinError: A run the experiment refuses at run time, named by its index.
     """
+    plan.import_modules()  # the laws the file's imports register, before any run
     rows: list[Row] = []
     for index in indices:
         sample = plan.sample(index)

@@ -20,6 +20,7 @@ import numpy as np
 
 from ..errors import AikPinError, InvalidExperiment
 from ..experiment import Experiment, experiment_from_data
+from ..experiment.imports import import_modules
 from ..experiment.loader import parse_toml
 from ..experiment.sweep_table import Distribution, SweepSpec, set_value, split_sweep
 from ..files import read_text
@@ -38,22 +39,29 @@ class SweepPlan:
     """A sweep file, parsed: everything a worker needs to run any of its runs.
 
     A plan is small and plain (the file's text and path), so it travels to worker
-    processes and to Dask workers as it is; they parse it again.
+    processes and to Dask workers as it is; they import the file's ``imports``
+    (:meth:`import_modules`) and parse it again.
 
     Attributes:
         text: The TOML text.
         source: The file's path (relative URDF paths resolve against its folder).
         spec: Its checked ``[sweep]`` table.
+        imports: The modules of the file's ``imports`` key.
+        folder: The file's folder as an absolute path, put first on ``sys.path`` while
+            those modules are imported (a worker's current folder may be another).
     """
 
     text: str
     source: str
     spec: SweepSpec
+    imports: tuple[str, ...] = ()
+    folder: str = ""
 
     @classmethod
     def from_text(cls, text: str, source: str) -> SweepPlan:
         """Parse a sweep file's text (``source``: its path)."""
-        spec = experiment_from_data(parse_toml(text, source), Path(source)).sweep
+        nominal = experiment_from_data(parse_toml(text, source), Path(source))
+        spec = nominal.sweep
         if spec is None:
             raise InvalidExperiment(
                 f"{source}: no [sweep] table (runs = N, seed = S); run it with aik-pin run"
@@ -64,7 +72,15 @@ class SweepPlan:
                 f"{source}: [sweep] asks for {spec.total:,} runs{grid}; at most {MAX_RUNS:,} "
                 "are allowed: split the sweep or lower runs"
             )
-        return cls(text, source, spec)
+        return cls(text, source, spec, nominal.imports, str(Path(source).parent.absolute()))
+
+    def import_modules(self) -> None:
+        """Import the file's ``imports`` in this process (a worker's first step).
+
+        Raises:
+            InvalidExperiment: A module fails to import.
+        """
+        import_modules(self.imports, self.folder or None, self.source)
 
     @property
     def nominal(self) -> Experiment:
