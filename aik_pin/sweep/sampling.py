@@ -85,6 +85,7 @@ class SweepPlan:
     @property
     def nominal(self) -> Experiment:
         """The nominal case (every distribution at its nominal value)."""
+        self.import_modules()
         return experiment_from_data(tomllib.loads(self.text), Path(self.source))
 
     @property
@@ -97,7 +98,9 @@ class SweepPlan:
         return draw(self.spec, index)
 
     def experiment(self, index: int) -> Experiment:
-        """The experiment of run ``index``: the file with its sampled values."""
+        """The experiment of run ``index``: the file with its sampled values (the file's
+        ``imports`` are imported first, from :attr:`folder`)."""
+        self.import_modules()
         data, _ = split_sweep(tomllib.loads(self.text), self.source)
         for column, value in draw(self.spec, index).items():
             set_value(data, _path(column), value)
