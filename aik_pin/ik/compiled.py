@@ -1,43 +1,54 @@
 """The compiled numerics of the multi-task step: numba compilations of the plain functions
-of :mod:`aik_pin.ik.hierarchy` that both paths call (one implementation)."""
+of :mod:`aik_pin.ik.numerics` and :mod:`aik_pin.ik.hierarchy` that the readable path calls
+too (one implementation; each compiled function calls the compiled versions of the
+functions it calls)."""
 
 from __future__ import annotations
 
+import types
+from collections.abc import Callable
 from types import SimpleNamespace
 from typing import Any
 
 from ..sim import compiled as single
-from . import hierarchy
+from . import hierarchy, numerics
 
 _COMPILED: Any = None
 
 
-def numerics(choice: bool | None) -> Any:
-    """The readable numerics (:mod:`aik_pin.ik.hierarchy`) or their numba twin: ``choice``
+def numerics_for(choice: bool | None) -> Any:
+    """The readable numerics (:mod:`aik_pin.ik.numerics`) or their numba twin: ``choice``
     when given, else ``AIK_PIN_COMPILED=1``; never without numba."""
     wanted = single.mode() == "1" if choice is None else bool(choice)
     if not wanted or not single.available():
-        return hierarchy
+        return numerics
     return compiled_numerics()
 
 
+def _jit(fn: Callable[..., Any], **calls: Any) -> Any:
+    """``fn`` compiled, its calls to other functions of aik_pin bound to their compiled
+    versions (``calls``: name -> compiled function)."""
+    from numba import njit
+
+    scope = dict(fn.__globals__)
+    scope.update(calls)
+    copy = types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__)
+    return njit(cache=False, error_model="numpy")(copy)
+
+
 def compiled_numerics() -> Any:
-    """``prioritized_projection`` compiled by numba from the readable function."""
+    """:func:`~aik_pin.ik.numerics.step_command` and
+    :func:`~aik_pin.ik.numerics.inside_box` compiled (once per process)."""
     global _COMPILED
     if _COMPILED is None:
-        from numba import njit
-
-        damping = njit(cache=False)(hierarchy.damping_for)
-        glob = dict(hierarchy.prioritized_projection.__globals__)
-        glob["damping_for"] = damping
-        import types
-
-        fn = types.FunctionType(
-            hierarchy.prioritized_projection.__code__, glob, "prioritized_projection"
-        )
+        damping = _jit(hierarchy.damping_for)
+        projection = _jit(hierarchy.prioritized_projection, damping_for=damping)
+        laws = _jit(numerics.task_laws)
         _COMPILED = SimpleNamespace(
-            prioritized_projection=njit(cache=False)(fn),
-            within=hierarchy.within,
-            limited_cascade=hierarchy.limited_cascade,
+            step_command=_jit(
+                numerics.step_command, task_laws=laws, prioritized_projection=projection
+            ),
+            inside_box=_jit(numerics.inside_box),
+            prioritized_projection=projection,
         )
     return _COMPILED

@@ -177,9 +177,9 @@ def track_tasks(
             "integrator 'rk4' evaluates the law between samples"
         )
     stack = TaskStack(tasks, controller, model_arm.model, all_limits, controller.inverse)
-    from .compiled import numerics
+    from .compiled import numerics_for
 
-    solver = numerics(compiled)
+    solver = numerics_for(compiled)
     n = int(math.floor(duration / dt + 1e-9)) + 1
     t = np.arange(n) * dt
     measured = Snapshot(plant_arm.model, plant_arm.data)
@@ -213,7 +213,9 @@ def track_tasks(
         return stack.step(tk, desired, measured, model, zk, dt, solver)
 
     def rates_of(result: Any) -> np.ndarray:
-        return np.concatenate(result.state_rates) if result.state_rates else np.zeros(0)
+        return np.asarray(result.state_rates)
+
+    rows = [stack.rows_of(i) for i in range(len(stack.tasks))]
 
     for k in range(n):
         try:
@@ -222,8 +224,8 @@ def track_tasks(
             success, message, k_end = False, f"{exc} at t = {t[k]:.4g} s", k
             break
         qs[k], zs[k], lams[k], limited[k] = q, z, res.damping_factor, res.limited
-        for i, r in enumerate(res.readings):
-            xs[i][k], es[i][k] = r.x, r.error
+        for i, r in enumerate(rows):
+            xs[i][k], es[i][k] = res.x[r], res.error[r]
         cmd = res.command
         if not np.all(np.isfinite(cmd)):
             success, message, k_end = False, f"non-finite command at t = {t[k]:.4g} s", k + 1

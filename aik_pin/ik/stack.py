@@ -26,40 +26,35 @@ from ..kinematics import Snapshot
 from ..limits.base import Limit, LimitRows
 from ..limits.joints import box_of
 from ..tasks.base import KinematicTask
-from . import hierarchy
-
-
-@dataclass(frozen=True)
-class TaskReading:
-    """One task at one tick: measured ``x``, ``xdot``, error ``e``, ``J``, drift, ``rhs``."""
-
-    x: np.ndarray
-    xdot: np.ndarray
-    error: np.ndarray
-    jacobian: np.ndarray
-    drift: np.ndarray
-    rhs: np.ndarray
+from . import hierarchy, numerics
 
 
 @dataclass(frozen=True)
 class StepResult:
     """The command of one step and how it was found.
 
+    Per-row arrays hold every task's rows in the order the tasks were given
+    (:meth:`TaskStack.rows_of` gives a task's slice).
+
     Attributes:
         command: ``qddot`` (order 2) or ``qdot`` (order 1), shape (nv,).
         damping_factor: The largest damping factor of any level (0: exact).
         limited: True when a limit bound the command (the QP cascade ran).
         active: Per joint, whether its command sits on a box bound, shape (nv,).
-        readings: Per task, its :class:`TaskReading`.
-        state_rates: Per task, its law's state rates, shape (S_i m_i,).
+        x, xdot, error: The measured coordinates, velocities and errors, shape (M,).
+        rhs: Each row's law output ``J y = rhs``, shape (M,).
+        state_rates: The laws' state rates, task after task, shape (S,).
     """
 
     command: np.ndarray
     damping_factor: float
     limited: bool
     active: np.ndarray
-    readings: tuple[TaskReading, ...]
-    state_rates: tuple[np.ndarray, ...]
+    x: np.ndarray
+    xdot: np.ndarray
+    error: np.ndarray
+    rhs: np.ndarray
+    state_rates: np.ndarray
 
 
 class TaskStack:
@@ -110,7 +105,7 @@ class TaskStack:
             raise InvalidInput("every task's law must be of the same order (all 2, or all 1)")
         self.order = orders.pop()
         self.kernels = [c.kernel(1.0) for c in self.laws]
-        # priority levels, top first; rows of each task in the stacked system
+        # priority levels, top first
         order = sorted(range(len(tasks)), key=lambda i: tasks[i].priority)
         self.level_tasks: list[list[int]] = []
         for i in order:
@@ -118,21 +113,58 @@ class TaskStack:
                 self.level_tasks[-1].append(i)
             else:
                 self.level_tasks.append([i])
-        sizes = [tasks[i].dim for level in self.level_tasks for i in level]
-        self.row_order = [i for level in self.level_tasks for i in level]
-        offsets = np.concatenate([[0], np.cumsum(sizes)]).astype(int)
-        self.rows = {i: slice(offsets[k], offsets[k + 1]) for k, i in enumerate(self.row_order)}
-        starts = [0]
-        for level in self.level_tasks:
-            starts.append(starts[-1] + sum(tasks[i].dim for i in level))
-        self.starts = np.array(starts, dtype=np.intp)
-        self.sqrt_weights = [np.sqrt(t.weights) for t in tasks]
-        rules = [self._level_inverse(level) for level in self.level_tasks]
-        self.thresholds = np.array([r.threshold for r in rules])
-        self.max_dampings = np.array([r.max_damping for r in rules])
+        self._layout()
+
+    def _layout(self) -> None:
+        """The arrays of :mod:`aik_pin.ik.numerics` (its module docstring)."""
+        tasks, dims = self.tasks, [t.dim for t in self.tasks]
+        first = np.concatenate([[0], np.cumsum(dims)]).astype(np.intp)
+        self._rows = [slice(int(first[i]), int(first[i + 1])) for i in range(len(tasks))]
+        total, nv = int(first[-1]), int(self.model.nv)
         self.state_sizes = [
             len(c.state_names) * t.dim for c, t in zip(self.laws, tasks, strict=True)
         ]
+        state_first = np.concatenate([[0], np.cumsum(self.state_sizes)]).astype(np.intp)
+        shapes = [k.matrix.shape for k in self.kernels]
+        law_first = np.concatenate([[0], np.cumsum([r for r, _ in shapes])]).astype(np.intp)
+        self.laws_matrix = np.zeros((int(law_first[-1]), max(c for _, c in shapes)))
+        self.table = np.zeros((len(tasks), 8), dtype=np.int64)
+        self.robust_gain = np.zeros(total)
+        for i, kern in enumerate(self.kernels):
+            rows, cols = shapes[i]
+            self.laws_matrix[law_first[i] : law_first[i] + rows, :cols] = kern.matrix
+            robust = -1
+            if kern.robust_gain is not None:
+                robust = kern.robust.start
+                self.robust_gain[self._rows[i]] = kern.robust_gain
+            self.table[i] = (
+                first[i],
+                dims[i],
+                law_first[i],
+                rows,
+                cols,
+                state_first[i],
+                self.state_sizes[i],
+                robust,
+            )
+        self.perm = np.concatenate(
+            [np.arange(first[i], first[i + 1]) for level in self.level_tasks for i in level]
+        ).astype(np.int64)
+        starts = [0]
+        for level in self.level_tasks:
+            starts.append(starts[-1] + sum(dims[i] for i in level))
+        self.starts = np.array(starts, dtype=np.int64)
+        self.sqrt_w = np.concatenate([np.sqrt(t.weights) for t in tasks])
+        rules = [self._level_inverse(level) for level in self.level_tasks]
+        self.thresholds = np.array([r.threshold for r in rules])
+        self.max_dampings = np.array([r.max_damping for r in rules])
+        self._e, self._edot, self._ff = np.zeros(total), np.zeros(total), np.zeros(total)
+        self._x, self._xdot = np.zeros(total), np.zeros(total)
+        self._jac = np.zeros((total, nv))
+
+    def rows_of(self, i: int) -> slice:
+        """The rows of task ``i`` (in the order given) in a step's per-row arrays."""
+        return self._rows[i]
 
     def _level_inverse(self, level: list[int]) -> DampedInverse:
         """The damping rule of a level: its first task's own law's, else the stack's."""
@@ -177,39 +209,36 @@ class TaskStack:
             h: The period the command is held [s] (the limits' horizon).
             solver: The numerics (:mod:`aik_pin.ik.hierarchy` or its compiled twin).
         """
-        num = hierarchy if solver is None else solver
-        readings, rates = [], []
-        total = int(self.starts[-1])
-        a, b = np.empty((total, model.nv)), np.empty(total)
-        offset = 0
+        num = numerics if solver is None else solver
+        order2 = self.order == 2
+        e_all, edot_all, ff_all = self._e, self._edot, self._ff
+        x_all, xdot_all, jac_all = self._x, self._xdot, self._jac
         for i, task in enumerate(self.tasks):
             task.update(t)
             x_d, xdot_d, xddot_d = desired[i]
             x, xdot, e = task.measure(measured, x_d)
             jac, drift = task.model(model)
-            m = task.dim
-            kern = self.kernels[i]
-            size = self.state_sizes[i]
-            signals = np.concatenate(
-                [
-                    e,
-                    xdot_d - xdot,
-                    xddot_d - drift if self.order == 2 else xdot_d,
-                    z[offset : offset + size],
-                ]
-            )
-            out = kern.matrix @ signals
-            if kern.robust_gain is not None:
-                out[:m] += kern.robust_gain * np.sign(out[kern.robust])
-            offset += size
-            rhs = out[:m]
-            rates.append(out[m:])
-            readings.append(TaskReading(x, xdot, e, jac, drift, rhs))
-            rows, w = self.rows[i], self.sqrt_weights[i]
-            a[rows] = w[:, None] * jac
-            b[rows] = w * rhs
-        y, lams = num.prioritized_projection(
-            a, b, self.starts, self.thresholds, self.max_dampings
+            rows = self._rows[i]
+            x_all[rows], xdot_all[rows], e_all[rows], jac_all[rows] = x, xdot, e, jac
+            edot_all[rows] = xdot_d - xdot
+            ff_all[rows] = xddot_d - drift if order2 else xdot_d
+        rhs, rates = np.empty(e_all.size), np.empty(self.n_states)
+        y, lams, a, b = num.step_command(
+            e_all,
+            edot_all,
+            ff_all,
+            z,
+            jac_all,
+            self.laws_matrix,
+            self.table,
+            self.robust_gain,
+            self.sqrt_w,
+            self.perm,
+            self.starts,
+            self.thresholds,
+            self.max_dampings,
+            rhs,
+            rates,
         )
         limited = False
         active = np.zeros(model.nv, dtype=bool)
@@ -217,14 +246,19 @@ class TaskStack:
             found = [r for lim in self.limits if (r := lim.rows(model, h, self.order)) is not None]
             boxes = [r for r in found if r.matrix is None]
             general = [r for r in found if r.matrix is not None]
-            box = box_of(boxes, model.nv)
-            if np.all(np.isfinite(y)) and not hierarchy.within(y, box, general, 1e-12):
-                y = hierarchy.limited_cascade(a, b, self.starts, lams, y, box, general)
+            lo, hi = box_of(boxes, model.nv)
+            fits = num.inside_box(y, lo, hi, 1e-12) and hierarchy.within(
+                y, (lo, hi), general, 1e-12
+            )
+            if np.all(np.isfinite(y)) and not fits:
+                y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
                 limited = True
                 tol = 1e-9 * (1.0 + np.abs(y))
-                active = (y >= box[1] - tol) | (y <= box[0] + tol)
+                active = (y >= hi - tol) | (y <= lo + tol)
         lam = float(np.max(lams)) if lams.size else 0.0
-        return StepResult(y, lam, limited, active, tuple(readings), tuple(rates))
+        return StepResult(
+            y, lam, limited, active, x_all.copy(), xdot_all.copy(), e_all.copy(), rhs, rates
+        )
 
 
 def limit_rows_of(limits: Sequence[Limit], snap: Snapshot, h: float, order: int) -> list[LimitRows]:

@@ -1,0 +1,99 @@
+"""The numbers of one multi-task step between the tasks' readings and the limits: every
+task's law, the weighted rows in priority order, the prioritized projection and the box
+test. Plain functions on arrays, which the readable path calls as they are and the
+compiled path runs compiled by numba (:mod:`aik_pin.ik.compiled`): one implementation.
+
+Layouts (:class:`~aik_pin.ik.stack.TaskStack` builds them once):
+
+- per-row arrays of every task's rows in the order the tasks were given, shape (M,): the
+  error ``e``, ``edot``, the feedforward ``ff``, the weight's square root; ``jac`` (M, nv);
+- ``z``: the laws' states, task after task;
+- ``laws``: every task's step matrix ``L`` stacked (rows) and left-aligned (columns);
+- ``table``: one row of integers per task, columns :data:`T_ROW` ... :data:`T_ROBUST`;
+- ``perm``: the rows in priority order (the top level first).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .hierarchy import prioritized_projection
+
+#: Columns of ``table``: first row of the task, its dimension m, first row of its law in
+#: ``laws``, the law's rows and columns, first state, state size, the robust term's first
+#: row in the law's output (-1: none).
+T_ROW, T_DIM, T_LAW, T_LAW_ROWS, T_LAW_COLS, T_STATE, T_STATE_SIZE, T_ROBUST = range(8)
+
+
+def task_laws(
+    e: np.ndarray,
+    edot: np.ndarray,
+    ff: np.ndarray,
+    z: np.ndarray,
+    laws: np.ndarray,
+    table: np.ndarray,
+    robust_gain: np.ndarray,
+    rhs: np.ndarray,
+    rates: np.ndarray,
+) -> None:
+    """Each task's law ``[rhs, state rates] = L [e, edot, ff, states]`` plus the robust term
+    ``gain * sign(rate)``, written into ``rhs`` (M,) and ``rates`` (S,)."""
+    for i in range(table.shape[0]):
+        r0, m, l0 = table[i, T_ROW], table[i, T_DIM], table[i, T_LAW]
+        n_rows, n_cols = table[i, T_LAW_ROWS], table[i, T_LAW_COLS]
+        s0, size, robust = table[i, T_STATE], table[i, T_STATE_SIZE], table[i, T_ROBUST]
+        signals = np.empty(n_cols)
+        signals[:m] = e[r0 : r0 + m]
+        signals[m : 2 * m] = edot[r0 : r0 + m]
+        signals[2 * m : 3 * m] = ff[r0 : r0 + m]
+        signals[3 * m :] = z[s0 : s0 + size]
+        out = np.ascontiguousarray(laws[l0 : l0 + n_rows, :n_cols]) @ signals
+        if robust >= 0:
+            out[:m] += robust_gain[r0 : r0 + m] * np.sign(out[robust : robust + m])
+        rhs[r0 : r0 + m] = out[:m]
+        rates[s0 : s0 + size] = out[m:]
+
+
+def step_command(
+    e: np.ndarray,
+    edot: np.ndarray,
+    ff: np.ndarray,
+    z: np.ndarray,
+    jac: np.ndarray,
+    laws: np.ndarray,
+    table: np.ndarray,
+    robust_gain: np.ndarray,
+    sqrt_w: np.ndarray,
+    perm: np.ndarray,
+    starts: np.ndarray,
+    thresholds: np.ndarray,
+    max_dampings: np.ndarray,
+    rhs: np.ndarray,
+    rates: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The laws, the weighted rows by priority and the projection.
+
+    Returns:
+        ``(y, lams, a, b)``: the unlimited command (nv,), each level's damping factor (L,),
+        and the weighted rows in priority order with their right-hand sides (the QP
+        cascade's input when a limit binds).
+    """
+    task_laws(e, edot, ff, z, laws, table, robust_gain, rhs, rates)
+    rows, nv = perm.size, jac.shape[1]
+    a = np.empty((rows, nv))
+    b = np.empty(rows)
+    for j in range(rows):
+        k = perm[j]
+        a[j] = sqrt_w[k] * jac[k]
+        b[j] = sqrt_w[k] * rhs[k]
+    y, lams = prioritized_projection(a, b, starts, thresholds, max_dampings)
+    return y, lams, a, b
+
+
+def inside_box(y: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float) -> bool:
+    """True when every ``lo - tol (1 + |y|) <= y <= hi + tol (1 + |y|)``."""
+    for j in range(y.size):
+        slack = tol * (1.0 + abs(y[j]))
+        if y[j] < lo[j] - slack or y[j] > hi[j] + slack:
+            return False
+    return True
