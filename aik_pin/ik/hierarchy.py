@@ -155,7 +155,7 @@ def limited_cascade(
             np.ascontiguousarray(upper),
             np.ascontiguousarray(lower),
             np.zeros(g.shape[0], dtype=np.intc),
-            primal_tol=1e-12,
+            primal_tol=1e-9,
         )
         if flag != 1:
             raise SolverFailure(
