@@ -36,6 +36,16 @@ PANDA_Q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
 
 
 # ----------------------------------------------------------------- the reference projection
+
+
+def _projection(a, b, starts, threshold, max_damping):
+    """``prioritized_projection`` with one damping rule for every level."""
+    levels = starts.size - 1
+    return hierarchy.prioritized_projection(
+        a, b, starts, np.full(levels, float(threshold)), np.full(levels, float(max_damping))
+    )
+
+
 def _damping(sigma_min: float, threshold: float, max_damping: float) -> float:
     if max_damping <= 0.0 or sigma_min >= threshold:
         return 0.0
@@ -100,12 +110,12 @@ def test_projection_matches_explicit_null_space_projectors(name: str, damped: bo
     for _ in range(5):
         levels = _random_levels(rng, sizes, 7, scales)
         a, b, starts = _stack(levels)
-        y, lam = hierarchy.prioritized_projection(a, b, starts, threshold, max_damping)
+        y, lam = _projection(a, b, starts, threshold, max_damping)
         y_ref, lam_ref = _reference_projection(levels, threshold, max_damping)
         np.testing.assert_allclose(y, y_ref, atol=1e-9 * (1 + np.abs(y_ref).max()))
-        assert lam == pytest.approx(lam_ref, abs=1e-12)
+        assert lam.max() == pytest.approx(lam_ref, abs=1e-12)
         if damped and name.startswith("ill"):
-            assert lam > 0.0  # the damping was exercised
+            assert lam.max() > 0.0  # the damping was exercised
 
 
 def test_projection_with_a_rank_deficient_level():
@@ -121,10 +131,10 @@ def test_projection_with_a_rank_deficient_level():
     ]
     a, b, starts = _stack(levels)
     for max_damping in (0.0, 0.1):
-        y, lam = hierarchy.prioritized_projection(a, b, starts, 0.05, max_damping)
+        y, lam = _projection(a, b, starts, 0.05, max_damping)
         y_ref, lam_ref = _reference_projection(levels, 0.05, max_damping)
         np.testing.assert_allclose(y, y_ref, atol=1e-9)
-        assert lam == lam_ref == 0.0
+        assert lam.max() == lam_ref == 0.0
         np.testing.assert_allclose(a1 @ y, levels[0][1], atol=1e-12)
 
 
@@ -135,8 +145,8 @@ def test_a_top_level_met_exactly_stays_met_whatever_below(max_damping: float):
         top = (rng.normal(size=(3, 7)) + 3 * np.eye(3, 7), rng.normal(size=3))
         below = [(rng.normal(size=(m, 7)) * 0.05, rng.normal(0.0, 1e3, m)) for m in (4, 5)]
         a, b, starts = _stack([top, *below])
-        y, lam = hierarchy.prioritized_projection(a, b, starts, 0.5, max_damping)
-        assert (lam > 0.0) == (max_damping > 0.0)  # the lower levels were damped
+        y, lam = _projection(a, b, starts, 0.5, max_damping)
+        assert (lam.max() > 0.0) == (max_damping > 0.0)  # the lower levels were damped
         scale = np.abs(top[0]).max() * np.abs(y).max()
         np.testing.assert_allclose(top[0] @ y, top[1], atol=1e-13 * scale)
 
@@ -167,8 +177,8 @@ def test_weights_within_a_level_are_the_weighted_least_squares():
     jac = pin.getFrameJacobian(model, data, fid, pin.LOCAL_WORLD_ALIGNED)[:3]
     rhs_pos = gain * (p_d - data.oMf[fid].translation)
     rhs_post = gain * (q_rest - q)
-    np.testing.assert_allclose(res.readings[0].rhs, rhs_pos, atol=1e-12)
-    np.testing.assert_allclose(res.readings[1].rhs, rhs_post, atol=1e-12)
+    np.testing.assert_allclose(res.rhs[res.rows[0]], rhs_pos, atol=1e-12)
+    np.testing.assert_allclose(res.rhs[res.rows[1]], rhs_post, atol=1e-12)
     sw = np.sqrt(np.concatenate([w_pos, w_post]))
     big_a = sw[:, None] * np.vstack([jac, np.eye(6)])
     y_ref = np.linalg.lstsq(big_a, sw * np.concatenate([rhs_pos, rhs_post]), rcond=None)[0]
@@ -190,7 +200,7 @@ def test_cascade_equals_the_projection_when_nothing_binds():
     for sizes in ([3, 2, 4], [2, 5], [6, 3]):
         levels = _random_levels(rng, sizes, 7)
         a, b, starts = _stack(levels)
-        y_star, lam = hierarchy.prioritized_projection(a, b, starts, 0.05, 0.0)
+        y_star, lam = _projection(a, b, starts, 0.05, 0.0)
         box = (np.full(7, -1e3), np.full(7, 1e3))
         rows = [_general(rng.normal(size=(2, 7)), np.full(2, -1e4), np.full(2, 1e4))]
         y = hierarchy.limited_cascade(a, b, starts, lam, y_star, box, rows)
@@ -202,7 +212,7 @@ def test_cascade_respects_the_box_and_the_general_rows():
     for _ in range(10):
         levels = _random_levels(rng, [3, 2, 4], 7)
         a, b, starts = _stack(levels)
-        y_star, lam = hierarchy.prioritized_projection(a, b, starts, 0.05, 0.0)
+        y_star, lam = _projection(a, b, starts, 0.05, 0.0)
         lo, hi = -rng.uniform(0.05, 0.3, 7), rng.uniform(0.05, 0.3, 7)
         g = rng.normal(size=(2, 7))
         rows = [_general(g, np.array([-0.1, -np.inf]), np.array([0.1, 0.05]))]
@@ -219,7 +229,7 @@ def test_one_level_with_a_box_is_the_bounded_least_squares():
     for _ in range(10):
         a, b = rng.normal(size=(10, 7)), rng.normal(0.0, 3.0, 10)
         starts = np.array([0, 10], dtype=np.intp)
-        y_star, lam = hierarchy.prioritized_projection(a, b, starts, 0.05, 0.0)
+        y_star, lam = _projection(a, b, starts, 0.05, 0.0)
         lo, hi = np.full(7, -0.2), np.full(7, 0.25)
         y = hierarchy.limited_cascade(a, b, starts, lam, y_star, (lo, hi), [])
         ref = lsq_linear(a, b, bounds=(lo, hi), tol=1e-12, method="bvls").x
@@ -264,7 +274,7 @@ def test_one_level_with_general_rows_against_slsqp():
     for _ in range(5):
         a, b = rng.normal(size=(9, 7)), rng.normal(0.0, 3.0, 9)
         starts = np.array([0, 9], dtype=np.intp)
-        y_star, lam = hierarchy.prioritized_projection(a, b, starts, 0.05, 0.0)
+        y_star, lam = _projection(a, b, starts, 0.05, 0.0)
         lo, hi = np.full(7, -1.0), np.full(7, 1.0)
         g, g_hi = rng.normal(size=(2, 7)), np.array([0.1, -0.2])
         y = hierarchy.limited_cascade(
@@ -290,7 +300,7 @@ def test_two_levels_with_a_box_are_the_lexicographic_optimum():
         levels = [(rng.normal(size=(3, 7)), rng.normal(0.0, 2.0, 3)), *_random_levels(rng, [4], 7)]
         (a1, b1), (a2, b2) = levels
         a, b, starts = _stack(levels)
-        y_star, lam = hierarchy.prioritized_projection(a, b, starts, 0.05, 0.0)
+        y_star, lam = _projection(a, b, starts, 0.05, 0.0)
         lo, hi = np.full(7, -0.3), np.full(7, 0.3)
         y = hierarchy.limited_cascade(a, b, starts, lam, y_star, (lo, hi), [])
         y1 = _slsqp(
@@ -313,20 +323,14 @@ def test_two_levels_with_a_box_are_the_lexicographic_optimum():
         np.testing.assert_allclose(y, ref, atol=1e-4)
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="limited_cascade gets one lam (the largest damping of any level) and applies it to "
-    "the top level: a lower level's damping then damps a well-conditioned top level, which "
-    "loses its task under a box that does not force it to",
-)
 def test_a_lower_levels_damping_does_not_cost_the_top_level_under_a_box():
     rng = np.random.default_rng(9)
     a1 = rng.normal(size=(3, 7)) + 3 * np.eye(3, 7)  # well conditioned: never damped
     a2 = 0.01 * rng.normal(size=(2, 7))  # near singular: damped
     levels = [(a1, rng.normal(size=3)), (a2, rng.normal(size=2))]
     a, b, starts = _stack(levels)
-    y_star, lam = hierarchy.prioritized_projection(a, b, starts, 0.5, 0.2)
-    assert lam > 0.0
+    y_star, lam = _projection(a, b, starts, 0.5, 0.2)
+    assert lam.max() > 0.0
     # a box that the top level's exact solution fits in, but y_star does not
     y_top = np.linalg.pinv(a1) @ levels[0][1]
     over = np.abs(y_star) > np.abs(y_top) + 1e-3
@@ -371,7 +375,8 @@ def test_solve_on_the_panda_with_joint_limits():
         y = res.command
         assert res.limited == binds
         assert np.all(y >= box_lo - 1e-9) and np.all(y <= box_hi + 1e-9)
-        (jac, rhs), (_, rhs_post) = ((r.jacobian, r.rhs) for r in res.readings)
+        jac, rhs = res.jacobian[res.rows[0]], res.rhs[res.rows[0]]
+        rhs_post = res.rhs[res.rows[1]]
         error = np.concatenate([offset, pin.log3(r_d @ start.rotation.T)])
         np.testing.assert_allclose(rhs, gain * error, atol=1e-9)
         if not binds:
@@ -460,20 +465,16 @@ def test_limited_panda_circle_with_a_posture_runs_through():
         assert run.limited.any() and run.within_limits
 
 
-@pytest.mark.xfail(
-    strict=True,
-    reason="on random 3- and 4-level stacks under a tight box and two general rows, DAQP "
-    "reports 2 to 5 in 400 lower-level QPs infeasible although u = 0 is feasible: the "
-    "1e-6 regularization leaves the reduced Hessian conditioned ~1e6 (regularization 1e-2: "
-    "none of 400 fail)",
-)
 def test_cascade_never_fails_on_feasible_random_stacks():
     rng = np.random.default_rng(1)
     for it in range(400):
         sizes = [[3, 2, 4], [2, 2, 2, 1], [3, 3], [6, 3]][it % 4]
         levels = _random_levels(rng, sizes, 7)
         a, b, starts = _stack(levels)
-        y_star, lam = hierarchy.prioritized_projection(a, b, starts, 0.05, 0.0)
+        y_star, lam = _projection(a, b, starts, 0.05, 0.0)
         lo, hi = -rng.uniform(0.05, 0.3, 7), rng.uniform(0.05, 0.3, 7)
         rows = [_general(rng.normal(size=(2, 7)), np.array([-0.1, -np.inf]), np.array([0.1, 0.05]))]
-        hierarchy.limited_cascade(a, b, starts, lam, y_star, (lo, hi), rows)
+        y = hierarchy.limited_cascade(a, b, starts, lam, y_star, (lo, hi), rows)
+        assert np.all(y >= lo - 1e-8) and np.all(y <= hi + 1e-8)
+        g = rows[0].matrix @ y
+        assert np.all(g >= rows[0].lower - 1e-8) and np.all(g <= rows[0].upper + 1e-8)

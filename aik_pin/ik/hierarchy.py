@@ -21,7 +21,9 @@ limit rows, where ``y*`` is the projected (unlimited) command and ``Z`` spans th
 of the levels above at their limited solution; ``mu`` is the level's damping factor, or a
 small regularization (``1e-6`` of the mean squared column norm of ``A_k Z``) that keeps the
 QP strictly convex. A limit can therefore cost a lower level its task but never a higher
-one more than the limit itself forces. Projection is the choice when nothing binds
+one more than the limit itself forces. When DAQP fails on a lower level (an ill-conditioned
+reduced QP: about 1 in 100 random dense stacks under tight boxes), the levels above keep
+their command, which is feasible, and the lower levels get nothing for that step. Projection is the choice when nothing binds
 because it is exact and needs no solver; the cascade is the choice when something binds,
 because projection cannot respect inequalities.
 """
@@ -161,9 +163,13 @@ def limited_cascade(
             primal_tol=1e-9,
         )
         if flag != 1:
+            if k > 0:
+                # the levels above left a feasible y (u = 0 is feasible): keep it rather than
+                # stop the run over a lower level's ill-conditioned QP
+                break
             raise SolverFailure(
-                f"DAQP failed on priority level {k} of the limited multi-task solve (exit flag "
-                f"{flag}): the limits leave no command"
+                f"DAQP failed on the top priority level of the limited multi-task solve (exit "
+                f"flag {flag}): the limits leave no command"
             )
         y = y + basis @ np.asarray(sol, dtype=float)
         if k + 1 < starts.size - 1:

@@ -43,7 +43,9 @@ class StepResult:
         active: Per joint, whether its command sits on a box bound, shape (nv,).
         x, xdot, error: The measured coordinates, velocities and errors, shape (M,).
         rhs: Each row's law output ``J y = rhs``, shape (M,).
+        jacobian: Each row's ``J`` (the controller's), shape (M, nv).
         state_rates: The laws' state rates, task after task, shape (S,).
+        rows: Each task's slice of the per-row arrays.
     """
 
     command: np.ndarray
@@ -54,7 +56,9 @@ class StepResult:
     xdot: np.ndarray
     error: np.ndarray
     rhs: np.ndarray
+    jacobian: np.ndarray
     state_rates: np.ndarray
+    rows: tuple[slice, ...]
 
 
 class TaskStack:
@@ -257,7 +261,17 @@ class TaskStack:
                 active = (y >= hi - tol) | (y <= lo + tol)
         lam = float(np.max(lams)) if lams.size else 0.0
         return StepResult(
-            y, lam, limited, active, x_all.copy(), xdot_all.copy(), e_all.copy(), rhs, rates
+            y,
+            lam,
+            limited,
+            active,
+            x_all.copy(),
+            xdot_all.copy(),
+            e_all.copy(),
+            rhs,
+            jac_all.copy(),
+            rates,
+            tuple(self._rows),
         )
 
 
