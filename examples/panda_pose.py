@@ -4,7 +4,8 @@ Jacobian and the joint limits enforced, for every law.
 
 Run it with ``python examples/panda_pose.py`` (add ``--markdown`` for the table of
 ``docs/guide/multitask.md``). Each law gets two tasks: the frame's pose (priority 0) and
-a posture task (priority 1, a law of its own: TIK with ``Kp = 10``, ``Kd = 2 sqrt(10)``, or CLIK with ``K = 10`` under CLIK), and the URDF's joint limits
+a posture task (priority 1, a law of its own: TIK with ``Kp = 10``,
+``Kd = 2 sqrt(10)``, or CLIK with ``K = 10`` under CLIK), and the URDF's joint limits
 (configuration, velocity, acceleration rows).
 
 The offset follows the structure of the paper's eq. (45) on the first three joints: rows x

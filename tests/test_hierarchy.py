@@ -42,7 +42,12 @@ def _projection(a, b, starts, threshold, max_damping):
     """``prioritized_projection`` with one damping rule for every level."""
     levels = starts.size - 1
     return hierarchy.prioritized_projection(
-        a, b, starts, np.full(levels, float(threshold)), np.full(levels, float(max_damping))
+        a,
+        b,
+        starts,
+        np.full(levels, float(threshold)),
+        np.full(levels, float(max_damping)),
+        np.zeros(levels),
     )
 
 

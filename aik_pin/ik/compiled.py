@@ -41,8 +41,7 @@ def compiled_numerics() -> Any:
     :func:`~aik_pin.ik.numerics.inside_box` compiled (once per process)."""
     global _COMPILED
     if _COMPILED is None:
-        damping = _jit(hierarchy.damping_for)
-        projection = _jit(hierarchy.prioritized_projection, damping_for=damping)
+        projection = _jit(hierarchy.prioritized_projection, damping_for=_jit(hierarchy.damping_for))
         laws = _jit(numerics.task_laws)
         _COMPILED = SimpleNamespace(
             step_command=_jit(

@@ -23,9 +23,10 @@ small regularization (``1e-6`` of the mean squared column norm of ``A_k Z``) tha
 QP strictly convex. A limit can therefore cost a lower level its task but never a higher
 one more than the limit itself forces. When DAQP fails on a lower level (an ill-conditioned
 reduced QP: about 1 in 100 random dense stacks under tight boxes), the levels above keep
-their command, which is feasible, and the lower levels get nothing for that step. Projection is the choice when nothing binds
-because it is exact and needs no solver; the cascade is the choice when something binds,
-because projection cannot respect inequalities.
+their command, which is feasible, and the lower levels get nothing for that step.
+Projection is the choice when nothing binds because it is exact and needs no solver; the
+cascade is the choice when something binds, because projection cannot respect
+inequalities.
 """
 
 from __future__ import annotations
@@ -59,19 +60,23 @@ def prioritized_projection(
     starts: np.ndarray,
     threshold: np.ndarray,
     max_damping: np.ndarray,
+    identity: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray]:
     """The projection solve (module docstring) of the stacked rows ``a y = b``.
 
     The free space of the levels above is kept as an orthonormal basis ``Z`` (``N = Z
     Z^T``): level k solves ``min ||A_k Z u - r||^2`` by the damped pseudo-inverse from the
     SVD of ``A_k Z`` (m_k x f, smaller than ``A_k N``), ``y += Z u``, and ``Z`` keeps the
-    right singular vectors of the dropped and missing singular values.
+    right singular vectors of the dropped and missing singular values. A level whose rows
+    are ``c I`` (a posture task of one weight: ``identity[k] = c > 0``) takes the closed
+    form ``(c N)^+ r = Z Z^T r / c``.
 
     Args:
         a: Weighted rows of every level, top level first, shape (M, nv).
         b: Their right-hand sides, shape (M,).
         starts: Row where each level starts, then M, shape (L + 1,).
         threshold, max_damping: The damping rule's constants, one per level, shapes (L,).
+        identity: Per level ``c`` when its rows are ``c I``, else 0, shape (L,).
 
     Returns:
         ``y`` of shape (nv,), and each level's damping factor, shape (L,).
@@ -86,6 +91,9 @@ def prioritized_projection(
             break
         rows_a = a[starts[k] : starts[k + 1]]
         residual = b[starts[k] : starts[k + 1]] - rows_a @ y
+        if identity[k] > 0.0:
+            y = y + basis @ (basis.T @ residual) / identity[k]
+            break
         u, s, vt = np.linalg.svd(rows_a @ basis, full_matrices=k + 1 < levels)
         rank = 0
         if s.size > 0 and s[0] > 0.0:
@@ -94,8 +102,8 @@ def prioritized_projection(
             lam = damping_for(float(s[rank - 1]), threshold[k], max_damping[k])
             lams[k] = lam
             gain = s[:rank] / (s[:rank] * s[:rank] + lam * lam)
-            step = vt[:rank].T @ (gain * (u[:, :rank].T @ residual))
-            y = y + basis @ step
+            kept = np.ascontiguousarray(vt[:rank].T)
+            y = y + basis @ (kept @ (gain * (np.ascontiguousarray(u[:, :rank].T) @ residual)))
         if k + 1 < levels:
             basis = basis @ np.ascontiguousarray(vt[rank:].T)
     return y, lams

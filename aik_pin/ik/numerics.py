@@ -68,15 +68,16 @@ def step_command(
     starts: np.ndarray,
     thresholds: np.ndarray,
     max_dampings: np.ndarray,
+    identity: np.ndarray,
     rhs: np.ndarray,
     rates: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float]:
     """The laws, the weighted rows by priority and the projection.
 
     Returns:
-        ``(y, lams, a, b)``: the unlimited command (nv,), each level's damping factor (L,),
-        and the weighted rows in priority order with their right-hand sides (the QP
-        cascade's input when a limit binds).
+        ``(y, lams, a, b, lam)``: the unlimited command (nv,), each level's damping factor
+        (L,), the weighted rows in priority order with their right-hand sides (the QP
+        cascade's input when a limit binds), and the largest damping factor.
     """
     task_laws(e, edot, ff, z, laws, table, robust_gain, rhs, rates)
     rows, nv = perm.size, jac.shape[1]
@@ -86,8 +87,8 @@ def step_command(
         k = perm[j]
         a[j] = sqrt_w[k] * jac[k]
         b[j] = sqrt_w[k] * rhs[k]
-    y, lams = prioritized_projection(a, b, starts, thresholds, max_dampings)
-    return y, lams, a, b
+    y, lams = prioritized_projection(a, b, starts, thresholds, max_dampings, identity)
+    return y, lams, a, b, float(np.max(lams))
 
 
 def inside_box(y: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float) -> bool:

@@ -162,9 +162,16 @@ class TaskStack:
         rules = [self._level_inverse(level) for level in self.level_tasks]
         self.thresholds = np.array([r.threshold for r in rules])
         self.max_dampings = np.array([r.max_damping for r in rules])
+        self.identity = np.zeros(len(self.level_tasks))
+        for k, level in enumerate(self.level_tasks):
+            task = tasks[level[0]]
+            if len(level) == 1 and task.identity_jacobian and np.ptp(task.weights) == 0.0:
+                self.identity[k] = float(np.sqrt(task.weights[0]))
         self._e, self._edot, self._ff = np.zeros(total), np.zeros(total), np.zeros(total)
         self._x, self._xdot = np.zeros(total), np.zeros(total)
         self._jac = np.zeros((total, nv))
+        self._none_active = np.zeros(nv, dtype=bool)
+        self._none_active.setflags(write=False)
 
     def rows_of(self, i: int) -> slice:
         """The rows of task ``i`` (in the order given) in a step's per-row arrays."""
@@ -227,7 +234,7 @@ class TaskStack:
             edot_all[rows] = xdot_d - xdot
             ff_all[rows] = xddot_d - drift if order2 else xdot_d
         rhs, rates = np.empty(e_all.size), np.empty(self.n_states)
-        y, lams, a, b = num.step_command(
+        y, lams, a, b, lam = num.step_command(
             e_all,
             edot_all,
             ff_all,
@@ -241,25 +248,25 @@ class TaskStack:
             self.starts,
             self.thresholds,
             self.max_dampings,
+            self.identity,
             rhs,
             rates,
         )
         limited = False
-        active = np.zeros(model.nv, dtype=bool)
+        active = self._none_active
         if self.limits:
             found = [r for lim in self.limits if (r := lim.rows(model, h, self.order)) is not None]
             boxes = [r for r in found if r.matrix is None]
             general = [r for r in found if r.matrix is not None]
             lo, hi = box_of(boxes, model.nv)
-            fits = num.inside_box(y, lo, hi, 1e-12) and hierarchy.within(
-                y, (lo, hi), general, 1e-12
-            )
+            fits = bool(num.inside_box(y, lo, hi, 1e-12))
+            if fits and general:
+                fits = hierarchy.within(y, (lo, hi), general, 1e-12)
             if np.all(np.isfinite(y)) and not fits:
                 y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
                 limited = True
                 tol = 1e-9 * (1.0 + np.abs(y))
                 active = (y >= hi - tol) | (y <= lo + tol)
-        lam = float(np.max(lams)) if lams.size else 0.0
         return StepResult(
             y,
             lam,

@@ -34,6 +34,22 @@ class _JointLimit(Limit):
         if not isinstance(joint_limits, JointLimits):
             raise InvalidInput(f"expected JointLimits, got {type(joint_limits).__name__}")
         self.joint_limits = joint_limits
+        lim = joint_limits
+        # joints whose coordinate is one entry of q (no continuous joint, no free rotation)
+        self._plain = not any(lim.continuous) and not any(getattr(lim, "rotation", ()))
+        self._q_index = np.asarray(lim.q_index, dtype=np.intp)
+        self._upper, self._lower = lim.enforced_upper, lim.enforced_lower
+        self._accel2 = np.concatenate([lim.acceleration, lim.acceleration])
+        self._velocity, self._neg_velocity = lim.velocity.copy(), -lim.velocity
+        self._accel, self._neg_accel = lim.acceleration.copy(), -lim.acceleration
+        self._has_velocity = bool(np.any(np.isfinite(lim.velocity)))
+        self._has_accel = bool(np.any(np.isfinite(lim.acceleration)))
+        for arr in (self._velocity, self._neg_velocity, self._accel, self._neg_accel):
+            arr.setflags(write=False)
+
+    def positions(self, q: np.ndarray) -> np.ndarray:
+        """Each joint's coordinate (:meth:`JointLimits.positions`), shape (nv,)."""
+        return q[self._q_index] if self._plain else self.joint_limits.positions(q)
 
 
 class ConfigurationLimit(_JointLimit):
@@ -56,14 +72,15 @@ class ConfigurationLimit(_JointLimit):
         lim = self.joint_limits
         if not lim.enforce_position or h <= 0.0:
             return None
-        p = lim.positions(snap.q)
-        d_up, d_low = lim.enforced_upper - p, p - lim.enforced_lower
+        p = self.positions(snap.q)
+        nv = p.size
+        distance = np.concatenate([self._upper - p, p - self._lower])
         with np.errstate(invalid="ignore", divide="ignore"):
             if order == 1:
-                return LimitRows(None, -self.gain * d_low / h, self.gain * d_up / h)
-            w_hi = stopping_speed(d_up, lim.acceleration, h)
-            w_lo = -stopping_speed(d_low, lim.acceleration, h)
-            return LimitRows(None, (w_lo - snap.v) / h, (w_hi - snap.v) / h)
+                g = self.gain / h
+                return LimitRows(None, -g * distance[nv:], g * distance[:nv])
+            w = stopping_speed(distance, self._accel2, h)
+            return LimitRows(None, (-w[nv:] - snap.v) / h, (w[:nv] - snap.v) / h)
 
 
 class VelocityLimit(_JointLimit):
@@ -72,14 +89,13 @@ class VelocityLimit(_JointLimit):
     name = "velocity"
 
     def rows(self, snap: Snapshot, h: float, order: int) -> LimitRows | None:
-        lim = self.joint_limits
-        if not lim.enforce_velocity or not np.any(np.isfinite(lim.velocity)):
+        if not self.joint_limits.enforce_velocity or not self._has_velocity:
             return None
         if order == 1:
-            return LimitRows(None, -lim.velocity, lim.velocity.copy())
+            return LimitRows(None, self._neg_velocity, self._velocity)
         if h <= 0.0:
             return None
-        return LimitRows(None, (-lim.velocity - snap.v) / h, (lim.velocity - snap.v) / h)
+        return LimitRows(None, (self._neg_velocity - snap.v) / h, (self._velocity - snap.v) / h)
 
 
 class AccelerationLimit(_JointLimit):
@@ -88,10 +104,9 @@ class AccelerationLimit(_JointLimit):
     name = "acceleration"
 
     def rows(self, snap: Snapshot, h: float, order: int) -> LimitRows | None:
-        accel = self.joint_limits.acceleration
-        if order == 1 or not np.any(np.isfinite(accel)):
+        if order == 1 or not self._has_accel:
             return None
-        return LimitRows(None, -accel, accel.copy())
+        return LimitRows(None, self._neg_accel, self._accel)
 
 
 def joint_limits(limits: JointLimits) -> list[Limit]:
@@ -105,8 +120,14 @@ def box_of(rows: list[LimitRows], nv: int) -> tuple[np.ndarray, np.ndarray]:
     Where the boxes do not overlap (a state outside its viable set, only from a plant that
     does not follow the command), the joint gets the midpoint of the conflicting bounds.
     """
-    lo, hi = np.full(nv, -math.inf), np.full(nv, math.inf)
-    for r in rows:
+    if len(rows) == 1:
+        lo, hi = rows[0].lower, rows[0].upper
+        if not np.any(lo > hi):
+            return lo, hi
+        lo, hi = lo.copy(), hi.copy()
+    else:
+        lo, hi = np.full(nv, -math.inf), np.full(nv, math.inf)
+    for r in rows[1:] if len(rows) == 1 else rows:
         np.maximum(lo, r.lower, out=lo)
         np.minimum(hi, r.upper, out=hi)
     empty = lo > hi

@@ -57,6 +57,9 @@ class KinematicTask(ABC):
     """
 
     kind: ClassVar[str] = ""
+    #: True when :meth:`model`'s ``J`` is always the identity (nv rows): a level of this
+    #: task alone, of one weight, is solved in closed form.
+    identity_jacobian: ClassVar[bool] = False
 
     def __init__(
         self,

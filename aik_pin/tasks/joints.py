@@ -28,6 +28,7 @@ class PostureTask(KinematicTask):
     """
 
     kind = "posture"
+    identity_jacobian = True
 
     def __init__(self, q_rest: Any = None, **common: Any):
         super().__init__(**common)
