@@ -1,5 +1,6 @@
 """Experiment files: TOML loading (:mod:`.loader`), key checks (:mod:`.schema`), the
-``[trajectory]`` builders (:mod:`.trajectory`) and the ``[sweep]`` table (:mod:`.sweep_table`)."""
+``[trajectory]`` builders (:mod:`.trajectory`), the ``[sweep]`` table (:mod:`.sweep_table`)
+and the ``[[task]]`` tables of multi-task files (:mod:`.tasks`)."""
 
 from .loader import (
     Experiment,
@@ -11,6 +12,7 @@ from .loader import (
     load_experiment,
     result_stem,
     run_experiment,
+    run_task_experiment,
     with_simulation,
 )
 
@@ -24,5 +26,6 @@ __all__ = [
     "load_experiment",
     "result_stem",
     "run_experiment",
+    "run_task_experiment",
     "with_simulation",
 ]

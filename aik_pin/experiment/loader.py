@@ -4,6 +4,13 @@ An experiment runs every ``[[controller]]`` on the same case (arm, trajectory, s
 uncertainty) and returns one :class:`~aik_pin.sim.results.TrackingResult` per law. The paper's
 experiments ship as such files in ``examples/``; the keys are listed in
 ``examples/README.md`` and checked by :mod:`aik_pin.experiment.schema`.
+
+A file with ``[[task]]`` tables (:mod:`aik_pin.experiment.tasks`) is a multi-task
+experiment instead: :func:`run_task_experiment` runs every ``[[controller]]`` on all its
+tasks through :func:`aik_pin.track_tasks` and returns one :class:`~aik_pin.TaskRun` per law.
+Its tasks name their own frames and targets, so ``[robot] frame``/``task`` and
+``[trajectory]`` are refused there, as are the keys ``track_tasks`` does not take
+(``[simulation] q_rest``, ``max_error``, a dynamic ``[plant]``, a ``[sweep]``).
 """
 
 from __future__ import annotations
@@ -23,6 +30,7 @@ import numpy as np
 from ..controllers import Controller, DampedInverse, law_class
 from ..errors import AikPinError, InvalidExperiment
 from ..files import read_text
+from ..ik import TaskRun, TaskStack, track_tasks
 from ..model import robots
 from ..model.arm import Arm
 from ..model.tasks import get_task
@@ -32,6 +40,7 @@ from ..sim.results import TrackingResult
 from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
+from ..uncertainty.jacobian import JacobianOffset
 from .imports import KEY as IMPORTS_KEY
 from .imports import import_modules, module_names
 from .limits import LimitsSpec, build_limits, parse_limits
@@ -52,6 +61,14 @@ from .schema import (
     parse_trajectory,
 )
 from .sweep_table import SweepSpec, split_sweep
+from .tasks import (
+    LimitTableSpec,
+    TaskSpec,
+    build_limit,
+    build_task,
+    parse_limit_table,
+    parse_task,
+)
 from .trajectory import trajectory_from_table
 
 
@@ -76,6 +93,10 @@ class Experiment:
             case (``aik-pin run`` runs it, ``aik-pin sweep`` draws the runs).
         imports: The modules of the top-level ``imports`` key, imported before the tables
             were checked (:mod:`aik_pin.experiment.imports`).
+        tasks: One spec per ``[[task]]`` (:mod:`aik_pin.experiment.tasks`); empty for a
+            single-task file. In a multi-task file :attr:`uncertainty` holds the
+            uncertainties besides the Jacobian offsets, which sit on their tasks.
+        limit_tables: One spec per ``[[limit]]`` (multi-task files only).
     """
 
     name: str
@@ -90,6 +111,13 @@ class Experiment:
     plant: PlantSpec = PlantSpec()
     sweep: SweepSpec | None = None
     imports: tuple[str, ...] = ()
+    tasks: tuple[TaskSpec, ...] = ()
+    limit_tables: tuple[LimitTableSpec, ...] = ()
+
+    @property
+    def multi_task(self) -> bool:
+        """Whether the file has ``[[task]]`` tables (run by :func:`run_task_experiment`)."""
+        return bool(self.tasks)
 
     #: Deprecated name of :attr:`joint_limits`.
     limits = RenamedAttribute("limits", "joint_limits")
@@ -178,11 +206,19 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
     imports = module_names(data[IMPORTS_KEY], shown) if IMPORTS_KEY in data else ()
     import_modules(imports, path.parent if path is not None else None, shown)
     data, sweep = split_sweep(data, shown)
-    for table in ("robot", "trajectory", "simulation"):
+    multi = "task" in data
+    if multi:
+        _refuse_single_task_keys(data, sweep, shown)
+    elif "limit" in data:
+        raise InvalidExperiment(
+            f"{shown}: [[limit]] tables apply to files with [[task]] tables; joint limits "
+            "are the [limits] table"
+        )
+    for table in ("robot", "simulation") if multi else ("robot", "trajectory", "simulation"):
         if table not in data:
             raise InvalidExperiment(f"{shown}: missing table [{table}]")
     robot = parse_robot(data["robot"], path.parent if path is not None else Path.cwd())
-    trajectory = parse_trajectory(data["trajectory"], robot.task)
+    trajectory = frozen({}) if multi else parse_trajectory(data["trajectory"], robot.task)
     simulation = parse_simulation(data["simulation"])
     plant = parse_plant(data.get("plant", {}))
     if plant.engine != "kinematic" and simulation.integrator != "semi-implicit-euler":
@@ -190,17 +226,24 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
             f"{shown}: [simulation] integrator = {simulation.integrator!r} is for the "
             f'kinematic plant; engine = "{plant.engine}" integrates itself'
         )
+    if multi and plant.engine != "kinematic":
+        raise InvalidExperiment(
+            f'{shown}: [plant] engine = "{plant.engine}": files with [[task]] tables run on '
+            "the kinematic plant"
+        )
 
     tables = data.get("controller")
     if not isinstance(tables, list) or not tables:
         raise InvalidExperiment(f"{shown}: expected at least one [[controller]] table")
-    dim = get_task(robot.task).dim
+    dim = None if multi else get_task(robot.task).dim
     controllers = []
     for i, table in enumerate(tables, start=1):
         law, label = check_controller_table(table, f"[[controller]] #{i}")
         where = f"[[controller]] #{i} ({law})"
         try:
-            build_controller(table, where=where).bind(dim)  # checks the gain shapes too
+            built = build_controller(table, where=where)
+            if dim is not None:
+                built.bind(dim)  # checks the gain shapes too (a multi-task run: per task)
         except AikPinError as exc:
             raise _prefixed(exc, where) from None
         controllers.append(ControllerSpec(law, label, frozen(table)))
@@ -215,10 +258,17 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
     extra = data.get("uncertainty", [])
     if not isinstance(extra, list):
         raise InvalidExperiment(f"{shown}: expected [[uncertainty]] tables, got a single value")
-    uncertainty = tuple(
-        from_table(as_table(t, f"[[uncertainty]] #{i}"), where=f"[[uncertainty]] #{i}")
-        for i, t in enumerate(extra, start=1)
-    )
+    task_specs: tuple[TaskSpec, ...] = ()
+    limit_tables: tuple[LimitTableSpec, ...] = ()
+    if multi:
+        task_specs = _task_specs(data["task"], controllers, shown)
+        task_specs, uncertainty = _task_uncertainty(extra, task_specs)
+        limit_tables = _limit_tables(data.get("limit", []), shown)
+    else:
+        uncertainty = tuple(
+            from_table(as_table(t, f"[[uncertainty]] #{i}"), where=f"[[uncertainty]] #{i}")
+            for i, t in enumerate(extra, start=1)
+        )
     default_name = path.stem if path is not None else "experiment"
     return Experiment(
         name=as_string(data.get("name", default_name), "name", "top level"),
@@ -233,7 +283,129 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
         plant=plant,
         sweep=sweep,
         imports=imports,
+        tasks=task_specs,
+        limit_tables=limit_tables,
     )
+
+
+def _refuse_single_task_keys(data: Mapping[str, Any], sweep: Any, shown: str) -> None:
+    """The keys of single-task files that a file with ``[[task]]`` tables may not have."""
+    if sweep is not None:
+        raise InvalidExperiment(
+            f"{shown}: [sweep] runs files without [[task]] tables; sweep a multi-task case "
+            "from Python (aik_pin.track_tasks)"
+        )
+    if "trajectory" in data:
+        raise InvalidExperiment(
+            f"{shown}: [trajectory] is for files without [[task]] tables; give each "
+            "[[task]] its own [task.trajectory]"
+        )
+    robot = data.get("robot")
+    for key in ("frame", "task"):
+        if isinstance(robot, Mapping) and key in robot:
+            raise InvalidExperiment(
+                f"{shown}: [robot] {key} is for files without [[task]] tables; each [[task]] "
+                "names its own frame and kind"
+            )
+    simulation = data.get("simulation")
+    for key, instead in (("q_rest", "a posture task's q_rest"), ("max_error", "max_joint_speed")):
+        if isinstance(simulation, Mapping) and key in simulation:
+            raise InvalidExperiment(
+                f"{shown}: [simulation] {key} is for files without [[task]] tables; use {instead}"
+            )
+
+
+def _task_specs(tables: Any, controllers: list[ControllerSpec], shown: str) -> tuple[TaskSpec, ...]:
+    """The ``[[task]]`` tables checked, their laws against every ``[[controller]]``'s order."""
+    if not isinstance(tables, list) or not tables:
+        raise InvalidExperiment(f"{shown}: expected [[task]] tables, got a single value")
+    run_orders = [build_controller(c).order for c in controllers]
+    specs = []
+    for index, table in enumerate(tables, start=1):
+        where = f"[[task]] #{index}"
+        laws = _task_laws(as_table(table, where).get("law"), where)
+        spec, _ = parse_task(table, index, tuple(law for law, _ in laws))
+        orders = [order for _, order in laws]
+        for i, (ctrl, order) in enumerate(zip(controllers, run_orders, strict=True), start=1):
+            if orders and order not in orders:
+                raise InvalidExperiment(
+                    f"{spec.where}: its law is of order {orders[0]}, [[controller]] #{i} "
+                    f"({ctrl.law}) of order {order}: give [[task.law]] tables, one per order"
+                )
+        specs.append(spec)
+    names = [s.name for s in specs]
+    for name in names:
+        if names.count(name) > 1:
+            raise InvalidExperiment(
+                f"{shown}: two [[task]] tables share the name {name!r}; give each a distinct "
+                'name = "..."'
+            )
+    return tuple(specs)
+
+
+def _task_laws(value: Any, where: str) -> list[tuple[ControllerSpec, int]]:
+    """A ``[[task]]``'s ``law``: one table or a list of them, at most one per order."""
+    if value is None:
+        return []
+    tables = [value] if isinstance(value, Mapping) else value
+    if not isinstance(tables, list) or not tables:
+        raise InvalidExperiment(f"{where}: expected law as a table or a list of tables")
+    out: list[tuple[ControllerSpec, int]] = []
+    for j, table in enumerate(tables, start=1):
+        shown = f"{where} law" if len(tables) == 1 else f"{where} law #{j}"
+        law, label = check_controller_table(table, shown)
+        order = build_controller(table, where=f"{shown} ({law})").order
+        if any(order == o for _, o in out):
+            raise InvalidExperiment(
+                f"{where}: two laws of order {order}; give at most one per order"
+            )
+        out.append((ControllerSpec(law, label, frozen(table)), order))
+    return out
+
+
+def _task_uncertainty(
+    tables: list[Any], specs: tuple[TaskSpec, ...]
+) -> tuple[tuple[TaskSpec, ...], tuple[Uncertainty, ...]]:
+    """``[[uncertainty]]`` of a multi-task file: each ``jacobian-offset`` (``task = NAME``)
+    goes on its FrameTask; the others apply to the whole run."""
+    by_name = {s.name: s for s in specs}
+    others = []
+    for i, raw in enumerate(tables, start=1):
+        where = f"[[uncertainty]] #{i}"
+        table = dict(as_table(raw, where))
+        name = table.pop("task", None)
+        if table.get("kind") != "jacobian-offset":
+            if name is not None:
+                raise InvalidExperiment(f"{where}: task applies to kind 'jacobian-offset' only")
+            others.append(from_table(table, where=where))
+            continue
+        if name is None:
+            raise InvalidExperiment(
+                f'{where}: a jacobian-offset in a file with [[task]] tables needs task = "NAME" '
+                f"(one of: {', '.join(by_name)})"
+            )
+        spec = by_name.get(as_string(name, "task", where))
+        if spec is None:
+            raise InvalidExperiment(
+                f"{where}: no [[task]] named {name!r}; tasks: {', '.join(by_name)}"
+            )
+        if spec.table.get("kind") not in ("position", "orientation", "pose"):
+            raise InvalidExperiment(
+                f"{where}: task {name!r} is a {spec.kind} task; a Jacobian offset goes on a "
+                "position, orientation or pose task"
+            )
+        if spec.jacobian_offset is not None:
+            raise InvalidExperiment(f"{where}: task {name!r} has a Jacobian offset already")
+        offset = from_table(table, where=where)
+        assert isinstance(offset, JacobianOffset)
+        by_name[spec.name] = dataclasses.replace(spec, jacobian_offset=offset)
+    return tuple(by_name[s.name] for s in specs), tuple(others)
+
+
+def _limit_tables(tables: Any, shown: str) -> tuple[LimitTableSpec, ...]:
+    if not isinstance(tables, list):
+        raise InvalidExperiment(f"{shown}: expected [[limit]] tables, got a single value")
+    return tuple(parse_limit_table(t, i) for i, t in enumerate(tables, start=1))
 
 
 def _limits_table(data: Mapping[str, Any], simulation: SimulationSpec) -> LimitsSpec | None:
@@ -361,7 +533,16 @@ def run_experiment(
 
     Returns:
         One result per controller, in file order, labelled as in the file.
+
+    Raises:
+        InvalidExperiment: ``exp`` has ``[[task]]`` tables (:func:`run_task_experiment`
+            runs those).
     """
+    if exp.multi_task:
+        raise InvalidExperiment(
+            f"{exp.name}: a file with [[task]] tables runs with run_task_experiment "
+            "(aik-pin run does), not run_experiment"
+        )
     arm = build_arm(exp)
     q0 = initial_configuration(exp, arm)
     trajectory = build_trajectory(exp, arm, q0)
@@ -400,3 +581,96 @@ def run_experiment(
                 f"{worst:.3g}, {time.perf_counter() - start:.1f} s"
             )
     return results
+
+
+def run_task_experiment(
+    exp: Experiment,
+    *,
+    progress: Callable[[str], None] | None = None,
+    compiled: bool | None = None,
+) -> list[TaskRun]:
+    """Run every ``[[controller]]`` of a multi-task ``exp`` on all its ``[[task]]`` tables.
+
+    Each law gets fresh tasks (a task keeps its start value) with the ``[limits]`` table as
+    ``joint_limits`` and the ``[[limit]]`` tables as ``limits``. Every law's tasks are built
+    and bound before the first run, so a bad frame or gain stops the file at once.
+
+    Args:
+        exp: A parsed experiment with ``[[task]]`` tables.
+        progress: Called with one line of text after each controller's run.
+        compiled: As :func:`aik_pin.track_tasks`.
+
+    Returns:
+        One :class:`~aik_pin.TaskRun` per controller, in file order, labelled as in the file.
+
+    Raises:
+        InvalidExperiment: ``exp`` has no ``[[task]]`` tables, or a table does not fit the
+            arm (the message names it).
+    """
+    if not exp.multi_task:
+        raise InvalidExperiment(f"{exp.name}: no [[task]] tables; run it with run_experiment")
+    arm = build_arm(exp)
+    q0 = initial_configuration(exp, arm)
+    sim = exp.simulation
+    joint_limits = None if exp.joint_limits is None else build_limits(exp.joint_limits, arm)
+    for i, spec in enumerate(exp.controllers, start=1):  # every table against the arm first
+        where = f"[[controller]] #{i} ({spec.label})"
+        tasks = _built_tasks(exp, spec, arm, q0)
+        try:
+            TaskStack(tasks, build_controller(spec, where=where), arm.model)
+        except AikPinError as exc:
+            raise InvalidExperiment(f"{where}: {' '.join(str(exc).split())}") from None
+    runs = []
+    for i, spec in enumerate(exp.controllers, start=1):
+        where = f"[[controller]] #{i} ({spec.label})"
+        start = time.perf_counter()
+        try:
+            run = track_tasks(
+                arm,
+                _built_tasks(exp, spec, arm, q0),
+                build_controller(spec, where=where),
+                q0=q0,
+                duration=sim.duration,
+                dt=sim.dt,
+                qdot0=sim.qdot0,
+                uncertainty=exp.uncertainty,
+                joint_limits=joint_limits,
+                limits=[build_limit(t) for t in exp.limit_tables],
+                integrator=sim.integrator,
+                max_joint_speed=sim.max_joint_speed,
+                label=spec.label,
+                compiled=compiled,
+            )
+        except AikPinError as exc:
+            raise InvalidExperiment(f"{where}: {' '.join(str(exc).split())}") from None
+        runs.append(run)
+        if progress is not None:
+            status = "ok" if run.success else f"FAILED ({run.message})"
+            worst = ", ".join(
+                f"{s.name} {float(np.max(s.metrics['max_abs'], initial=0.0)):.3g}"
+                for s in run.tasks
+            )
+            progress(
+                f"[{i}/{len(exp.controllers)}] {spec.label}: {status}, max |e| {worst}, "
+                f"{time.perf_counter() - start:.1f} s"
+            )
+    return runs
+
+
+def _built_tasks(exp: Experiment, spec: ControllerSpec, arm: Arm, q0: np.ndarray) -> list[Any]:
+    """Fresh tasks of ``exp`` for the run of ``spec``: each with its law of that law's order."""
+    order = build_controller(spec).order
+    tasks = []
+    for task in exp.tasks:
+        own = None
+        for law in task.laws:
+            candidate = build_controller(law, where=f"{task.where} law")
+            if candidate.order == order:
+                own = candidate
+        built = build_task(task, arm, q0, own)
+        try:
+            built.bind(arm.model)
+        except AikPinError as exc:
+            raise InvalidExperiment(f"{task.where}: {' '.join(str(exc).split())}") from None
+        tasks.append(built)
+    return tasks

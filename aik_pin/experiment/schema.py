@@ -33,6 +33,8 @@ TOP_KEYS = (
     "limits",
     "plant",
     "sweep",
+    "task",
+    "limit",
 )
 
 #: Default task of each built-in arm, and the parameters its factory takes.

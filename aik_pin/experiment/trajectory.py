@@ -12,9 +12,11 @@ from ..model.arm import Arm
 from ..trajectories import Circle, PoseTrajectory, Sinusoid, Stacked, Trajectory, preset
 
 
-def _plane_basis(normal: np.ndarray, u: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
-    """Unit ``u`` in the plane of ``normal`` and ``v = n x u`` (travel counter-clockwise)."""
-    where = "[trajectory] (circle-relative)"
+def plane_basis(
+    normal: np.ndarray, u: np.ndarray | None, where: str = "[trajectory] (circle-relative)"
+) -> tuple[np.ndarray, np.ndarray]:
+    """Unit ``u`` in the plane of ``normal`` and ``v = n x u`` (travel counter-clockwise);
+    ``where`` names the table in messages."""
     size = float(np.linalg.norm(normal))
     if size < 1e-12:
         raise InvalidExperiment(f"{where}: expected a non-zero normal, got {normal.tolist()}")
@@ -78,7 +80,7 @@ def trajectory_from_table(table: Mapping[str, Any], arm: Arm, q0: np.ndarray) ->
                     f"got {normal.tolist()}"
                 )
             given_u = None if given_u is None else np.append(given_u, 0.0)
-        u, v = _plane_basis(normal, given_u)
+        u, v = plane_basis(normal, given_u)
         p0 = np.asarray(start.translation, dtype=float)
         keep = slice(0, 2) if planar else slice(0, 3)
         circle = Circle(

@@ -11,6 +11,7 @@ from __future__ import annotations
 
 from abc import ABC, abstractmethod
 from dataclasses import dataclass
+from typing import ClassVar
 
 import numpy as np
 
@@ -36,9 +37,12 @@ class Limit(ABC):
 
     Attributes:
         name: Label in messages and results.
+        kind: The ``kind`` of an experiment's ``[[limit]]`` table, for a class registered
+            with :func:`aik_pin.limits.register_limit` (empty: not for tables).
     """
 
     name: str = "limit"
+    kind: ClassVar[str] = ""
 
     @abstractmethod
     def rows(self, snap: Snapshot, h: float, order: int) -> LimitRows | None:
