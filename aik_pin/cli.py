@@ -120,8 +120,75 @@ def _warnings(results: Sequence[Any]) -> list[str]:
     return lines
 
 
+def task_metrics_table(runs: Sequence[Any]) -> str:
+    """A text table of multi-task runs: one row per controller and task, with the largest
+    ``|e|`` of the task's axes of each unit and the axis it was on (every axis and metric is
+    in ``--json``)."""
+    rows = [(r, s) for r in runs for s in r.tasks]
+    label_w = max([5, *(len(r.label) for r in runs)])
+    law_w = max([3, *(len(r.law) for r in runs)])
+    task_w = max([4, *(len(s.name) for _, s in rows)])
+    kind_w = max([4, *(len(s.kind) for _, s in rows)])
+    lines = [
+        f"{'label':<{label_w}}  {'law':<{law_w}}  {'ok':<3}  {'task':<{task_w}}  "
+        f"{'kind':<{kind_w}}  priority  limits  max |e| (axis)"
+    ]
+    for run, task in rows:
+        worst: dict[str, tuple[float, str]] = {}
+        for axis, unit, value in zip(task.axes, task.units, task.metrics["max_abs"], strict=True):
+            if unit not in worst or float(value) > worst[unit][0]:
+                worst[unit] = (float(value), axis)
+        cells = ", ".join(f"{v:.3g} {unit} ({axis})" for unit, (v, axis) in worst.items())
+        lines.append(
+            f"{run.label:<{label_w}}  {run.law:<{law_w}}  {'yes' if run.success else 'NO':<3}  "
+            f"{task.name:<{task_w}}  {task.kind:<{kind_w}}  {task.priority:>8}  "
+            f"{describe_limits(run.limit_report):<6}  {cells}"
+        )
+    lines += [f"{r.label}: {r.message}" for r in runs if not r.success]
+    return "\n".join(lines)
+
+
+def _run_tasks(args: argparse.Namespace, exp: Any) -> int:
+    """``aik-pin run`` of a file with ``[[task]]`` tables (one :class:`~aik_pin.TaskRun` per
+    controller)."""
+    from .errors import InvalidExperiment
+    from .experiment import build_arm, initial_configuration, run_task_experiment
+    from .experiment.record import task_experiment_record
+
+    for flag, given in (("--out", args.out is not None), ("--view", args.view)):
+        if given:
+            raise InvalidExperiment(
+                f"{args.file}: {flag} takes single-task results; a file with [[task]] tables "
+                "prints its runs (--json for every metric)"
+            )
+
+    def progress(line: str) -> None:
+        if not args.quiet:
+            print(f"{exp.name} {line}", file=sys.stderr, flush=True)
+
+    start = time.perf_counter()
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", RuntimeWarning)  # the runs report their outcome
+        runs = run_task_experiment(exp, progress=progress)
+    if not args.quiet:
+        print(
+            f"{exp.name}: {len(runs)} runs in {time.perf_counter() - start:.1f} s",
+            file=sys.stderr,
+        )
+    if args.json:
+        record = task_experiment_record(exp, runs, initial_configuration(exp, build_arm(exp)))
+        print(json.dumps(record, allow_nan=False))
+    else:
+        print(f"{exp.name}" + (f": {exp.description}" if exp.description else ""))
+        print(task_metrics_table(runs))
+    return RUN_FAILED if any(not r.success for r in runs) else 0
+
+
 def run_command(args: argparse.Namespace) -> int:
     """``aik-pin run FILE``: run every controller of an experiment file.
+
+    A file with ``[[task]]`` tables prints one row per controller and task (or, with
+    ``--json``, each controller's ``tasks``); ``--out`` and ``--view`` are refused for it.
 
     Returns:
         0 when every run succeeded within the arm's reach; 3 when any run failed
@@ -137,6 +204,8 @@ def run_command(args: argparse.Namespace) -> int:
     from .experiment.record import experiment_record
 
     exp = load_experiment(Path(args.file))
+    if exp.multi_task:
+        return _run_tasks(args, exp)
     # the viewer (its extra) is found before the runs, not after them
     serve = _lazy("aik_pin.viewer", "serve") if args.view else None
 
