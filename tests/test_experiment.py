@@ -26,6 +26,7 @@ from aik_pin.experiment import (
     load_experiment,
     result_stem,
     run_experiment,
+    run_task_experiment,
     with_simulation,
 )
 from aik_pin.model.urdfgen import three_link_urdf
@@ -95,6 +96,10 @@ def test_every_example_parses_and_builds(path: Path) -> None:
     exp = load_experiment(path)
     assert exp.name == path.stem
     assert exp.description
+    if exp.multi_task:  # [[task]] tables: every law's tasks bind to the arm and take a step
+        runs = run_task_experiment(with_simulation(exp, duration=exp.simulation.dt))
+        assert all(r.success for r in runs)
+        return
     arm = build_arm(exp)
     q0 = initial_configuration(exp, arm)
     traj = build_trajectory(exp, arm, q0)
@@ -109,6 +114,11 @@ def test_every_example_runs_successfully(path: Path) -> None:
     """At the file's own duration; dt = 1e-3 s (at most) keeps the suite fast."""
     exp = load_experiment(path)
     exp = with_simulation(exp, dt=max(exp.simulation.dt, 1e-3))
+    if exp.multi_task:
+        for run in run_task_experiment(exp):
+            assert run.success, f"{path.name} {run.label}: {run.message}"
+            assert run.t[-1] == pytest.approx(exp.simulation.duration, abs=1e-9)
+        return
     results = run_experiment(exp)
     assert [r.label for r in results] == [c.label for c in exp.controllers]
     for r in results:
