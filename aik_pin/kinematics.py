@@ -31,12 +31,14 @@ class FrameState:
             shape (6, nv).
         drift: ``Jdot v`` [m/s^2, rad/s^2], shape (6,).
         twist: ``J v`` [m/s, rad/s], shape (6,).
+        jdot: ``Jdot`` in ``LOCAL_WORLD_ALIGNED``, shape (6, nv).
     """
 
     placement: pin.SE3
     jacobian: np.ndarray
     drift: np.ndarray
     twist: np.ndarray
+    jdot: np.ndarray
 
 
 @dataclass(frozen=True)
@@ -109,9 +111,18 @@ class Snapshot:
         placement = pin.updateFramePlacement(model, data, frame_id).copy()
         jac = pin.getFrameJacobian(model, data, frame_id, _LWA).reshape(6, nv)
         jdot = pin.getFrameJacobianTimeVariation(model, data, frame_id, _LWA).reshape(6, nv)
-        state = FrameState(placement, jac, jdot @ self.v, jac @ self.v)
+        state = FrameState(placement, jac, jdot @ self.v, jac @ self.v, jdot)
         self._frames[frame_id] = state
         return state
+
+    def frame_arrays(self, frame_id: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The frame's placement as a 4x4 matrix, ``J`` and ``Jdot`` (6, nv), straight from
+        Pinocchio (no copies, not cached): what the compiled step reads."""
+        model, data = self.model, self.data
+        placement = pin.updateFramePlacement(model, data, frame_id).homogeneous
+        jac = pin.getFrameJacobian(model, data, frame_id, _LWA)
+        jdot = pin.getFrameJacobianTimeVariation(model, data, frame_id, _LWA)
+        return placement, jac, jdot
 
     def com(self) -> ComState:
         """Centre of mass, its Jacobian, drift and velocity at the last update.

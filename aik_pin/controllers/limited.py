@@ -397,10 +397,10 @@ def stopping_speed(distance: np.ndarray, accel: np.ndarray, h: float) -> np.ndar
 
     The positive root of ``w^2 + 2 a h w - 2 a d = 0`` (see the module docstring), as
     ``2 d / (h + sqrt(h^2 + 2 d / a))``; ``d / h`` (back inside in one step) when ``d < 0``,
-    ``inf`` for an unbounded joint.
+    ``inf`` for an unbounded joint. A plain function on arrays: the compiled multi-task
+    step runs it compiled by numba.
     """
-    d = np.asarray(distance, dtype=float)
-    inside = np.maximum(d, 0.0)
+    inside = np.maximum(distance, 0.0)
     root = 2.0 * inside / (h + np.sqrt(h * h + 2.0 * inside / accel))
-    out = np.where(d >= 0.0, root, d / h)
-    return np.where(np.isposinf(d), math.inf, out)
+    out = np.where(distance >= 0.0, root, distance / h)
+    return np.where(distance == math.inf, math.inf, out)

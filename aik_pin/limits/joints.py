@@ -72,15 +72,18 @@ class ConfigurationLimit(_JointLimit):
         lim = self.joint_limits
         if not lim.enforce_position or h <= 0.0:
             return None
-        p = self.positions(snap.q)
-        nv = p.size
-        distance = np.concatenate([self._upper - p, p - self._lower])
         with np.errstate(invalid="ignore", divide="ignore"):
-            if order == 1:
-                g = self.gain / h
-                return LimitRows(None, -g * distance[nv:], g * distance[:nv])
-            w = stopping_speed(distance, self._accel2, h)
-            return LimitRows(None, (-w[nv:] - snap.v) / h, (w[:nv] - snap.v) / h)
+            lo, hi = configuration_box(
+                self.positions(snap.q),
+                snap.v,
+                self._upper,
+                self._lower,
+                self._accel2,
+                h,
+                order,
+                self.gain,
+            )
+        return LimitRows(None, lo, hi)
 
 
 class VelocityLimit(_JointLimit):
@@ -91,11 +94,9 @@ class VelocityLimit(_JointLimit):
     def rows(self, snap: Snapshot, h: float, order: int) -> LimitRows | None:
         if not self.joint_limits.enforce_velocity or not self._has_velocity:
             return None
-        if order == 1:
-            return LimitRows(None, self._neg_velocity, self._velocity)
-        if h <= 0.0:
+        if order == 2 and h <= 0.0:
             return None
-        return LimitRows(None, (self._neg_velocity - snap.v) / h, (self._velocity - snap.v) / h)
+        return LimitRows(None, *velocity_box(snap.v, self._velocity, h, order))
 
 
 class AccelerationLimit(_JointLimit):
@@ -109,28 +110,91 @@ class AccelerationLimit(_JointLimit):
         return LimitRows(None, self._neg_accel, self._accel)
 
 
+def configuration_box(
+    p: np.ndarray,
+    v: np.ndarray,
+    upper: np.ndarray,
+    lower: np.ndarray,
+    accel2: np.ndarray,
+    h: float,
+    order: int,
+    gain: float,
+) -> tuple[np.ndarray, np.ndarray]:
+    """:class:`ConfigurationLimit`'s box at joint coordinates ``p`` (``h > 0``; ``accel2``
+    is the acceleration bound twice, for the upper then the lower distances)."""
+    nv = p.size
+    distance = np.concatenate((upper - p, p - lower))
+    if order == 1:
+        g = gain / h
+        return -g * distance[nv:], g * distance[:nv]
+    w = stopping_speed(distance, accel2, h)
+    return (-w[nv:] - v) / h, (w[:nv] - v) / h
+
+
+def velocity_box(
+    v: np.ndarray, velocity: np.ndarray, h: float, order: int
+) -> tuple[np.ndarray, np.ndarray]:
+    """:class:`VelocityLimit`'s box (order 2 needs ``h > 0``)."""
+    if order == 1:
+        return -velocity, velocity.copy()
+    return (-velocity - v) / h, (velocity - v) / h
+
+
+def intersect_boxes(lo: np.ndarray, hi: np.ndarray, lo2: np.ndarray, hi2: np.ndarray) -> None:
+    """``[lo, hi] &= [lo2, hi2]`` in place."""
+    lo[:] = np.maximum(lo, lo2)
+    hi[:] = np.minimum(hi, hi2)
+
+
+def settle_empty(lo: np.ndarray, hi: np.ndarray) -> None:
+    """Where ``lo > hi`` (a state outside its viable set, only from a plant that does not
+    follow the command) both become their midpoint, in place."""
+    for j in range(lo.size):
+        if lo[j] > hi[j]:
+            mid = 0.5 * (lo[j] + hi[j])
+            lo[j], hi[j] = mid, mid
+
+
+def joint_box(
+    p: np.ndarray,
+    v: np.ndarray,
+    upper: np.ndarray,
+    lower: np.ndarray,
+    accel2: np.ndarray,
+    velocity: np.ndarray,
+    accel: np.ndarray,
+    h: float,
+    order: int,
+    gain: float,
+    flags: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray]:
+    """The box of the configuration, velocity and acceleration limits of one
+    :class:`JointLimits` together (``flags``: which of the three apply, as 0/1), as
+    :func:`box_of` intersects their rows one by one."""
+    nv = p.size
+    lo, hi = np.full(nv, -math.inf), np.full(nv, math.inf)
+    if flags[0] > 0 and h > 0.0:
+        c_lo, c_hi = configuration_box(p, v, upper, lower, accel2, h, order, gain)
+        intersect_boxes(lo, hi, c_lo, c_hi)
+    if flags[1] > 0 and (order == 1 or h > 0.0):
+        v_lo, v_hi = velocity_box(v, velocity, h, order)
+        intersect_boxes(lo, hi, v_lo, v_hi)
+    if flags[2] > 0 and order == 2:
+        intersect_boxes(lo, hi, -accel, accel)
+    settle_empty(lo, hi)
+    return lo, hi
+
+
 def joint_limits(limits: JointLimits) -> list[Limit]:
     """The three joint limits of ``limits``: configuration, velocity, acceleration."""
     return [ConfigurationLimit(limits), VelocityLimit(limits), AccelerationLimit(limits)]
 
 
 def box_of(rows: list[LimitRows], nv: int) -> tuple[np.ndarray, np.ndarray]:
-    """The intersection of the box rows, shapes (nv,), (nv,).
-
-    Where the boxes do not overlap (a state outside its viable set, only from a plant that
-    does not follow the command), the joint gets the midpoint of the conflicting bounds.
-    """
-    if len(rows) == 1:
-        lo, hi = rows[0].lower, rows[0].upper
-        if not np.any(lo > hi):
-            return lo, hi
-        lo, hi = lo.copy(), hi.copy()
-    else:
-        lo, hi = np.full(nv, -math.inf), np.full(nv, math.inf)
-    for r in rows[1:] if len(rows) == 1 else rows:
-        np.maximum(lo, r.lower, out=lo)
-        np.minimum(hi, r.upper, out=hi)
-    empty = lo > hi
-    if empty.any():
-        lo[empty] = hi[empty] = 0.5 * (lo[empty] + hi[empty])
+    """The intersection of the box rows, shapes (nv,), (nv,); where the boxes do not overlap
+    the joint gets the midpoint (:func:`settle_empty`)."""
+    lo, hi = np.full(nv, -math.inf), np.full(nv, math.inf)
+    for r in rows:
+        intersect_boxes(lo, hi, r.lower, r.upper)
+    settle_empty(lo, hi)
     return lo, hi

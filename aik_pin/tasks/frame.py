@@ -30,6 +30,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInput, UnknownName, names_list
+from ..ik.so3 import frame_measure, frame_model
 from ..kinematics import Snapshot
 from ..uncertainty.jacobian import JacobianOffset
 from .base import KinematicTask, Targets, finite_vector, trajectory_targets
@@ -214,25 +215,32 @@ class FrameTask(KinematicTask):
         return np.concatenate([p, pin.log3(rot)]), vel, rot
 
     def measure(self, snap: Snapshot, x_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        x, xdot, rot = self._coordinates(snap)
-        error = np.empty(6)
-        error[:3] = x_d[:3] - x[:3]
-        if self.rows[-1] >= 3:
-            error[3:] = pin.log3(pin.exp3(x_d[3:]) @ rot.T)
-        else:
-            error[3:] = 0.0
-        rows = self.rows
-        return x[rows], xdot[rows], error[rows]
+        x, xdot, e = np.empty(self.dim), np.empty(self.dim), np.empty(self.dim)
+        if self.base_id < 0:
+            a = snap.frame(self.frame_id)
+            place = a.placement
+            frame_measure(place.translation, place.rotation, a.twist, x_d, self.rows, x, xdot, e)
+            return x, xdot, e
+        full, twist, rot = self._coordinates(snap)
+        frame_measure(full[:3], rot, twist, x_d, self.rows, x, xdot, e)
+        return x, xdot, e
 
     def model(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         a = snap.frame(self.frame_id)
         if self.base_id < 0:
-            jac, drift = a.jacobian[self.rows], a.drift[self.rows]
+            jac, drift = np.empty((self.dim, snap.nv)), np.empty(self.dim)
+            frame_model(a.jacobian, a.jdot, snap.v, self.rows, jac, drift)
         else:
             jac, drift = self._relative(a, snap.frame(self.base_id))
         if self._offset is not None:
             jac, drift = self._offset.jacobian(snap.q, snap.v, jac, drift)
         return jac, drift
+
+    @property
+    def compiled_form(self) -> bool:
+        """True when the compiled step can read this task from the frame's arrays (a frame
+        in the world, no model offset of its own)."""
+        return self.base_id < 0 and self._offset is None
 
     def _relative(self, a: Any, b: Any) -> tuple[np.ndarray, np.ndarray]:
         """``J`` and ``Jdot v`` of the pose of A in B (the module docstring's formulas)."""
