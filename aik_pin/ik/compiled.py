@@ -42,11 +42,36 @@ def compiled_numerics() -> Any:
     global _COMPILED
     if _COMPILED is None:
         projection = _jit(hierarchy.prioritized_projection, damping_for=_jit(hierarchy.damping_for))
+        from ..controllers import limited
+        from ..limits import joints
+        from ..tasks import so3
+
         laws = _jit(numerics.task_laws)
+        step_command = _jit(
+            numerics.step_command, task_laws=laws, prioritized_projection=projection
+        )
+        log3, exp3 = _jit(so3.log3), _jit(so3.exp3)
+        coordinates = _jit(so3.frame_coordinates, log3=log3)
+        error = _jit(so3.frame_error, log3=log3, exp3=exp3)
+        measure = _jit(so3.frame_measure, frame_coordinates=coordinates, frame_error=error)
+        intersect, settle = _jit(joints.intersect_boxes), _jit(joints.settle_empty)
+        configuration = _jit(joints.configuration_box, stopping_speed=_jit(limited.stopping_speed))
+        box = _jit(
+            joints.joint_box,
+            configuration_box=configuration,
+            velocity_box=_jit(joints.velocity_box),
+            intersect_boxes=intersect,
+            settle_empty=settle,
+        )
         _COMPILED = SimpleNamespace(
-            step_command=_jit(
-                numerics.step_command, task_laws=laws, prioritized_projection=projection
+            fused_step=_jit(
+                numerics.fused_step,
+                frame_measure=measure,
+                frame_model=_jit(so3.frame_model),
+                step_command=step_command,
+                joint_box=box,
             ),
+            step_command=step_command,
             inside_box=_jit(numerics.inside_box),
             prioritized_projection=projection,
         )

@@ -186,56 +186,56 @@ def track_tasks(
     model = measured if not bound else Snapshot(model_arm.model, model_arm.data)
     measured.update(q, v)
     stack.start(measured)
-    grids = [task.targets(t) for task in stack.tasks]
-    mids = (
-        [task.targets(t[:-1] + 0.5 * dt) for task in stack.tasks] if integrator == "rk4" else None
-    )
-
-    def at(k: int, source: list) -> list[tuple[np.ndarray, np.ndarray, np.ndarray]]:
-        return [(g[0][k], g[1][k], g[2][k]) for g in source]
+    # the targets at every sample (index 2k with RK4, whose mid-steps are 2k + 1)
+    rk4 = integrator == "rk4"
+    times = np.repeat(t, 2)[:-1] + np.tile([0.0, 0.5 * dt], n)[:-1] if rk4 else t
+    grids = [task.targets(times) for task in stack.tasks]
+    stack.set_targets(grids)
+    if rk4:
+        grids = [(g[0][::2], g[1][::2], g[2][::2]) for g in grids]
+    stride = 2 if rk4 else 1
 
     order = stack.order
     z = stack.states()
     qs, vs, qdds = np.zeros((n, arm.nq)), np.zeros((n + 1, arm.nv)), np.zeros((n, arm.nv))
     lams, limited = np.zeros(n), np.zeros(n, dtype=bool)
-    xs = [np.zeros((n, task.dim)) for task in stack.tasks]
-    es = [np.zeros((n, task.dim)) for task in stack.tasks]
+    total = sum(task.dim for task in stack.tasks)
+    x_rec, e_rec = np.zeros((n, total)), np.zeros((n, total))
     zs = np.zeros((n, z.size))
     vs[0] = v
     success, message, k_end = True, "ok", n
 
-    def evaluate(tk: float, desired: list, qk: np.ndarray, vk: np.ndarray, zk: np.ndarray):
+    def evaluate(tk: float, desired: Any, qk: np.ndarray, vk: np.ndarray, zk: np.ndarray):
         for b in bound:
             b.update(tk)
         measured.update(qk, vk)
         if model is not measured:
             model.update(qk, vk)
+        if isinstance(desired, int):
+            return stack.step_at(desired, tk, measured, model, zk, dt, solver)
         return stack.step(tk, desired, measured, model, zk, dt, solver)
 
     def rates_of(result: Any) -> np.ndarray:
         return np.asarray(result.state_rates)
 
-    rows = [stack.rows_of(i) for i in range(len(stack.tasks))]
-
     for k in range(n):
         try:
-            res = evaluate(float(t[k]), at(k, grids), q, v, z)
+            res = evaluate(float(t[k]), stride * k, q, v, z)
         except SolverFailure as exc:
             success, message, k_end = False, f"{exc} at t = {t[k]:.4g} s", k
             break
         qs[k], zs[k], lams[k], limited[k] = q, z, res.damping_factor, res.limited
-        for i, r in enumerate(rows):
-            xs[i][k], es[i][k] = res.x[r], res.error[r]
+        x_rec[k], e_rec[k] = res.x, res.error
         cmd = res.command
-        if not np.all(np.isfinite(cmd)):
+        if not math.isfinite(float(cmd @ cmd)):
             success, message, k_end = False, f"non-finite command at t = {t[k]:.4g} s", k + 1
             break
         if integrator == "rk4" and k + 1 < n:
             q, v, z, w = _rk4(
                 evaluate,
                 rates_of,
-                at(k, mids or []),
-                at(k + 1, grids),
+                2 * k + 1,
+                2 * k + 2,
                 t[k],
                 dt,
                 q,
@@ -254,7 +254,7 @@ def track_tasks(
                 q = np.asarray(pin.integrate(arm.model, q, dt * w))
                 v = w
         vs[k + 1] = w
-        if not np.all(np.abs(w) < max_joint_speed):
+        if not float(np.max(np.abs(w))) < max_joint_speed:
             success, message, k_end = (
                 False,
                 f"joint speed beyond {max_joint_speed:g} at t = {t[k]:.4g} s",
@@ -273,7 +273,8 @@ def track_tasks(
             for j, name in enumerate(ctrl.state_names)
         }
         x_d = _shown_targets(task, grids[i][0][sl])
-        metrics = tracking_metrics(t[sl], es[i][sl], qdds[sl])
+        rows = stack.rows_of(i)
+        metrics = tracking_metrics(t[sl], e_rec[sl, rows], qdds[sl])
         samples.append(
             TaskSamples(
                 name=task.name,
@@ -281,9 +282,9 @@ def track_tasks(
                 priority=task.priority,
                 axes=task.axes,
                 units=task.units,
-                x=xs[i][sl],
+                x=x_rec[sl, rows],
                 x_d=x_d,
-                error=es[i][sl],
+                error=e_rec[sl, rows],
                 states=states,
                 metrics=dict(metrics),
                 record=task.record(),

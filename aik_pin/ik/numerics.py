@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from ..limits.joints import joint_box
+from ..tasks.so3 import frame_measure, frame_model
 from .hierarchy import prioritized_projection
 
 #: Columns of ``table``: first row of the task, its dimension m, first row of its law in
@@ -98,3 +100,109 @@ def inside_box(y: np.ndarray, lo: np.ndarray, hi: np.ndarray, tol: float) -> boo
         if y[j] < lo[j] - slack or y[j] > hi[j] + slack:
             return False
     return True
+
+
+def fused_step(
+    placements: np.ndarray,
+    jacobians: np.ndarray,
+    jdots: np.ndarray,
+    frames: np.ndarray,
+    frame_rows: np.ndarray,
+    frame_targets: np.ndarray,
+    v: np.ndarray,
+    x: np.ndarray,
+    xdot: np.ndarray,
+    e: np.ndarray,
+    jac: np.ndarray,
+    drift: np.ndarray,
+    xdot_d: np.ndarray,
+    xddot_d: np.ndarray,
+    order: int,
+    z: np.ndarray,
+    laws: np.ndarray,
+    table: np.ndarray,
+    robust_gain: np.ndarray,
+    sqrt_w: np.ndarray,
+    perm: np.ndarray,
+    starts: np.ndarray,
+    thresholds: np.ndarray,
+    max_dampings: np.ndarray,
+    identity: np.ndarray,
+    rhs: np.ndarray,
+    rates: np.ndarray,
+    box: np.ndarray,
+    p: np.ndarray,
+    h: float,
+    gain: float,
+    flags: np.ndarray,
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+    """One step from the frames' arrays to the unlimited command and the joint box.
+
+    The frame tasks (``frames``: per task its first row, dimension and first entry of
+    ``frame_rows``, the rows of the 6 it keeps) are read from their placement (4x4),
+    ``J`` and ``Jdot`` (6, nv) by :func:`~aik_pin.ik.so3.frame_measure` and
+    :func:`~aik_pin.ik.so3.frame_model`; the other tasks' rows of ``x``, ``xdot``, ``e``,
+    ``jac`` and ``drift`` are already filled. Then ``edot = xdot_d - xdot``, the
+    feedforward, :func:`step_command`, and the joint box of
+    :func:`~aik_pin.limits.joints.joint_box` (``box = [upper, lower, accel2 (2 nv),
+    velocity, accel]`` stacked, used when ``flags`` has a 1).
+
+    Returns:
+        ``(y, lams, a, b, lam, lo, hi)``.
+    """
+    for f in range(frames.shape[0]):
+        r0, m, k0 = frames[f, 0], frames[f, 1], frames[f, 2]
+        rows = frame_rows[k0 : k0 + m]
+        place = placements[f]
+        pos = np.ascontiguousarray(place[:3, 3])
+        rot = np.ascontiguousarray(place[:3, :3])
+        twist = jacobians[f] @ v
+        frame_measure(
+            pos,
+            rot,
+            twist,
+            frame_targets[f],
+            rows,
+            x[r0 : r0 + m],
+            xdot[r0 : r0 + m],
+            e[r0 : r0 + m],
+        )
+        frame_model(jacobians[f], jdots[f], v, rows, jac[r0 : r0 + m], drift[r0 : r0 + m])
+    edot = xdot_d - xdot
+    ff = xddot_d - drift if order == 2 else xdot_d.copy()
+    y, lams, a, b, lam = step_command(
+        e,
+        edot,
+        ff,
+        z,
+        jac,
+        laws,
+        table,
+        robust_gain,
+        sqrt_w,
+        perm,
+        starts,
+        thresholds,
+        max_dampings,
+        identity,
+        rhs,
+        rates,
+    )
+    nv = v.size
+    if flags[0] + flags[1] + flags[2] > 0:
+        lo, hi = joint_box(
+            p,
+            v,
+            box[:nv],
+            box[nv : 2 * nv],
+            box[2 * nv : 4 * nv],
+            box[4 * nv : 5 * nv],
+            box[5 * nv : 6 * nv],
+            h,
+            order,
+            gain,
+            flags,
+        )
+    else:
+        lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
+    return y, lams, a, b, lam, lo, hi

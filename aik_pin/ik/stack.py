@@ -24,8 +24,16 @@ from ..controllers.linalg import DampedInverse
 from ..errors import InvalidInput
 from ..kinematics import Snapshot
 from ..limits.base import Limit, LimitRows
-from ..limits.joints import box_of
+from ..limits.joints import (
+    AccelerationLimit,
+    ConfigurationLimit,
+    VelocityLimit,
+    _JointLimit,
+    intersect_boxes,
+    settle_empty,
+)
 from ..tasks.base import KinematicTask
+from ..tasks.frame import FrameTask
 from . import hierarchy, numerics
 
 
@@ -170,8 +178,59 @@ class TaskStack:
         self._e, self._edot, self._ff = np.zeros(total), np.zeros(total), np.zeros(total)
         self._x, self._xdot = np.zeros(total), np.zeros(total)
         self._jac = np.zeros((total, nv))
+        self._drift = np.zeros(total)
+        self._rhs, self._rates = np.zeros(total), np.zeros(self.n_states)
+        self._row_tuple = tuple(self._rows)
+        self._layout_frames(first, nv)
+        self._layout_limits(nv)
         self._none_active = np.zeros(nv, dtype=bool)
         self._none_active.setflags(write=False)
+
+    def _layout_frames(self, first: np.ndarray, nv: int) -> None:
+        """The frame tasks the fused step reads from their frames' arrays (a frame in the
+        world without a model offset, on an arm of two joints or more)."""
+        self._frame_of = [-1] * len(self.tasks)
+        entries: list[tuple[int, int, int]] = []
+        rows: list[int] = []
+        for i, task in enumerate(self.tasks):
+            if nv >= 2 and isinstance(task, FrameTask) and task.compiled_form:
+                self._frame_of[i] = len(entries)
+                entries.append((int(first[i]), task.dim, len(rows)))
+                rows.extend(int(r) for r in task.rows)
+        count = len(entries)
+        self._frames = np.array(entries, dtype=np.int64).reshape(count, 3)
+        self._no_frames = np.zeros((0, 3), dtype=np.int64)
+        self._frame_rows = np.array(rows, dtype=np.int64)
+        self._placements = np.zeros((count, 4, 4))
+        self._jac6, self._jdot6 = np.zeros((count, 6, nv)), np.zeros((count, 6, nv))
+
+    def _layout_limits(self, nv: int) -> None:
+        """The joint limits of one :class:`JointLimits` go to the fused step's joint box;
+        every other limit gives its rows in Python."""
+        joint = [lim for lim in self.limits if isinstance(lim, _JointLimit)]
+        same = joint and all(lim.joint_limits is joint[0].joint_limits for lim in joint)
+        kinds = [type(lim) for lim in joint]
+        self._box_limit: _JointLimit | None = None
+        self._box_flags = np.zeros(3, dtype=np.int64)
+        self._box, self._box_gain, self._no_p = np.zeros(6 * nv), 0.5, np.zeros(nv)
+        self._other_limits = list(self.limits)
+        if not same or len(set(kinds)) != len(kinds):
+            return
+        base = joint[0]
+        lim = base.joint_limits
+        self._box_limit = base
+        self._other_limits = [x for x in self.limits if not isinstance(x, _JointLimit)]
+        for item in joint:
+            if isinstance(item, ConfigurationLimit):
+                self._box_flags[0] = int(lim.enforce_position)
+                self._box_gain = item.gain
+            elif isinstance(item, VelocityLimit):
+                self._box_flags[1] = int(lim.enforce_velocity and item._has_velocity)
+            elif isinstance(item, AccelerationLimit):
+                self._box_flags[2] = int(item._has_accel)
+        self._box = np.concatenate(
+            [base._upper, base._lower, base._accel2, lim.velocity, lim.acceleration]
+        )
 
     def rows_of(self, i: int) -> slice:
         """The rows of task ``i`` (in the order given) in a step's per-row arrays."""
@@ -200,6 +259,22 @@ class TaskStack:
         for task in self.tasks:
             task.start(measured)
 
+    def set_targets(self, grids: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]) -> None:
+        """Every task's targets on a time grid (its :meth:`~KinematicTask.targets`), which
+        :meth:`step_at` reads by sample index without copies."""
+        n = int(np.asarray(grids[0][0]).shape[0])
+        total, count = int(self._x.size), int(self._frames.shape[0])
+        self._grid_xdot_d, self._grid_xddot_d = np.zeros((n, total)), np.zeros((n, total))
+        self._grid_frames = np.zeros((n, count, 6))
+        self._grid_x_d = []
+        for i, (x_d, xdot_d, xddot_d) in enumerate(grids):
+            rows = self._rows[i]
+            self._grid_xdot_d[:, rows], self._grid_xddot_d[:, rows] = xdot_d, xddot_d
+            f = self._frame_of[i]
+            if f >= 0:
+                self._grid_frames[:, f] = x_d
+            self._grid_x_d.append(np.asarray(x_d, dtype=float))
+
     def step(
         self,
         t: float,
@@ -210,36 +285,83 @@ class TaskStack:
         h: float,
         solver: Any = None,
     ) -> StepResult:
-        """One step at time ``t`` [s].
+        """One step at time ``t`` [s] with the targets ``desired`` (per task ``(x_d, xdot_d,
+        xddot_d)``, shapes (k,), (m,), (m,)); the result's arrays are copies."""
+        self.set_targets([tuple(np.asarray(a, dtype=float)[None] for a in d) for d in desired])
+        res = self.step_at(0, t, measured, model, z, h, solver)
+        return StepResult(
+            res.command.copy(),
+            res.damping_factor,
+            res.limited,
+            res.active.copy(),
+            res.x.copy(),
+            res.xdot.copy(),
+            res.error.copy(),
+            res.rhs.copy(),
+            res.jacobian.copy(),
+            res.state_rates.copy(),
+            res.rows,
+        )
+
+    def step_at(
+        self,
+        k: int,
+        t: float,
+        measured: Snapshot,
+        model: Snapshot,
+        z: np.ndarray,
+        h: float,
+        solver: Any = None,
+    ) -> StepResult:
+        """One step at sample ``k`` of the grid of :meth:`set_targets`, time ``t`` [s].
 
         Args:
-            desired: Per task ``(x_d, xdot_d, xddot_d)`` at ``t`` (shapes (k,), (m,), (m,)).
             measured, model: Snapshots of the measured arm and of the controller's model,
                 both updated at this ``(q, v)`` (they may be the same object).
             z: The stacked law states, shape (:attr:`n_states`,).
             h: The period the command is held [s] (the limits' horizon).
-            solver: The numerics (:mod:`aik_pin.ik.hierarchy` or its compiled twin).
+            solver: The numerics (:mod:`aik_pin.ik.numerics` or its compiled twin).
+
+        The result's per-row arrays are the stack's own buffers, valid until the next step.
         """
         num = numerics if solver is None else solver
-        order2 = self.order == 2
-        e_all, edot_all, ff_all = self._e, self._edot, self._ff
-        x_all, xdot_all, jac_all = self._x, self._xdot, self._jac
+        shared = measured is model
+        frames = self._frames if shared else self._no_frames
+        x_all, xdot_all, e_all = self._x, self._xdot, self._e
+        jac_all, drift_all = self._jac, self._drift
+        xdot_d_all, xddot_d_all = self._grid_xdot_d[k], self._grid_xddot_d[k]
+        targets = self._grid_frames[k]
         for i, task in enumerate(self.tasks):
+            f = self._frame_of[i] if shared else -1
+            if f >= 0:  # read in the fused step from the frame's arrays
+                place, jac6, jdot6 = model.frame_arrays(task.frame_id)  # type: ignore[attr-defined]
+                self._placements[f], self._jac6[f], self._jdot6[f] = place, jac6, jdot6
+                continue
             task.update(t)
-            x_d, xdot_d, xddot_d = desired[i]
-            x, xdot, e = task.measure(measured, x_d)
-            jac, drift = task.model(model)
             rows = self._rows[i]
-            x_all[rows], xdot_all[rows], e_all[rows], jac_all[rows] = x, xdot, e, jac
-            edot_all[rows] = xdot_d - xdot
-            ff_all[rows] = xddot_d - drift if order2 else xdot_d
-        rhs, rates = np.empty(e_all.size), np.empty(self.n_states)
-        y, lams, a, b, lam = num.step_command(
+            x, xdot, e = task.measure(measured, self._grid_x_d[i][k])
+            jac, drift = task.model(model)
+            x_all[rows], xdot_all[rows], e_all[rows] = x, xdot, e
+            jac_all[rows], drift_all[rows] = jac, drift
+        rhs, rates = self._rhs, self._rates
+        p = self._box_limit.positions(model.q) if self._box_limit is not None else self._no_p
+        y, lams, a, b, lam, lo, hi = num.fused_step(
+            self._placements,
+            self._jac6,
+            self._jdot6,
+            frames,
+            self._frame_rows,
+            targets,
+            model.v,
+            x_all,
+            xdot_all,
             e_all,
-            edot_all,
-            ff_all,
-            z,
             jac_all,
+            drift_all,
+            xdot_d_all,
+            xddot_d_all,
+            self.order,
+            z,
             self.laws_matrix,
             self.table,
             self.robust_gain,
@@ -251,14 +373,24 @@ class TaskStack:
             self.identity,
             rhs,
             rates,
+            self._box,
+            p,
+            float(h),
+            self._box_gain,
+            self._box_flags,
         )
         limited = False
         active = self._none_active
         if self.limits:
-            found = [r for lim in self.limits if (r := lim.rows(model, h, self.order)) is not None]
-            boxes = [r for r in found if r.matrix is None]
+            found = [
+                r for lim in self._other_limits if (r := lim.rows(model, h, self.order)) is not None
+            ]
             general = [r for r in found if r.matrix is not None]
-            lo, hi = box_of(boxes, model.nv)
+            for r in found:
+                if r.matrix is None:
+                    intersect_boxes(lo, hi, r.lower, r.upper)
+            if len(found) > len(general):
+                settle_empty(lo, hi)
             fits = bool(num.inside_box(y, lo, hi, 1e-12))
             if fits and general:
                 fits = hierarchy.within(y, (lo, hi), general, 1e-12)
@@ -268,17 +400,7 @@ class TaskStack:
                 tol = 1e-9 * (1.0 + np.abs(y))
                 active = (y >= hi - tol) | (y <= lo + tol)
         return StepResult(
-            y,
-            lam,
-            limited,
-            active,
-            x_all.copy(),
-            xdot_all.copy(),
-            e_all.copy(),
-            rhs,
-            jac_all.copy(),
-            rates,
-            tuple(self._rows),
+            y, lam, limited, active, x_all, xdot_all, e_all, rhs, jac_all, rates, self._row_tuple
         )
 
 

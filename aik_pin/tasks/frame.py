@@ -30,10 +30,10 @@ import numpy as np
 import pinocchio as pin
 
 from ..errors import InvalidInput, UnknownName, names_list
-from ..ik.so3 import frame_measure, frame_model
 from ..kinematics import Snapshot
 from ..uncertainty.jacobian import JacobianOffset
 from .base import KinematicTask, Targets, finite_vector, trajectory_targets
+from .so3 import frame_measure, frame_model
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
 UNITS = ("m", "m", "m", "rad", "rad", "rad")
