@@ -41,7 +41,14 @@ def compiled_numerics() -> Any:
     :func:`~aik_pin.ik.numerics.inside_box` compiled (once per process)."""
     global _COMPILED
     if _COMPILED is None:
-        projection = _jit(hierarchy.prioritized_projection, damping_for=_jit(hierarchy.damping_for))
+        from ..controllers import linalg
+
+        projection = _jit(
+            hierarchy.prioritized_projection,
+            damping_for=_jit(hierarchy.damping_for),
+            rules_out_damping=_jit(linalg.rules_out_damping),
+            spd_inverse=_jit(hierarchy.spd_inverse),
+        )
         from ..controllers import limited
         from ..limits import joints
         from ..tasks import so3

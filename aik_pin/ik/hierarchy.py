@@ -36,6 +36,7 @@ import math
 import daqp
 import numpy as np
 
+from ..controllers.linalg import rules_out_damping
 from ..errors import SolverFailure
 
 #: Relative cut-off: singular values of a level below this times its largest are
@@ -69,7 +70,11 @@ def prioritized_projection(
     SVD of ``A_k Z`` (m_k x f, smaller than ``A_k N``), ``y += Z u``, and ``Z`` keeps the
     right singular vectors of the dropped and missing singular values. A level whose rows
     are ``c I`` (a posture task of one weight: ``identity[k] = c > 0``) takes the closed
-    form ``(c N)^+ r = Z Z^T r / c``.
+    form ``(c N)^+ r = Z Z^T r / c``. The last level, or the one before a closing identity
+    level, first tries the exact solve ``M^T (M M^T)^-1 r`` from one Cholesky factorization
+    (``M = A_k Z``), kept when the trace bound of
+    :func:`~aik_pin.controllers.linalg.rules_out_damping` proves ``sigma_min`` above the
+    threshold: the SVD, which costs most of a step, is then not needed.
 
     Args:
         a: Weighted rows of every level, top level first, shape (M, nv).
@@ -94,7 +99,22 @@ def prioritized_projection(
         if identity[k] > 0.0:
             y = y + basis @ (basis.T @ residual) / identity[k]
             break
-        u, s, vt = np.linalg.svd(rows_a @ basis, full_matrices=k + 1 < levels)
+        m_rows = rows_a @ basis
+        closing = k + 1 == levels or (k + 2 == levels and identity[k + 1] > 0.0)
+        if closing and m_rows.shape[0] <= m_rows.shape[1] and threshold[k] > 0.0:
+            # exact when the trace bound proves sigma_min >= threshold (no damping needed)
+            inverse = spd_inverse(m_rows @ m_rows.T)
+            if inverse.shape[0] > 0 and rules_out_damping(
+                float(np.trace(inverse)), float(np.sum(inverse * inverse)), threshold[k]
+            ):
+                y = y + basis @ (m_rows.T @ (inverse @ residual))
+                if k + 1 < levels:  # the identity level: (c N)^+ r with N = Z (I - M^+ M) Z^T
+                    r_next = b[starts[k + 1] : starts[k + 2]] - a[starts[k + 1] : starts[k + 2]] @ y
+                    local = basis.T @ r_next
+                    local = local - m_rows.T @ (inverse @ (m_rows @ local))
+                    y = y + basis @ local / identity[k + 1]
+                break
+        u, s, vt = np.linalg.svd(m_rows, full_matrices=k + 1 < levels)
         rank = 0
         if s.size > 0 and s[0] > 0.0:
             rank = int(np.sum(s > RCOND * s[0]))
@@ -107,6 +127,17 @@ def prioritized_projection(
         if k + 1 < levels:
             basis = basis @ np.ascontiguousarray(vt[rank:].T)
     return y, lams
+
+
+def spd_inverse(gram: np.ndarray) -> np.ndarray:
+    """``gram^-1`` from its Cholesky factor, or an empty array when ``gram`` is not positive
+    definite to rounding."""
+    try:
+        factor = np.linalg.cholesky(gram)
+    except Exception:  # noqa: BLE001 - numpy's LinAlgError, or numba's
+        return np.zeros((0, 0))
+    lower_inv = np.linalg.solve(factor, np.eye(gram.shape[0]))
+    return lower_inv.T @ lower_inv
 
 
 def within(y: np.ndarray, box: tuple[np.ndarray, np.ndarray], rows: list, tol: float) -> bool:
