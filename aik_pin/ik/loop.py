@@ -34,6 +34,7 @@ from ..sim.metrics import tracking_metrics
 from ..tasks.base import KinematicTask
 from ..uncertainty import Uncertainty, bind_all
 from ..uncertainty.base import Bound
+from . import numerics
 from .stack import TaskStack
 
 INTEGRATORS = ("semi-implicit-euler", "rk4")
@@ -219,6 +220,8 @@ def track_tasks(
         return np.asarray(result.state_rates)
 
     for k in range(n):
+        if k == 1 and solver is not numerics:
+            stack.use_entry(solver)
         try:
             res = evaluate(float(t[k]), stride * k, q, v, z)
         except SolverFailure as exc:

@@ -180,6 +180,8 @@ class TaskStack:
         self._jac = np.zeros((total, nv))
         self._drift = np.zeros(total)
         self._rhs, self._rates = np.zeros(total), np.zeros(self.n_states)
+        #: The compiled fused step without numba's dispatcher, once a call fixed its types.
+        self._fused_entry: Any = None
         self._row_tuple = tuple(self._rows)
         self._layout_frames(first, nv)
         self._layout_limits(nv)
@@ -231,6 +233,14 @@ class TaskStack:
         self._box = np.concatenate(
             [base._upper, base._lower, base._accel2, lim.velocity, lim.acceleration]
         )
+
+    def use_entry(self, solver: Any) -> None:
+        """Call ``solver``'s compiled fused step without numba's dispatcher (which checks
+        every argument's type on every call): only once a call has fixed the types, which
+        the stack's own buffers keep."""
+        fused = solver.fused_step
+        if len(fused.signatures) == 1:
+            self._fused_entry = fused.overloads[fused.signatures[0]].entry_point
 
     def rows_of(self, i: int) -> slice:
         """The rows of task ``i`` (in the order given) in a step's per-row arrays."""
@@ -287,7 +297,16 @@ class TaskStack:
     ) -> StepResult:
         """One step at time ``t`` [s] with the targets ``desired`` (per task ``(x_d, xdot_d,
         xddot_d)``, shapes (k,), (m,), (m,)); the result's arrays are copies."""
-        self.set_targets([tuple(np.asarray(a, dtype=float)[None] for a in d) for d in desired])
+        self.set_targets(
+            [
+                (
+                    np.asarray(x_d, float)[None],
+                    np.asarray(v_d, float)[None],
+                    np.asarray(a_d, float)[None],
+                )
+                for x_d, v_d, a_d in desired
+            ]
+        )
         res = self.step_at(0, t, measured, model, z, h, solver)
         return StepResult(
             res.command.copy(),
@@ -325,6 +344,9 @@ class TaskStack:
         The result's per-row arrays are the stack's own buffers, valid until the next step.
         """
         num = numerics if solver is None else solver
+        fused = (
+            num.fused_step if self._fused_entry is None or num is numerics else self._fused_entry
+        )
         shared = measured is model
         frames = self._frames if shared else self._no_frames
         x_all, xdot_all, e_all = self._x, self._xdot, self._e
@@ -345,7 +367,7 @@ class TaskStack:
             jac_all[rows], drift_all[rows] = jac, drift
         rhs, rates = self._rhs, self._rates
         p = self._box_limit.positions(model.q) if self._box_limit is not None else self._no_p
-        y, lams, a, b, lam, lo, hi = num.fused_step(
+        y, lams, a, b, lam, lo, hi = fused(
             self._placements,
             self._jac6,
             self._jdot6,
