@@ -5,8 +5,12 @@ functions it calls)."""
 
 from __future__ import annotations
 
+import hashlib
+import inspect
+import os
 import types
 from collections.abc import Callable
+from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
@@ -26,14 +30,43 @@ def numerics_for(choice: bool | None) -> Any:
 
 
 def _jit(fn: Callable[..., Any], **calls: Any) -> Any:
-    """``fn`` compiled, its calls to other functions of aik_pin bound to their compiled
-    versions (``calls``: name -> compiled function)."""
+    """``fn`` compiled (cached on disk), its calls to other functions of aik_pin bound to
+    their compiled versions (``calls``: name -> compiled function)."""
     from numba import njit
 
     scope = dict(fn.__globals__)
     scope.update(calls)
     copy = types.FunctionType(fn.__code__, scope, fn.__name__, fn.__defaults__)
-    return njit(cache=False, error_model="numpy")(copy)
+    copy.__qualname__ = fn.__qualname__
+    copy.__module__ = fn.__module__
+    return njit(cache=True, error_model="numpy")(copy)
+
+
+def _invalidate_on_edits(functions: list[Callable[..., Any]]) -> None:
+    """Make numba recompile after an edit of any compiled function.
+
+    numba keys a cached function by its own file's time stamp, so a caller's cache (which
+    holds its callees' code) would survive an edit of a callee in another file. The sources
+    of every compiled function are hashed; when the hash differs from the one stored, each
+    of their files gets a new time stamp, which invalidates all of them. Nothing happens
+    where the package is read-only (an installed, unedited copy).
+    """
+    sources = "".join(inspect.getsource(f) for f in functions)
+    digest = hashlib.sha256(sources.encode()).hexdigest()
+    stamp = Path(__file__).with_name("__pycache__") / "ik_compiled.sha256"
+    try:
+        if stamp.read_text(encoding="ascii") == digest:
+            return
+    except OSError:
+        pass
+    try:
+        for path in {inspect.getsourcefile(f) for f in functions}:
+            if path:
+                os.utime(path)
+        stamp.parent.mkdir(exist_ok=True)
+        stamp.write_text(digest, encoding="ascii")
+    except OSError:
+        pass
 
 
 def compiled_numerics() -> Any:
@@ -41,7 +74,34 @@ def compiled_numerics() -> Any:
     :func:`~aik_pin.ik.numerics.inside_box` compiled (once per process)."""
     global _COMPILED
     if _COMPILED is None:
-        from ..controllers import linalg
+        from ..controllers import limited, linalg
+        from ..limits import joints
+        from ..tasks import so3
+
+        _invalidate_on_edits(
+            [
+                hierarchy.prioritized_projection,
+                hierarchy.damping_for,
+                hierarchy.spd_inverse,
+                linalg.rules_out_damping,
+                numerics.task_laws,
+                numerics.step_command,
+                numerics.fused_step,
+                numerics.inside_box,
+                so3.log3,
+                so3.exp3,
+                so3.frame_coordinates,
+                so3.frame_error,
+                so3.frame_measure,
+                so3.frame_model,
+                joints.intersect_boxes,
+                joints.settle_empty,
+                joints.configuration_box,
+                joints.velocity_box,
+                joints.joint_box,
+                limited.stopping_speed,
+            ]
+        )
 
         projection = _jit(
             hierarchy.prioritized_projection,
@@ -49,10 +109,6 @@ def compiled_numerics() -> Any:
             rules_out_damping=_jit(linalg.rules_out_damping),
             spd_inverse=_jit(hierarchy.spd_inverse),
         )
-        from ..controllers import limited
-        from ..limits import joints
-        from ..tasks import so3
-
         laws = _jit(numerics.task_laws)
         step_command = _jit(
             numerics.step_command, task_laws=laws, prioritized_projection=projection
