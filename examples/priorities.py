@@ -47,11 +47,15 @@ def elbow_height(arm: aik_pin.Arm, q: np.ndarray) -> float:
 
 
 def make_tasks(
-    z_elbow: float, *, elbow: bool = True, tool_target: tuple | None = None
+    z_elbow: float,
+    *,
+    elbow: bool = True,
+    tool_target: tuple | None = None,
+    q_rest: np.ndarray | None = None,
 ) -> list[aik_pin.tasks.KinematicTask]:
     """The tool (priority 0), the elbow at height ``z_elbow`` [m] (priority 1, unless
-    ``elbow=False``) and the posture (priority 2). ``tool_target = (p, R)`` fixes the tool's
-    target; by default it holds its start."""
+    ``elbow=False``) and the posture (priority 2). ``tool_target = (p, R)`` and ``q_rest``
+    fix the tool's and the posture's targets; by default they hold their start."""
     position, orientation = (None, None) if tool_target is None else tool_target
     tasks: list[aik_pin.tasks.KinematicTask] = [
         FrameTask("tool0", "pose", position=position, orientation=orientation, name="tool")
@@ -68,7 +72,8 @@ def make_tasks(
                 law=TIK(Kp=25.0, Kd=10.0),
             )
         )
-    tasks.append(PostureTask(priority=2, name="posture", law=TIK(Kp=10.0, Kd=2.0 * np.sqrt(10.0))))
+    posture_law = TIK(Kp=10.0, Kd=2.0 * np.sqrt(10.0))
+    tasks.append(PostureTask(q_rest=q_rest, priority=2, name="posture", law=posture_law))
     return tasks
 
 
@@ -105,10 +110,7 @@ def step_residual(arm: aik_pin.Arm, q0: np.ndarray, result: aik_pin.TaskRun, ris
     worst = 0.0
     for k in np.linspace(0, result.t.size - 1, 10).astype(int):
         snap.update(result.q[k], result.qdot[k])
-        tasks = make_tasks(z_elbow, tool_target=target)
-        tasks[-1] = PostureTask(
-            q_rest=q0, priority=2, name="posture", law=TIK(Kp=10.0, Kd=2.0 * np.sqrt(10.0))
-        )
+        tasks = make_tasks(z_elbow, tool_target=target, q_rest=q0)
         step = aik_pin.solve(snap, tasks, law=TIK(Kp=400.0, Kd=40.0))
         rows = step.rows[0]
         worst = max(
