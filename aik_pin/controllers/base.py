@@ -339,7 +339,12 @@ class Controller(ABC):
             out: Buffer for the result (may be ``q_offset`` itself), for the step loops.
             work: Scratch buffer of shape (nv,), so that no array is allocated.
         """
-        out = np.multiply(q_offset, -self.posture_gain, out=out)
-        if self.order == 2 and qdot is not None:
-            np.subtract(out, np.multiply(qdot, self.posture_damping, out=work), out=out)
+        from .posture import posture_into  # the compiled step's too
+
+        damped = self.order == 2 and qdot is not None
+        out = np.empty_like(q_offset) if out is None else out
+        work = np.empty_like(q_offset) if work is None and damped else work
+        posture_into(
+            q_offset, qdot, self.posture_gain, self.posture_damping, damped, out, work
+        )
         return out

@@ -16,15 +16,13 @@ configuration or a task with more rows than joints, the solve falls back to the
 minimum-norm least-squares solution ``J^+ rhs`` (singular values below ``RCOND`` times
 the largest are dropped), so it never raises.
 
-SciPy's LAPACK wrapper (``gesv``) is imported on the first :meth:`DampedInverse.solve_fast`,
-not with this module: ``scipy.linalg`` costs about as much to import as the rest of
-aik_pin.
+The step loops' solve (:func:`damped_solve_into`, with :func:`rules_out_damping` and
+:func:`damping_from_sigma`) is plain numpy that the compiled step compiles as it is.
 """
 
 from __future__ import annotations
 
 import math
-from collections.abc import Callable
 from dataclasses import dataclass
 from typing import Any
 
@@ -66,9 +64,7 @@ class DampedInverse:
         if m > n:  # more task rows than joints: J J^T is singular everywhere
             return self.max_damping
         sigma_min = float(np.linalg.svd(jac, compute_uv=False)[-1])
-        if sigma_min >= self.threshold:
-            return 0.0
-        return self.max_damping * math.sqrt(1.0 - (sigma_min / self.threshold) ** 2)
+        return damping_from_sigma(sigma_min, self.threshold, self.max_damping)
 
     damping = renamed_method("damping", "damping_factor")
 
@@ -116,48 +112,114 @@ class DampedInverse:
     ) -> tuple[np.ndarray, float]:
         """:meth:`solve` with one LU factorisation per step, for ``track()``'s loops.
 
-        Equal to :meth:`solve` up to rounding. One LAPACK ``gesv`` call solves for the
-        command and, with the identity as extra right-hand sides, gives ``G^-1`` (``G = J``
-        for square tasks, ``J J^T`` otherwise). Since ``trace((J J^T)^-1) = sum 1/sigma_i^2``,
-        ``sigma_min^2 >= 1 / trace((J J^T)^-1)``: when that bound clears ``threshold`` no
-        damping is needed and the exact solution stands (within a factor ``sqrt(m)`` of the
-        true ``sigma_min``). Otherwise, or when the computed inverse is not plausible
-        (:func:`rules_out_damping`: a numerically rank-deficient ``J``), the step goes
-        through :meth:`solve`, which computes the singular values. The null-space term
-        folds into the same solve: ``y = p + J^T (J J^T)^-1 (rhs - J p)``.
+        Equal to :meth:`solve` up to rounding: :func:`damped_solve_into`, the function the
+        compiled step runs too; the systems it hands back (more rows than joints, singular
+        or non-finite) go through :meth:`solve`.
 
         ``work`` is the caller's scratch buffer ``[b | I]`` of shape (m, m + 1), whose last
         m columns hold the identity (:func:`solve_workspace`); the step loops keep one each,
         so no buffer is shared between threads. Without it one is allocated.
         """
         m, n = jac.shape
-        if n > m:
-            lhs = jac @ jac.T
-            b = rhs if posture is None else rhs - jac @ posture
-        elif n == m:
-            lhs, b = jac, rhs
-        else:
-            return self.solve(jac, rhs, posture)
         rhs_and_eye = solve_workspace(m) if work is None else work
-        rhs_and_eye[:, 0] = b
-        _, _, sol, info = (_gesv or _load_gesv())(lhs, rhs_and_eye)  # gesv copies its inputs
-        if info != 0:
+        out = np.empty(n)
+        redundant = posture is not None
+        lam = damped_solve_into(
+            jac, rhs, posture, redundant, self.threshold, self.max_damping, rhs_and_eye, out
+        )
+        if lam < 0.0:
             return self.solve(jac, rhs, posture)
-        inverse = sol[:, 1:]
-        # trace((J J^T)^-1): ||J^-1||_F^2 for a square J, the trace of the inverse Gram else
-        if n == m:
-            inv_trace, inv_norm2 = float(np.vdot(inverse, inverse)), 0.0
+        return out, lam
+
+
+def damping_from_sigma(sigma_min: float, threshold: float, max_damping: float) -> float:
+    """``lambda = lambda_max sqrt(1 - (sigma_min / threshold)^2)`` below ``threshold``, else 0
+    (task units per joint unit, as ``J``). Shared with the compiled step (plain floats)."""
+    if max_damping == 0.0 or threshold == 0.0 or sigma_min >= threshold:
+        return 0.0
+    return max_damping * math.sqrt(1.0 - (sigma_min / threshold) ** 2)
+
+
+def damped_solve_into(
+    jac: np.ndarray,
+    rhs: np.ndarray,
+    posture: Any,
+    redundant: bool,
+    threshold: float,
+    max_damping: float,
+    work: np.ndarray,
+    out: np.ndarray,
+) -> float:
+    """The damped solve of ``J y = rhs`` into ``out`` (shape (n,)); returns ``lambda``, or
+    -1 when the caller must use :meth:`DampedInverse.solve` (more rows than joints, a
+    singular or non-finite system).
+
+    One LU factorisation (LAPACK ``gesv``) solves ``G w = b`` and, with the identity as
+    extra right-hand sides, gives ``G^-1`` (``G = J`` for square tasks, ``J J^T``
+    otherwise). Since ``trace((J J^T)^-1) = sum 1/sigma_i^2``,
+    ``sigma_min^2 >= 1 / trace((J J^T)^-1)``: when that bound clears ``threshold``
+    (:func:`rules_out_damping`) the exact solution stands. Otherwise ``sigma_min`` comes
+    from the singular values, and below ``threshold`` the damped system
+    ``(J J^T + lambda^2 I) w = b`` is solved (:func:`damping_from_sigma`). With a posture
+    ``p`` (``redundant``), ``b = rhs - J p`` and ``y = J^T w + p``.
+
+    Args:
+        jac: Task Jacobian, shape (m, n).
+        rhs: Right-hand side, shape (m,).
+        posture: Null-space posture term, shape (n,); read only when ``redundant``.
+        redundant: Whether the posture term is added (a task with fewer rows than joints).
+        threshold, max_damping: :attr:`DampedInverse.threshold`, ``max_damping``.
+        work: ``[b | I]``, shape (m, m + 1) (:func:`solve_workspace`); column 0 is written.
+        out: The solution ``y``, shape (n,).
+
+    The compiled step (``aik_pin/sim/kernels.py``) compiles this function as it is: it
+    stays numba-compatible (numpy on arrays, no Python objects).
+    """
+    m, n = jac.shape
+    if n < m:
+        return -1.0
+    a = np.ascontiguousarray(jac)
+    if n > m:
+        lhs = a @ a.T
+        if redundant:
+            work[:, 0] = rhs - a @ posture
         else:
-            inv_trace, inv_norm2 = float(np.trace(inverse)), float(np.vdot(inverse, inverse))
-        if self.max_damping > 0.0 and not rules_out_damping(inv_trace, inv_norm2, self.threshold):
-            return self.solve(jac, rhs, posture)
-        w = sol[:, 0]
-        if n == m:
-            return w, 0.0
-        y = jac.T @ w
-        if posture is not None:
-            y += posture
-        return y, 0.0
+            work[:, 0] = rhs
+    else:
+        lhs = a.copy()
+        work[:, 0] = rhs
+    try:
+        sol = np.linalg.solve(lhs, work)
+    except Exception:  # noqa: BLE001 - a singular or non-finite system, for solve()
+        return -1.0
+    inverse = sol[:, 1:]
+    # trace((J J^T)^-1): ||J^-1||_F^2 for a square J, the trace of the inverse Gram else
+    if n == m:
+        inv_trace, inv_norm2 = float(np.sum(inverse * inverse)), 0.0
+    else:
+        inv_trace, inv_norm2 = float(np.trace(inverse)), float(np.sum(inverse * inverse))
+    w, direct = np.ascontiguousarray(sol[:, 0]), n == m
+    lam = 0.0
+    if max_damping > 0.0 and not rules_out_damping(inv_trace, inv_norm2, threshold):
+        try:
+            sigma_min = float(np.linalg.svd(a)[1][m - 1])
+        except Exception:  # noqa: BLE001 - a non-finite J, for solve()
+            return -1.0
+        lam = damping_from_sigma(sigma_min, threshold, max_damping)
+        if lam > 0.0:  # else the undamped solution stands
+            gram = a @ a.T + (lam * lam) * np.eye(m)
+            try:
+                w = np.linalg.solve(gram, work[:, 0].copy())
+            except Exception:  # noqa: BLE001
+                return -1.0
+            direct = False  # the damped solution is J^T w, for a square J too
+    if direct:
+        out[:] = w
+    else:
+        out[:] = a.T @ w
+        if redundant:
+            out += posture
+    return lam
 
 
 def rules_out_damping(inv_trace: float, inv_norm2: float, threshold: float) -> bool:
@@ -190,19 +252,6 @@ def rules_out_damping(inv_trace: float, inv_norm2: float, threshold: float) -> b
         and inv_trace * threshold * threshold <= 1.0
         and inv_norm2 <= inv_trace * inv_trace
     )
-
-
-#: ``scipy.linalg.lapack.dgesv`` once :func:`_load_gesv` has run.
-_gesv: Callable[..., Any] | None = None
-
-
-def _load_gesv() -> Callable[..., Any]:
-    """Import SciPy's ``dgesv`` (once per process) and keep it in :data:`_gesv`."""
-    global _gesv
-    from scipy.linalg.lapack import dgesv
-
-    _gesv = dgesv
-    return dgesv
 
 
 def solve_workspace(m: int) -> np.ndarray:

@@ -52,6 +52,28 @@ def stack_desired(
     return np.hstack([x_d, xdot_d, xddot_d if order == 2 else xdot_d])
 
 
+def task_signals_into(desired: np.ndarray, measured: np.ndarray, z: np.ndarray) -> None:
+    """The law's first signals ``z[:3m] = [x_d, xdot_d, ff] - [x, xdot, Jdot v]``, i.e.
+    ``[e, edot, ff - Jdot v]`` (order 1: ``Jdot v`` is 0). Shared with the compiled step."""
+    np.subtract(desired, measured, z[: desired.size])
+
+
+def law_into(
+    matrix: np.ndarray,
+    z: np.ndarray,
+    robust_gain: np.ndarray,
+    robust_start: int,
+    y: np.ndarray,
+) -> None:
+    """The law ``y = L z`` (:class:`~aik_pin.controllers.base.LawKernel`) and its robust
+    term ``y[:m] += robust_gain sign(y[robust_start:][:m])`` (none when ``robust_start < 0``).
+    Shared with the compiled step, which compiles it as it is."""
+    np.dot(matrix, z, y)
+    if robust_start >= 0:
+        m = robust_gain.size
+        y[:m] += robust_gain * np.sign(y[robust_start : robust_start + m])
+
+
 class ClosedLoop:
     """Buffers and the rate function of one law on one arm.
 
@@ -112,11 +134,11 @@ class ClosedLoop:
             "q": self.nq,
             "v": nv,
             "cmd": nv,
-            "post": nv,
+            "post": nv,  # q (-) q_rest, then the posture term
             "lam": 1,
             "zdot": s * m,  # a tracker's rates of the previous tick
-            "work": m * (2 * m + 1),  # the compiled solve's [G | b | I]
-            "rk": self.nq + 4 * nv + 2 * s * m,  # RK4: base (q, v, z), sums, first command
+            "work": m * (m + 1),  # the compiled solve's [b | I]
+            "tmp": nv + s * m,  # scratch of the compiled posture and state updates
         }
         offsets, end = {}, 0
         for name, size in sizes.items():
@@ -138,6 +160,8 @@ class ClosedLoop:
         self.z_view, self.zdot = z[3 * m :], y[m:]
         self.previous_x = view("prev")
         self.last_model = [np.zeros((m, self.nv)), np.zeros(m)]  # the last (J, Jdot v)
+        self.posture_offset = view("post")  # q (-) q_rest, then the posture term
+        self.measure = self._build_measure()
         self.rates: RatesFn = self._build()
         self.zdot_previous = view("zdot")  # a tracker's state rates of the previous tick
         #: The compiled path (:mod:`aik_pin.sim.compiled`), or ``None`` for the readable one.
@@ -156,6 +180,7 @@ class ClosedLoop:
         (:func:`aik_pin.sim.compiled.unsupported`); True if taken."""
         if wanted and self.compiled is None and not compiled.unsupported(self):
             self.compiled = CompiledStep(self, self._offsets)
+            self.rates = self.compiled.rates
         return self.compiled is not None
 
     def start(self, x_d: np.ndarray) -> None:
@@ -167,32 +192,27 @@ class ClosedLoop:
         jac, drift = self.last_model
         return bool(np.isfinite(jac).all() and np.isfinite(drift).all())
 
-    def _build(self) -> RatesFn:
-        """The rate function, with everything it touches bound to local names (a step
-        loop pays for every attribute lookup)."""
-        plant, bound, ctrl, task = self.measured, self.bound, self.controller, self.measured.task
+    def _build_measure(self) -> Callable[..., np.ndarray]:
+        """``measure(t, q, v, commit) -> J``: the measured pose, velocity and drift into
+        :attr:`measured_vector` and, for a redundant task, ``q (-) q_rest`` into
+        :attr:`posture_offset`; returns the controller's task Jacobian, shape (m, nv).
+        Both paths call it (the compiled step reads what it wrote)."""
+        plant, bound, task = self.measured, self.bound, self.measured.task
         m = self.m
         pmodel, fid = plant.model, plant.frame_id
         cmodel, cdata = self.model.model, self.model.data
         shared = not bound
         pdata = cdata if shared else plant.data
         rows = task.row_index
-        linear, task_error, pose_into = task.linear_error, task.error, task.pose_into
-        unwrapped = task.unwrapped
-        kern = self.kernel
-        z, y, gain_matrix = kern.signals, kern.out, kern.matrix
-        z_meas, e, rhs, z_states = z[: 3 * m], self.error, y[:m], self.z_view
-        robust, robust_rate = kern.robust_gain, y[kern.robust]
-        sign_buf = np.empty(m)
-        meas, meas_x, meas_xd = self.measured_vector, self.x, self.xdot
+        pose_into, unwrapped = task.pose_into, task.unwrapped
+        meas_x, meas_xd = self.x, self.xdot
         meas_drift, previous_x, last_model = (
             self.measured_vector[2 * m :],
             self.previous_x,
             self.last_model,
         )
-        solve, order, rest = ctrl.inverse.solve_fast, ctrl.order, self.rest
-        redundant, posture_of = m < plant.nv, ctrl.posture
-        tmp_nv, work = np.empty(plant.nv), solve_workspace(m)
+        order, rest, offset = self.order, self.rest, self.posture_offset
+        redundant = m < plant.nv
         fk, jtv, ufp, gfv = (
             pin.forwardKinematics,
             pin.computeJointJacobiansTimeVariation,
@@ -206,22 +226,9 @@ class ClosedLoop:
         )
         if plant.nv == 1:  # Pinocchio returns a 6x1 Jacobian as a 6-vector
             gfj, gfjtv = _as_columns(gfj), _as_columns(gfjtv)
-        dot, subtract, multiply, add, copyto = np.dot, np.subtract, np.multiply, np.add, np.copyto
-        # joint limits: the limited solve, and the anti-windup on the state rates
-        limiter = self.limited_inverse
-        limited = None if limiter is None else limiter.solve
-        none_active = None if limiter is None else limiter.none_active
-        hold_back, zdot_block = self.anti_windup and self.n_states > 0, self.zdot.reshape(-1, m)
-        this = self
+        dot, copyto = np.dot, np.copyto
 
-        def rates(
-            t: float,
-            desired: np.ndarray,
-            q: np.ndarray,
-            v: np.ndarray,
-            zs: np.ndarray,
-            commit: bool = True,
-        ) -> tuple[np.ndarray, float]:
+        def measure(t: float, q: np.ndarray, v: np.ndarray, commit: bool = True) -> np.ndarray:
             # measurement: task pose and velocity of the measured arm
             for b in bound:
                 b.update(t)
@@ -249,20 +256,59 @@ class ClosedLoop:
                     copyto(meas_drift, drift)
             elif order == 2:
                 dot(gfjtv(cmodel, cdata, fid, _LWA)[rows], v, out=meas_drift)
+            if redundant:
+                copyto(offset, difference(cmodel, rest, q))
+            return jac  # type: ignore[no-any-return]
+
+        return measure
+
+    def _build(self) -> RatesFn:
+        """The readable rate function, with everything it touches bound to local names (a
+        step loop pays for every attribute lookup)."""
+        ctrl, task = self.controller, self.measured.task
+        m = self.m
+        measure = self.measure
+        linear, task_error = task.linear_error, task.error
+        kern = self.kernel
+        z, y, gain_matrix = kern.signals, kern.out, kern.matrix
+        meas, meas_x, e, rhs, z_states = (
+            self.measured_vector,
+            self.x,
+            self.error,
+            y[:m],
+            self.z_view,
+        )
+        robust_gain = np.zeros(m) if kern.robust_gain is None else kern.robust_gain
+        robust_start = -1 if kern.robust_gain is None else kern.robust.start
+        solve = ctrl.inverse.solve_fast
+        redundant, posture_of, offset = m < self.nv, ctrl.posture, self.posture_offset
+        tmp_nv, work = np.empty(self.nv), solve_workspace(m)
+        copyto = np.copyto
+        # joint limits: the limited solve, and the anti-windup on the state rates
+        limiter = self.limited_inverse
+        limited = None if limiter is None else limiter.solve
+        none_active = None if limiter is None else limiter.none_active
+        hold_back, zdot_block = self.anti_windup and self.n_states > 0, self.zdot.reshape(-1, m)
+        this = self
+
+        def rates(
+            t: float,
+            desired: np.ndarray,
+            q: np.ndarray,
+            v: np.ndarray,
+            zs: np.ndarray,
+            commit: bool = True,
+        ) -> tuple[np.ndarray, float]:
+            jac = measure(t, q, v, commit)
             # the law: z = [e, edot, ff, states], y = L z = [rhs, zdot]
-            subtract(desired, meas, out=z_meas)
+            task_signals_into(desired, meas, z)
             if not linear:
                 e[:] = task_error(desired[:m], meas_x)
             if zs is not z_states:
                 copyto(z_states, zs)
-            dot(gain_matrix, z, out=y)
-            if robust is not None:
-                add(
-                    rhs, multiply(np.sign(robust_rate, out=sign_buf), robust, out=sign_buf), out=rhs
-                )
+            law_into(gain_matrix, z, robust_gain, robust_start, y)
             posture = None
             if redundant:
-                offset = difference(cmodel, rest, q)
                 posture = posture_of(offset, v, out=offset, work=tmp_nv)
             if limited is None:
                 return solve(jac, rhs, posture, work)

@@ -1,21 +1,21 @@
-"""The compiled path of a closed loop: its parameter array, the Pinocchio calls around each
+"""The compiled path of a closed loop: its parameter array, the Python around each
 compiled step (:mod:`aik_pin.sim.kernels`), and the rare parts left to Python.
 
 The readable path (:class:`~aik_pin.sim.closed_loop.ClosedLoop`'s ``rates``) is the
-reference; this one computes the same numbers (``tests/test_compiled.py`` keeps them equal)
-in one compiled call per step. It is used unless ``AIK_PIN_COMPILED=0`` is set, numba is
-missing, or the loop is one it does not cover (:func:`unsupported`): a task with its own
-pose or error (``pose``, whose error is the SO(3) log map), a one-joint arm, or a redundant
-task on an arm whose ``pin.difference`` is not ``q1 - q0`` (continuous or free joints,
-``nq != nv``: the kernel's posture term subtracts coordinates).
+reference; this one runs the same functions (the kernels compile them as they are) with
+one compiled call per step, so the numbers agree to rounding (``tests/test_compiled.py``).
+It is used unless ``AIK_PIN_COMPILED=0`` is set, numba is missing, or the loop is one it
+does not cover (:func:`unsupported`): a task with its own pose or error (``pose``, whose
+error is the SO(3) log map), or a one-joint arm.
 
-What stays in Python, per step: the Pinocchio calls; with an uncertainty, its update and
-edits of the velocity, ``J`` and ``Jdot v``; with joint limits, the limited solve's box
-test and QP (:meth:`~aik_pin.controllers.limited.LimitedInverse.limit`) and the
-anti-windup; a solve with more task rows than joints, a zero pivot or a non-finite
-system (:meth:`DampedInverse.solve`, counted in :attr:`CompiledStep.python_solves`; the
-kernel damps near singular configurations itself); and, on arms that are not a vector
-space (continuous or free joints), ``pin.integrate``.
+What stays in Python, per step: the measurement (:meth:`ClosedLoop.measure`, the readable
+code: the Pinocchio calls, the task pose, ``xdot``, ``Jdot v``, an uncertainty's update and
+edits, ``pin.difference(q_rest, q)`` of a redundant task), which fills the buffers the
+kernel reads; ``pin.integrate``; with joint limits, the limited solve's box test and QP
+(:meth:`~aik_pin.controllers.limited.LimitedInverse.limit`) and the anti-windup; and a
+solve with more task rows than joints, a singular or a non-finite system
+(:meth:`DampedInverse.solve`, counted in :attr:`CompiledStep.python_solves`; the kernel
+damps near singular configurations itself).
 """
 
 from __future__ import annotations
@@ -28,12 +28,14 @@ import numpy as np
 import pinocchio as pin
 
 from ..controllers.antiwindup import freeze_windup
+from ..errors import SolverFailure
 from ..model.tasks import PlanarTask, Task
 
 if TYPE_CHECKING:
     from .closed_loop import ClosedLoop
 
-_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+#: A tick's command or state beyond this is refused as not finite: its square overflows.
+HUGE = 1e154
 
 #: Joints whose ``integrate`` is ``q + v`` (nq = nv = 1).
 VECTOR_JOINTS = frozenset(
@@ -105,11 +107,6 @@ def unsupported(loop: ClosedLoop) -> str:
         return f"the {task.name!r} task has its own pose or error"
     if loop.nv < 2:
         return "a one-joint arm"
-    if loop.m < loop.nv and not (
-        vector_space(loop.model.model) and vector_space(loop.measured.model)
-    ):
-        # the kernel's posture term is q - q_rest per coordinate, pin.difference's only there
-        return "a redundant task on joints that are not a vector space (continuous, nq != nv)"
     return ""
 
 
@@ -122,64 +119,52 @@ class CompiledStep:
     """The compiled path of one :class:`ClosedLoop`: parameters, and the Python around it.
 
     Attributes:
-        par: Parameter array: the law's matrix ``L``, then the integers, floats, robust gain
-            and rest posture rows (:mod:`aik_pin.sim.kernels`).
-        q, v, cmd: Views of the loop's buffer: the joint state the step reads, the command.
+        matrix: The law's matrix ``L`` (:class:`~aik_pin.controllers.base.LawKernel`).
+        par: Parameter array: the integers, floats and robust gain rows
+            (:mod:`aik_pin.sim.kernels`).
+        cmd: View of the loop's buffer: the command.
         python_solves: Steps whose solve went through :meth:`DampedInverse.solve` (more
             rows than joints, singular or non-finite).
-        vector: Whether the kernel integrates ``q`` itself (see :func:`vector_space`).
+        rates: The loop's rate function on this path (the readable ``rates``' signature).
     """
 
     def __init__(self, loop: ClosedLoop, offsets: dict[str, int]):
         from . import kernels as k
 
         self.loop, self.k = loop, k
-        ctrl, task, m, nv, nq = loop.controller, loop.measured.task, loop.m, loop.nv, loop.nq
+        ctrl, m, nv, nq = loop.controller, loop.m, loop.nv, loop.nq
         kern = loop.kernel
-        rows_l, cols_l = kern.matrix.shape
-        width = max(cols_l, k.N_INTS + 2 * m, 7, nq, m)
-        par = np.zeros((rows_l + 4, width))
-        par[:rows_l, :cols_l] = kern.matrix
-        ints, floats = par[rows_l], par[rows_l + 1]
-        self.given = bool(loop.bound)
-        self.vector = vector_space(loop.measured.model)
-        ints[k.I_M], ints[k.I_NV], ints[k.I_NQ], ints[k.I_ORDER] = m, nv, nq, loop.order
+        self.matrix = np.ascontiguousarray(kern.matrix, dtype=float)
+        par = np.zeros((3, max(k.N_INTS, 8, m)))
+        ints, floats = par[0], par[1]
+        ints[k.I_M], ints[k.I_NV], ints[k.I_ORDER] = m, nv, loop.order
         ints[k.I_S] = loop.n_states
         ints[k.I_ROBUST] = -1 if kern.robust_gain is None else kern.robust.start
         ints[k.I_REDUNDANT] = m < nv
-        ints[k.I_VECTOR], ints[k.I_UNWRAP] = self.vector, task.unwrapped
-        ints[k.I_GIVEN], ints[k.I_LIMITED] = self.given, loop.limited_inverse is not None
+        ints[k.I_LIMITED] = loop.limited_inverse is not None
         for name, index in (
             ("z", k.I_OZ),
             ("y", k.I_OY),
             ("meas", k.I_OMEAS),
-            ("prev", k.I_OPREV),
-            ("q", k.I_OQ),
-            ("v", k.I_OV),
             ("cmd", k.I_OCMD),
             ("post", k.I_OPOST),
             ("lam", k.I_OLAM),
             ("zdot", k.I_OZDOT),
             ("work", k.I_OWORK),
-            ("rk", k.I_ORK),
+            ("tmp", k.I_OTMP),
         ):
             ints[index] = offsets[name]
-        rows = list(task.rows)
-        ints[k.I_ROWS : k.I_ROWS + m] = rows
-        ints[k.I_ROWS + m : k.I_ROWS + 2 * m] = range(m) if self.given else rows
         floats[k.F_THRESHOLD] = ctrl.inverse.threshold
         floats[k.F_MAX_DAMPING] = ctrl.inverse.max_damping
         floats[k.F_KN], floats[k.F_DN] = ctrl.posture_gain, ctrl.posture_damping
+        floats[k.F_HUGE] = HUGE
         if kern.robust_gain is not None:
-            par[rows_l + 2, :m] = kern.robust_gain
-        par[rows_l + 3, :nq] = loop.rest
+            par[2, :m] = kern.robust_gain
         self.par, self.buf = par, loop.buffer
-        self.q = self.buf[offsets["q"] : offsets["q"] + nq]
-        self.v = self.buf[offsets["v"] : offsets["v"] + nv]
+        work = self.buf[offsets["work"] : offsets["work"] + m * (m + 1)].reshape(m, m + 1)
+        work[:, 1:] = np.eye(m)  # the solve's [b | I]
         self.cmd = self.buf[offsets["cmd"] : offsets["cmd"] + nv]
         self.lam_index = offsets["lam"]
-        #: RK4's base state ``(q, v, z)`` at the start of a step, then its sums.
-        self.rk4_base = self.buf[offsets["rk"] :]
         self.posture = self.buf[offsets["post"] : offsets["post"] + nv] if m < nv else None
         self.python_solves = 0
         #: :func:`kernels.tick` without the dispatcher, once a tick has fixed its types.
@@ -190,13 +175,50 @@ class CompiledStep:
         #: A tick's output ``[qddot, qdot_ref, q_ref, x_d, x, error]`` and where each ends.
         self.tick_size = 2 * nv + nq + 3 * m
         self.tick_slices = (nv, 2 * nv, 2 * nv + nq, 2 * nv + nq + m, 2 * nv + nq + 2 * m)
-        self.kinematics = self._given_kinematics if self.given else self._shared_kinematics()
+        self.rates = self._build_rates()
+
+    def measure(self, t: float, q: np.ndarray, v: np.ndarray, commit: bool = True) -> np.ndarray:
+        """:meth:`ClosedLoop.measure`, its Jacobian as the C-ordered float array the kernels
+        are compiled for."""
+        return np.ascontiguousarray(self.loop.measure(t, q, v, commit), dtype=float)
+
+    def _build_rates(self) -> Any:
+        """The rate function of this path: the readable measurement, then one call of
+        :func:`kernels.command` (and the parts it hands back)."""
+        loop, k = self.loop, self.k
+        measure, command, ok = self.measure, k.command, k.OK
+        matrix, par, buf, cmd, lam_index = self.matrix, self.par, self.buf, self.cmd, self.lam_index
+        z_states, copyto = loop.z_view, np.copyto
+
+        def rates(
+            t: float,
+            desired: np.ndarray,
+            q: np.ndarray,
+            v: np.ndarray,
+            zs: np.ndarray,
+            commit: bool = True,
+        ) -> tuple[np.ndarray, float]:
+            jac = measure(t, q, v, commit)
+            if zs is not z_states:
+                copyto(z_states, zs)
+            v = np.ascontiguousarray(v, dtype=float)
+            d = np.ascontiguousarray(desired, dtype=float)
+            code = command(matrix, par, buf, d, v, jac)
+            if code != ok:
+                try:
+                    self.finish_in_python(code, jac, q, v, commit)
+                except SolverFailure as exc:  # the loops stop the run at this time
+                    exc.t = t
+                    raise
+            return cmd, float(buf[lam_index])
+
+        return rates
 
     def entry(self, name: str, *args: Any) -> Any:
         """The compiled kernel ``name`` for exactly the types of ``args``, without numba's
         dispatcher (which costs about 0.1 us per argument and call): only for arguments
-        whose types stay those of ``args`` (the loop's own arrays, Pinocchio's C-ordered
-        matrices), since the entry point does not check them."""
+        whose types stay those of ``args`` (the loop's own arrays, C-ordered float
+        arrays), since the entry point does not check them."""
         from numba import typeof
 
         kernel = getattr(self.k, name)
@@ -207,22 +229,14 @@ class CompiledStep:
     def warm_tick(self, q: np.ndarray, v: np.ndarray, desired: np.ndarray, h: float) -> None:
         """Compile (or load from numba's cache) :func:`kernels.tick` for the types a tick
         passes and run it once on copies of the buffers, so that no tick compiles
-        (:meth:`~aik_pin.sim.tracker.Tracker.reset` calls it). The kinematics come from a
-        scratch ``Data`` of the controller's model: they have the types of
-        :attr:`kinematics`' results, and nothing the next tick reads changes."""
+        (:meth:`~aik_pin.sim.tracker.Tracker.reset` calls it). The Jacobian is a zero one
+        of the type :meth:`measure` returns; nothing the next tick reads changes."""
         loop = self.loop
-        model, fid = loop.model.model, loop.measured.frame_id
-        data = model.createData()
-        q, v = np.ascontiguousarray(q, dtype=float), np.ascontiguousarray(v, dtype=float)
-        pin.computeJointJacobiansTimeVariation(model, data, q, v)
-        placement = pin.updateFramePlacement(model, data, fid).homogeneous
-        jac = pin.getFrameJacobian(model, data, fid, _LWA)
-        jdot = pin.getFrameJacobianTimeVariation(model, data, fid, _LWA) if loop.order == 2 else jac
-        if self.given:
-            jac = jdot = np.ascontiguousarray(jac[loop.measured.task.row_index], dtype=float)
+        v = np.ascontiguousarray(v, dtype=float)
+        jac = np.zeros((loop.m, loop.nv))
         d = np.ascontiguousarray(desired, dtype=float)
         par, buf, out = self.par.copy(), self.buf.copy(), np.empty(self.tick_size)
-        args = (par, buf, q, v, d, placement, jac, jdot, 0.0, float(h), out)
+        args = (self.matrix, par, buf, v, d, jac, 0.0, float(h), out)
         self.tick_entry = self.entry("tick", *args)
         self.tick_entry(*args)
         self.tick_types = self.types(args)
@@ -241,10 +255,9 @@ class CompiledStep:
     ) -> None:
         """The Euler step [s], the squared bounds of the cheap divergence test, and where
         each block of the recorder's table starts (:attr:`Recorder.columns`)."""
-        k, ints, floats = self.k, self.par[-4], self.par[-3]
+        k, ints, floats = self.k, self.par[0], self.par[1]
         floats[k.F_DT], floats[k.F_ERR], floats[k.F_SPEED] = dt, err_lim, speed_lim
         for name, index in (
-            ("q", k.I_RQ),
             ("v", k.I_RV),
             ("qdd", k.I_RQDD),
             ("lam", k.I_RLAM),
@@ -254,67 +267,15 @@ class CompiledStep:
         ):
             ints[index] = columns[name]
 
-    def _shared_kinematics(self) -> Any:
-        """``kinematics(t, q, v) -> (H, J, Jdot)``: one pass when plant and model are equal."""
-        loop = self.loop
-        model, data, fid = loop.model.model, loop.model.data, loop.measured.frame_id
-        jtv, ufp = pin.computeJointJacobiansTimeVariation, pin.updateFramePlacement
-        gfj, gfjtv = pin.getFrameJacobian, pin.getFrameJacobianTimeVariation
-        if loop.order == 2:
-
-            def kinematics(t: float, q: np.ndarray, v: np.ndarray) -> tuple[Any, Any, Any]:
-                jtv(model, data, q, v)
-                jac = gfj(model, data, fid, _LWA)
-                return ufp(model, data, fid).homogeneous, jac, gfjtv(model, data, fid, _LWA)
-
-        else:
-
-            def kinematics(t: float, q: np.ndarray, v: np.ndarray) -> tuple[Any, Any, Any]:
-                jtv(model, data, q, v)
-                jac = gfj(model, data, fid, _LWA)
-                return ufp(model, data, fid).homogeneous, jac, jac
-
-        return kinematics
-
-    def _given_kinematics(self, t: float, q: np.ndarray, v: np.ndarray) -> tuple[Any, Any, Any]:
-        """The measurement and model of the readable path, edited by the uncertainties;
-        writes ``xdot`` and ``Jdot v`` into the buffer and returns ``(H, J, J)``."""
-        loop = self.loop
-        plant, model = loop.measured, loop.model
-        pmodel, pdata, fid, rows = plant.model, plant.data, plant.frame_id, plant.task.row_index
-        for b in loop.bound:
-            b.update(t)
-        pin.forwardKinematics(pmodel, pdata, q, v)
-        placement = pin.updateFramePlacement(pmodel, pdata, fid).homogeneous
-        xdot = pin.getFrameVelocity(pmodel, pdata, fid, _LWA).vector[rows]
-        for b in loop.bound:
-            xdot = b.plant_velocity(q, xdot)
-        np.copyto(loop.xdot, xdot)
-        pin.computeJointJacobiansTimeVariation(model.model, model.data, q, v)
-        jac = pin.getFrameJacobian(model.model, model.data, fid, _LWA)[rows]
-        drift = pin.getFrameJacobianTimeVariation(model.model, model.data, fid, _LWA)[rows] @ v
-        for b in loop.bound:
-            jac, drift = b.jacobian(q, v, jac, drift)
-        loop.last_model[0], loop.last_model[1] = jac, drift
-        if loop.order == 2:
-            np.copyto(loop.measured_vector[2 * loop.m :], drift)
-        jac = np.ascontiguousarray(jac, dtype=float)
-        return placement, jac, jac
-
-    def task_jacobian(self, jac: np.ndarray) -> np.ndarray:
-        """The task's rows of what :attr:`kinematics` returned, shape (m, nv)."""
-        return jac if self.given else jac[self.loop.measured.task.row_index]
-
     def finish_in_python(
         self, code: int, jac: np.ndarray, q: np.ndarray, v: np.ndarray, commit: bool = True
     ) -> None:
         """The parts of a step the kernel handed back (``code``): the damped or singular
         solve, then with joint limits the limited solve and the anti-windup."""
         loop, k = self.loop, self.k
-        rows = self.task_jacobian(jac)
         rhs = loop.kernel.out[: loop.m]
         if code == k.SOLVE_IN_PYTHON:
-            cmd, lam = loop.controller.inverse.solve(rows, rhs, self.posture)
+            cmd, lam = loop.controller.inverse.solve(jac, rhs, self.posture)
             self.python_solves += 1
             self.cmd[:] = cmd
             self.buf[self.lam_index] = lam
@@ -322,11 +283,11 @@ class CompiledStep:
         if limits is None:
             return
         y, lam, active = limits.limit(
-            self.cmd, float(self.buf[self.lam_index]), rows, q, v, loop.horizon, commit
+            self.cmd, float(self.buf[self.lam_index]), jac, q, v, loop.horizon, commit
         )
         loop.active = active
         if y is not self.cmd:
             self.cmd[:] = y
         if loop.anti_windup and loop.n_states and active is not limits.none_active and active.any():
             block = loop.zdot.reshape(-1, loop.m)
-            np.copyto(block, freeze_windup(block, rhs, rows @ self.cmd))
+            np.copyto(block, freeze_windup(block, rhs, jac @ self.cmd))

@@ -72,6 +72,33 @@ class Recorder:
         return {name: self.states[:k_end, i] for i, name in enumerate(self.state_names)}
 
 
+def euler_joint_into(
+    order: int, dt: float, v: np.ndarray, cmd: np.ndarray, v_next: np.ndarray, qdd: np.ndarray
+) -> None:
+    """Semi-implicit Euler's joint velocity ``v_next`` and recorded acceleration ``qdd`` from
+    the command (order 2: ``qddot``, ``v_next = v + dt cmd``; order 1: ``qdot``,
+    ``qdd = (cmd - v) / dt``), all shape (nv,). Shared with the compiled step."""
+    if order == 2:
+        qdd[:] = cmd
+        np.add(v, np.multiply(cmd, dt, v_next), v_next)
+    else:
+        np.subtract(cmd, v, qdd)
+        qdd /= dt
+        v_next[:] = cmd
+
+
+def euler_states_into(z: np.ndarray, zdot: np.ndarray, dt: float, work: np.ndarray) -> None:
+    """The law's states one explicit Euler step on: ``z += dt zdot`` (``work``: scratch of
+    ``z``'s shape). Shared with the compiled step and the tracker."""
+    np.add(z, np.multiply(zdot, dt, work), z)
+
+
+def within_bounds(e: np.ndarray, v_next: np.ndarray, err_lim: float, speed_lim: float) -> bool:
+    """The cheap divergence test: ``|e|^2 < err_lim`` and ``|v_next|^2 < speed_lim`` (else
+    the caller asks the full test). Shared with the compiled step."""
+    return bool(np.dot(e, e) < err_lim and np.dot(v_next, v_next) < speed_lim)
+
+
 def _stopped(rec: Recorder, k: int, reason: str, t: float) -> tuple[bool, str, int]:
     rec.qdd[k] = np.where(np.isfinite(rec.qdd[k]), rec.qdd[k], 0.0)
     return False, f"diverged at t = {t:.6g} s: {reason}", k + 1
@@ -106,7 +133,7 @@ def euler(
     err_lim = float(np.min(max_error)) ** 2 * (1 - 1e-9)
     speed_lim = (max_speed**2) * (1 - 1e-9)
     tmp_nv, tmp_z = np.empty(loop.nv), np.empty_like(z)
-    integrate, dot, multiply, add = pin.integrate, np.dot, np.multiply, np.add
+    integrate, multiply = pin.integrate, np.multiply
     for k in range(n):
         q, v = out_q[k], out_v[k]
         out_states[k] = z
@@ -115,13 +142,8 @@ def euler(
         if record_e:
             out_e[k] = e
         v_next = out_v[k + 1]
-        if order == 2:
-            out_qdd[k] = cmd
-            add(v, multiply(cmd, dt, out=v_next), out=v_next)
-        else:
-            out_qdd[k] = (cmd - v) / dt
-            v_next[:] = cmd
-        if not (dot(e, e) < err_lim and dot(v_next, v_next) < speed_lim):
+        euler_joint_into(order, dt, v, cmd, v_next, out_qdd[k])
+        if not within_bounds(e, v_next, err_lim, speed_lim):
             reason = divergence(e, v_next, max_error, max_speed)
             if reason and loop.bound and not loop.model_finite():
                 reason = NONFINITE_MODEL
@@ -129,7 +151,7 @@ def euler(
                 _linear_errors(rec, desired, k + 1, record_e)
                 return _stopped(rec, k, reason, float(t[k]))
         if k + 1 < n:
-            add(z, multiply(zdot, dt, out=tmp_z), out=z)
+            euler_states_into(z, zdot, dt, tmp_z)
             out_q[k + 1] = integrate(pmodel, q, multiply(v_next, dt, out=tmp_nv))
     _linear_errors(rec, desired, n, record_e)
     return True, "ok", n
@@ -160,11 +182,6 @@ def rk4(
     ``(q, z)`` with the commanded ``qdot`` (its measured velocity is that command).
     ``desired_mid`` holds ``[x_d, xdot_d, ff]`` at the midpoints ``t_k + dt/2``.
     """
-    if loop.compiled is not None and loop.compiled.vector:
-        from .compiled_loops import rk4_compiled
-
-        stops = (max_error, max_speed, divergence)
-        return rk4_compiled(loop, rec, t, desired, desired_mid, z, dt, *stops)
     rates, order, n = loop.rates, loop.order, t.size
     pmodel, half = loop.measured.model, 0.5 * dt
 

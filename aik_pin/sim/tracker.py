@@ -31,10 +31,11 @@ from . import compiled
 from .closed_loop import ClosedLoop
 from .compiled_loops import compiled_tick
 from .desired import DesiredSignals
+from .integrators import euler_states_into
 
 _INF = math.inf
 #: A command or state beyond this is refused as not finite: its square overflows.
-_HUGE = 1e154
+_HUGE = compiled.HUGE
 
 
 class Command(NamedTuple):
@@ -271,22 +272,17 @@ class Tracker:
         since = self._since(t)
         z = self.z
         if since > 0.0:
-            np.add(z, np.multiply(self._zdot, since, out=self._z_step), out=z)
+            euler_states_into(z, self._zdot, since, self._z_step)
         desired = self.desired.at(t)
         h = self.period if self.period is not None else since
         loop.horizon = h
         cmd, damping_factor = loop.rates(t, desired, q, qdot, z)
         np.copyto(self._zdot, loop.zdot)
         self._t = t
-        if loop.order == 2:
-            qddot = cmd.copy()
-            qdot_ref = qdot + h * cmd
-        else:
-            qdot_ref = cmd.copy()
-            qddot = (cmd - qdot) / h if h > 0.0 else np.zeros_like(cmd)
+        qddot, qdot_ref = np.empty_like(cmd), np.empty_like(cmd)
+        tick_command_into(loop.order, h, qdot, cmd, qddot, qdot_ref)
         step = h * qdot_ref
-        size = max(np.abs(qddot).max(initial=0.0), np.abs(step).max(initial=0.0))
-        if not size < _HUGE or not np.abs(z).max(initial=0.0) < _HUGE:  # NaN fails too
+        if not command_finite(qddot, qdot_ref, h, z, _HUGE):
             raise self.not_finite(t, since)
         m = loop.m
         return Command(
@@ -371,6 +367,38 @@ class Tracker:
         if not math.isfinite(float(q @ q + qdot @ qdot)):
             raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
         return q, qdot
+
+
+def tick_command_into(
+    order: int, h: float, v: np.ndarray, cmd: np.ndarray, qddot: np.ndarray, qdot_ref: np.ndarray
+) -> None:
+    """A tick's ``qddot`` and ``qdot_ref`` from the command, held ``h`` [s]: order 2
+    ``qddot = cmd``, ``qdot_ref = v + h cmd``; order 1 ``qdot_ref = cmd``,
+    ``qddot = (cmd - v) / h`` (0 when ``h = 0``). Shared with the compiled tick."""
+    if order == 2:
+        qddot[:] = cmd
+        np.add(v, np.multiply(cmd, h, qdot_ref), qdot_ref)
+    else:
+        qdot_ref[:] = cmd
+        if h > 0.0:
+            np.subtract(cmd, v, qddot)
+            qddot /= h
+        else:
+            qddot[:] = 0.0
+
+
+def command_finite(
+    qddot: np.ndarray, qdot_ref: np.ndarray, h: float, z: np.ndarray, huge: float
+) -> bool:
+    """Whether every entry of ``qddot``, ``h qdot_ref`` and the states ``z`` is below
+    ``huge`` in magnitude (NaN is not). Shared with the compiled tick."""
+    for j in range(qddot.size):
+        if not (abs(qddot[j]) < huge and abs(h * qdot_ref[j]) < huge):
+            return False
+    for i in range(z.size):
+        if not abs(z[i]) < huge:
+            return False
+    return True
 
 
 def enforced_limits(arm: Arm, limits: JointLimits | bool | None) -> JointLimits | None:
