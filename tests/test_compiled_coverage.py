@@ -124,9 +124,9 @@ CASES: dict[str, Callable[[], tuple[aik_pin.Arm, np.ndarray]]] = {
         ("revolute", "prismatic", "revolute", "revolute"), "planar"
     ),
 }
-#: The cases the compiled path must refuse: a posture term on joints that are no vector space.
-REFUSED = {"ur5-continuous-position", "ur5-continuous-planar-position"}
-REFUSED.add("planar-continuous-planar-position")
+#: The cases the compiled path must refuse: none (a posture term on joints that are no
+#: vector space reads pin.difference from a buffer Python fills).
+REFUSED: set[str] = set()
 
 
 def assert_close(reference: np.ndarray, fast: np.ndarray, scale: np.ndarray, what: str) -> None:
