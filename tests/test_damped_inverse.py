@@ -112,25 +112,20 @@ def reference(
 def kernel_solve(
     jac: np.ndarray, rhs: np.ndarray, posture: np.ndarray | None
 ) -> tuple[np.ndarray, float]:
-    """The compiled ``_solve`` on ``J`` of shape (m, n), then Python's :meth:`solve` when it
-    hands the system back (as :meth:`CompiledStep.finish_in_python` does)."""
+    """The compiled :func:`damped_solve_into` on ``J`` of shape (m, n), then Python's
+    :meth:`solve` when it hands the system back (as :meth:`CompiledStep.finish_in_python`
+    does)."""
     k = compiled.kernels()
     m, n = jac.shape
-    redundant = m < n
-    oy, oc, opo, olam, ow = 0, m, m + n, m + 2 * n, m + 2 * n + 1
-    buf = np.zeros(ow + m * (2 * m + 1))
-    buf[oy : oy + m] = rhs
-    if posture is not None:
-        buf[opo : opo + n] = posture
-    par = np.zeros((4, max(k.N_INTS + 2 * m, 7)))
-    par[0, k.I_OLAM] = olam
-    par[0, k.I_ROWS + m : k.I_ROWS + 2 * m] = range(m)
-    par[1, k.F_THRESHOLD], par[1, k.F_MAX_DAMPING] = INVERSE.threshold, INVERSE.max_damping
-    code = k._solve(par, buf, jac, 0, m, n, oy, oc, opo, ow, k.I_ROWS + m, redundant)
-    if code == k.SOLVE_IN_PYTHON:
+    redundant = m < n and posture is not None
+    work, out = np.hstack([np.zeros((m, 1)), np.eye(m)]), np.zeros(n)
+    post = posture if redundant else np.zeros(n)
+    lam = k.damped_solve_into(
+        jac, rhs, post, redundant, INVERSE.threshold, INVERSE.max_damping, work, out
+    )
+    if lam < 0.0:
         return INVERSE.solve(jac, rhs, posture if redundant else None)
-    assert code == k.OK
-    return buf[oc : oc + n].copy(), float(buf[olam])
+    return out, float(lam)
 
 
 SOLVERS = {
@@ -201,7 +196,7 @@ def test_the_kernel_compiles_the_python_rule() -> None:
     assert not rules_out_damping(math.nan, 0.0, 0.05)
     assert not rules_out_damping(10.0, 1e34, 0.05)  # huge entries cancelling in the trace
     assert rules_out_damping(10.0, 50.0, 0.05)
-    assert k.rules_out_damping.py_func is rules_out_damping
+    assert k.rules_out_damping.py_func.__code__ is rules_out_damping.__code__
     assert rules_out_damping in k.SHARED
 
 
