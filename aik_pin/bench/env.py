@@ -132,7 +132,7 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
     import io
     import linecache
 
-    from aik_pin.sim import compiled, compiled_loops
+    from aik_pin.sim import closed_loop, compiled, compiled_loops
 
     from .cases import three_link_case, ur5_case
     from .timing import track_case
@@ -140,20 +140,20 @@ def profile_excerpt(case_name: str = "ur5", steps: int = 5_000, lines: int = 40)
     case = ur5_case() if case_name == "ur5" else three_link_case()
     profiler = LineProfiler()
     profiler.add_function(compiled_loops.euler_compiled)
-    make = compiled.CompiledStep._shared_kinematics
+    make = closed_loop.ClosedLoop._build_measure
 
-    def make_profiled(self: compiled.CompiledStep):  # type: ignore[no-untyped-def]
+    def make_profiled(self: closed_loop.ClosedLoop):  # type: ignore[no-untyped-def]
         kinematics = make(self)
         profiler.add_function(kinematics)  # the Pinocchio calls: a closure made per run
         return kinematics
 
-    compiled.CompiledStep._shared_kinematics = make_profiled  # type: ignore[method-assign]
+    closed_loop.ClosedLoop._build_measure = make_profiled  # type: ignore[method-assign]
     old = os.environ.get(compiled.SWITCH)
     os.environ[compiled.SWITCH] = "1"
     try:
         profiler.runcall(track_case, case, "csosm-aik", steps)
     finally:
-        compiled.CompiledStep._shared_kinematics = make  # type: ignore[method-assign]
+        closed_loop.ClosedLoop._build_measure = make  # type: ignore[method-assign]
         if old is None:
             os.environ.pop(compiled.SWITCH)
         else:

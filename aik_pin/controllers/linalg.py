@@ -189,15 +189,18 @@ def damped_solve_into(
         lhs = a.copy()
         work[:, 0] = rhs
     try:
-        sol = np.linalg.solve(lhs, work)
+        sol = lu_solve(lhs, work)
     except Exception:  # noqa: BLE001 - a singular or non-finite system, for solve()
         return -1.0
-    inverse = sol[:, 1:]
+    inverse = np.ascontiguousarray(sol[:, 1:])
+    flat = inverse.ravel()
     # trace((J J^T)^-1): ||J^-1||_F^2 for a square J, the trace of the inverse Gram else
     if n == m:
-        inv_trace, inv_norm2 = float(np.sum(inverse * inverse)), 0.0
+        inv_trace, inv_norm2 = float(np.vdot(flat, flat)), 0.0
     else:
-        inv_trace, inv_norm2 = float(np.trace(inverse)), float(np.sum(inverse * inverse))
+        inv_trace, inv_norm2 = 0.0, float(np.vdot(flat, flat))
+        for i in range(m):
+            inv_trace += inverse[i, i]
     w, direct = np.ascontiguousarray(sol[:, 0]), n == m
     lam = 0.0
     if max_damping > 0.0 and not rules_out_damping(inv_trace, inv_norm2, threshold):
@@ -209,7 +212,7 @@ def damped_solve_into(
         if lam > 0.0:  # else the undamped solution stands
             gram = a @ a.T + (lam * lam) * np.eye(m)
             try:
-                w = np.linalg.solve(gram, work[:, 0].copy())
+                w = np.ascontiguousarray(lu_solve(gram, work[:, :1])[:, 0])
             except Exception:  # noqa: BLE001
                 return -1.0
             direct = False  # the damped solution is J^T w, for a square J too
@@ -252,6 +255,30 @@ def rules_out_damping(inv_trace: float, inv_norm2: float, threshold: float) -> b
         and inv_trace * threshold * threshold <= 1.0
         and inv_norm2 <= inv_trace * inv_trace
     )
+
+
+def lu_solve(lhs: np.ndarray, rhs: np.ndarray) -> np.ndarray:
+    """``X`` with ``lhs X = rhs`` (shapes (m, m), (m, k)) by LAPACK ``gesv`` (an LU with
+    partial pivoting); raises :class:`numpy.linalg.LinAlgError` on a zero pivot.
+
+    SciPy's binding (a third of ``np.linalg.solve``'s overhead), imported on first use:
+    ``scipy.linalg`` costs about as much to import as the rest of aik_pin. The compiled
+    step's copy of :func:`damped_solve_into` calls numba's ``np.linalg.solve`` instead,
+    the same LAPACK routine.
+    """
+    global _gesv
+    if _gesv is None:
+        from scipy.linalg.lapack import dgesv
+
+        _gesv = dgesv
+    _, _, sol, info = _gesv(lhs, rhs)  # gesv copies its inputs
+    if info != 0:
+        raise np.linalg.LinAlgError(f"gesv: info = {info}")
+    return sol  # type: ignore[no-any-return]
+
+
+#: ``scipy.linalg.lapack.dgesv`` once :func:`lu_solve` has run.
+_gesv: Any = None
 
 
 def solve_workspace(m: int) -> np.ndarray:

@@ -14,12 +14,12 @@ import numpy as np
 
 def posture_into(
     offset: np.ndarray,
-    qdot: np.ndarray,
+    qdot: np.ndarray | None,
     gain: float,
     damping: float,
     damped: bool,
     out: np.ndarray,
-    work: np.ndarray,
+    work: np.ndarray | None,
 ) -> None:
     """``out = -gain offset [- damping qdot]``, all shape (nv,).
 
@@ -32,5 +32,5 @@ def posture_into(
         work: Scratch of shape (nv,).
     """
     np.multiply(offset, -gain, out)
-    if damped:
-        np.subtract(out, np.multiply(qdot, damping, work), out)
+    if damped:  # qdot and work are arrays then
+        np.subtract(out, np.multiply(qdot, damping, work), out)  # type: ignore[arg-type]

@@ -43,6 +43,7 @@ from ..extras import require
 from . import closed_loop, integrators, tracker
 
 require("numba", "fast", "the compiled step")  # MissingExtra, not a bare ImportError
+import numpy as np  # noqa: E402
 from numba import njit  # noqa: E402
 
 #: Plain Python functions of other modules that the kernels call, compiled here as they are
@@ -107,6 +108,14 @@ def _shared(function: Callable[..., Any]) -> Any:
     return compiled
 
 
+@njit(cache=True, error_model="numpy")
+def lu_solve(lhs, rhs):
+    """numba's binding of LAPACK ``gesv`` in place of :func:`linalg.lu_solve`'s SciPy one
+    (which numba cannot call): the same routine, raising on a zero pivot alike."""
+    return np.linalg.solve(lhs, rhs)
+
+
+_COMPILED["lu_solve"] = lu_solve
 for _function in SHARED:
     _shared(_function)
 rules_out_damping = _COMPILED["rules_out_damping"]
