@@ -3,10 +3,13 @@ compiled (``kernels.SHARED``) and plain, on random inputs."""
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 
 from aik_pin.controllers import linalg, posture
+from aik_pin.model import tasks
 from aik_pin.sim import closed_loop, compiled, integrators, tracker
 
 pytest.importorskip("numba")
@@ -38,6 +41,10 @@ def assert_same(left, right, rtol: float = 1e-12) -> None:  # noqa: ANN001
 
 def test_every_shared_function_is_checked() -> None:
     checked = {
+        "remainder",
+        "unwrap_angle",
+        "measurement_into",
+        "offset_into",
         "rules_out_damping",
         "damping_from_sigma",
         "damped_solve_into",
@@ -103,3 +110,61 @@ def test_law_posture_and_updates(seed: int) -> None:
     for h in (1.0, 1e-3):
         args = (cmd, big, h, zs, compiled.HUGE)
         assert_same(*both("command_finite", tracker.command_finite, *args))
+
+
+@pytest.mark.parametrize("seed", RNG_SEEDS)
+def test_measurement_and_posture_offset(seed: int) -> None:
+    rng = np.random.default_rng(seed)
+    nv = int(rng.integers(2, 8))
+    rows = [np.array([0, 1, 5]), np.array([0, 1, 2]), np.array([0, 2])][seed % 3]
+    m = rows.size
+    angle = rng.uniform(-np.pi, np.pi)
+    placement = np.eye(4)
+    placement[:2, :2] = [[np.cos(angle), -np.sin(angle)], [np.sin(angle), np.cos(angle)]]
+    placement[:3, 3] = rng.normal(size=3)
+    jacobian, jacobian_dot, v = (
+        rng.normal(size=(6, nv)),
+        rng.normal(size=(6, nv)),
+        rng.normal(size=nv),
+    )
+    previous = rng.uniform(-20.0, 20.0, size=m)  # some turns away: the unwrapping moves phi
+    for drift in (True, False):
+        for commit in (True, False):
+            args = (placement, jacobian, jacobian_dot, v, rows, drift, previous, commit)
+            args += (np.zeros(3 * m), np.zeros((m, nv)), np.zeros((m, nv)))
+            assert_same(*both("measurement_into", tasks.measurement_into, *args), rtol=0.0)
+    q, q_rest = rng.normal(size=nv), rng.normal(size=nv)
+    assert_same(*both("offset_into", posture.offset_into, q, q_rest, np.zeros(nv)), rtol=0.0)
+    for x in (*rng.uniform(-50.0, 50.0, size=4), np.pi, -3.0 * np.pi, 0.0):
+        assert_same(*both("remainder", tasks.remainder, float(x), 2.0 * np.pi), rtol=0.0)
+        assert tasks.remainder(float(x), 2.0 * np.pi) == math.remainder(x, 2.0 * np.pi)
+        assert_same(*both("unwrap_angle", tasks.unwrap_angle, float(x), 0.3), rtol=0.0)
+
+
+def test_measurement_is_the_readable_pose_and_velocity() -> None:
+    """On an arm, :func:`measurement_into` gives the task map's pose and the frame velocity."""
+    import pinocchio as pin
+
+    from aik_pin.model import robots
+
+    arm = robots.three_link()
+    data = arm.model.createData()
+    rng = np.random.default_rng(3)
+    q, v = rng.normal(size=arm.nq), rng.normal(size=arm.nv)
+    pin.computeJointJacobiansTimeVariation(arm.model, data, q, v)
+    lwa = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+    oMf = pin.updateFramePlacement(arm.model, data, arm.frame_id)
+    jac = pin.getFrameJacobian(arm.model, data, arm.frame_id, lwa)
+    jac_dot = pin.getFrameJacobianTimeVariation(arm.model, data, arm.frame_id, lwa)
+    previous, out = np.array([0.0, 0.0, 4 * np.pi]), np.zeros(9)
+    rows = np.array(arm.task.rows)
+    tasks.measurement_into(
+        oMf.homogeneous, jac, jac_dot, v, rows, True, previous, True, out,
+        np.zeros((3, arm.nv)), np.zeros((3, arm.nv)),
+    )  # fmt: skip
+    np.testing.assert_allclose(out[:3], arm.task.pose(oMf, 4 * np.pi), rtol=0, atol=1e-15)
+    assert out[2] > 3 * np.pi  # unwrapped near the previous angle
+    velocity = pin.getFrameVelocity(arm.model, data, arm.frame_id, lwa).vector[rows]
+    np.testing.assert_allclose(out[3:6], velocity, rtol=1e-12, atol=1e-14)
+    np.testing.assert_allclose(out[6:], jac_dot[rows] @ v, rtol=1e-12, atol=1e-14)
+    assert previous[2] == out[2]

@@ -4,7 +4,8 @@
 [rad/s]). :meth:`~aik_pin.controllers.base.Controller.posture` and the compiled step
 (``aik_pin/sim/kernels.py``, which compiles :func:`posture_into` as it is) both call it, so
 it stays numba-compatible (numpy on arrays, no Python objects). The offset ``q (-) q_rest``
-is ``pin.difference``'s, computed by the caller.
+is ``pin.difference``'s, computed by the caller, or :func:`offset_into`'s subtraction where
+that is the same (a vector space).
 """
 
 from __future__ import annotations
@@ -34,3 +35,10 @@ def posture_into(
     np.multiply(offset, -gain, out)
     if damped:  # qdot and work are arrays then
         np.subtract(out, np.multiply(qdot, damping, work), out)  # type: ignore[arg-type]
+
+
+def offset_into(q: np.ndarray, q_rest: np.ndarray, out: np.ndarray) -> None:
+    """``out = q - q_rest`` [rad or m]: ``pin.difference(q_rest, q)`` on a configuration
+    space that is a vector space (``nq == nv``: revolute, prismatic joints). Shared with
+    the compiled step."""
+    np.subtract(q, q_rest, out)

@@ -159,9 +159,84 @@ class PoseTask(Task):
         return np.concatenate([x_d[:3] - x[:3], pin.log3(rot_err)])
 
 
+def remainder(x: float, y: float) -> float:
+    """``x - n y`` with ``n`` the integer nearest ``x / y`` (ties to even), for ``y > 0``:
+    :func:`math.remainder`'s exact value from exact ``fmod`` steps (numba has no
+    ``math.remainder``). Shared with the compiled step."""
+    r = float(np.fmod(x, 2.0 * y))
+    if r > y:
+        r -= 2.0 * y
+    elif r < -y:
+        r += 2.0 * y
+    if r > 0.5 * y:
+        r -= y
+    elif r < -0.5 * y:
+        r += y
+    return math.copysign(0.0, x) if r == 0.0 else r
+
+
 def unwrap_angle(phi: float, phi_previous: float) -> float:
-    """Return ``phi + 2 pi k`` closest to ``phi_previous`` [rad]."""
-    return phi_previous + math.remainder(phi - phi_previous, 2.0 * math.pi)
+    """Return ``phi + 2 pi k`` closest to ``phi_previous`` [rad]. Shared with the compiled
+    step."""
+    return phi_previous + remainder(phi - phi_previous, 2.0 * math.pi)
+
+
+def builtin_measurement(task: Task) -> bool:
+    """Whether :func:`measurement_into` reads ``task``'s pose: a :class:`Task` of
+    translation rows, or a :class:`PlanarTask` ``(x, y, phi)``. Another task map reads its
+    own (:meth:`Task.pose_into`)."""
+    if type(task) is Task:
+        return all(0 <= r < 3 for r in task.rows)
+    return type(task) is PlanarTask and tuple(task.rows) == (0, 1, 5)
+
+
+def measurement_into(
+    placement: np.ndarray,
+    jacobian: np.ndarray,
+    jacobian_dot: np.ndarray,
+    v: np.ndarray,
+    rows: np.ndarray,
+    drift: bool,
+    previous: np.ndarray,
+    commit: bool,
+    out: np.ndarray,
+    jac: np.ndarray,
+    jac_dot: np.ndarray,
+) -> None:
+    """The task's measurement from Pinocchio's frame quantities in ``LOCAL_WORLD_ALIGNED``
+    (a :func:`builtin_measurement` task): ``out = [x, J v, Jdot v]``, shape (3m,).
+
+    Row ``r < 3`` of the pose is the translation ``placement[r, 3]`` [m]; row 5 the angle
+    about world z [rad], unwrapped against ``previous`` (:func:`unwrap_angle`). Shared with
+    the compiled step (numba-compatible).
+
+    Args:
+        placement: The frame's 4x4 homogeneous placement in the world.
+        jacobian, jacobian_dot: The 6xnv frame Jacobian and its time variation.
+        v: Joint velocity, shape (nv,).
+        rows: The task's rows, shape (m,) (integers, or floats holding them).
+        drift: Whether ``Jdot v`` is formed (order 2); else ``out[2m:]`` is left alone.
+        previous: Unwrapping reference, shape (m,); set to ``x`` when ``commit``.
+        commit: Whether ``previous`` moves (a task with angles, not an RK4 inner stage).
+        jac, jac_dot: The task's rows of ``jacobian`` and ``jacobian_dot``, shape (m, nv),
+            written (``jac_dot`` only with ``drift``).
+    """
+    m = rows.size
+    for i in range(m):
+        r = int(rows[i])
+        jac[i, :] = jacobian[r]
+        if r < 3:
+            out[i] = placement[r, 3]
+        else:
+            phi = math.atan2(placement[1, 0], placement[0, 0])
+            out[i] = unwrap_angle(phi, previous[i])
+        if commit:
+            previous[i] = out[i]
+    np.dot(jac, v, out[m : 2 * m])
+    if drift:
+        for i in range(m):
+            jac_dot[i, :] = jacobian_dot[int(rows[i])]
+        np.dot(jac_dot, v, out[2 * m : 3 * m])
 
 
 _TASKS: dict[str, Task] = {

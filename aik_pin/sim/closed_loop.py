@@ -13,7 +13,13 @@ One Pinocchio pass per model per call: ``forwardKinematics`` (q, v) on the measu
 ``computeJointJacobiansTimeVariation`` on the controller's copy. Without uncertainty the two
 models are equal copies, and ``computeJointJacobiansTimeVariation`` computes the joint
 placements and velocities with the same operations as ``forwardKinematics`` (Pinocchio's
-``jacobian.hxx`` and ``kinematics.hxx``), so one pass serves both.
+``jacobian.hxx`` and ``kinematics.hxx``), so one pass serves both. There, for a built-in task
+map (:func:`~aik_pin.model.tasks.builtin_measurement`), the measurement is
+:func:`~aik_pin.model.tasks.measurement_into` on the placement, ``J`` and ``Jdot``, and the
+posture offset ``q (-) q_rest`` is :func:`~aik_pin.controllers.posture.offset_into` on a
+vector space (``nq == nv``): the functions the compiled step runs compiled. Otherwise the
+task map's :meth:`~aik_pin.model.tasks.Task.pose_into`, the frame velocity, the
+uncertainties' edits and ``pin.difference`` measure.
 """
 
 from __future__ import annotations
@@ -27,8 +33,10 @@ from ..controllers.antiwindup import freeze_windup
 from ..controllers.base import Controller, LawKernel
 from ..controllers.limited import LimitedInverse
 from ..controllers.linalg import solve_workspace
+from ..controllers.posture import offset_into
 from ..errors import SolverFailure
 from ..model.arm import Arm
+from ..model.tasks import builtin_measurement, measurement_into
 from ..uncertainty import Bound
 from . import compiled
 from .compiled import CompiledStep
@@ -123,7 +131,11 @@ class ClosedLoop:
         self.m, self.nv, self.order = measured.task.dim, measured.nv, controller.order
         self.nq = measured.nq
         self.n_states = len(controller.state_names)
-        self.rest = rest
+        #: ``pin.difference`` is ``q1 - q0`` (``nq == nv``: revolute, prismatic joints).
+        self.vector_space = model.model.nq == model.model.nv
+        #: The measurement is :func:`~aik_pin.model.tasks.measurement_into` (no uncertainty,
+        #: a built-in task map), the one the compiled step can run itself.
+        self.builtin_measurement = not bound and builtin_measurement(measured.task)
         m, nv, s = self.m, self.nv, self.n_states
         # one working vector for both paths: the compiled step reads and writes these views
         sizes = {
@@ -131,8 +143,9 @@ class ClosedLoop:
             "y": (1 + s) * m,  # its output [rhs, state rates]
             "meas": 3 * m,  # [x, xdot, Jdot v]
             "prev": m,  # unwrapping reference of angles (planar phi)
-            "q": self.nq,
-            "v": nv,
+            "rest": self.nq,  # q_rest
+            "jac": m * nv,  # the task's rows of J, then of Jdot
+            "jac_dot": m * nv,
             "cmd": nv,
             "post": nv,  # q (-) q_rest, then the posture term
             "lam": 1,
@@ -159,6 +172,13 @@ class ClosedLoop:
         self.error = z[:m]  # e = x_d - x, or the task's own error (the pose log map)
         self.z_view, self.zdot = z[3 * m :], y[m:]
         self.previous_x = view("prev")
+        self.rest = view("rest")
+        self.rest[:] = rest
+        #: The task's rows of the controller's ``J`` and ``Jdot``, shape (m, nv).
+        self.jacobian = view("jac").reshape(m, nv)
+        self.jacobian_dot = view("jac_dot").reshape(m, nv)
+        #: The task's rows as an integer array (what :func:`measurement_into` reads).
+        self.rows = np.array(measured.task.rows, dtype=np.int64)
         self.last_model = [np.zeros((m, self.nv)), np.zeros(m)]  # the last (J, Jdot v)
         self.posture_offset = view("post")  # q (-) q_rest, then the posture term
         self.measure = self._build_measure()
@@ -196,7 +216,9 @@ class ClosedLoop:
         """``measure(t, q, v, commit) -> J``: the measured pose, velocity and drift into
         :attr:`measured_vector` and, for a redundant task, ``q (-) q_rest`` into
         :attr:`posture_offset`; returns the controller's task Jacobian, shape (m, nv).
-        Both paths call it (the compiled step reads what it wrote)."""
+        The compiled step runs the same functions (:attr:`builtin_measurement`) or calls it."""
+        if self.builtin_measurement:
+            return self._builtin_measure()
         plant, bound, task = self.measured, self.bound, self.measured.task
         m = self.m
         pmodel, fid = plant.model, plant.frame_id
@@ -212,7 +234,7 @@ class ClosedLoop:
             self.last_model,
         )
         order, rest, offset = self.order, self.rest, self.posture_offset
-        redundant = m < plant.nv
+        redundant, vector_space = m < plant.nv, self.vector_space
         fk, jtv, ufp, gfv = (
             pin.forwardKinematics,
             pin.computeJointJacobiansTimeVariation,
@@ -257,8 +279,52 @@ class ClosedLoop:
             elif order == 2:
                 dot(gfjtv(cmodel, cdata, fid, _LWA)[rows], v, out=meas_drift)
             if redundant:
-                copyto(offset, difference(cmodel, rest, q))
+                if vector_space:
+                    offset_into(q, rest, offset)
+                else:
+                    copyto(offset, difference(cmodel, rest, q))
             return jac  # type: ignore[no-any-return]
+
+        return measure
+
+    def _builtin_measure(self) -> Callable[..., np.ndarray]:
+        """:meth:`_build_measure`'s function for a built-in task map without uncertainty:
+        one Pinocchio pass, then :func:`measurement_into` (the compiled step's own)."""
+        cmodel, cdata, fid = self.model.model, self.model.data, self.measured.frame_id
+        rows, drift, unwrapped = self.rows, self.order == 2, self.measured.task.unwrapped
+        meas, previous, jac, jac_dot = (
+            self.measured_vector,
+            self.previous_x,
+            self.jacobian,
+            self.jacobian_dot,
+        )
+        rest, offset = self.rest, self.posture_offset
+        redundant, vector_space = self.m < self.nv, self.vector_space
+        jtv, ufp = pin.computeJointJacobiansTimeVariation, pin.updateFramePlacement
+        gfj, gfjtv, difference = (
+            pin.getFrameJacobian,
+            pin.getFrameJacobianTimeVariation,
+            pin.difference,
+        )
+        if self.nv == 1:  # Pinocchio returns a 6x1 Jacobian as a 6-vector
+            gfj, gfjtv = _as_columns(gfj), _as_columns(gfjtv)
+        copyto = np.copyto
+
+        def measure(t: float, q: np.ndarray, v: np.ndarray, commit: bool = True) -> np.ndarray:
+            jtv(cmodel, cdata, q, v)
+            full = gfj(cmodel, cdata, fid, _LWA)
+            full_dot = gfjtv(cmodel, cdata, fid, _LWA) if drift else full
+            placement = ufp(cmodel, cdata, fid).homogeneous
+            measurement_into(
+                placement, full, full_dot, v, rows, drift, previous, unwrapped and commit,
+                meas, jac, jac_dot,
+            )  # fmt: skip
+            if redundant:
+                if vector_space:
+                    offset_into(q, rest, offset)
+                else:
+                    copyto(offset, difference(cmodel, rest, q))
+            return jac
 
         return measure
 

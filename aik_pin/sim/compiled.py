@@ -8,10 +8,12 @@ It is used unless ``AIK_PIN_COMPILED=0`` is set, numba is missing, or the loop i
 does not cover (:func:`unsupported`): a task with its own pose or error (``pose``, whose
 error is the SO(3) log map), or a one-joint arm.
 
-What stays in Python, per step: the measurement (:meth:`ClosedLoop.measure`, the readable
-code: the Pinocchio calls, the task pose, ``xdot``, ``Jdot v``, an uncertainty's update and
-edits, ``pin.difference(q_rest, q)`` of a redundant task), which fills the buffers the
-kernel reads; ``pin.integrate``; with joint limits, the limited solve's box test and QP
+What stays in Python, per step: the Pinocchio calls (``computeJointJacobiansTimeVariation``,
+the frame placement, ``J`` and ``Jdot``, whose arrays the kernel reads and measures from
+with the readable path's :func:`~aik_pin.model.tasks.measurement_into`); off a vector space
+``pin.difference(q_rest, q)`` of a redundant task; with an uncertainty, the whole readable
+measurement (:meth:`ClosedLoop.measure`), which fills the buffers the kernel reads;
+``pin.integrate``; with joint limits, the limited solve's box test and QP
 (:meth:`~aik_pin.controllers.limited.LimitedInverse.limit`) and the anti-windup; and a
 solve with more task rows than joints, a singular or a non-finite system
 (:meth:`DampedInverse.solve`, counted in :attr:`CompiledStep.python_solves`; the kernel
@@ -31,17 +33,13 @@ from ..controllers.antiwindup import freeze_windup
 from ..errors import SolverFailure
 from ..model.tasks import PlanarTask, Task
 
+_LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
+
 if TYPE_CHECKING:
     from .closed_loop import ClosedLoop
 
 #: A tick's command or state beyond this is refused as not finite: its square overflows.
 HUGE = 1e154
-
-#: Joints whose ``integrate`` is ``q + v`` (nq = nv = 1).
-VECTOR_JOINTS = frozenset(
-    "JointModel" + name
-    for name in ("RX", "RY", "RZ", "PX", "PY", "PZ", "RevoluteUnaligned", "PrismaticUnaligned")
-)
 
 #: Environment variable: ``0`` the readable Python path, ``1`` the compiled one whenever it
 #: covers the loop, unset (or ``auto``) the compiled one for long runs (:func:`wanted`).
@@ -110,17 +108,12 @@ def unsupported(loop: ClosedLoop) -> str:
     return ""
 
 
-def vector_space(model: pin.Model) -> bool:
-    """True when ``pin.integrate(model, q, v)`` is ``q + v`` (revolute and prismatic joints)."""
-    return all(j.shortname() in VECTOR_JOINTS for j in list(model.joints)[1:])
-
-
 class CompiledStep:
     """The compiled path of one :class:`ClosedLoop`: parameters, and the Python around it.
 
     Attributes:
         matrix: The law's matrix ``L`` (:class:`~aik_pin.controllers.base.LawKernel`).
-        par: Parameter array: the integers, floats and robust gain rows
+        par: Parameter array: the integers, floats, robust gain and task row rows
             (:mod:`aik_pin.sim.kernels`).
         cmd: View of the loop's buffer: the command.
         python_solves: Steps whose solve went through :meth:`DampedInverse.solve` (more
@@ -135,13 +128,18 @@ class CompiledStep:
         ctrl, m, nv, nq = loop.controller, loop.m, loop.nv, loop.nq
         kern = loop.kernel
         self.matrix = np.ascontiguousarray(kern.matrix, dtype=float)
-        par = np.zeros((3, max(k.N_INTS, 8, m)))
+        par = np.zeros((4, max(k.N_INTS, 8, m)))
         ints, floats = par[0], par[1]
         ints[k.I_M], ints[k.I_NV], ints[k.I_ORDER] = m, nv, loop.order
         ints[k.I_S] = loop.n_states
         ints[k.I_ROBUST] = -1 if kern.robust_gain is None else kern.robust.start
         ints[k.I_REDUNDANT] = m < nv
         ints[k.I_LIMITED] = loop.limited_inverse is not None
+        ints[k.I_NQ], ints[k.I_UNWRAP] = nq, loop.measured.task.unwrapped
+        #: The kernel measures itself (:attr:`ClosedLoop.builtin_measurement`).
+        self.builtin = loop.builtin_measurement
+        ints[k.I_MEASURE] = self.builtin
+        ints[k.I_OFFSET] = self.builtin and m < nv and loop.vector_space
         for name, index in (
             ("z", k.I_OZ),
             ("y", k.I_OY),
@@ -152,8 +150,13 @@ class CompiledStep:
             ("zdot", k.I_OZDOT),
             ("work", k.I_OWORK),
             ("tmp", k.I_OTMP),
+            ("prev", k.I_OPREV),
+            ("rest", k.I_OREST),
+            ("jac", k.I_OJAC),
+            ("jac_dot", k.I_OJACD),
         ):
             ints[index] = offsets[name]
+        par[3, :m] = loop.rows
         floats[k.F_THRESHOLD] = ctrl.inverse.threshold
         floats[k.F_MAX_DAMPING] = ctrl.inverse.max_damping
         floats[k.F_KN], floats[k.F_DN] = ctrl.posture_gain, ctrl.posture_damping
@@ -175,20 +178,52 @@ class CompiledStep:
         #: A tick's output ``[qddot, qdot_ref, q_ref, x_d, x, error]`` and where each ends.
         self.tick_size = 2 * nv + nq + 3 * m
         self.tick_slices = (nv, 2 * nv, 2 * nv + nq, 2 * nv + nq + m, 2 * nv + nq + 2 * m)
+        self.kinematics = self._build_kinematics()
         self.rates = self._build_rates()
 
-    def measure(self, t: float, q: np.ndarray, v: np.ndarray, commit: bool = True) -> np.ndarray:
-        """:meth:`ClosedLoop.measure`, its Jacobian as the C-ordered float array the kernels
-        are compiled for."""
-        return np.ascontiguousarray(self.loop.measure(t, q, v, commit), dtype=float)
+    def _build_kinematics(self) -> Any:
+        """``kinematics(t, q, v, commit) -> (H, J, Jdot)``, what the kernels read: with
+        :attr:`builtin`, Pinocchio's placement and 6xnv frame Jacobians (and off a vector
+        space ``pin.difference(q_rest, q)`` into the buffer); else the readable measurement
+        (:meth:`ClosedLoop.measure`) into the buffers, and placeholders."""
+        loop = self.loop
+        jac = loop.jacobian
+        if not self.builtin:
+            measure, copyto, placement = loop.measure, np.copyto, np.zeros((4, 4))
+
+            def measured(t: float, q: np.ndarray, v: np.ndarray, commit: bool = True) -> Any:
+                copyto(jac, measure(t, q, v, commit))
+                return placement, jac, jac
+
+            return measured
+        model, data, fid = loop.model.model, loop.model.data, loop.measured.frame_id
+        jtv, ufp = pin.computeJointJacobiansTimeVariation, pin.updateFramePlacement
+        gfj, gfjtv, difference = (
+            pin.getFrameJacobian,
+            pin.getFrameJacobianTimeVariation,
+            pin.difference,
+        )
+        drift = loop.order == 2
+        rest, offset = loop.rest, loop.posture_offset
+        differ = loop.m < loop.nv and not loop.vector_space
+
+        def kinematics(t: float, q: np.ndarray, v: np.ndarray, commit: bool = True) -> Any:
+            jtv(model, data, q, v)
+            full = gfj(model, data, fid, _LWA)
+            if differ:
+                np.copyto(offset, difference(model, rest, q))
+            placement = ufp(model, data, fid).homogeneous
+            return placement, full, gfjtv(model, data, fid, _LWA) if drift else full
+
+        return kinematics
 
     def _build_rates(self) -> Any:
-        """The rate function of this path: the readable measurement, then one call of
+        """The rate function of this path: the Pinocchio calls, then one call of
         :func:`kernels.command` (and the parts it hands back)."""
         loop, k = self.loop, self.k
-        measure, command, ok = self.measure, k.command, k.OK
+        kinematics, command, ok = self.kinematics, k.command, k.OK
         matrix, par, buf, cmd, lam_index = self.matrix, self.par, self.buf, self.cmd, self.lam_index
-        z_states, copyto = loop.z_view, np.copyto
+        z_states, copyto, jac = loop.z_view, np.copyto, loop.jacobian
 
         def rates(
             t: float,
@@ -198,12 +233,13 @@ class CompiledStep:
             zs: np.ndarray,
             commit: bool = True,
         ) -> tuple[np.ndarray, float]:
-            jac = measure(t, q, v, commit)
+            placement, full, full_dot = kinematics(t, q, v, commit)
             if zs is not z_states:
                 copyto(z_states, zs)
+            q = np.ascontiguousarray(q, dtype=float)
             v = np.ascontiguousarray(v, dtype=float)
             d = np.ascontiguousarray(desired, dtype=float)
-            code = command(matrix, par, buf, d, v, jac)
+            code = command(matrix, par, buf, d, q, v, placement, full, full_dot, commit)
             if code != ok:
                 try:
                     self.finish_in_python(code, jac, q, v, commit)
@@ -229,14 +265,16 @@ class CompiledStep:
     def warm_tick(self, q: np.ndarray, v: np.ndarray, desired: np.ndarray, h: float) -> None:
         """Compile (or load from numba's cache) :func:`kernels.tick` for the types a tick
         passes and run it once on copies of the buffers, so that no tick compiles
-        (:meth:`~aik_pin.sim.tracker.Tracker.reset` calls it). The Jacobian is a zero one
-        of the type :meth:`measure` returns; nothing the next tick reads changes."""
+        (:meth:`~aik_pin.sim.tracker.Tracker.reset` calls it). The placement and Jacobians
+        are zero ones of the types :attr:`kinematics` returns; nothing the next tick reads
+        changes."""
         loop = self.loop
         v = np.ascontiguousarray(v, dtype=float)
-        jac = np.zeros((loop.m, loop.nv))
+        q = np.ascontiguousarray(q, dtype=float)
+        placement, full = np.zeros((4, 4)), np.zeros((6, loop.nv))
         d = np.ascontiguousarray(desired, dtype=float)
         par, buf, out = self.par.copy(), self.buf.copy(), np.empty(self.tick_size)
-        args = (self.matrix, par, buf, v, d, jac, 0.0, float(h), out)
+        args = (self.matrix, par, buf, q, v, d, placement, full, full, 0.0, float(h), out)
         self.tick_entry = self.entry("tick", *args)
         self.tick_entry(*args)
         self.tick_types = self.types(args)
@@ -258,6 +296,7 @@ class CompiledStep:
         k, ints, floats = self.k, self.par[0], self.par[1]
         floats[k.F_DT], floats[k.F_ERR], floats[k.F_SPEED] = dt, err_lim, speed_lim
         for name, index in (
+            ("q", k.I_RQ),
             ("v", k.I_RV),
             ("qdd", k.I_RQDD),
             ("lam", k.I_RLAM),

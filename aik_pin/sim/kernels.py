@@ -6,6 +6,11 @@ plain function that the readable path (:class:`~aik_pin.sim.closed_loop.ClosedLo
 ``rates``, :func:`aik_pin.sim.integrators.euler`, :meth:`aik_pin.sim.tracker.Tracker.step`)
 calls too, compiled here as it is (:data:`SHARED`):
 
+- the measurement of a built-in task map without uncertainty: pose, ``J v``, ``Jdot v``
+  and the task's rows of ``J`` from the placement and the 6xnv ``J`` and ``Jdot``
+  (:func:`~aik_pin.model.tasks.measurement_into`, with
+  :func:`~aik_pin.model.tasks.unwrap_angle` and :func:`~aik_pin.model.tasks.remainder`), and
+  ``q - q_rest`` on a vector space (:func:`~aik_pin.controllers.posture.offset_into`);
 - the law's signals and matrix with its sign term (:func:`closed_loop.task_signals_into`,
   :func:`closed_loop.law_into`);
 - the posture term (:func:`~aik_pin.controllers.posture.posture_into`) and the damped solve
@@ -17,13 +22,17 @@ calls too, compiled here as it is (:data:`SHARED`):
   :func:`integrators.within_bounds`), a tick's command and its test
   (:func:`tracker.tick_command_into`, :func:`tracker.command_finite`).
 
-What they read, Python fills with the readable code before each call
-(:meth:`ClosedLoop.measure`): the measured ``[x, xdot, Jdot v]``, ``q (-) q_rest`` and the
-controller's task Jacobian ``J`` (shape (m, nv)). ``pin.integrate`` and RK4's stages stay
-in Python (RK4's loop is the readable one, over :func:`command`).
+Python calls Pinocchio (``computeJointJacobiansTimeVariation``, the frame placement, ``J``
+and ``Jdot``) and passes the arrays. What the kernels do not measure themselves (``I_MEASURE``
+0: an uncertainty, a task map's own pose), Python fills with the readable code before each
+call (:meth:`ClosedLoop.measure`): the measured ``[x, xdot, Jdot v]``, the task's ``J``
+(shape (m, nv)), ``q (-) q_rest``; so does ``pin.difference`` off a vector space
+(``I_OFFSET`` 0). ``pin.integrate`` and RK4's stages stay in Python (RK4's loop is the
+readable one, over :func:`command`).
 
 Every kernel reads its sizes, offsets and constants from one parameter array ``par`` of
-three rows: the integers (indices ``I_*``), the floats (``F_*``), the robust gain. ``buf``
+four rows: the integers (indices ``I_*``), the floats (``F_*``), the robust gain, the task's
+rows. ``buf``
 is the loop's one working vector (offsets ``I_O*``). A return code hands back to Python
 what a kernel does not do. The error model is numpy's.
 """
@@ -40,6 +49,7 @@ from typing import Any
 
 from ..controllers import linalg, posture
 from ..extras import require
+from ..model import tasks
 from . import closed_loop, integrators, tracker
 
 require("numba", "fast", "the compiled step")  # MissingExtra, not a bare ImportError
@@ -50,6 +60,10 @@ from numba import njit  # noqa: E402
 #: (one implementation for both paths). A shared function may call another one of its own
 #: module only (numba caches it by its own file's time stamp).
 SHARED = (
+    tasks.remainder,
+    tasks.unwrap_angle,
+    tasks.measurement_into,
+    posture.offset_into,
     linalg.rules_out_damping,
     linalg.damping_from_sigma,
     linalg.damped_solve_into,
@@ -118,6 +132,10 @@ def lu_solve(lhs, rhs):
 _COMPILED["lu_solve"] = lu_solve
 for _function in SHARED:
     _shared(_function)
+remainder = _COMPILED["remainder"]
+unwrap_angle = _COMPILED["unwrap_angle"]
+measurement_into = _COMPILED["measurement_into"]
+offset_into = _COMPILED["offset_into"]
 rules_out_damping = _COMPILED["rules_out_damping"]
 damping_from_sigma = _COMPILED["damping_from_sigma"]
 damped_solve_into = _COMPILED["damped_solve_into"]
@@ -133,8 +151,10 @@ command_finite = _COMPILED["command_finite"]
 # integer row of ``par``
 I_M, I_NV, I_ORDER, I_S, I_ROBUST, I_REDUNDANT, I_LIMITED = range(7)
 I_OZ, I_OY, I_OMEAS, I_OCMD, I_OPOST, I_OLAM, I_OZDOT, I_OWORK, I_OTMP = range(7, 16)
-I_RV, I_RQDD, I_RLAM, I_RXM, I_RE, I_RST = range(16, 22)
-N_INTS = 22
+I_RV, I_RQDD, I_RLAM, I_RXM, I_RE, I_RST, I_RQ = range(16, 23)
+I_MEASURE, I_OFFSET, I_UNWRAP, I_NQ = range(23, 27)
+I_OPREV, I_OREST, I_OJAC, I_OJACD = range(27, 31)
+N_INTS = 31
 # float row of ``par``
 F_DT, F_THRESHOLD, F_MAX_DAMPING, F_KN, F_DN, F_ERR, F_SPEED, F_HUGE = range(8)
 
@@ -143,8 +163,9 @@ OK, SOLVE_IN_PYTHON, CHECK_DIVERGENCE, LIMIT_IN_PYTHON, BAD_COMMAND = range(5)
 
 
 @njit(cache=True, error_model="numpy")
-def command(matrix, par, buf, d, v, J):  # noqa: N803 (J as in the docs)
-    """The law and the solve at the measurement Python wrote into ``buf``: the command
+def command(matrix, par, buf, d, q, v, H, J, Jd, commit):  # noqa: N803 (H, J as in the docs)
+    """Measure (``I_MEASURE``: from the placement ``H`` and the 6xnv ``J``, ``Jd``; else
+    Python wrote the measurement into ``buf``), then the law and the solve: the command
     lands in ``buf[OCMD:]``, the state rates in ``buf[OY + m:]``. Returns OK,
     SOLVE_IN_PYTHON (a system for :meth:`DampedInverse.solve`) or LIMIT_IN_PYTHON."""
     ints, floats = par[0], par[1]
@@ -152,6 +173,26 @@ def command(matrix, par, buf, d, v, J):  # noqa: N803 (J as in the docs)
     oz, oy, olam = int(ints[I_OZ]), int(ints[I_OY]), int(ints[I_OLAM])
     om, oc, opo = int(ints[I_OMEAS]), int(ints[I_OCMD]), int(ints[I_OPOST])
     ow, ot = int(ints[I_OWORK]), int(ints[I_OTMP])
+    oj, ojd = int(ints[I_OJAC]), int(ints[I_OJACD])
+    jac = buf[oj : oj + m * nv].reshape((m, nv))
+    if ints[I_MEASURE] > 0:
+        op = int(ints[I_OPREV])
+        measurement_into(
+            H,
+            J,
+            Jd,
+            v,
+            par[3, :m],
+            ints[I_ORDER] == 2,
+            buf[op : op + m],
+            commit and ints[I_UNWRAP] > 0,
+            buf[om : om + 3 * m],
+            jac,
+            buf[ojd : ojd + m * nv].reshape((m, nv)),
+        )
+    if ints[I_OFFSET] > 0:
+        orest, nq = int(ints[I_OREST]), int(ints[I_NQ])
+        offset_into(q, buf[orest : orest + nq], buf[opo : opo + nv])
     z, y = buf[oz : oz + (3 + s) * m], buf[oy : oy + (1 + s) * m]
     task_signals_into(d, buf[om : om + 3 * m], z)
     law_into(matrix, z, par[2, :m], int(ints[I_ROBUST]), y)
@@ -164,7 +205,7 @@ def command(matrix, par, buf, d, v, J):  # noqa: N803 (J as in the docs)
     work = buf[ow : ow + m * (m + 1)].reshape((m, m + 1))
     threshold, max_damping = floats[F_THRESHOLD], floats[F_MAX_DAMPING]
     lam = damped_solve_into(
-        J, y[:m], post, redundant, threshold, max_damping, work, buf[oc : oc + nv]
+        jac, y[:m], post, redundant, threshold, max_damping, work, buf[oc : oc + nv]
     )
     if lam < 0.0:
         return SOLVE_IN_PYTHON
@@ -173,8 +214,8 @@ def command(matrix, par, buf, d, v, J):  # noqa: N803 (J as in the docs)
 
 
 @njit(cache=True, error_model="numpy")
-def euler_step(k, stage, rec, matrix, par, buf, desired, J):  # noqa: N803
-    """Semi-implicit Euler step k of ``track()`` after Python's measurement, from ``stage``
+def euler_step(k, stage, rec, matrix, par, buf, desired, H, J, Jd):  # noqa: N803
+    """Semi-implicit Euler step k of ``track()`` after Python's Pinocchio calls, from ``stage``
     0 (the start), 1 (the command is in ``buf``) or 2 (the divergence check passed): the
     sample row k of ``rec``, ``rec``'s velocity row k + 1 and the states. Returns OK or the
     code of the part Python must do before calling again with the next stage."""
@@ -184,7 +225,9 @@ def euler_step(k, stage, rec, matrix, par, buf, desired, J):  # noqa: N803
     rv, dt = int(ints[I_RV]), floats[F_DT]
     v = rec[k, rv : rv + nv]
     if stage == 0:
-        code = command(matrix, par, buf, desired[k], v, J)
+        rq = int(ints[I_RQ])
+        q = rec[k, rq : rq + int(ints[I_NQ])]
+        code = command(matrix, par, buf, desired[k], q, v, H, J, Jd, True)
         if code != OK:
             return code
     if stage <= 1:
@@ -207,8 +250,8 @@ def euler_step(k, stage, rec, matrix, par, buf, desired, J):  # noqa: N803
 
 
 @njit(cache=True, error_model="numpy")
-def tick(matrix, par, buf, v, d, J, since, h, out):  # noqa: N803
-    """One tracker tick after Python's measurement: advance the states by ``since`` [s]
+def tick(matrix, par, buf, q, v, d, H, J, Jd, since, h, out):  # noqa: N803
+    """One tracker tick after Python's Pinocchio calls: advance the states by ``since`` [s]
     with the previous rates, form the command and write ``[qddot, qdot_ref, (q_ref: left
     to Python), x_d, x, error]`` into ``out``. With ``since < 0`` only the part after a
     Python solve runs (``buf`` holds the command). Returns OK, SOLVE_IN_PYTHON,
@@ -222,7 +265,7 @@ def tick(matrix, par, buf, v, d, J, since, h, out):  # noqa: N803
     if since >= 0.0:
         if since > 0.0:
             euler_states_into(zs, buf[ozd : ozd + s_m], since, buf[ot : ot + s_m])
-        code = command(matrix, par, buf, d, v, J)
+        code = command(matrix, par, buf, d, q, v, H, J, Jd, True)
         if code != OK:
             return code
     buf[ozd : ozd + s_m] = buf[oy + m : oy + m + s_m]
