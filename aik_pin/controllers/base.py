@@ -385,7 +385,5 @@ class Controller(ABC):
         damped = self.order == 2 and qdot is not None
         out = np.empty_like(q_offset) if out is None else out
         work = np.empty_like(q_offset) if work is None and damped else work
-        posture_into(
-            q_offset, qdot, self.posture_gain, self.posture_damping, damped, out, work
-        )
+        posture_into(q_offset, qdot, self.posture_gain, self.posture_damping, damped, out, work)
         return out
