@@ -36,7 +36,9 @@ def test_fixed_ur5_pose_task_leaves_nothing_to_the_elbow() -> None:
     both = priorities.run(arm, q0, 0.02, **kw)
     alone = priorities.run(arm, q0, 0.02, elbow=False, **kw)
     assert both.success and alone.success
-    np.testing.assert_array_equal(both.q, alone.q)
+    # equal to rounding: with the elbow task the pose level takes the SVD route, without it
+    # the one-Cholesky route (the closing level before the posture)
+    np.testing.assert_allclose(both.q, alone.q, rtol=1e-12, atol=1e-15)
     elbow = both.task("elbow")
     assert abs(elbow.x[-1, 0] - elbow.x[0, 0]) < 1e-12  # [m]: the elbow did not move
     assert abs(elbow.error[-1, 0] - 0.02) < 1e-12
