@@ -8,8 +8,9 @@ single-task step against the Pinocchio floor, measured in one run.
   and ``PostureTask`` and its default limits, then ``integrate_inplace``. Both follow the
   same targets at the same step. Reported per step: aik_pin's whole run (set-up and result
   included) divided by its steps; pink's loop alone.
-- Single-task: ``track()`` on the compiled path (``AIK_PIN_COMPILED=1``) against the bare Pinocchio calls of one
-  step (:func:`aik_pin.bench.timing.floor_step_us`), ur5 and three-link, TIK and CSOSM-AIK.
+- Single-task: ``track()`` on the compiled path (``AIK_PIN_COMPILED=1``) against the bare
+  Pinocchio calls of one step (:func:`aik_pin.bench.timing.floor_step_us`), ur5 and
+  three-link, TIK and CSOSM-AIK.
 
 Repeats are interleaved (pink, aik_pin, ...) and the medians reported, with the ratios.
 ``--write-docs`` puts the table into ``docs/PERFORMANCE.md``.
@@ -31,8 +32,8 @@ import aik_pin
 
 from .. import resources
 from ..errors import AikPinError
-from . import env
 from ..sim.compiled import SWITCH
+from . import env
 from .cases import three_link_case, ur5_case
 from .timing import aik_step_us, floor_step_us, pink_available
 
