@@ -110,6 +110,7 @@ def compiled_numerics() -> Any:
             spd_inverse=_jit(hierarchy.spd_inverse),
         )
         laws = _jit(numerics.task_laws)
+        inside = _jit(numerics.inside_box)
         step_command = _jit(
             numerics.step_command, task_laws=laws, prioritized_projection=projection
         )
@@ -133,9 +134,10 @@ def compiled_numerics() -> Any:
                 frame_model=_jit(so3.frame_model),
                 step_command=step_command,
                 joint_box=box,
+                inside_box=inside,
             ),
             step_command=step_command,
-            inside_box=_jit(numerics.inside_box),
+            inside_box=inside,
             prioritized_projection=projection,
         )
     return _COMPILED

@@ -257,7 +257,7 @@ def track_tasks(
                 q = np.asarray(pin.integrate(arm.model, q, dt * w))
                 v = w
         vs[k + 1] = w
-        if not float(np.max(np.abs(w))) < max_joint_speed:
+        if not max(abs(float(w.max())), abs(float(w.min()))) < max_joint_speed:
             success, message, k_end = (
                 False,
                 f"joint speed beyond {max_joint_speed:g} at t = {t[k]:.4g} s",

@@ -15,6 +15,8 @@ Layouts (:class:`~aik_pin.ik.stack.TaskStack` builds them once):
 
 from __future__ import annotations
 
+import math
+
 import numpy as np
 
 from ..limits.joints import joint_box
@@ -135,7 +137,7 @@ def fused_step(
     h: float,
     gain: float,
     flags: np.ndarray,
-) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray]:
+) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, bool]:
     """One step from the frames' arrays to the unlimited command and the joint box.
 
     The frame tasks (``frames``: per task its first row, dimension and first entry of
@@ -148,7 +150,8 @@ def fused_step(
     velocity, accel]`` stacked, used when ``flags`` has a 1).
 
     Returns:
-        ``(y, lams, a, b, lam, lo, hi)``.
+        ``(y, lams, a, b, lam, lo, hi, inside)``: ``inside`` tells whether ``y`` is
+        finite and within the joint box (:func:`inside_box`).
     """
     for f in range(frames.shape[0]):
         r0, m, k0 = frames[f, 0], frames[f, 1], frames[f, 2]
@@ -205,4 +208,8 @@ def fused_step(
         )
     else:
         lo, hi = np.full(nv, -np.inf), np.full(nv, np.inf)
-    return y, lams, a, b, lam, lo, hi
+    finite = True
+    for j in range(nv):
+        finite = finite and math.isfinite(y[j])
+    inside = finite and inside_box(y, lo, hi, 1e-12)
+    return y, lams, a, b, lam, lo, hi, inside

@@ -367,7 +367,7 @@ class TaskStack:
             jac_all[rows], drift_all[rows] = jac, drift
         rhs, rates = self._rhs, self._rates
         p = self._box_limit.positions(model.q) if self._box_limit is not None else self._no_p
-        y, lams, a, b, lam, lo, hi = fused(
+        y, lams, a, b, lam, lo, hi, inside = fused(
             self._placements,
             self._jac6,
             self._jdot6,
@@ -407,16 +407,20 @@ class TaskStack:
             found = [
                 r for lim in self._other_limits if (r := lim.rows(model, h, self.order)) is not None
             ]
-            general = [r for r in found if r.matrix is not None]
-            for r in found:
-                if r.matrix is None:
-                    intersect_boxes(lo, hi, r.lower, r.upper)
-            if len(found) > len(general):
-                settle_empty(lo, hi)
-            fits = bool(num.inside_box(y, lo, hi, 1e-12))
-            if fits and general:
-                fits = hierarchy.within(y, (lo, hi), general, 1e-12)
-            if np.all(np.isfinite(y)) and not fits:
+            fits = inside
+            if found:
+                general = [r for r in found if r.matrix is not None]
+                for r in found:
+                    if r.matrix is None:
+                        intersect_boxes(lo, hi, r.lower, r.upper)
+                if len(found) > len(general):
+                    settle_empty(lo, hi)
+                fits = bool(num.inside_box(y, lo, hi, 1e-12))
+                if fits and general:
+                    fits = hierarchy.within(y, (lo, hi), general, 1e-12)
+            else:
+                general = []
+            if not fits and np.all(np.isfinite(y)):
                 y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
                 limited = True
                 tol = 1e-9 * (1.0 + np.abs(y))

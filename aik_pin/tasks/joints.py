@@ -35,6 +35,7 @@ class PostureTask(KinematicTask):
         self._q_rest_given = q_rest
         self.q_rest = np.zeros(0)
         self._model: pin.Model | None = None
+        self._identity, self._zero = np.zeros((0, 0)), np.zeros(0)
 
     def bind(self, model: pin.Model) -> None:
         self._model = model
@@ -57,7 +58,11 @@ class PostureTask(KinematicTask):
         return x, np.array(snap.v, dtype=float), x_d - x
 
     def model(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
-        return np.eye(self.dim), np.zeros(self.dim)
+        if self._identity.shape[0] != self.dim:
+            self._identity, self._zero = np.eye(self.dim), np.zeros(self.dim)
+            self._identity.setflags(write=False)
+            self._zero.setflags(write=False)
+        return self._identity, self._zero
 
 
 class JointTask(KinematicTask):
