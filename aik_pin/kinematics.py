@@ -102,8 +102,23 @@ class Snapshot:
             raise UnknownName(f"frame {name!r} not in model; frames: {names_list(frames)}")
         return int(self.model.getFrameId(name))
 
-    def frame(self, frame_id: int) -> FrameState:
-        """Placement, ``J``, ``Jdot v`` and twist of a frame (by id) at the last update."""
+    def frame(self, frame_id: int | str) -> FrameState:
+        """Placement, ``J``, ``Jdot v`` and twist of a frame (by id or name) at the last
+        update.
+
+        Raises:
+            UnknownName: No such frame.
+        """
+        if isinstance(frame_id, str):
+            frame_id = self.frame_id(frame_id)
+        elif (
+            isinstance(frame_id, bool)
+            or not isinstance(frame_id, (int, np.integer))
+            or not (0 <= frame_id < self.model.nframes)
+        ):
+            raise UnknownName(
+                f"expected a frame name or an id below {self.model.nframes}, got {frame_id!r}"
+            )
         found = self._frames.get(frame_id)
         if found is not None:
             return found

@@ -5,15 +5,14 @@ functions it calls)."""
 
 from __future__ import annotations
 
-import hashlib
 import inspect
-import os
 import types
 from collections.abc import Callable
 from pathlib import Path
 from types import SimpleNamespace
 from typing import Any
 
+from ..numba_cache import invalidate_on_edits
 from ..sim import compiled as single
 from . import hierarchy, numerics
 
@@ -43,30 +42,12 @@ def _jit(fn: Callable[..., Any], **calls: Any) -> Any:
 
 
 def _invalidate_on_edits(functions: list[Callable[..., Any]]) -> None:
-    """Make numba recompile after an edit of any compiled function.
-
-    numba keys a cached function by its own file's time stamp, so a caller's cache (which
-    holds its callees' code) would survive an edit of a callee in another file. The sources
-    of every compiled function are hashed; when the hash differs from the one stored, each
-    of their files gets a new time stamp, which invalidates all of them. Nothing happens
-    where the package is read-only (an installed, unedited copy).
-    """
-    sources = "".join(inspect.getsource(f) for f in functions)
-    digest = hashlib.sha256(sources.encode()).hexdigest()
+    """Make numba recompile after an edit of any compiled function: every one of their
+    files gets a new time stamp when their sources change
+    (:func:`aik_pin.numba_cache.invalidate_on_edits`)."""
     stamp = Path(__file__).with_name("__pycache__") / "ik_compiled.sha256"
-    try:
-        if stamp.read_text(encoding="ascii") == digest:
-            return
-    except OSError:
-        pass
-    try:
-        for path in {inspect.getsourcefile(f) for f in functions}:
-            if path:
-                os.utime(path)
-        stamp.parent.mkdir(exist_ok=True)
-        stamp.write_text(digest, encoding="ascii")
-    except OSError:
-        pass
+    files = sorted({path for f in functions if (path := inspect.getsourcefile(f))})
+    invalidate_on_edits(functions, stamp, files)
 
 
 def compiled_numerics() -> Any:

@@ -39,9 +39,6 @@ what a kernel does not do. The error model is numpy's.
 
 from __future__ import annotations
 
-import hashlib
-import inspect
-import os
 import types
 from collections.abc import Callable
 from pathlib import Path
@@ -50,6 +47,7 @@ from typing import Any
 from ..controllers import linalg, posture
 from ..extras import require
 from ..model import tasks
+from ..numba_cache import invalidate_on_edits
 from . import closed_loop, integrators, tracker
 
 require("numba", "fast", "the compiled step")  # MissingExtra, not a bare ImportError
@@ -79,27 +77,10 @@ SHARED = (
 
 
 def _invalidate_on_shared_edits() -> None:
-    """Make numba recompile after an edit of a :data:`SHARED` function.
-
-    numba's disk cache of a kernel is keyed by this file's time stamp and does not notice an
-    edit of a function the kernel calls from another module (a documented limit). The
-    sources of :data:`SHARED` are hashed; when the hash differs from the one stored beside
-    the cache, this file's time stamp is renewed, which invalidates every cached kernel.
-    Nothing happens where the package folder is read-only (an installed, unedited copy).
-    """
-    digest = hashlib.sha256("".join(inspect.getsource(f) for f in SHARED).encode()).hexdigest()
+    """Make numba recompile the kernels after an edit of a :data:`SHARED` function (their
+    cache is keyed by this file's time stamp: :func:`aik_pin.numba_cache.invalidate_on_edits`)."""
     stamp = Path(__file__).with_name("__pycache__") / "kernels.shared.sha256"
-    try:
-        if stamp.read_text(encoding="ascii") == digest:
-            return
-    except OSError:
-        pass
-    try:
-        os.utime(__file__)
-        stamp.parent.mkdir(exist_ok=True)
-        stamp.write_text(digest, encoding="ascii")
-    except OSError:
-        pass
+    invalidate_on_edits(SHARED, stamp, [__file__])
 
 
 _invalidate_on_shared_edits()
