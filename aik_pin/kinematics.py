@@ -16,6 +16,7 @@ from dataclasses import dataclass
 import numpy as np
 import pinocchio as pin
 
+from .checks import joint_vector
 from .errors import UnknownName, names_list
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -72,6 +73,8 @@ class Snapshot:
         self._frames: dict[int, FrameState] = {}
         self._com: ComState | None = None
         self._com_data: pin.Data | None = None
+        #: True once :meth:`update` has run.
+        self.updated = False
 
     @property
     def nq(self) -> int:
@@ -83,9 +86,22 @@ class Snapshot:
         """Size of ``v`` (degrees of freedom)."""
         return int(self.model.nv)
 
-    def update(self, q: np.ndarray, v: np.ndarray) -> Snapshot:
-        """One kinematics pass at ``(q, v)``; forgets the frames read before. Returns self."""
+    def update(self, q: np.ndarray, v: np.ndarray, *, check: bool = True) -> Snapshot:
+        """One kinematics pass at ``(q, v)``; forgets the frames read before. Returns self.
+
+        Args:
+            q, v: Configuration (nq,) and velocity (nv,); kept as given (not copied).
+            check: Refuse a wrong shape or a non-finite value (the loops, which check
+                their states themselves, pass False).
+
+        Raises:
+            InvalidInput: ``q`` or ``v`` of the wrong shape or not finite.
+        """
+        if check:
+            q = joint_vector(q, self.nq, "q")
+            v = joint_vector(v, self.nv, "v")
         self.q, self.v = q, v
+        self.updated = True
         pin.computeJointJacobiansTimeVariation(self.model, self.data, q, v)
         self._frames.clear()
         self._com = None

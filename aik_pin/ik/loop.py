@@ -128,6 +128,7 @@ def track_tasks(
     limits: Sequence[Limit] = (),
     integrator: str = "semi-implicit-euler",
     max_joint_speed: float = 1e3,
+    max_error: float | None = None,
     label: str = "",
     compiled: bool | None = None,
 ) -> TaskRun:
@@ -143,6 +144,10 @@ def track_tasks(
         joint_limits: ``True`` (the URDF's) or a :class:`JointLimits`: adds the
             configuration, velocity and acceleration limits.
         limits: Further :class:`~aik_pin.limits.Limit` objects.
+        max_error: The run stops (``success=False``) when any task's error passes this
+            bound on one row; by default the arm's reach on rows in metres (the chain above
+            a mobile root) and pi on rows in radians: a target the arm cannot come back
+            from, an unreachable point or a joint value beyond half a turn.
         compiled: ``True``/``False`` forces the compiled or readable numerics; ``None``
             follows ``AIK_PIN_COMPILED`` (default readable for short runs).
 
@@ -178,6 +183,19 @@ def track_tasks(
             "integrator 'rk4' evaluates the law between samples"
         )
     stack = TaskStack(tasks, controller, model_arm.model, all_limits, controller.inverse)
+    reach = max(arm.reach(), 1e-3)
+    if max_error is not None:
+        bound_rows = np.full(
+            sum(t.dim for t in stack.tasks), positive_number(max_error, "max_error")
+        )
+    else:
+        bound_rows = np.array(
+            [
+                (math.pi if unit == "rad" else reach) if t.bounded_error else math.inf
+                for t in stack.tasks
+                for unit in t.units
+            ]
+        )
     from .compiled import numerics_for
 
     solver = numerics_for(compiled)
@@ -201,6 +219,7 @@ def track_tasks(
     qs, vs, qdds = np.zeros((n, arm.nq)), np.zeros((n + 1, arm.nv)), np.zeros((n, arm.nv))
     lams, limited = np.zeros(n), np.zeros(n, dtype=bool)
     total = sum(task.dim for task in stack.tasks)
+    all_units = [unit for task in stack.tasks for unit in task.units]
     x_rec, e_rec = np.zeros((n, total)), np.zeros((n, total))
     zs = np.zeros((n, z.size))
     vs[0] = v
@@ -209,9 +228,9 @@ def track_tasks(
     def evaluate(tk: float, desired: Any, qk: np.ndarray, vk: np.ndarray, zk: np.ndarray):
         for b in bound:
             b.update(tk)
-        measured.update(qk, vk)
+        measured.update(qk, vk, check=False)
         if model is not measured:
-            model.update(qk, vk)
+            model.update(qk, vk, check=False)
         if isinstance(desired, int):
             return stack.step_at(desired, tk, measured, model, zk, dt, solver)
         return stack.step(tk, desired, measured, model, zk, dt, solver)
@@ -229,6 +248,21 @@ def track_tasks(
             break
         qs[k], zs[k], lams[k], limited[k] = q, z, res.damping_factor, res.limited
         x_rec[k], e_rec[k] = res.x, res.error
+        over = np.abs(res.error) > bound_rows
+        if over.any():
+            row = int(np.argmax(over))
+            name = next(
+                t.name
+                for i, t in enumerate(stack.tasks)
+                if stack.rows_of(i).start <= row < stack.rows_of(i).stop
+            )
+            success, message, k_end = (
+                False,
+                f"the {name!r} task's error passed {bound_rows[row]:.3g} "
+                f"{all_units[row]} at t = {t[k]:.4g} s (an unreachable target, or a diverging law)",
+                k + 1,
+            )
+            break
         cmd = res.command
         if not math.isfinite(float(cmd @ cmd)):
             success, message, k_end = False, f"non-finite command at t = {t[k]:.4g} s", k + 1

@@ -2,10 +2,12 @@
 
 from __future__ import annotations
 
+import math
 from collections.abc import Sequence
 
 import numpy as np
 
+from ..checks import real_number
 from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..kinematics import Snapshot
@@ -40,8 +42,23 @@ def solve(
     Returns:
         The :class:`~aik_pin.ik.stack.StepResult` (``command`` is ``qddot`` or ``qdot``).
     """
-    if not isinstance(snapshot, Snapshot):
-        raise InvalidInput(f"expected an aik_pin Snapshot, got {type(snapshot).__name__}")
+    for what, snap in (("snapshot", snapshot), ("measured", measured)):
+        if snap is None:
+            continue
+        if not isinstance(snap, Snapshot):
+            raise InvalidInput(f"expected {what} as an aik_pin Snapshot, got {type(snap).__name__}")
+        if not snap.updated:
+            raise InvalidInput(f"{what} has no state yet: call its update(q, v) first")
+    if measured is not None and (
+        measured.nq != snapshot.nq
+        or measured.nv != snapshot.nv
+        or list(measured.model.names) != list(snapshot.model.names)
+    ):
+        raise InvalidInput("measured is a snapshot of another model (its joints differ)")
+    t = real_number(t, "t [s]")
+    h = real_number(h, "h [s]")
+    if not (math.isfinite(h) and h >= 0.0):
+        raise InvalidInput(f"expected h >= 0 and finite [s] (0: not known), got {h!r}")
     if law is None:
         from ..controllers import CLIK
 

@@ -101,6 +101,11 @@ class TaskStack:
         for limit in limits:
             if not isinstance(limit, Limit):
                 raise InvalidInput(f"expected aik_pin limits, got {type(limit).__name__}")
+            lim = getattr(limit, "joint_limits", None)
+            if lim is not None and lim.nv != model.nv:
+                raise InvalidInput(
+                    f"the {limit.name} limit is for {lim.nv} joints, the model has {model.nv}"
+                )
         names = [t.name for t in tasks]
         if len(set(names)) != len(names):
             raise InvalidInput(f"task names must differ (name= each task), got {names}")

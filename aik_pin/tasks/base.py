@@ -57,6 +57,10 @@ class KinematicTask(ABC):
     """
 
     kind: ClassVar[str] = ""
+    #: True when the loop stops a run whose error on this task passes the arm's reach (rows
+    #: in metres) or pi (radians): a target that cannot be reached. A posture is a
+    #: preference, not a target, and says False.
+    bounded_error: ClassVar[bool] = True
     #: True when :meth:`model`'s ``J`` is always the identity (nv rows): a level of this
     #: task alone, of one weight, is solved in closed form.
     identity_jacobian: ClassVar[bool] = False
@@ -80,6 +84,7 @@ class KinematicTask(ABC):
         self.priority = int(priority)
         self.law = law
         self.name = name or self.kind
+        weight_vector(weight, int(np.size(weight)), f"the {self.name!r} task's weight")
         self._weight = weight
         self.dim = 0
         self.axes: tuple[str, ...] = ()
@@ -131,6 +136,22 @@ class KinematicTask(ABC):
             "axes": list(self.axes),
             "units": list(self.units),
         }
+
+
+#: The keywords every task takes (:class:`KinematicTask`).
+COMMON = ("weight", "priority", "law", "name")
+
+
+def check_keywords(kind: str, given: dict[str, Any], own: tuple[str, ...]) -> None:
+    """Refuse a keyword that neither the task nor :class:`KinematicTask` takes, in one line.
+
+    Raises:
+        InvalidInput: Names the keyword and the ones the task takes.
+    """
+    unknown = sorted(set(given) - set(COMMON))
+    if unknown:
+        allowed = ", ".join((*own, *COMMON))
+        raise InvalidInput(f"{kind} task: unknown keyword {unknown[0]!r}; it takes: {allowed}")
 
 
 def weight_vector(value: Any, dim: int, what: str) -> np.ndarray:

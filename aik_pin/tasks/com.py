@@ -9,7 +9,14 @@ import pinocchio as pin
 
 from ..errors import InvalidInput
 from ..kinematics import Snapshot
-from .base import KinematicTask, Targets, finite_vector, fixed_targets, trajectory_targets
+from .base import (
+    KinematicTask,
+    Targets,
+    check_keywords,
+    finite_vector,
+    fixed_targets,
+    trajectory_targets,
+)
 
 _AXES = ("x", "y", "z")
 
@@ -27,7 +34,12 @@ class ComTask(KinematicTask):
     kind = "com"
 
     def __init__(self, target: Any = None, *, axes: tuple[str, ...] = _AXES, **common: Any):
+        check_keywords("com", common, ("target", "axes"))
         super().__init__(**common)
+        if isinstance(axes, str):
+            raise InvalidInput(
+                f"expected axes as a tuple of names such as ('x', 'y'), got {axes!r}"
+            )
         chosen = tuple(axes)
         if not chosen or any(a not in _AXES for a in chosen) or len(set(chosen)) != len(chosen):
             raise InvalidInput(f"expected axes among x, y, z (each once), got {axes!r}")

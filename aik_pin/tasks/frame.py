@@ -32,7 +32,7 @@ import pinocchio as pin
 from ..errors import InvalidInput, UnknownName, names_list
 from ..kinematics import Snapshot
 from ..uncertainty.jacobian import JacobianOffset
-from .base import KinematicTask, Targets, finite_vector, trajectory_targets
+from .base import KinematicTask, Targets, check_keywords, finite_vector, trajectory_targets
 from .so3 import frame_measure, frame_model
 
 AXES = ("x", "y", "z", "rx", "ry", "rz")
@@ -116,8 +116,26 @@ class FrameTask(KinematicTask):
             raise InvalidInput(
                 f"unknown frame task kind {kind!r}; expected one of: {', '.join(KINDS)}"
             )
-        common.setdefault("name", frame)
+        check_keywords(
+            "frame",
+            common,
+            ("frame", "kind", "position", "orientation", "axes", "relative_to", "jacobian_offset"),
+        )
+        if not common.get("name"):
+            common["name"] = frame if isinstance(frame, str) else ""
         super().__init__(**common)
+        if isinstance(axes, str):
+            raise InvalidInput(
+                f"expected axes as a tuple of names such as ('x', 'y'), got {axes!r}"
+            )
+        if position is not None and kind == "orientation":
+            raise InvalidInput(
+                f"the {self.name!r} task is an orientation task: it takes no position"
+            )
+        if orientation is not None and kind == "position":
+            raise InvalidInput(
+                f"the {self.name!r} task is a position task: it takes no orientation"
+            )
         self.frame, self.frame_kind, self.relative_to = frame, kind, relative_to
         allowed = KINDS[kind]
         chosen = tuple(allowed if axes is None else axes)

@@ -11,7 +11,14 @@ import pinocchio as pin
 
 from ..errors import InvalidInput, UnknownName, names_list
 from ..kinematics import Snapshot
-from .base import KinematicTask, Targets, finite_vector, fixed_targets, trajectory_targets
+from .base import (
+    KinematicTask,
+    Targets,
+    check_keywords,
+    finite_vector,
+    fixed_targets,
+    trajectory_targets,
+)
 
 #: Joints with one configuration entry per velocity whose value is the joint coordinate.
 _SCALAR_JOINTS = ("JointModelR", "JointModelP")
@@ -29,8 +36,10 @@ class PostureTask(KinematicTask):
 
     kind = "posture"
     identity_jacobian = True
+    bounded_error = False
 
     def __init__(self, q_rest: Any = None, **common: Any):
+        check_keywords("posture", common, ("q_rest",))
         super().__init__(**common)
         self._q_rest_given = q_rest
         self.q_rest = np.zeros(0)
@@ -80,6 +89,7 @@ class JointTask(KinematicTask):
     def __init__(self, joints: Sequence[str], values: Any = None, **common: Any):
         if isinstance(joints, str) or not joints:
             raise InvalidInput(f"expected joints as a list of joint names, got {joints!r}")
+        check_keywords("joint", common, ("joints", "values"))
         super().__init__(**common)
         self.joints = tuple(joints)
         self._values = values
