@@ -540,8 +540,9 @@ def run_experiment(
     """
     if exp.multi_task:
         raise InvalidExperiment(
-            f"{exp.name}: a file with [[task]] tables runs with run_task_experiment "
-            "(aik-pin run does), not run_experiment"
+            f"{exp.name}: a file with [[task]] tables runs its tasks with `aik-pin run` "
+            "(from Python: aik_pin.experiment.run_task_experiment); this takes single-task "
+            "files only"
         )
     arm = build_arm(exp)
     q0 = initial_configuration(exp, arm)
