@@ -23,7 +23,7 @@ from ..controllers.base import Controller
 from ..controllers.linalg import DampedInverse
 from ..errors import InvalidInput
 from ..kinematics import Snapshot
-from ..limits.base import Limit, LimitRows
+from ..limits.base import Limit
 from ..limits.joints import (
     AccelerationLimit,
     ConfigurationLimit,
@@ -434,8 +434,3 @@ class TaskStack:
         return StepResult(
             y, lam, limited, active, x_all, xdot_all, e_all, rhs, jac_all, rates, self._row_tuple
         )
-
-
-def limit_rows_of(limits: Sequence[Limit], snap: Snapshot, h: float, order: int) -> list[LimitRows]:
-    """Every limit's rows at this state (those that bind at ``order``)."""
-    return [r for lim in limits if (r := lim.rows(snap, h, order)) is not None]

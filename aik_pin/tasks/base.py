@@ -22,14 +22,12 @@ experiment files.
 
 from __future__ import annotations
 
-import math
 from abc import ABC, abstractmethod
 from typing import Any, ClassVar
 
 import numpy as np
 import pinocchio as pin
 
-from ..checks import real_number
 from ..controllers.base import Controller
 from ..errors import InvalidInput
 from ..kinematics import Snapshot
@@ -217,11 +215,3 @@ def finite_vector(value: Any, size: int, what: str) -> np.ndarray:
             f"expected {what} as {size} finite numbers, got {np.asarray(value).tolist()}"
         )
     return arr
-
-
-def positive_time(value: Any, what: str) -> float:
-    """A finite number >= 0 [s]."""
-    out = real_number(value, what)
-    if not (math.isfinite(out) and out >= 0.0):
-        raise InvalidInput(f"expected {what} >= 0 and finite, got {value!r}")
-    return out
