@@ -64,10 +64,14 @@ def compiled_numerics() -> Any:
                 hierarchy.prioritized_projection,
                 hierarchy.damping_for,
                 hierarchy.spd_inverse,
+                hierarchy.lift,
                 linalg.rules_out_damping,
                 numerics.task_laws,
                 numerics.step_command,
                 numerics.fused_step,
+                numerics.joint_measure,
+                numerics.finish_tick,
+                numerics.euler_tick,
                 numerics.inside_box,
                 so3.log3,
                 so3.exp3,
@@ -89,6 +93,7 @@ def compiled_numerics() -> Any:
             damping_for=_jit(hierarchy.damping_for),
             rules_out_damping=_jit(linalg.rules_out_damping),
             spd_inverse=_jit(hierarchy.spd_inverse),
+            lift=_jit(hierarchy.lift),
         )
         laws = _jit(numerics.task_laws)
         inside = _jit(numerics.inside_box)
@@ -108,15 +113,21 @@ def compiled_numerics() -> Any:
             intersect_boxes=intersect,
             settle_empty=settle,
         )
+        fused = _jit(
+            numerics.fused_step,
+            frame_measure=measure,
+            frame_model=_jit(so3.frame_model),
+            joint_measure=_jit(numerics.joint_measure),
+            step_command=step_command,
+            joint_box=box,
+            inside_box=inside,
+        )
+        finish = _jit(numerics.finish_tick)
         _COMPILED = SimpleNamespace(
-            fused_step=_jit(
-                numerics.fused_step,
-                frame_measure=measure,
-                frame_model=_jit(so3.frame_model),
-                step_command=step_command,
-                joint_box=box,
-                inside_box=inside,
-            ),
+            fused_step=fused,
+            finish_tick=finish,
+            euler_tick=_jit(numerics.euler_tick, fused_step=fused, finish_tick=finish),
+            TICK_LIMITED=numerics.TICK_LIMITED,
             step_command=step_command,
             inside_box=inside,
             prioritized_projection=projection,

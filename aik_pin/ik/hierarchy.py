@@ -94,12 +94,14 @@ def prioritized_projection(
     for k in range(levels):
         if basis.shape[1] == 0:
             break
+        top = k == 0  # y = 0 and Z = I: their products are skipped
         rows_a = a[starts[k] : starts[k + 1]]
-        residual = b[starts[k] : starts[k + 1]] - rows_a @ y
+        rows_b = b[starts[k] : starts[k + 1]]
+        residual = rows_b.copy() if top else rows_b - rows_a @ y
         if identity[k] > 0.0:
-            y = y + basis @ (basis.T @ residual) / identity[k]
+            y = y + lift(basis, basis.T @ residual, top) / identity[k]
             break
-        m_rows = rows_a @ basis
+        m_rows = np.ascontiguousarray(rows_a) if top else rows_a @ basis
         closing = k + 1 == levels or (k + 2 == levels and identity[k + 1] > 0.0)
         if closing and m_rows.shape[0] <= m_rows.shape[1] and threshold[k] > 0.0:
             # exact when the trace bound proves sigma_min >= threshold (no damping needed)
@@ -107,12 +109,12 @@ def prioritized_projection(
             if inverse.shape[0] > 0 and rules_out_damping(
                 float(np.trace(inverse)), float(np.sum(inverse * inverse)), threshold[k]
             ):
-                y = y + basis @ (m_rows.T @ (inverse @ residual))
+                y = y + lift(basis, m_rows.T @ (inverse @ residual), top)
                 if k + 1 < levels:  # the identity level: (c N)^+ r with N = Z (I - M^+ M) Z^T
                     r_next = b[starts[k + 1] : starts[k + 2]] - a[starts[k + 1] : starts[k + 2]] @ y
-                    local = basis.T @ r_next
+                    local = r_next if top else basis.T @ r_next
                     local = local - m_rows.T @ (inverse @ (m_rows @ local))
-                    y = y + basis @ local / identity[k + 1]
+                    y = y + lift(basis, local, top) / identity[k + 1]
                 break
         u, s, vt = np.linalg.svd(m_rows, full_matrices=k + 1 < levels)
         rank = 0
@@ -123,10 +125,18 @@ def prioritized_projection(
             lams[k] = lam
             gain = s[:rank] / (s[:rank] * s[:rank] + lam * lam)
             kept = np.ascontiguousarray(vt[:rank].T)
-            y = y + basis @ (kept @ (gain * (np.ascontiguousarray(u[:, :rank].T) @ residual)))
+            step = kept @ (gain * (np.ascontiguousarray(u[:, :rank].T) @ residual))
+            y = y + lift(basis, step, top)
         if k + 1 < levels:
-            basis = basis @ np.ascontiguousarray(vt[rank:].T)
+            rest = np.ascontiguousarray(vt[rank:].T)
+            basis = rest if top else basis @ rest
     return y, lams
+
+
+def lift(basis: np.ndarray, local: np.ndarray, identity: bool) -> np.ndarray:
+    """``basis @ local``: coordinates in the free space as a command; ``local`` itself when
+    the basis is the identity."""
+    return local if identity else basis @ local
 
 
 def spd_inverse(gram: np.ndarray) -> np.ndarray:

@@ -35,7 +35,7 @@ from ..tasks.base import KinematicTask
 from ..uncertainty import Uncertainty, bind_all
 from ..uncertainty.base import Bound
 from . import numerics
-from .stack import TaskStack
+from .stack import TaskStack, TickRecord
 
 INTEGRATORS = ("semi-implicit-euler", "rk4")
 
@@ -236,21 +236,63 @@ def track_tasks(
         return stack.step(tk, desired, measured, model, zk, dt, solver)
 
     def rates_of(result: Any) -> np.ndarray:
-        return np.asarray(result.state_rates)
+        return np.array(result.state_rates)  # a copy: the stack reuses its buffer
 
+    record = TickRecord(
+        n=n,
+        bound_rows=bound_rows,
+        max_speed=max_joint_speed,
+        y=np.zeros(arm.nv),
+        level_lams=np.zeros(stack.starts.size - 1),
+        a=np.zeros((total, arm.nv)),
+        b=np.zeros(total),
+        lo=np.zeros(arm.nv),
+        hi=np.zeros(arm.nv),
+        arrays=(qs, vs, qdds, zs, lams, limited, x_rec, e_rec),
+    )
+    stopped = {
+        numerics.TICK_NONFINITE: "non-finite command",
+        numerics.TICK_SPEED: f"joint speed beyond {max_joint_speed:g}",
+    }
     for k in range(n):
         if k == 1 and solver is not numerics:
             stack.use_entry(solver)
-        try:
-            res = evaluate(float(t[k]), stride * k, q, v, z)
-        except SolverFailure as exc:
-            success, message, k_end = False, f"{exc} at t = {t[k]:.4g} s", k
-            break
-        qs[k], zs[k], lams[k], limited[k] = q, z, res.damping_factor, res.limited
-        x_rec[k], e_rec[k] = res.x, res.error
-        over = np.abs(res.error) > bound_rows
-        if over.any():
-            row = int(np.argmax(over))
+        if rk4:
+            try:
+                res = evaluate(float(t[k]), stride * k, q, v, z)
+            except SolverFailure as exc:
+                success, message, k_end = False, f"{exc} at t = {t[k]:.4g} s", k
+                break
+            status = numerics.finish_tick(
+                k, n, res.command, res.damping_factor, res.limited, q, v, z, res.state_rates,
+                res.x, res.error, order, dt, bound_rows,
+                max_joint_speed if k + 1 == n else math.inf, *record.arrays,
+            )  # fmt: skip
+            if status == numerics.TICK_OK and k + 1 < n:
+                z = zs[k].copy()  # finish_tick advanced z by Euler: RK4 restarts from the sample
+                q, v, z, w = _rk4(
+                    evaluate, rates_of, 2 * k + 1, 2 * k + 2, t[k], dt, q, v, z, res, order, arm
+                )
+                qdds[k] = res.command if order == 2 else (w - vs[k]) / dt
+                vs[k + 1] = w
+                if not max(abs(float(w.max())), abs(float(w.min()))) < max_joint_speed:
+                    status = numerics.TICK_SPEED
+        else:
+            for b in bound:
+                b.update(float(t[k]))
+            measured.update(q, v, check=False)
+            if model is not measured:
+                model.update(q, v, check=False)
+            try:
+                status = stack.tick(k, float(t[k]), measured, model, z, dt, solver, record)
+            except SolverFailure as exc:
+                success, message, k_end = False, f"{exc} at t = {t[k]:.4g} s", k
+                break
+            if status == numerics.TICK_OK and k + 1 < n:
+                v = vs[k + 1]
+                q = np.asarray(pin.integrate(arm.model, q, dt * v))
+        if status == numerics.TICK_BOUND:
+            row = int(np.argmax(np.abs(e_rec[k]) > bound_rows))
             name = next(
                 t.name
                 for i, t in enumerate(stack.tasks)
@@ -263,40 +305,8 @@ def track_tasks(
                 k + 1,
             )
             break
-        cmd = res.command
-        if not math.isfinite(float(cmd @ cmd)):
-            success, message, k_end = False, f"non-finite command at t = {t[k]:.4g} s", k + 1
-            break
-        if integrator == "rk4" and k + 1 < n:
-            q, v, z, w = _rk4(
-                evaluate,
-                rates_of,
-                2 * k + 1,
-                2 * k + 2,
-                t[k],
-                dt,
-                q,
-                v,
-                z,
-                res,
-                order,
-                arm,
-            )
-            qdds[k] = cmd if order == 2 else (w - vs[k]) / dt
-        else:
-            w = vs[k] + dt * cmd if order == 2 else cmd
-            qdds[k] = cmd if order == 2 else (w - vs[k]) / dt
-            if k + 1 < n:
-                z = z + dt * rates_of(res)
-                q = np.asarray(pin.integrate(arm.model, q, dt * w))
-                v = w
-        vs[k + 1] = w
-        if not max(abs(float(w.max())), abs(float(w.min()))) < max_joint_speed:
-            success, message, k_end = (
-                False,
-                f"joint speed beyond {max_joint_speed:g} at t = {t[k]:.4g} s",
-                k + 1,
-            )
+        if status != numerics.TICK_OK:
+            success, message, k_end = False, f"{stopped[status]} at t = {t[k]:.4g} s", k + 1
             break
     sl = slice(0, k_end)
     samples = []

@@ -185,8 +185,8 @@ class TaskStack:
         self._jac = np.zeros((total, nv))
         self._drift = np.zeros(total)
         self._rhs, self._rates = np.zeros(total), np.zeros(self.n_states)
-        #: The compiled fused step without numba's dispatcher, once a call fixed its types.
-        self._fused_entry: Any = None
+        #: Compiled functions without numba's dispatcher, once a call fixed their types.
+        self._entries: dict[str, Any] = {}
         self._row_tuple = tuple(self._rows)
         self._layout_frames(first, nv)
         self._layout_limits(nv)
@@ -205,11 +205,45 @@ class TaskStack:
                 entries.append((int(first[i]), task.dim, len(rows)))
                 rows.extend(int(r) for r in task.rows)
         count = len(entries)
+        #: Per task whether the fused step reads it (a frame's or a joint-space task's).
+        self._fused_task = [f >= 0 for f in self._frame_of]
+        #: ``(entry, frame id)`` of the frames the fused step reads.
+        self._fused_frames = [
+            (f, int(task.frame_id))  # type: ignore[attr-defined]
+            for f, task in zip(self._frame_of, self.tasks, strict=True)
+            if f >= 0
+        ]
+        self._joints = np.zeros((0, 3), dtype=np.int64)
+        self._joint_q = self._joint_v = np.zeros(0, dtype=np.int64)
+        self._joint_ref = np.zeros(0)
         self._frames = np.array(entries, dtype=np.int64).reshape(count, 3)
         self._no_frames = np.zeros((0, 3), dtype=np.int64)
         self._frame_rows = np.array(rows, dtype=np.int64)
         self._placements = np.zeros((count, 4, 4))
         self._jac6, self._jdot6 = np.zeros((count, 6, nv)), np.zeros((count, 6, nv))
+
+    def _layout_joints(self) -> None:
+        """The joint-space tasks the fused step reads from ``q`` (their ``joint_form``, known
+        once the tasks have read their start)."""
+        entries: list[tuple[int, int, int]] = []
+        q_index: list[int] = []
+        v_index: list[int] = []
+        refs: list[float] = []
+        self._fused_task = [f >= 0 for f in self._frame_of]
+        for i, task in enumerate(self.tasks):
+            form = getattr(task, "joint_form", None)
+            found = form() if form is not None and self.model.nv >= 2 else None
+            if found is None:
+                continue
+            self._fused_task[i] = True
+            entries.append((self._rows[i].start, task.dim, len(q_index)))
+            q_index.extend(found[0])
+            v_index.extend(found[1])
+            refs.extend(found[2])
+        self._joints = np.array(entries, dtype=np.int64).reshape(len(entries), 3)
+        self._joint_q = np.array(q_index, dtype=np.int64)
+        self._joint_v = np.array(v_index, dtype=np.int64)
+        self._joint_ref = np.array(refs, dtype=float)
 
     def _layout_limits(self, nv: int) -> None:
         """The joint limits of one :class:`JointLimits` go to the fused step's joint box;
@@ -238,14 +272,6 @@ class TaskStack:
         self._box = np.concatenate(
             [base._upper, base._lower, base._accel2, lim.velocity, lim.acceleration]
         )
-
-    def use_entry(self, solver: Any) -> None:
-        """Call ``solver``'s compiled fused step without numba's dispatcher (which checks
-        every argument's type on every call): only once a call has fixed the types, which
-        the stack's own buffers keep."""
-        fused = solver.fused_step
-        if len(fused.signatures) == 1:
-            self._fused_entry = fused.overloads[fused.signatures[0]].entry_point
 
     def rows_of(self, i: int) -> slice:
         """The rows of task ``i`` (in the order given) in a step's per-row arrays."""
@@ -279,7 +305,9 @@ class TaskStack:
         :meth:`step_at` reads by sample index without copies."""
         n = int(np.asarray(grids[0][0]).shape[0])
         total, count = int(self._x.size), int(self._frames.shape[0])
+        self._layout_joints()
         self._grid_xdot_d, self._grid_xddot_d = np.zeros((n, total)), np.zeros((n, total))
+        self._grid_x_d_rows = np.zeros((n, total))
         self._grid_frames = np.zeros((n, count, 6))
         self._grid_x_d = []
         for i, (x_d, xdot_d, xddot_d) in enumerate(grids):
@@ -288,6 +316,8 @@ class TaskStack:
             f = self._frame_of[i]
             if f >= 0:
                 self._grid_frames[:, f] = x_d
+            elif np.shape(x_d)[1:] == (rows.stop - rows.start,):
+                self._grid_x_d_rows[:, rows] = x_d
             self._grid_x_d.append(np.asarray(x_d, dtype=float))
 
     def step(
@@ -349,20 +379,114 @@ class TaskStack:
         The result's per-row arrays are the stack's own buffers, valid until the next step.
         """
         num = numerics if solver is None else solver
-        fused = (
-            num.fused_step if self._fused_entry is None or num is numerics else self._fused_entry
+        fused = self._entry(num, "fused_step")
+        head = self._gather(k, t, measured, model)
+        with np.errstate(invalid="ignore", divide="ignore"):  # inf / inf: an unbounded joint
+            y, lams, a, b, lam, lo, hi, inside = fused(*head, *self._tail(k, z, model, h))
+        y, limited, active = self._settle(y, lams, a, b, lo, hi, inside, model, h, num)
+        return StepResult(
+            y,
+            lam,
+            limited,
+            active,
+            self._x,
+            self._xdot,
+            self._e,
+            self._rhs,
+            self._jac,
+            self._rates,
+            self._row_tuple,
         )
+
+    def tick(
+        self,
+        k: int,
+        t: float,
+        measured: Snapshot,
+        model: Snapshot,
+        z: np.ndarray,
+        h: float,
+        solver: Any,
+        record: TickRecord,
+    ) -> int:
+        """One tick of the semi-implicit Euler loop at sample ``k`` (:meth:`step_at`'s
+        arguments): the step, the record of the sample into ``record`` and the update of the
+        velocity (``record.vs[k + 1]``) and, in place, of ``z``
+        (:func:`aik_pin.ik.numerics.euler_tick`).
+
+        Returns:
+            A ``TICK_*`` code of :mod:`aik_pin.ik.numerics` (never ``TICK_LIMITED``).
+
+        Raises:
+            SolverFailure: The limited solve found no command.
+        """
+        num = numerics if solver is None else solver
+        head = self._gather(k, t, measured, model)
+        tail = self._tail(k, z, model, h)
+        r = record
+        decide = not self._other_limits
+        outputs = (r.bound_rows, r.max_speed, r.y, r.level_lams, r.a, r.b, r.lo, r.hi, *r.arrays)
+        if num is numerics:
+            with np.errstate(invalid="ignore", divide="ignore"):  # inf / inf: unbounded joints
+                status = numerics.euler_tick(k, r.n, decide, *head, *tail, *outputs)
+        else:  # compiled code raises no floating-point warnings
+            status = self._entry(num, "euler_tick")(k, r.n, decide, *head, *tail, *outputs)
+        if status != numerics.TICK_LIMITED:
+            return int(status)
+        inside = bool(num.inside_box(r.y, r.lo, r.hi, 1e-12))
+        y, limited, _ = self._settle(r.y, r.level_lams, r.a, r.b, r.lo, r.hi, inside, model, h, num)
+        lam = float(np.max(r.level_lams)) if r.level_lams.size else 0.0
+        v = model.v
+        return int(
+            self._entry(num, "finish_tick")(
+                k,
+                r.n,
+                y,
+                lam,
+                limited,
+                model.q,
+                v,
+                z,
+                self._rates,
+                self._x,
+                self._e,
+                self.order,
+                float(h),
+                r.bound_rows,
+                r.max_speed,
+                *r.arrays,
+            )
+        )
+
+    def _entry(self, num: Any, name: str) -> Any:
+        """``num``'s function ``name``, compiled ones without numba's dispatcher once
+        :meth:`use_entry` has found their entry points."""
+        if num is numerics:
+            return getattr(numerics, name)
+        return self._entries.get(name) or getattr(num, name)
+
+    def use_entry(self, solver: Any) -> None:
+        """Call ``solver``'s compiled functions without numba's dispatcher (which checks
+        every argument's type on every call): each once a call has fixed its types, which
+        the stack's own buffers keep."""
+        for name in ("fused_step", "euler_tick", "finish_tick"):
+            fn = getattr(solver, name, None)
+            if fn is not None and len(getattr(fn, "signatures", ())) == 1:
+                self._entries[name] = fn.overloads[fn.signatures[0]].entry_point
+
+    def _gather(self, k: int, t: float, measured: Snapshot, model: Snapshot) -> tuple:
+        """Fill the rows of the tasks the fused step does not read, and the frames' arrays
+        of those it does; the fused step's arguments up to ``v``."""
         shared = measured is model
-        frames = self._frames if shared else self._no_frames
+        joints_fused = shared or (measured.q is model.q and measured.v is model.v)
         x_all, xdot_all, e_all = self._x, self._xdot, self._e
         jac_all, drift_all = self._jac, self._drift
-        xdot_d_all, xddot_d_all = self._grid_xdot_d[k], self._grid_xddot_d[k]
-        targets = self._grid_frames[k]
-        for i, task in enumerate(self.tasks):
-            f = self._frame_of[i] if shared else -1
-            if f >= 0:  # read in the fused step from the frame's arrays
-                place, jac6, jdot6 = model.frame_arrays(task.frame_id)  # type: ignore[attr-defined]
+        if shared:  # the fused step reads these frames' arrays
+            for f, frame_id in self._fused_frames:
+                place, jac6, jdot6 = model.frame_arrays(frame_id)
                 self._placements[f], self._jac6[f], self._jdot6[f] = place, jac6, jdot6
+        for i, task in enumerate(self.tasks):
+            if self._fused_task[i] and (shared or (self._frame_of[i] < 0 and joints_fused)):
                 continue
             task.update(t)
             rows = self._rows[i]
@@ -370,67 +494,104 @@ class TaskStack:
             jac, drift = task.model(model)
             x_all[rows], xdot_all[rows], e_all[rows] = x, xdot, e
             jac_all[rows], drift_all[rows] = jac, drift
-        rhs, rates = self._rhs, self._rates
-        p = self._box_limit.positions(model.q) if self._box_limit is not None else self._no_p
-        with np.errstate(invalid="ignore", divide="ignore"):  # inf / inf: an unbounded joint
-            y, lams, a, b, lam, lo, hi, inside = fused(
-                self._placements,
-                self._jac6,
-                self._jdot6,
-                frames,
-                self._frame_rows,
-                targets,
-                model.v,
-                x_all,
-                xdot_all,
-                e_all,
-                jac_all,
-                drift_all,
-                xdot_d_all,
-                xddot_d_all,
-                self.order,
-                z,
-                self.laws_matrix,
-                self.table,
-                self.robust_gain,
-                self.sqrt_w,
-                self.perm,
-                self.starts,
-                self.thresholds,
-                self.max_dampings,
-                self.identity,
-                rhs,
-                rates,
-                self._box,
-                p,
-                float(h),
-                self._box_gain,
-                self._box_flags,
-            )
-        limited = False
-        active = self._none_active
-        if self.limits:
-            found = [
-                r for lim in self._other_limits if (r := lim.rows(model, h, self.order)) is not None
-            ]
-            fits = inside
-            if found:
-                general = [r for r in found if r.matrix is not None]
-                for r in found:
-                    if r.matrix is None:
-                        intersect_boxes(lo, hi, r.lower, r.upper)
-                if len(found) > len(general):
-                    settle_empty(lo, hi)
-                fits = bool(num.inside_box(y, lo, hi, 1e-12))
-                if fits and general:
-                    fits = hierarchy.within(y, (lo, hi), general, 1e-12)
-            else:
-                general = []
-            if not fits and np.all(np.isfinite(y)):
-                y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
-                limited = True
-                tol = 1e-9 * (1.0 + np.abs(y))
-                active = (y >= hi - tol) | (y <= lo + tol)
-        return StepResult(
-            y, lam, limited, active, x_all, xdot_all, e_all, rhs, jac_all, rates, self._row_tuple
+        return (
+            self._placements,
+            self._jac6,
+            self._jdot6,
+            self._frames if shared else self._no_frames,
+            self._frame_rows,
+            self._grid_frames[k],
+            self._joints if joints_fused else self._no_frames,
+            self._joint_q,
+            self._joint_v,
+            self._joint_ref,
+            self._grid_x_d_rows[k],
+            measured.q,
+            model.v,
         )
+
+    def _tail(self, k: int, z: np.ndarray, model: Snapshot, h: float) -> tuple:
+        """The fused step's arguments after ``v``."""
+        p = self._box_limit.positions(model.q) if self._box_limit is not None else self._no_p
+        rows = (self._x, self._xdot, self._e, self._jac, self._drift)
+        layout = (
+            self.laws_matrix,
+            self.table,
+            self.robust_gain,
+            self.sqrt_w,
+            self.perm,
+            self.starts,
+            self.thresholds,
+            self.max_dampings,
+            self.identity,
+            self._rhs,
+            self._rates,
+            self._box,
+        )
+        grids = (self._grid_xdot_d[k], self._grid_xddot_d[k], self.order, z)
+        return (*rows, *grids, *layout, p, float(h), self._box_gain, self._box_flags)
+
+    def _settle(
+        self,
+        y: np.ndarray,
+        lams: np.ndarray,
+        a: np.ndarray,
+        b: np.ndarray,
+        lo: np.ndarray,
+        hi: np.ndarray,
+        inside: bool,
+        model: Snapshot,
+        h: float,
+        num: Any,
+    ) -> tuple[np.ndarray, bool, np.ndarray]:
+        """The limits on the unlimited command ``y``: the other limits' rows, and the QP
+        cascade when ``y`` leaves them. Returns ``(y, limited, active)``."""
+        if not self.limits:
+            return y, False, self._none_active
+        found = [
+            r for lim in self._other_limits if (r := lim.rows(model, h, self.order)) is not None
+        ]
+        fits = inside
+        general = []
+        if found:
+            general = [r for r in found if r.matrix is not None]
+            for r in found:
+                if r.matrix is None:
+                    intersect_boxes(lo, hi, r.lower, r.upper)
+            if len(found) > len(general):
+                settle_empty(lo, hi)
+            fits = bool(num.inside_box(y, lo, hi, 1e-12))
+            if fits and general:
+                fits = hierarchy.within(y, (lo, hi), general, 1e-12)
+        if fits or not np.all(np.isfinite(y)):
+            return y, False, self._none_active
+        y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
+        tol = 1e-9 * (1.0 + np.abs(y))
+        return y, True, (y >= hi - tol) | (y <= lo + tol)
+
+
+@dataclass(frozen=True)
+class TickRecord:
+    """The buffers a run's ticks record into (:meth:`TaskStack.tick`), and the loop's
+    bounds.
+
+    Attributes:
+        n: Samples of the run.
+        bound_rows: Per row the error bound that stops the run, shape (M,).
+        max_speed: The joint speed that stops the run.
+        y, level_lams, a, b, lo, hi: The last step's command, per-level damping factors,
+            weighted rows and right-hand sides, and joint box.
+        arrays: ``(qs, vs, qdds, zs, lams, limited, x, e)``, each with one row per sample
+            (``vs`` one more: the velocity after each sample).
+    """
+
+    n: int
+    bound_rows: np.ndarray
+    max_speed: float
+    y: np.ndarray
+    level_lams: np.ndarray
+    a: np.ndarray
+    b: np.ndarray
+    lo: np.ndarray
+    hi: np.ndarray
+    arrays: tuple[np.ndarray, ...]

@@ -24,6 +24,11 @@ from .base import (
 _SCALAR_JOINTS = ("JointModelR", "JointModelP")
 
 
+def _scalar(joint: Any) -> bool:
+    """True for a 1-DoF revolute or prismatic joint whose coordinate is one entry of q."""
+    return joint.nq == 1 and joint.nv == 1 and joint.shortname().startswith(_SCALAR_JOINTS)
+
+
 class PostureTask(KinematicTask):
     """All joints towards ``q_rest``: coordinates ``x = q_rest^-1 (+) q`` = ``pin.difference(
     q_rest, q)`` (nv), target 0, ``J = I``, drift 0. Works on any joint (continuous, a
@@ -66,6 +71,17 @@ class PostureTask(KinematicTask):
         x = np.asarray(pin.difference(snap.model, self.q_rest, snap.q))
         return x, np.array(snap.v, dtype=float), x_d - x
 
+    def joint_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray] | None:
+        """``(q_index, v_index, ref)`` with ``x = q[q_index] - ref`` when every joint's
+        coordinate is one entry of ``q`` (then ``pin.difference`` is that subtraction), else
+        None. The compiled step reads such a task from ``q`` itself."""
+        model = self._model
+        if model is None or not all(_scalar(model.joints[j]) for j in range(1, model.njoints)):
+            return None
+        q_index = np.array([model.joints[j].idx_q for j in range(1, model.njoints)], np.int64)
+        v_index = np.array([model.joints[j].idx_v for j in range(1, model.njoints)], np.int64)
+        return q_index, v_index, np.asarray(self.q_rest, dtype=float)[q_index]
+
     def model(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         if self._identity.shape[0] != self.dim:
             self._identity, self._zero = np.eye(self.dim), np.zeros(self.dim)
@@ -106,7 +122,7 @@ class JointTask(KinematicTask):
                 )
             joint = model.joints[model.getJointId(name)]
             kind = joint.shortname()
-            if joint.nq != 1 or joint.nv != 1 or not kind.startswith(_SCALAR_JOINTS):
+            if not _scalar(joint):
                 raise InvalidInput(
                     f"joint {name!r} is a {kind}: a JointTask takes 1-DoF revolute or prismatic "
                     "joints (use a PostureTask for continuous and multi-DoF joints)"
@@ -137,6 +153,15 @@ class JointTask(KinematicTask):
     def measure(self, snap: Snapshot, x_d: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         x = np.asarray(snap.q, dtype=float)[self.q_index]
         return x, np.asarray(snap.v, dtype=float)[self.v_index], x_d - x
+
+    def joint_form(self) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """``(q_index, v_index, ref)`` with ``x = q[q_index] - ref`` (``ref = 0``): what the
+        compiled step reads from ``q`` itself."""
+        return (
+            self.q_index.astype(np.int64),
+            self.v_index.astype(np.int64),
+            np.zeros(self.q_index.size),
+        )
 
     def model(self, snap: Snapshot) -> tuple[np.ndarray, np.ndarray]:
         jac = np.zeros((self.dim, snap.nv))
