@@ -25,7 +25,17 @@ from scipy.linalg import null_space
 from scipy.optimize import lsq_linear, minimize
 
 import aik_pin
-from aik_pin import CLIK, TIK, DampedInverse, FrameTask, JointLimits, PostureTask, Snapshot
+from aik_pin import (
+    CLIK,
+    CSOSMAIK,
+    SOSMIK,
+    TIK,
+    DampedInverse,
+    FrameTask,
+    JointLimits,
+    PostureTask,
+    Snapshot,
+)
 from aik_pin import trajectories as tr
 from aik_pin.ik import hierarchy
 from aik_pin.limits import joint_limits
@@ -414,6 +424,10 @@ def test_solve_on_the_panda_with_joint_limits():
     [
         (lambda: TIK(Kp=100.0, Kd=20.0), "semi-implicit-euler"),
         (lambda: TIK(Kp=100.0, Kd=20.0), "rk4"),
+        # laws with states: RK4 must keep each stage's state rates (not the last stage's)
+        (lambda: CSOSMAIK(Kp=2500.0, Kd=100.0, Ki=12500.0, K1=20.0), "semi-implicit-euler"),
+        (lambda: CSOSMAIK(Kp=2500.0, Kd=100.0, Ki=12500.0, K1=20.0), "rk4"),
+        (lambda: SOSMIK(Kp=2500.0, Kd=100.0, Ki=12500.0, K1=20.0, Kr=50.0), "rk4"),
     ],
 )
 def test_track_tasks_with_a_posture_equals_the_single_task_track(law, integrator: str):
