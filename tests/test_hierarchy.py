@@ -497,3 +497,24 @@ def test_cascade_never_fails_on_feasible_random_stacks():
         assert np.all(y >= lo - 1e-8) and np.all(y <= hi + 1e-8)
         g = rows[0].matrix @ y
         assert np.all(g >= rows[0].lower - 1e-8) and np.all(g <= rows[0].upper + 1e-8)
+
+
+# ----------------------------------------------------------------- the small SPD inverse
+@pytest.mark.parametrize("n", [1, 2, 6, 7])
+def test_spd_inverse_against_numpy(n: int):
+    rng = np.random.default_rng(n)
+    for _ in range(20):
+        rows = rng.normal(size=(n, n + 2))
+        gram = rows @ rows.T
+        np.testing.assert_allclose(
+            hierarchy.spd_inverse(gram), np.linalg.inv(gram), rtol=1e-9, atol=1e-12
+        )
+
+
+@pytest.mark.parametrize(
+    "gram",
+    [np.zeros((2, 2)), np.array([[1.0, 2.0], [2.0, 1.0]]), np.array([[np.nan]]), np.ones((3, 3))],
+    ids=["zero", "indefinite", "nan", "rank-one"],
+)
+def test_spd_inverse_refuses_what_is_not_positive_definite(gram: np.ndarray):
+    assert hierarchy.spd_inverse(gram).shape == (0, 0)

@@ -92,13 +92,9 @@ def step_command(
         cascade's input when a limit binds), and the largest damping factor.
     """
     task_laws(e, edot, ff, z, laws, table, robust_gain, rhs, rates)
-    rows, nv = perm.size, jac.shape[1]
-    a = np.empty((rows, nv))
-    b = np.empty(rows)
-    for j in range(rows):
-        k = perm[j]
-        a[j] = sqrt_w[k] * jac[k]
-        b[j] = sqrt_w[k] * rhs[k]
+    weights = sqrt_w[perm]
+    a = jac[perm] * weights.reshape(-1, 1)
+    b = rhs[perm] * weights
     y, lams = prioritized_projection(a, b, starts, thresholds, max_dampings, identity)
     return y, lams, a, b, float(np.max(lams))
 
@@ -146,6 +142,7 @@ def joint_measure(
 
 
 def fused_step(
+    k: int,
     placements: np.ndarray,
     jacobians: np.ndarray,
     jdots: np.ndarray,
@@ -185,7 +182,9 @@ def fused_step(
     gain: float,
     flags: np.ndarray,
 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray, float, np.ndarray, np.ndarray, bool]:
-    """One step from the frames' arrays to the unlimited command and the joint box.
+    """Sample ``k``'s step from the frames' arrays to the unlimited command and the joint
+    box; ``frame_targets`` (N, frames, 6), ``x_d``, ``xdot_d``, ``xddot_d`` (N, M) are the
+    targets on the run's time grid.
 
     The frame tasks (``frames``: per task its first row, dimension and first entry of
     ``frame_rows``, the rows of the 6 it keeps) are read from their placement (4x4),
@@ -213,7 +212,7 @@ def fused_step(
             pos,
             rot,
             twist,
-            frame_targets[f],
+            frame_targets[k, f],
             rows,
             x[r0 : r0 + m],
             xdot[r0 : r0 + m],
@@ -228,15 +227,15 @@ def fused_step(
             joint_q[k0 : k0 + m],
             joint_v[k0 : k0 + m],
             joint_ref[k0 : k0 + m],
-            x_d[r0 : r0 + m],
+            x_d[k, r0 : r0 + m],
             x[r0 : r0 + m],
             xdot[r0 : r0 + m],
             e[r0 : r0 + m],
             jac[r0 : r0 + m],
             drift[r0 : r0 + m],
         )
-    edot = xdot_d - xdot
-    ff = xddot_d - drift if order == 2 else xdot_d.copy()
+    edot = xdot_d[k] - xdot
+    ff = xddot_d[k] - drift if order == 2 else xdot_d[k].copy()
     y, lams, a, b, lam = step_command(
         e,
         edot,
@@ -407,6 +406,7 @@ def euler_tick(
         :func:`finish_tick`'s result.
     """
     y, level_lams, a, b, lam, lo, hi, inside = fused_step(
+        k,
         placements,
         jacobians,
         jdots,

@@ -319,6 +319,7 @@ class TaskStack:
             elif np.shape(x_d)[1:] == (rows.stop - rows.start,):
                 self._grid_x_d_rows[:, rows] = x_d
             self._grid_x_d.append(np.asarray(x_d, dtype=float))
+        self._cache_arguments()
 
     def step(
         self,
@@ -382,7 +383,7 @@ class TaskStack:
         fused = self._entry(num, "fused_step")
         head = self._gather(k, t, measured, model)
         with np.errstate(invalid="ignore", divide="ignore"):  # inf / inf: an unbounded joint
-            y, lams, a, b, lam, lo, hi, inside = fused(*head, *self._tail(k, z, model, h))
+            y, lams, a, b, lam, lo, hi, inside = fused(k, *head, *self._tail(k, z, model, h))
         y, limited, active = self._settle(y, lams, a, b, lo, hi, inside, model, h, num)
         return StepResult(
             y,
@@ -476,45 +477,72 @@ class TaskStack:
 
     def _gather(self, k: int, t: float, measured: Snapshot, model: Snapshot) -> tuple:
         """Fill the rows of the tasks the fused step does not read, and the frames' arrays
-        of those it does; the fused step's arguments up to ``v``."""
+        of those it does; the fused step's arguments after ``k`` up to ``v``."""
         shared = measured is model
         joints_fused = shared or (measured.q is model.q and measured.v is model.v)
-        x_all, xdot_all, e_all = self._x, self._xdot, self._e
-        jac_all, drift_all = self._jac, self._drift
         if shared:  # the fused step reads these frames' arrays
             for f, frame_id in self._fused_frames:
                 place, jac6, jdot6 = model.frame_arrays(frame_id)
                 self._placements[f], self._jac6[f], self._jdot6[f] = place, jac6, jdot6
-        for i, task in enumerate(self.tasks):
-            if self._fused_task[i] and (shared or (self._frame_of[i] < 0 and joints_fused)):
-                continue
+        python_tasks = (
+            self._python_tasks[0] if shared else self._python_tasks[1 if joints_fused else 2]
+        )
+        for i, task in python_tasks:
             task.update(t)
             rows = self._rows[i]
             x, xdot, e = task.measure(measured, self._grid_x_d[i][k])
             jac, drift = task.model(model)
-            x_all[rows], xdot_all[rows], e_all[rows] = x, xdot, e
-            jac_all[rows], drift_all[rows] = jac, drift
-        return (
-            self._placements,
-            self._jac6,
-            self._jdot6,
-            self._frames if shared else self._no_frames,
-            self._frame_rows,
-            self._grid_frames[k],
-            self._joints if joints_fused else self._no_frames,
-            self._joint_q,
-            self._joint_v,
-            self._joint_ref,
-            self._grid_x_d_rows[k],
-            measured.q,
-            model.v,
-        )
+            self._x[rows], self._xdot[rows], self._e[rows] = x, xdot, e
+            self._jac[rows], self._drift[rows] = jac, drift
+        frames = self._frame_args if shared else self._no_frame_args
+        joints = self._joint_args if joints_fused else self._no_joint_args
+        return (*frames, *joints, measured.q, model.v)
 
     def _tail(self, k: int, z: np.ndarray, model: Snapshot, h: float) -> tuple:
         """The fused step's arguments after ``v``."""
         p = self._box_limit.positions(model.q) if self._box_limit is not None else self._no_p
-        rows = (self._x, self._xdot, self._e, self._jac, self._drift)
-        layout = (
+        return (*self._row_args, z, *self._layout_args, p, float(h), *self._box_args)
+
+    def _cache_arguments(self) -> None:
+        """The fused step's arguments that stay the same objects from tick to tick (the
+        buffers, the layout, the targets' grids), grouped as :meth:`_gather` and
+        :meth:`_tail` pass them; and the tasks Python reads (``(index, task)``) when the
+        measured arm is the model, when only the joint tasks are fused, and when none is."""
+        tasks = list(enumerate(self.tasks))
+        fused, frame_of = self._fused_task, self._frame_of
+        self._python_tasks = (
+            [(i, task) for i, task in tasks if not fused[i]],
+            [(i, task) for i, task in tasks if not (fused[i] and frame_of[i] < 0)],
+            tasks,
+        )
+        self._frame_args = (
+            self._placements,
+            self._jac6,
+            self._jdot6,
+            self._frames,
+            self._frame_rows,
+            self._grid_frames,
+        )
+        self._no_frame_args = (*self._frame_args[:3], self._no_frames, *self._frame_args[4:])
+        self._joint_args = (
+            self._joints,
+            self._joint_q,
+            self._joint_v,
+            self._joint_ref,
+            self._grid_x_d_rows,
+        )
+        self._no_joint_args = (self._no_frames, *self._joint_args[1:])
+        self._row_args = (
+            self._x,
+            self._xdot,
+            self._e,
+            self._jac,
+            self._drift,
+            self._grid_xdot_d,
+            self._grid_xddot_d,
+            self.order,
+        )
+        self._layout_args = (
             self.laws_matrix,
             self.table,
             self.robust_gain,
@@ -528,8 +556,7 @@ class TaskStack:
             self._rates,
             self._box,
         )
-        grids = (self._grid_xdot_d[k], self._grid_xddot_d[k], self.order, z)
-        return (*rows, *grids, *layout, p, float(h), self._box_gain, self._box_flags)
+        self._box_args = (self._box_gain, self._box_flags)
 
     def _settle(
         self,
