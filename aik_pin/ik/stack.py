@@ -13,7 +13,7 @@ from __future__ import annotations
 
 import copy
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 import numpy as np
@@ -426,12 +426,11 @@ class TaskStack:
         tail = self._tail(k, z, model, h)
         r = record
         decide = not self._other_limits
-        outputs = (r.bound_rows, r.max_speed, r.y, r.level_lams, r.a, r.b, r.lo, r.hi, *r.arrays)
         if num is numerics:
             with np.errstate(invalid="ignore", divide="ignore"):  # inf / inf: unbounded joints
-                status = numerics.euler_tick(k, r.n, decide, *head, *tail, *outputs)
+                status = numerics.euler_tick(k, r.n, decide, *head, *tail, *r.outputs)
         else:  # compiled code raises no floating-point warnings
-            status = self._entry(num, "euler_tick")(k, r.n, decide, *head, *tail, *outputs)
+            status = self._entry(num, "euler_tick")(k, r.n, decide, *head, *tail, *r.outputs)
         if status != numerics.TICK_LIMITED:
             return int(status)
         inside = bool(num.inside_box(r.y, r.lo, r.hi, 1e-12))
@@ -622,3 +621,9 @@ class TickRecord:
     lo: np.ndarray
     hi: np.ndarray
     arrays: tuple[np.ndarray, ...]
+    #: ``euler_tick``'s arguments from ``bound_rows`` on, in its order.
+    outputs: tuple = field(init=False)
+
+    def __post_init__(self) -> None:
+        outputs = (self.bound_rows, self.max_speed, self.y, self.level_lams, self.a, self.b)
+        object.__setattr__(self, "outputs", (*outputs, self.lo, self.hi, *self.arrays))

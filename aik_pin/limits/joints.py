@@ -38,6 +38,8 @@ class _JointLimit(Limit):
         # joints whose coordinate is one entry of q (no continuous joint, no free rotation)
         self._plain = not any(lim.continuous) and not any(getattr(lim, "rotation", ()))
         self._q_index = np.asarray(lim.q_index, dtype=np.intp)
+        #: q is the joints' coordinates itself (every joint one entry of q, in order).
+        self._q_is_p = self._plain and np.array_equal(self._q_index, np.arange(lim.nv))
         self._upper, self._lower = lim.enforced_upper, lim.enforced_lower
         self._accel2 = np.concatenate([lim.acceleration, lim.acceleration])
         self._velocity, self._neg_velocity = lim.velocity.copy(), -lim.velocity
@@ -48,7 +50,10 @@ class _JointLimit(Limit):
             arr.setflags(write=False)
 
     def positions(self, q: np.ndarray) -> np.ndarray:
-        """Each joint's coordinate (:meth:`JointLimits.positions`), shape (nv,)."""
+        """Each joint's coordinate (:meth:`JointLimits.positions`), shape (nv,); ``q``
+        itself (not a copy) when it is that already."""
+        if self._q_is_p and q.shape == self._q_index.shape:
+            return q
         return q[self._q_index] if self._plain else self.joint_limits.positions(q)
 
 
