@@ -103,9 +103,11 @@ def pink_multitask_us(steps: int) -> float:
 def measure(steps: int, single_steps: int, repeats: int) -> list[str]:
     """The section's lines: both tables, measured now (progress on stderr)."""
     lines = [HEADING, ""]
+    load = os.getloadavg()[0]
     lines += [
         f"Measured by `{COMMAND}` ({repeats} interleaved repeats, medians; {steps} steps "
-        f"of {DT:g} s for the multi-task case, {single_steps} for the single-task one).",
+        f"of {DT:g} s for the multi-task case, {single_steps} for the single-task one), "
+        f"on {os.cpu_count()} cores at a load average of {load:.2f} when it started.",
         "",
     ]
     aik_multitask_us(20, True)  # load (or compile) the numba kernels before timing
@@ -154,7 +156,7 @@ def main(argv: list[str] | None = None) -> int:
     )
     parser.add_argument("--steps", type=int, default=4000, help="multi-task steps per repeat")
     parser.add_argument("--single-steps", type=int, default=5000, help="single-task steps")
-    parser.add_argument("--repeats", type=int, default=3, help="interleaved repeats")
+    parser.add_argument("--repeats", type=int, default=5, help="interleaved repeats")
     parser.add_argument("--write-docs", action="store_true", help="update docs/PERFORMANCE.md")
     parser.add_argument("--docs-dir", type=Path, default=None, help="where PERFORMANCE.md is")
     args = parser.parse_args(argv)

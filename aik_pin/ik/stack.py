@@ -37,7 +37,7 @@ from ..tasks.frame import FrameTask
 from . import hierarchy, numerics
 
 
-@dataclass(frozen=True)
+@dataclass(frozen=True, repr=False)
 class StepResult:
     """The command of one step and how it was found.
 
@@ -67,6 +67,14 @@ class StepResult:
     jacobian: np.ndarray
     state_rates: np.ndarray
     rows: tuple[slice, ...]
+
+    def __repr__(self) -> str:
+        err = float(np.max(np.abs(self.error))) if self.error.size else 0.0
+        flags = ", limited" if self.limited else ""
+        return (
+            f"StepResult(command of {self.command.size} joints, max|error| {err:.3g}, "
+            f"damping {self.damping_factor:.3g}{flags})"
+        )
 
 
 class TaskStack:
