@@ -10,6 +10,8 @@ extra, ``pip install "aik_pin[EXTRA]"``:
 - ``dask`` (distributed): a sweep on a Dask cluster (``--scheduler``);
 - ``fast`` (numba): the compiled step; without it the readable path runs;
 - ``mujoco`` (mujoco): the MuJoCo plant;
+- ``motion`` (ruckig): :class:`~aik_pin.trajectories.Waypoints` and
+  :class:`~aik_pin.trajectories.Stream` (jerk-limited motions);
 - ``bench`` (pin-pink and the measuring tools): ``aik-pin bench``.
 
 :func:`require` imports a module or raises :class:`~aik_pin.errors.MissingExtra` naming the

@@ -12,7 +12,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from typing import NamedTuple
+from typing import Any, NamedTuple
 
 import numpy as np
 import pinocchio as pin
@@ -181,7 +181,11 @@ class Tracker:
         controller.gains_for(m)  # gain shapes are checked now, not at the first tick
         self.measured_arm, self.model_arm = arm.copy(), arm.copy()
         self.bound = bind_all(uncertainty, plant=self.measured_arm, controller=self.model_arm)
-        self.desired = DesiredSignals(trajectory, m, controller.order, self.period)
+        self.desired: DesiredSignals | StreamedSignals = (
+            StreamedSignals(trajectory, m, controller.order)
+            if getattr(trajectory, "streamed", False)
+            else DesiredSignals(trajectory, m, controller.order, self.period)
+        )
         self._shapes = ((arm.nq,), (arm.nv,))
         self.loop: ClosedLoop | None = None
         self.z = np.zeros(0)
@@ -233,6 +237,29 @@ class Tracker:
             self.loop.compiled.warm_tick(q, v, first, self.period or 0.0)
         self._t = None
         self._t_reset = t
+
+    def set_target(self, target: ArrayLike | tuple, velocity: ArrayLike | None = None) -> None:
+        """Send a new target to a tracker made on a :class:`~aik_pin.trajectories.Stream`.
+
+        The stream's filter plans from its state at the last tick (or the reset time) to
+        ``target``; the next :meth:`step` already follows it.
+
+        Args:
+            target: A position (3,) [m] or a pose (a 6-vector ``[p, log3 R]`` or ``(p, R)``).
+            velocity: The target's velocity [m/s; rad/s], or ``None`` (0).
+
+        Raises:
+            InvalidInput: Not a streamed tracker, called before :meth:`reset`, or a bad
+                target.
+        """
+        desired = self.desired
+        if not isinstance(desired, StreamedSignals):
+            raise InvalidInput(
+                "set_target needs a tracker made on a trajectories.Stream (its task-space "
+                f"limits), got a {type(self.trajectory).__name__}"
+            )
+        self._ready()
+        desired.stream.set_target(self._t_reset if self._t is None else self._t, target, velocity)
 
     @property
     def path(self) -> str:
@@ -367,6 +394,29 @@ class Tracker:
         if not math.isfinite(float(q @ q + qdot @ qdot)):
             raise InvalidInput(f"expected finite q and qdot, got {q.tolist()}, {qdot.tolist()}")
         return q, qdot
+
+
+class StreamedSignals:
+    """``[x_d, xdot_d, ff]`` of a :class:`~aik_pin.trajectories.Stream`, computed at each
+    tick (never in blocks, so a new target is seen at the next tick)."""
+
+    def __init__(self, stream: Trajectory, dim: int, order: int):
+        self.stream: Any = stream
+        self.dim, self.order = dim, order
+        self._row = np.empty(3 * dim)
+
+    def use_grid(self, t: np.ndarray, rows: np.ndarray) -> None:
+        """Ignored: a stream's future is not known ahead."""
+
+    def reset(self, t0: float) -> None:
+        """Nothing to restart: the stream keeps its motion."""
+
+    def at(self, t: float) -> np.ndarray:
+        """``[x_d, xdot_d, ff]`` at ``t`` [s], shape (3m,)."""
+        x, v, a = self.stream.at(t)
+        m, row = self.dim, self._row
+        row[:m], row[m : 2 * m], row[2 * m :] = x, v, a if self.order == 2 else v
+        return row
 
 
 def tick_command_into(

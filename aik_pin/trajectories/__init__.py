@@ -25,8 +25,25 @@ from typing import Protocol, runtime_checkable
 import numpy as np
 import pinocchio as pin
 
-from .checks import finite_vector, number_array, positive_number
-from .errors import InvalidInput, UnknownName, names_list
+from ..checks import finite_vector, number_array, positive_number
+from ..errors import InvalidInput, UnknownName, names_list
+from .recorded import Recorded
+from .stream import Stream
+from .waypoints import Waypoints
+
+__all__ = [
+    "Circle",
+    "PoseTrajectory",
+    "Recorded",
+    "Sinusoid",
+    "Stacked",
+    "Stream",
+    "Trajectory",
+    "Waypoints",
+    "declared_axes",
+    "evaluate",
+    "preset",
+]
 
 Samples = tuple[np.ndarray, np.ndarray, np.ndarray]
 

@@ -1,0 +1,219 @@
+"""``Stream``: a target sent at its own rate, filtered online into a consistent motion.
+
+A device or a planner sends targets at 30-500 Hz, with noise, jumps and dropouts. Fed
+directly to a second-order law, each jump is an impulse in the command. ``Stream`` keeps
+a jerk-limited Ruckig profile (:mod:`.motion` says why Ruckig) from its state at the time a
+target arrives to that target, as Ruckig's online mode does on each new input: ``x_d``,
+``xdot_d`` and ``xddot_d`` are its samples, continuous and within the limits, and a target
+set at time ``t_k`` changes the motion right after ``t_k``.
+
+After the profile ends the motion continues at the target's ``velocity`` (a device's
+velocity hint; 0 by default). Orientations move through the rotation vector ``phi`` from
+the orientation at the time of the target (:mod:`.rotations`): the limits apply to the
+components of ``phidot`` and ``phiddot`` (``|w| <= |phidot|``).
+
+Without limits (``Stream(start)``) there is no filter: ``x_d`` jumps to each target with
+``xdot_d = xddot_d = 0`` (the raw target, for comparison; Ruckig is then not needed).
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+from pinocchio import exp3, log3
+
+from ..checks import finite_vector, real_number
+from ..errors import InvalidInput
+from .motion import (
+    POSE_AXES,
+    POSE_UNITS,
+    POSITION_AXES,
+    PositionPart,
+    as_pose,
+    limits_of,
+    ruckig_module,
+)
+from .rotations import chart_rates, world_rates
+
+
+class Stream:
+    """A streamed target and its jerk-limited filter.
+
+    Args:
+        start: Where the motion rests at first: a position (3,) [m] or a pose (a 6-vector
+            ``[p, log3 R]`` or a pair ``(p, R)``).
+        max_velocity, max_acceleration, max_jerk: Task-space limits (one number, per
+            coordinate, or for a pose ``(linear, angular)``) [m/s, m/s^2, m/s^3; rad/s...];
+            all three ``None``: the raw target (see the module docstring).
+        t0: Time of the start [s].
+
+    Raises:
+        InvalidInput: Bad start or limits. MissingExtra: no Ruckig (the ``motion`` extra).
+    """
+
+    streamed = True
+
+    def __init__(
+        self,
+        start: Any,
+        *,
+        max_velocity: Any = None,
+        max_acceleration: Any = None,
+        max_jerk: Any = None,
+        t0: float = 0.0,
+    ):
+        given = [lim is not None for lim in (max_velocity, max_acceleration, max_jerk)]
+        if any(given) and not all(given):
+            raise InvalidInput(
+                "expected all of max_velocity, max_acceleration and max_jerk, or none "
+                "(the raw target)"
+            )
+        self.filtered = all(given)
+        position, rotation = as_pose(start, "stream start")
+        self.pose = rotation is not None
+        self.dim = 6 if self.pose else 3
+        self.axes = POSE_AXES if self.pose else POSITION_AXES
+        self.units = POSE_UNITS if self.pose else ("m", "m", "m")
+        self.targets_set = 0
+        if not self.filtered:
+            self.max_velocity = self.max_acceleration = self.max_jerk = np.full(self.dim, np.inf)
+            self.hold(float(real_number(t0, "t0 [s]")), position, rotation)
+            return
+        self._ruckig = ruckig_module()
+        self.max_velocity = limits_of(max_velocity, "max_velocity", self.pose)
+        self.max_acceleration = limits_of(max_acceleration, "max_acceleration", self.pose)
+        self.max_jerk = limits_of(max_jerk, "max_jerk", self.pose)
+        self._planner = self._ruckig.Ruckig(self.dim)
+        self._input = self._ruckig.InputParameter(self.dim)
+        self._profile = self._ruckig.Trajectory(self.dim)
+        self._input.max_velocity = self.max_velocity.tolist()
+        self._input.max_acceleration = self.max_acceleration.tolist()
+        self._input.max_jerk = self.max_jerk.tolist()
+        self.hold(float(real_number(t0, "t0 [s]")), position, rotation)
+
+    def hold(self, t: float, position: np.ndarray, rotation: np.ndarray | None) -> None:
+        """Rest at ``position`` (and ``rotation``) from time ``t`` [s]."""
+        self._t0, self._duration = t, 0.0
+        self._start = np.concatenate([position, np.zeros(3)]) if self.pose else position.copy()
+        self._rotation = np.eye(3) if rotation is None else np.asarray(rotation, dtype=float)
+        self._end = self._start.copy()
+        self._end_velocity = np.zeros(self.dim)
+        self._moving = False
+
+    def set_target(self, t: float, target: Any, velocity: Any = None) -> None:
+        """A new target from time ``t`` [s] on (the motion so far is kept up to ``t``).
+
+        Args:
+            t: When the target takes over [s] (the time of the last tick).
+            target: A position (3,) or a pose (6-vector or ``(p, R)``), like the start.
+            velocity: The target's velocity [m/s; rad/s, world axes], or ``None`` (0);
+                clipped to ``max_velocity``.
+
+        Raises:
+            InvalidInput: Bad target or velocity, or a time before the current motion.
+        """
+        t = float(real_number(t, "t [s]"))
+        if t < self._t0:
+            raise InvalidInput(f"expected a target time >= {self._t0} s, got {t}")
+        position, rotation = as_pose(target, "streamed target")
+        if (rotation is not None) != self.pose:
+            kind = "pose" if self.pose else "position"
+            raise InvalidInput(f"this stream moves a {kind}: expected a {kind} target")
+        vel = (
+            np.zeros(self.dim)
+            if velocity is None
+            else finite_vector(velocity, "target velocity", self.dim)
+        )
+        vel = np.clip(vel, -self.max_velocity, self.max_velocity)
+        self.targets_set += 1
+        if not self.filtered:
+            self.hold(t, position, rotation)
+            return
+        x, v, a = self._state(t)
+        inp = self._input
+        if self.pose:
+            ref = exp3(x[3:])
+            goal = log3(rotation @ ref.T)
+            start_rates = chart_rates(np.zeros(3), v[3:], a[3:])
+            end_rate = chart_rates(goal, vel[3:], np.zeros(3))[0]
+            current = np.concatenate([x[:3], np.zeros(3)])
+            cur_v = np.concatenate([v[:3], start_rates[0]])
+            cur_a = np.concatenate([a[:3], start_rates[1]])
+            goal_x = np.concatenate([position, goal])
+            goal_v = np.concatenate([vel[:3], end_rate])
+            self._rotation = ref
+        else:
+            current, cur_v, cur_a, goal_x, goal_v = x, v, a, position, vel
+        lim_v, lim_a = self.max_velocity, self.max_acceleration
+        inp.current_position = current.tolist()
+        inp.current_velocity = np.clip(cur_v, -lim_v, lim_v).tolist()
+        inp.current_acceleration = np.clip(cur_a, -lim_a, lim_a).tolist()
+        inp.target_position = goal_x.tolist()
+        inp.target_velocity = np.clip(goal_v, -lim_v, lim_v).tolist()
+        inp.target_acceleration = [0.0] * self.dim
+        result = self._planner.calculate(inp, self._profile)
+        if result not in (self._ruckig.Result.Working, self._ruckig.Result.Finished):
+            raise InvalidInput(f"the stream filter found no profile to the target ({result})")
+        self._t0, self._duration, self._moving = t, float(self._profile.duration), True
+        self._end = np.array(inp.target_position)
+        self._end_velocity = np.array(inp.target_velocity)
+
+    def _chart(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Coordinates (position and ``phi``), rates and accelerations at ``t``."""
+        local = t - self._t0
+        if not self._moving or local <= 0.0:
+            if self._moving:
+                p, v, a = self._profile.at_time(0.0)
+                return np.array(p), np.array(v), np.array(a)
+            return self._start.copy(), np.zeros(self.dim), np.zeros(self.dim)
+        if local < self._duration:
+            p, v, a = self._profile.at_time(local)
+            return np.array(p), np.array(v), np.array(a)
+        after = local - self._duration
+        return self._end + after * self._end_velocity, self._end_velocity.copy(), np.zeros(self.dim)
+
+    def _state(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Task coordinates, velocity and acceleration at ``t`` [s], each (dim,)."""
+        x, v, a = self._chart(t)
+        if self.pose:
+            phi = x[3:].copy()
+            v[3:], a[3:] = world_rates(phi, v[3:], a[3:])
+            x[3:] = log3(exp3(phi) @ self._rotation)
+        return x, v, a
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Pose, velocity, acceleration at ``t`` [s], each (N, dim), of the current motion."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        out = [np.empty((t.size, self.dim)) for _ in range(3)]
+        for k in range(t.size):
+            x, v, a = self._state(float(t[k]))
+            out[0][k], out[1][k], out[2][k] = x, v, a
+        return out[0], out[1], out[2]
+
+    def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The sample at one time [s], each (dim,)."""
+        return self._state(float(t))
+
+    def sample_orientation(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rotation vectors, angular velocities and accelerations (each (N, 3))."""
+        if not self.pose:
+            raise InvalidInput("this stream moves a position: it has no orientation")
+        x, v, a = self.sample(t)
+        return x[:, 3:], v[:, 3:], a[:, 3:]
+
+    @property
+    def position(self) -> PositionPart:
+        """The position rows (dim 3), for ``FrameTask(..., position=...)``."""
+        return PositionPart(self)
+
+    def record(self) -> dict[str, Any]:
+        """The filter's settings, for a result's JSON record."""
+        return {
+            "type": "stream",
+            "filter": "ruckig" if self.filtered else "none (raw target)",
+            "max_velocity": self.max_velocity.tolist(),
+            "max_acceleration": self.max_acceleration.tolist(),
+            "max_jerk": self.max_jerk.tolist(),
+            "targets_set": self.targets_set,
+        }
