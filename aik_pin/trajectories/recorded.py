@@ -5,11 +5,11 @@ that minimises ``sum (y_k - f(t_k))^2 + lam * integral f''(t)^2 dt``; the veloci
 acceleration are its first two derivatives, so the three agree exactly.
 
 The smoothing is given as a cut-off frequency ``cutoff`` [Hz]: on samples spaced ``h``
-[s], the spline's gain is about ``1 / (1 + lam (2 pi f)^4 / h)``, which is one half at
-``f = cutoff`` for ``lam = h / (2 pi cutoff)^4``. Rule: ``cutoff = sample rate / 20`` by
-default (50 Hz for a 1 kHz recording, 5 Hz at 100 Hz): far below the Nyquist frequency,
-where sensor noise lives, and above the few hertz of a hand or a planner's path. Lower it
-for noisier data; ``cutoff=None`` takes the rule.
+[s], the spline's gain at frequency ``f`` is about ``1 / (1 + h lam (2 pi f)^4)``, one half
+at ``f = cutoff`` for ``lam = 1 / (h (2 pi cutoff)^4)`` (``tests/test_motions.py`` measures
+it). Rule: ``cutoff = sample rate / 20`` by default (50 Hz for a 1 kHz recording, 5 Hz at
+100 Hz): far below the Nyquist frequency, where sensor noise lives, and above the few
+hertz of a hand or a planner's path. Lower it for noisier data.
 
 Orientations (``rx, ry, rz`` columns, rotation vectors [rad]) are smoothed as the rotation
 vector ``phi`` of ``R_k R_0^T`` (:mod:`.rotations`), so they must stay within 3 rad of the
@@ -96,7 +96,7 @@ class Recorded:
         self.cutoff = (
             self.sample_rate / 20.0 if cutoff is None else positive_number(cutoff, "cutoff [Hz]")
         )
-        self.lam = h / (2.0 * math.pi * self.cutoff) ** 4
+        self.lam = 1.0 / (h * (2.0 * math.pi * self.cutoff) ** 4)
         self.t = t
         self.source: dict[str, Any] = {}
         self.dim = values.shape[1]

@@ -1,0 +1,292 @@
+"""Real motions: waypoints (Ruckig), recorded paths (splines) and streamed targets."""
+
+from __future__ import annotations
+
+import sys
+
+import numpy as np
+import pinocchio as pin
+import pytest
+
+import aik_pin
+from aik_pin import robots, trajectories
+from aik_pin.controllers import LAWS
+from aik_pin.errors import InvalidInput, MissingExtra
+
+LIMITS = {"max_velocity": 0.5, "max_acceleration": 2.0, "max_jerk": 20.0}
+POSE_LIMITS = {"max_velocity": (0.5, 1.0), "max_acceleration": (2.0, 4.0), "max_jerk": (20, 40)}
+POINTS = [[0.0, 0.0, 0.0], [0.3, 0.1, 0.0], [0.3, 0.3, 0.2], [0.0, 0.2, 0.1]]
+POSES = [
+    [0.4, 0.0, 0.5, np.pi, 0.0, 0.0],
+    [0.5, 0.1, 0.3, 2.8, 0.3, 0.2],
+    [0.3, -0.2, 0.4, 2.9, -0.4, 0.6],
+]
+
+
+def central(x: np.ndarray, h: float) -> np.ndarray:
+    """Central differences of rows ``x`` sampled every ``h`` (rows 1..N-2)."""
+    return (x[2:] - x[:-2]) / (2 * h)
+
+
+def angular_differences(rvec: np.ndarray, h: float) -> np.ndarray:
+    """World angular velocity from rotation vectors ``log3(R(t+h) R(t-h)^T) / 2h``."""
+    return np.array(
+        [
+            pin.log3(pin.exp3(rvec[k + 2]) @ pin.exp3(rvec[k]).T) / (2 * h)
+            for k in range(rvec.shape[0] - 2)
+        ]
+    )
+
+
+def check_consistent(traj, t: np.ndarray, tol_v: float, tol_a: float, pose: bool) -> None:
+    h = float(t[1] - t[0])
+    x, v, a = traj.sample(t)
+    assert np.max(np.abs(central(x[:, :3], h) - v[1:-1, :3])) < tol_v
+    assert np.max(np.abs(central(v, h) - a[1:-1])) < tol_a
+    if pose:
+        assert np.max(np.abs(angular_differences(x[:, 3:], h) - v[1:-1, 3:])) < tol_v
+
+
+def check_limits(traj, t: np.ndarray, limits: dict) -> None:
+    x, v, a = traj.sample(t)
+    h = float(t[1] - t[0])
+    jerk = central(a, h)
+    assert np.all(np.abs(v) <= traj.max_velocity * (1 + 1e-9) + 1e-12)
+    assert np.all(np.abs(a) <= traj.max_acceleration * (1 + 1e-9) + 1e-12)
+    # jerk from differences of a piecewise-linear acceleration: exact away from switches
+    assert np.all(np.abs(jerk) <= traj.max_jerk * (1 + 1e-6) + 1e-9)
+
+
+# ------------------------------------------------------------------ waypoints
+@pytest.mark.parametrize("blend", [0.0, 0.6])
+def test_position_waypoints_are_consistent_within_limits_and_pass_the_points(blend):
+    wp = trajectories.Waypoints(POINTS, blend=blend, **LIMITS)
+    t = np.arange(-0.1, wp.end_time + 0.1, 1e-4)
+    # h = 1e-4 s: central differences err by h^2/6 * jerk = 3e-8 m/s; acceleration
+    # differences at a jerk switch by h * jerk = 2e-3 m/s^2
+    check_consistent(wp, t, tol_v=1e-6, tol_a=2.5e-3, pose=False)
+    check_limits(wp, t, LIMITS)
+    ends = np.cumsum([0.0] + [s.duration for s in wp.sections])
+    x, v, _ = wp.sample(ends)
+    assert np.allclose(x, POINTS, atol=1e-9)
+    assert np.allclose(v[[0, -1]], 0.0, atol=1e-9)
+    assert (np.abs(v[1:-1]).max() > 0.05) == (blend > 0)
+
+
+def test_blend_makes_the_path_faster():
+    stop = trajectories.Waypoints(POINTS, **LIMITS)
+    blended = trajectories.Waypoints(POINTS, blend=0.6, **LIMITS)
+    assert blended.duration < stop.duration
+
+
+def test_pose_waypoints_orientation_is_consistent_through_the_log_map():
+    wp = trajectories.Waypoints(POSES, **POSE_LIMITS)
+    t = np.arange(0.0, wp.end_time, 1e-4)
+    check_consistent(wp, t, tol_v=1e-6, tol_a=5e-3, pose=True)
+    check_limits(wp, t, POSE_LIMITS)
+    x, _, _ = wp.sample(np.array([wp.end_time + 1.0]))
+    target = pin.exp3(np.array(POSES[-1][3:]))
+    assert np.linalg.norm(pin.log3(pin.exp3(x[0, 3:]) @ target.T)) < 1e-9
+    r, w, alpha = wp.sample_orientation(t[:5])
+    assert r.shape == w.shape == alpha.shape == (5, 3)
+    assert wp.position.dim == 3
+
+
+def test_times_fix_the_sections_and_too_short_ones_are_refused():
+    wp = trajectories.Waypoints(POINTS, times=[1.0, 3.0, 5.0, 6.5], **LIMITS)
+    assert wp.start_time == 1.0 and wp.end_time == pytest.approx(6.5)
+    x, _, _ = wp.sample(np.array([3.0, 5.0]))
+    assert np.allclose(x, POINTS[1:3], atol=1e-9)
+    with pytest.raises(InvalidInput, match="waypoint 0 to 1 needs at least"):
+        trajectories.Waypoints(POINTS, times=[0.0, 0.1, 5.0, 9.0], **LIMITS)
+    with pytest.raises(InvalidInput, match="increasing waypoint times"):
+        trajectories.Waypoints(POINTS, times=[0.0, 2.0, 2.0, 9.0], **LIMITS)
+
+
+@pytest.mark.parametrize(
+    ("kwargs", "message"),
+    [
+        ({"points": [[0, 0, 0]]}, "at least two waypoints"),
+        ({"points": [[0, 0, 0], [0, 0, 0, 0, 0, 1]]}, "all positions or all poses"),
+        ({"points": POINTS, "blend": 2.0}, "blend between 0 and 1"),
+        ({"points": POINTS, "max_velocity": -1.0}, "max_velocity"),
+        ({"points": [[0, 0], [1, 1]]}, "waypoint 0"),
+    ],
+)
+def test_bad_waypoints_are_refused(kwargs, message):
+    with pytest.raises(InvalidInput, match=message):
+        trajectories.Waypoints(**{**LIMITS, **kwargs})
+
+
+def test_without_ruckig_the_error_names_the_motion_extra(monkeypatch):
+    monkeypatch.setitem(sys.modules, "ruckig", None)
+    with pytest.raises(MissingExtra, match=r"aik_pin\[motion\]"):
+        trajectories.Waypoints(POINTS, **LIMITS)
+
+
+# ------------------------------------------------------------------ recorded paths
+def write_csv(path, t, values, names=("t", "x", "y", "z")):
+    lines = [",".join(names)] + [
+        ",".join(f"{v:.12g}" for v in (tk, *row)) for tk, row in zip(t, values, strict=True)
+    ]
+    path.write_text("\n".join(lines) + "\n")
+
+
+def test_recorded_csv_derivatives_agree_and_follow_the_truth(tmp_path):
+    t = np.arange(0.0, 2.0, 0.01)
+    truth = np.column_stack([0.1 * np.sin(np.pi * t), 0.05 * np.cos(np.pi * t), 0.02 * t])
+    noisy = truth + np.random.default_rng(0).normal(0.0, 1e-4, truth.shape)
+    write_csv(tmp_path / "path.csv", t, noisy)
+    rec = trajectories.Recorded.from_file(tmp_path / "path.csv")
+    assert rec.sample_rate == pytest.approx(100.0) and rec.cutoff == pytest.approx(5.0)
+    fine = np.arange(0.2, 1.8, 1e-4)
+    # a cubic spline: central differences err by h^2/6 |x'''| (1e-8 m/s here) and, across a
+    # knot, by h/4 times the jump of x''' (below 1e-3 m/s^2)
+    check_consistent(rec, fine, tol_v=1e-6, tol_a=1e-3, pose=False)
+    _, v, _ = rec.sample(fine)
+    true_v = np.column_stack(
+        [0.1 * np.pi * np.cos(np.pi * fine), -0.05 * np.pi * np.sin(np.pi * fine), 0.02 + 0 * fine]
+    )
+    assert np.max(np.abs(v - true_v)) < 0.01  # 3 % of the peak speed, from 0.1 mm noise
+    assert rec.record()["cutoff"] == pytest.approx(5.0)
+
+
+def test_recorded_pose_npz_orientation_is_consistent(tmp_path):
+    t = np.arange(0.0, 2.0, 0.01)
+    angle = 0.5 * np.sin(np.pi * t)
+    rvec = np.array(
+        [pin.log3(pin.exp3(np.array([0, 0, a])) @ pin.exp3(np.array([3.0, 0, 0]))) for a in angle]
+    )
+    np.savez(
+        tmp_path / "pose.npz",
+        time=t,
+        x=0.1 * t,
+        y=0 * t,
+        z=0 * t + 0.3,
+        rx=rvec[:, 0],
+        ry=rvec[:, 1],
+        rz=rvec[:, 2],
+    )
+    rec = trajectories.Recorded.from_file(
+        tmp_path / "pose.npz", columns=("time", "x", "y", "z", "rx", "ry", "rz")
+    )
+    fine = np.arange(0.2, 1.8, 1e-4)
+    check_consistent(rec, fine, tol_v=1e-6, tol_a=1e-3, pose=True)
+    _, w, _ = rec.sample_orientation(np.array([1.0]))
+    assert w[0] == pytest.approx([0.0, 0.0, 0.5 * np.pi * np.cos(np.pi)], abs=0.02)
+
+
+@pytest.mark.parametrize("cutoff", [2.0, 5.0])
+def test_the_smoothing_gain_is_one_half_at_the_cutoff(cutoff):
+    t = np.arange(0.0, 20.0, 0.01)
+    values = np.column_stack([np.sin(2 * np.pi * cutoff * t), 0 * t, 0 * t])
+    x, _, _ = trajectories.Recorded(t, values, cutoff=cutoff).sample(t[(t > 2) & (t < 18)])
+    assert np.max(np.abs(x[:, 0])) == pytest.approx(0.5, abs=0.01)
+
+
+@pytest.mark.parametrize(
+    ("edit", "message"),
+    [
+        (lambda t, x: (t.__setitem__(7, t[5]), x), "time does not increase at line 9"),
+        (lambda t, x: (t, x.__setitem__((4, 1), np.nan)), "line 6 has a NaN"),
+        (lambda t, x: (t.__setitem__(slice(30, None), t[30:] + 1.0), x), "gap .* before line 32"),
+    ],
+)
+def test_bad_recordings_are_refused_naming_the_line(tmp_path, edit, message):
+    t = np.arange(0.0, 1.0, 0.01)
+    x = np.zeros((t.size, 3))
+    edit(t, x)
+    write_csv(tmp_path / "bad.csv", t, x)
+    with pytest.raises(InvalidInput, match=message):
+        trajectories.Recorded.from_file(tmp_path / "bad.csv")
+
+
+def test_recorded_missing_columns_and_files_are_refused(tmp_path):
+    write_csv(tmp_path / "p.csv", np.arange(10.0), np.zeros((10, 3)))
+    with pytest.raises(InvalidInput, match="no column q"):
+        trajectories.Recorded.from_file(tmp_path / "p.csv", columns=("t", "x", "y", "q"))
+    with pytest.raises(InvalidInput, match="csv or .npz"):
+        trajectories.Recorded.from_file(tmp_path / "p.txt")
+    with pytest.raises(InvalidInput):
+        trajectories.Recorded.from_file(tmp_path / "absent.csv")
+
+
+# ------------------------------------------------------------------ streamed targets
+def test_stream_filter_is_consistent_and_within_limits():
+    stream = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS)
+    stream.set_target(0.0, [0.2, -0.1, 0.05])
+    stream.set_target(0.15, [0.1, 0.1, 0.0], velocity=[0.1, 0.0, 0.0])  # mid-motion
+    t = np.arange(0.15, 1.5, 1e-4)
+    check_consistent(stream, t, tol_v=1e-6, tol_a=2.5e-3, pose=False)
+    check_limits(stream, t, LIMITS)
+    before, _, _ = stream.sample(np.array([0.15 - 1e-4, 0.15, 0.15 + 1e-4]))
+    assert np.all(np.abs(np.diff(before, axis=0)) < 1e-4)  # continuous at the switch
+
+
+def test_stream_pose_orientation_is_consistent():
+    start = ([0.4, 0.0, 0.5], pin.exp3(np.array([3.0, 0.0, 0.0])))
+    stream = trajectories.Stream(start, **POSE_LIMITS)
+    stream.set_target(0.0, [0.45, 0.05, 0.45, 2.6, 0.5, 0.3])
+    stream.set_target(0.3, [0.4, 0.0, 0.5, 3.0, -0.3, 0.0])
+    t = np.arange(0.3, 1.2, 1e-4)
+    # the angular velocity differences of log3 err by h^2 |w'''|: below 1e-6 rad/s
+    check_consistent(stream, t, tol_v=1e-6, tol_a=5e-3, pose=True)
+    _, v, a = stream.sample(t)
+    assert np.all(np.abs(v[:, :3]) <= 0.5 + 1e-12) and np.all(np.abs(a[:, :3]) <= 2.0 + 1e-12)
+    # the angular limits hold per component of phidot: |w| <= |phidot| <= sqrt(3) * 1 rad/s
+    assert np.all(np.linalg.norm(v[:, 3:], axis=1) <= np.sqrt(3.0) * (1 + 1e-9))
+
+
+def ur5_tracker(stream):
+    arm = robots.example("ur5")
+    q0 = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])
+    tracker = aik_pin.Tracker(arm, stream, LAWS["tik"].matched(20.0), period=1e-3)
+    tracker.reset(q0)
+    return tracker, q0, arm
+
+
+def test_a_target_set_after_tick_k_moves_x_d_at_tick_k_plus_1():
+    arm = robots.example("ur5")
+    start = arm.task_pose(np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0]))
+    desired = []
+    for moved in (False, True):
+        tracker, q, arm = ur5_tracker(trajectories.Stream(start, **LIMITS))
+        v = np.zeros(arm.nv)
+        rows = []
+        for k in range(40):
+            if moved and k == 11:  # after tick 10, before tick 11
+                tracker.set_target(start + [0.05, 0.0, 0.0])
+            cmd = tracker.step(k * 1e-3, q, v)
+            q, v = cmd.q_ref, cmd.qdot_ref
+            rows.append(cmd.x_d)
+        desired.append(np.array(rows))
+    changed = np.flatnonzero(np.any(desired[0] != desired[1], axis=1))
+    assert changed[0] == 11  # 11 is the first tick after the target, far from a block edge
+
+
+def test_set_target_needs_a_stream_and_a_reset():
+    arm = robots.example("ur5")
+    circle = trajectories.Circle(center=(0.4, 0.1, 0.3), radius=0.05, period=2.0)
+    tracker = aik_pin.Tracker(arm, circle, LAWS["tik"].matched(20.0), period=1e-3)
+    tracker.reset(np.zeros(arm.nv))
+    with pytest.raises(InvalidInput, match="trajectories.Stream"):
+        tracker.set_target([0.4, 0.1, 0.3])
+    streamed = aik_pin.Tracker(arm, trajectories.Stream([0.4, 0.1, 0.3]), LAWS["tik"].matched(5))
+    with pytest.raises(InvalidInput, match="reset"):
+        streamed.set_target([0.4, 0.1, 0.3])
+    streamed.reset(np.zeros(arm.nv))
+    with pytest.raises(InvalidInput, match="position target"):
+        streamed.set_target([0.4, 0.1, 0.3, 0.0, 0.0, 0.0])
+
+
+@pytest.mark.slow
+def test_the_filter_cuts_the_peak_joint_acceleration_of_a_velocity_level_law_tenfold():
+    sys.path.insert(0, "examples")
+    try:
+        from streamed_target import run_stream
+    finally:
+        sys.path.pop(0)
+    filtered = run_stream("clik", 2.0, raw=False, verbose=False)
+    raw = run_stream("clik", 2.0, raw=True, verbose=False)
+    assert raw["peak_qddot"] >= 10.0 * filtered["peak_qddot"]
+    assert filtered["rms"] < 2e-2
