@@ -218,7 +218,8 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
         if table not in data:
             raise InvalidExperiment(f"{shown}: missing table [{table}]")
     robot = parse_robot(data["robot"], path.parent if path is not None else Path.cwd())
-    trajectory = frozen({}) if multi else parse_trajectory(data["trajectory"], robot.task)
+    base = path.parent if path is not None else None
+    trajectory = frozen({}) if multi else parse_trajectory(data["trajectory"], robot.task, base)
     simulation = parse_simulation(data["simulation"])
     plant = parse_plant(data.get("plant", {}))
     if plant.engine != "kinematic" and simulation.integrator != "semi-implicit-euler":

@@ -382,15 +382,26 @@ def check_controller_table(table: Any, where: str) -> tuple[str, str]:
     return law, label
 
 
-def parse_trajectory(table: Any, task: str) -> Mapping[str, Any]:
-    """Check the ``[trajectory]`` table against the task; return a read-only copy."""
+def parse_trajectory(table: Any, task: str, base: Path | None = None) -> Mapping[str, Any]:
+    """Check the ``[trajectory]`` table against the task; return a read-only copy (``base``:
+    the folder a ``type = "file"`` path is relative to)."""
+    from .trajectory import MOTION_TYPES, parse_motion
+
     where = "[trajectory]"
     table = as_table(table, where)
     if ("builtin" in table) == ("type" in table):
         raise InvalidExperiment(
             f"{where}: expected exactly one of builtin = <preset> or type = "
-            f"{' | '.join(TRAJECTORY_TYPES)}"
+            f"{' | '.join((*TRAJECTORY_TYPES, *MOTION_TYPES))}"
         )
+    if table.get("type") in MOTION_TYPES:
+        sizes = {"position": (3,), "pose": (6,)}.get(task)
+        if sizes is None:
+            raise InvalidExperiment(
+                f"{where}: type = {table['type']!r} needs the position or pose task, "
+                f"the task is {task!r}"
+            )
+        return parse_motion(table, sizes, where, base)
     if "builtin" in table:
         check_keys(table, ("builtin",), where)
         name = as_string(table["builtin"], "builtin", where)
@@ -402,7 +413,8 @@ def parse_trajectory(table: Any, task: str) -> Mapping[str, Any]:
     kind = as_string(table["type"], "type", where)
     if kind not in TRAJECTORY_TYPES:
         raise InvalidExperiment(
-            f"{where}: unknown type {kind!r}; expected one of: {', '.join(TRAJECTORY_TYPES)}"
+            f"{where}: unknown type {kind!r}; expected one of: "
+            f"{', '.join((*TRAJECTORY_TYPES, *MOTION_TYPES))}"
         )
     where = f"{where} ({kind})"
     check_keys(table, TRAJECTORY_KEYS[kind], where)

@@ -51,7 +51,7 @@ from .schema import (
     frozen,
     parse_trajectory,
 )
-from .trajectory import plane_basis
+from .trajectory import motion_from_table, parse_motion, plane_basis
 
 #: Keys of every ``[[task]]`` table.
 COMMON_TASK_KEYS = ("kind", "priority", "weight", "name", "law")
@@ -231,8 +231,13 @@ def _check_trajectory(value: Any, probe: KinematicTask, where: str) -> None:
     shown = f"{where} [task.trajectory]"
     table = as_table(value, shown)
     n_pos = int(np.sum(getattr(probe, "rows", np.zeros(0)) < 3))
+    if table.get("type") == "waypoints" and "builtin" not in table:
+        _check_waypoints(table, probe, n_pos, shown)
+        return
     if "builtin" in table or table.get("type") not in ("circle", "circle-relative"):
-        raise InvalidExperiment(f'{shown}: expected type = "circle" or "circle-relative"')
+        raise InvalidExperiment(
+            f'{shown}: expected type = "circle", "circle-relative" or "waypoints"'
+        )
     if n_pos < 2:
         raise InvalidExperiment(f"{shown}: a circle needs two or three position axes")
     if table["type"] == "circle-relative" and n_pos != 3:
@@ -246,6 +251,17 @@ def _check_trajectory(value: Any, probe: KinematicTask, where: str) -> None:
         raise InvalidExperiment(str(exc).replace("[trajectory]", shown, 1)) from None
     if "orientation" in table:
         raise InvalidExperiment(f"{shown}: unknown key 'orientation'")
+
+
+def _check_waypoints(
+    table: Mapping[str, Any], probe: KinematicTask, n_pos: int, shown: str
+) -> None:
+    """``[task.trajectory]`` of ``type = "waypoints"``: positions for the x, y, z axes, or
+    poses for a ``pose`` task of all six axes."""
+    rows = getattr(probe, "rows", np.zeros(0))
+    if n_pos != 3:
+        raise InvalidExperiment(f"{shown}: waypoints need the axes x, y, z")
+    parse_motion(table, (3, 6) if rows.size == 6 else (3,), shown, None)
 
 
 def build_task(spec: TaskSpec, arm: Arm, q0: np.ndarray, law: Any = None) -> KinematicTask:
@@ -317,6 +333,11 @@ def _frame_task(
         **common,
     }
     position = _plain(table.get("position"))
+    if table.get("trajectory", {}).get("type") == "waypoints":
+        motion = motion_from_table(table["trajectory"])
+        if motion.dim == 6:
+            kwargs["orientation"] = motion
+        return FrameTask(table["frame"], position=motion.position, **kwargs)
     if "trajectory" in table and arm is not None and q0 is not None:
         axes_of = FrameTask(table["frame"], **kwargs)  # the rows the circle covers
         position = _circle(table["trajectory"], axes_of, arm, q0, where)
