@@ -413,10 +413,8 @@ class StreamedSignals:
 
     def at(self, t: float) -> np.ndarray:
         """``[x_d, xdot_d, ff]`` at ``t`` [s], shape (3m,)."""
-        x, v, a = self.stream.at(t)
-        m, row = self.dim, self._row
-        row[:m], row[m : 2 * m], row[2 * m :] = x, v, a if self.order == 2 else v
-        return row
+        self.stream.row_into(t, self._row, self.order)
+        return self._row
 
 
 def tick_command_into(

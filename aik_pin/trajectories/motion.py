@@ -50,6 +50,9 @@ def as_rotation(value: Any, what: str) -> np.ndarray:
 def as_pose(value: Any, what: str) -> tuple[np.ndarray, np.ndarray | None]:
     """``(position (3,), rotation (3, 3) or None)`` from a 3-vector, a 6-vector ``[p, log3
     R]`` or a pair ``(p, R)``."""
+    if type(value) is np.ndarray and value.shape == (3,) and value.dtype == np.float64:
+        if np.isfinite(value).all():  # the common streamed target: no conversion
+            return value.copy(), None
     if isinstance(value, (tuple, list)) and len(value) == 2:
         return finite_vector(value[0], f"{what} position", 3), as_rotation(value[1], what)
     arr = finite_vector(value, what)

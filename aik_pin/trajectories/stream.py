@@ -90,6 +90,7 @@ class Stream:
         self._input.max_velocity = self.max_velocity.tolist()
         self._input.max_acceleration = self.max_acceleration.tolist()
         self._input.max_jerk = self.max_jerk.tolist()
+        self._zeros = [0.0] * self.dim
         self.hold(float(real_number(t0, "t0 [s]")), position, rotation)
 
     def hold(self, t: float, position: np.ndarray, rotation: np.ndarray | None) -> None:
@@ -125,7 +126,7 @@ class Stream:
             if velocity is None
             else finite_vector(velocity, "target velocity", self.dim)
         )
-        vel = np.clip(vel, -self.max_velocity, self.max_velocity)
+        vel = np.minimum(np.maximum(vel, -self.max_velocity), self.max_velocity)
         self.targets_set += 1
         if not self.filtered:
             self.hold(t, position, rotation)
@@ -147,11 +148,11 @@ class Stream:
             current, cur_v, cur_a, goal_x, goal_v = x, v, a, position, vel
         lim_v, lim_a = self.max_velocity, self.max_acceleration
         inp.current_position = current.tolist()
-        inp.current_velocity = np.clip(cur_v, -lim_v, lim_v).tolist()
-        inp.current_acceleration = np.clip(cur_a, -lim_a, lim_a).tolist()
+        inp.current_velocity = np.minimum(np.maximum(cur_v, -lim_v), lim_v).tolist()
+        inp.current_acceleration = np.minimum(np.maximum(cur_a, -lim_a), lim_a).tolist()
         inp.target_position = goal_x.tolist()
-        inp.target_velocity = np.clip(goal_v, -lim_v, lim_v).tolist()
-        inp.target_acceleration = [0.0] * self.dim
+        inp.target_velocity = np.minimum(np.maximum(goal_v, -lim_v), lim_v).tolist()
+        inp.target_acceleration = self._zeros
         result = self._planner.calculate(inp, self._profile)
         if result not in (self._ruckig.Result.Working, self._ruckig.Result.Finished):
             raise InvalidInput(f"the stream filter found no profile to the target ({result})")
@@ -194,6 +195,17 @@ class Stream:
     def at(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """The sample at one time [s], each (dim,)."""
         return self._state(float(t))
+
+    def row_into(self, t: float, row: np.ndarray, order: int) -> None:
+        """Write ``[x_d, xdot_d, ff]`` at ``t`` [s] into ``row`` (3 dim,): ``ff`` is the
+        acceleration for ``order`` 2, the velocity for 1 (what a tracker's tick reads)."""
+        m = self.dim
+        local = t - self._t0
+        if not self.pose and self._moving and 0.0 < local < self._duration:
+            p, v, a = self._profile.at_time(local)  # the common tick: no arrays made
+        else:
+            p, v, a = self._state(t)
+        row[:m], row[m : 2 * m], row[2 * m :] = p, v, a if order == 2 else v
 
     def sample_orientation(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Rotation vectors, angular velocities and accelerations (each (N, 3))."""
