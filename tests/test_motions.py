@@ -290,3 +290,85 @@ def test_the_filter_cuts_the_peak_joint_acceleration_of_a_velocity_level_law_ten
     raw = run_stream("clik", 2.0, raw=True, verbose=False)
     assert raw["peak_qddot"] >= 10.0 * filtered["peak_qddot"]
     assert filtered["rms"] < 2e-2
+
+
+# ------------------------------------------------------------------ experiment files
+UR5_TOML = """\
+name = "motion"
+description = "the UR5 along a motion"
+[robot]
+example = "ur5"
+frame = "tool0"
+task = "position"
+[trajectory]
+{trajectory}
+[simulation]
+q0 = [0.0, -1.2, 1.6, -1.9, -1.57, 0.0]
+duration = {duration}
+dt = 1e-3
+[[controller]]
+law = "tik"
+Kp = 400.0
+Kd = 40.0
+"""
+START = [0.60387945, 0.10921554, 0.24373718]  # the tool's position at q0 [m]
+WAYPOINTS = f"""type = "waypoints"
+points = [{START}, [0.62, 0.12, 0.26], [0.6, 0.14, 0.25]]
+max_velocity = 0.3
+max_acceleration = 2.0
+max_jerk = 20.0
+blend = 0.5"""
+
+
+def write_experiment(tmp_path, trajectory: str, duration: float = 0.05):
+    path = tmp_path / "motion.toml"
+    path.write_text(UR5_TOML.format(trajectory=trajectory, duration=duration))
+    return path
+
+
+def test_waypoints_in_an_experiment_file_run_and_are_recorded(tmp_path):
+    from aik_pin.experiment import load_experiment, run_experiment
+    from aik_pin.experiment.record import experiment_record
+
+    exp = load_experiment(write_experiment(tmp_path, WAYPOINTS))
+    results = run_experiment(exp)
+    assert all(r.success for r in results)
+    used = experiment_record(exp, results)["trajectory"]["used"]
+    assert used["planner"] == "ruckig" and used["blend"] == 0.5
+    assert len(used["section_durations"]) == 2 and used["duration"] > 0
+
+
+def test_a_recorded_file_is_read_relative_to_the_experiment_file(tmp_path):
+    from aik_pin.experiment import build_arm, build_trajectory, load_experiment
+    from aik_pin.experiment.record import experiment_record
+
+    (tmp_path / "data").mkdir()
+    t = np.arange(0.0, 1.0, 0.01)
+    write_csv(tmp_path / "data" / "path.csv", t, np.tile(START, (t.size, 1)) + 0.01 * t[:, None])
+    exp = load_experiment(
+        write_experiment(tmp_path, 'type = "file"\npath = "data/path.csv"\ncutoff = 4.0')
+    )
+    arm = build_arm(exp)
+    assert isinstance(build_trajectory(exp, arm), trajectories.Recorded)
+    used = experiment_record(exp, [])["trajectory"]["used"]
+    assert used["cutoff"] == 4.0 and used["sample_rate"] == pytest.approx(100.0)
+    assert used["path"] == str(tmp_path / "data" / "path.csv")
+
+
+@pytest.mark.parametrize(
+    ("trajectory", "message"),
+    [
+        (WAYPOINTS + "\nspeed = 1.0", "unknown key 'speed'"),
+        (WAYPOINTS.replace("max_jerk = 20.0", ""), "missing key 'max_jerk'"),
+        (WAYPOINTS.replace("[0.6, 0.14, 0.25]", "[0.6, 0.14, 0.25, 0, 0, 0]"), "3 numbers"),
+        (WAYPOINTS.replace("blend = 0.5", 'blend = "fast"'), "blend to be a number"),
+        ('type = "file"\npath = "absent.csv"', r"\(file\): .*absent.csv"),
+        ('type = "file"\npath = "p.csv"\ncolumns = ["t", "x"]', "expected 4 columns"),
+    ],
+)
+def test_bad_motion_tables_are_one_line_errors(tmp_path, trajectory, message):
+    from aik_pin.errors import InvalidExperiment
+    from aik_pin.experiment import load_experiment
+
+    with pytest.raises(InvalidExperiment, match=message):
+        load_experiment(write_experiment(tmp_path, trajectory))

@@ -27,7 +27,6 @@ from typing import Any
 
 import numpy as np
 from pinocchio import exp3, log3
-from scipy.interpolate import make_smoothing_spline
 
 from ..checks import positive_number
 from ..errors import InvalidInput
@@ -114,6 +113,8 @@ class Recorded:
                         f"recorded path: {names[k]} turns more than {MAX_TURN:g} rad from the "
                         "first orientation; split the recording"
                     )
+        from scipy.interpolate import make_smoothing_spline  # 0.2 s or more: when used
+
         self.splines = [
             make_smoothing_spline(t, chart[:, j], lam=self.lam) for j in range(self.dim)
         ]
