@@ -65,6 +65,7 @@ nav:
   - Features:
       - Laws and gains: guide/laws.md
       - Tasks and trajectories: guide/tasks.md
+      - Your own motions: guide/motions.md
       - Several tasks: guide/multitask.md
       - Joint limits: guide/joint-limits.md
       - Plants: guide/plants.md

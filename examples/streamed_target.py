@@ -9,7 +9,8 @@ A hand-tracking device sends the tool position at 50 Hz: a 6 cm figure of eight,
 of noise and one sample in ten lost. The control loop ticks at 1 kHz; each tick calls
 ``Tracker.step``, and each received sample calls ``Tracker.set_target``. The tracker's
 :class:`~aik_pin.trajectories.Stream` filters the samples into a jerk-limited motion.
-It prints the error every 0.25 s and the peak joint acceleration at the end; exit 0 when
+It prints the error every 0.25 s and the peak joint acceleration at the end (``--table``:
+every law, filter and raw, as in ``docs/guide/motions.md``); exit 0 when
 the error's RMS is under 2 cm. Needs the ``motion`` extra (``pip install
 "aik_pin[motion]"``).
 """
@@ -73,12 +74,38 @@ def run_stream(
     }
 
 
+def table(duration: float) -> str:
+    """Every law with the filter and with the raw target: RMS and peak error, peak joint
+    acceleration, and the ratio of the peaks (raw / filter)."""
+    lines = [
+        "| law | RMS error, filter / raw [mm] | peak error, filter / raw [mm] | "
+        "peak max_j abs(qddot_j), filter / raw [rad/s^2] | raw / filter |",
+        "|---|---|---|---|---|",
+    ]
+    for name in LAWS:
+        f = run_stream(name, duration, raw=False, verbose=False)
+        r = run_stream(name, duration, raw=True, verbose=False)
+        lines.append(
+            f"| {name} | {1e3 * f['rms']:.2f} / {1e3 * r['rms']:.2f} | "
+            f"{1e3 * f['peak']:.2f} / {1e3 * r['peak']:.2f} | "
+            f"{f['peak_qddot']:.3g} / {r['peak_qddot']:.3g} | "
+            f"{r['peak_qddot'] / f['peak_qddot']:.3g} |"
+        )
+    return "\n".join(lines)
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--law", default="csosm-aik", choices=sorted(LAWS))
     parser.add_argument("--duration", type=float, default=3.0, help="[s] (default 3)")
     parser.add_argument("--raw", action="store_true", help="feed the raw target")
+    parser.add_argument(
+        "--table", action="store_true", help="every law, filter and raw: a Markdown table"
+    )
     args = parser.parse_args(argv)
+    if args.table:
+        print(table(args.duration))
+        return 0
     try:
         out = run_stream(args.law, args.duration, args.raw)
     except AikPinError as exc:

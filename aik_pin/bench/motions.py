@@ -13,6 +13,7 @@ section ``HEADING`` of ``docs/PERFORMANCE.md``.
 from __future__ import annotations
 
 import argparse
+import os
 import statistics
 import sys
 import time
@@ -95,7 +96,8 @@ def measure(ticks: int, repeats: int) -> list[str]:
         f"Measured by `{COMMAND}` ({repeats} interleaved repeats, medians of {ticks} ticks "
         "each): the UR5 position task at 1 kHz, `TIK.matched(20)`, compiled path where "
         "numba is installed; the streamed target moves at 50 Hz (its `set_target` counted "
-        "in the tick).",
+        f"in the tick). Load average {os.getloadavg()[0]:.1f} on {os.cpu_count()} cores "
+        "at the end.",
         "",
         "| what | [us] |",
         "|---|---|",
