@@ -8,7 +8,9 @@ Where things live:
   :mod:`aik_pin.model.urdfgen` (generated URDFs), :mod:`aik_pin.model.urdf_check`
   (structural URDF checks before Pinocchio reads a file), :mod:`aik_pin.model.limits`
   (:class:`JointLimits`).
-- :mod:`aik_pin.trajectories` — desired trajectories and the paper's presets.
+- :mod:`aik_pin.trajectories` — desired trajectories and the paper's presets; waypoints,
+  recorded paths and streamed targets (:class:`~aik_pin.trajectories.Waypoints`,
+  :class:`~aik_pin.trajectories.Recorded`, :class:`~aik_pin.trajectories.Stream`).
 - The multi-task step: :mod:`aik_pin.kinematics` (:class:`Snapshot`: one Pinocchio pass,
   frames' placements, Jacobians and drifts), :mod:`aik_pin.tasks` (:class:`FrameTask`,
   :class:`PostureTask`, :class:`JointTask`, :class:`ComTask`), :mod:`aik_pin.limits`
@@ -40,8 +42,9 @@ Where things live:
 - :mod:`aik_pin.extras` — the optional dependencies. ``import aik_pin`` and the IK need
   only the core ones; figures (``plot``: plotting, ``sweep.png``, ``aik-pin reproduce``),
   the viewer (``viewer``), Dask (``dask``), the compiled step (``fast``), MuJoCo
-  (``mujoco``) and ``aik-pin bench`` (``bench``) import theirs when they run, and without
-  them raise :class:`MissingExtra` with the ``pip install "aik_pin[EXTRA]"`` command.
+  (``mujoco``), waypoints and streams (``motion``) and ``aik-pin bench`` (``bench``)
+  import theirs when they run, and without them raise :class:`MissingExtra` with the
+  ``pip install "aik_pin[EXTRA]"`` command.
 """
 
 from __future__ import annotations

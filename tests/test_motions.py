@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import sys
+from pathlib import Path
 
 import numpy as np
 import pinocchio as pin
@@ -372,3 +373,47 @@ def test_bad_motion_tables_are_one_line_errors(tmp_path, trajectory, message):
 
     with pytest.raises(InvalidExperiment, match=message):
         load_experiment(write_experiment(tmp_path, trajectory))
+
+
+def test_pose_waypoints_drive_a_frame_task_of_a_multi_task_run():
+    arm = robots.example("panda")
+    q0 = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    start = arm.placement(q0)
+    turned = pin.exp3(np.array([0.0, 0.0, 0.3])) @ start.rotation
+    wp = trajectories.Waypoints(
+        [(start.translation, start.rotation), (start.translation + [0.0, 0.03, -0.02], turned)],
+        **POSE_LIMITS,
+    )
+    tcp = aik_pin.FrameTask("panda_hand_tcp", "pose", position=wp.position, orientation=wp)
+    run = aik_pin.track_tasks(
+        arm, [tcp], aik_pin.TIK.matched(20.0), q0=q0, duration=wp.end_time + 0.1, dt=1e-3
+    )
+    error = run.task("panda_hand_tcp").error
+    assert run.success and np.abs(error).max() < 1e-3  # [m, rad]
+    end = run.task("panda_hand_tcp").x[-1]
+    assert np.linalg.norm(pin.log3(pin.exp3(end[3:]) @ turned.T)) < 1e-3
+
+
+@pytest.mark.slow
+def test_a_streamed_tick_costs_at_most_1_5_circle_ticks():
+    from aik_pin.bench.motions import tracker_tick_us
+
+    tracker_tick_us(False, 100), tracker_tick_us(True, 100)
+    circle, stream = [], []
+    for _ in range(3):  # interleaved, medians: the machine's load moves both alike
+        circle.append(tracker_tick_us(False, 2000))
+        stream.append(tracker_tick_us(True, 2000))
+    assert np.median(stream) < 1.5 * np.median(circle)
+
+
+def test_pose_waypoints_in_a_task_table_refuse_a_second_orientation(tmp_path):
+    from aik_pin.errors import InvalidExperiment
+    from aik_pin.experiment import load_experiment
+
+    text = (Path(__file__).resolve().parents[1] / "examples" / "panda_waypoints.toml").read_text()
+    text = text.replace(
+        'frame = "panda_hand_tcp"\n', 'frame = "panda_hand_tcp"\nrpy = [3.14, 0, 0]\n'
+    )
+    (tmp_path / "p.toml").write_text(text)
+    with pytest.raises(InvalidExperiment, match="give no orientation or rpy"):
+        load_experiment(tmp_path / "p.toml")

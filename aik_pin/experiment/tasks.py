@@ -336,6 +336,10 @@ def _frame_task(
     if table.get("trajectory", {}).get("type") == "waypoints":
         motion = motion_from_table(table["trajectory"])
         if motion.dim == 6:
+            if kwargs["orientation"] is not None:
+                raise InvalidExperiment(
+                    "pose waypoints set the orientation: give no orientation or rpy"
+                )
             kwargs["orientation"] = motion
         return FrameTask(table["frame"], position=motion.position, **kwargs)
     if "trajectory" in table and arm is not None and q0 is not None:
