@@ -94,10 +94,21 @@ def table(duration: float) -> str:
     return "\n".join(lines)
 
 
+def _positive(text: str) -> float:
+    """An argparse type: a finite number > 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (np.isfinite(value) and value > 0.0):
+        raise argparse.ArgumentTypeError(f"expected a finite number > 0, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--law", default="csosm-aik", choices=sorted(LAWS))
-    parser.add_argument("--duration", type=float, default=3.0, help="[s] (default 3)")
+    parser.add_argument("--duration", type=_positive, default=3.0, help="[s] (default 3)")
     parser.add_argument("--raw", action="store_true", help="feed the raw target")
     parser.add_argument(
         "--table", action="store_true", help="every law, filter and raw: a Markdown table"

@@ -417,3 +417,22 @@ def test_pose_waypoints_in_a_task_table_refuse_a_second_orientation(tmp_path):
     (tmp_path / "p.toml").write_text(text)
     with pytest.raises(InvalidExperiment, match="give no orientation or rpy"):
         load_experiment(tmp_path / "p.toml")
+
+
+def test_a_reset_brings_the_stream_to_rest_and_the_raw_stream_jumps():
+    start = np.array([0.4, 0.1, 0.3])
+    tracker, q, arm = ur5_tracker(trajectories.Stream(start, **LIMITS))
+    v = np.zeros(arm.nv)
+    for k in range(30):
+        if k == 1:
+            tracker.set_target(start + [0.05, 0.0, 0.0])
+        cmd = tracker.step(k * 1e-3, q, v)
+    assert not np.allclose(cmd.x_d, start + [0.05, 0.0, 0.0])  # still on its way
+    tracker.reset(q)  # back to t = 0: the stream rests at its target, set_target works
+    first = tracker.step(0.0, q, v)
+    assert np.allclose(first.x_d, start + [0.05, 0.0, 0.0], atol=1e-12)
+    tracker.set_target(start)
+    raw = trajectories.Stream(start)
+    raw.set_target(0.0, start + 0.1, velocity=[1.0, 0.0, 0.0])
+    x, xd, xdd = raw.sample(np.array([1e-3]))
+    assert np.allclose(x, start + 0.1) and not xd.any() and not xdd.any()

@@ -409,7 +409,8 @@ class StreamedSignals:
         """Ignored: a stream's future is not known ahead."""
 
     def reset(self, t0: float) -> None:
-        """Nothing to restart: the stream keeps its motion."""
+        """The stream rests at its last target from ``t0`` [s] on."""
+        self.stream.restart(t0)
 
     def at(self, t: float) -> np.ndarray:
         """``[x_d, xdot_d, ff]`` at ``t`` [s], shape (3m,)."""

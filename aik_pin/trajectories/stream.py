@@ -102,6 +102,12 @@ class Stream:
         self._end_velocity = np.zeros(self.dim)
         self._moving = False
 
+    def restart(self, t: float) -> None:
+        """Rest at the last target from time ``t`` [s] (what a tracker's reset does)."""
+        end = self._end
+        rotation = exp3(end[3:]) @ self._rotation if self.pose else None
+        self.hold(float(t), end[:3].copy(), rotation)
+
     def set_target(self, t: float, target: Any, velocity: Any = None) -> None:
         """A new target from time ``t`` [s] on (the motion so far is kept up to ``t``).
 
