@@ -436,3 +436,17 @@ def test_a_reset_brings_the_stream_to_rest_and_the_raw_stream_jumps():
     raw.set_target(0.0, start + 0.1, velocity=[1.0, 0.0, 0.0])
     x, xd, xdd = raw.sample(np.array([1e-3]))
     assert np.allclose(x, start + 0.1) and not xd.any() and not xdd.any()
+
+
+def test_task_table_waypoints_are_checked_and_recorded(tmp_path):
+    from aik_pin.errors import InvalidExperiment
+    from aik_pin.experiment import load_experiment
+
+    text = (Path(__file__).resolve().parents[1] / "examples" / "panda_waypoints.toml").read_text()
+    (tmp_path / "ok.toml").write_text(text)
+    exp = load_experiment(tmp_path / "ok.toml")
+    used = exp.tasks[0].table["trajectory"]["used"]
+    assert used["kind"] == "pose" and len(used["section_durations"]) == 6
+    (tmp_path / "bad.toml").write_text(text.replace("max_jerk = [20.0, 40.0]", ""))
+    with pytest.raises(InvalidExperiment, match=r"\[task.trajectory\] \(waypoints\): missing"):
+        load_experiment(tmp_path / "bad.toml")

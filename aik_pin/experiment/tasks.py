@@ -170,7 +170,9 @@ def parse_task(
     probe = _built(kept, kind, where, None, None, None, None)
     spec = TaskSpec(index, kind, probe.name, kept, laws)
     if cls is FrameTask and "trajectory" in table:
-        _check_trajectory(table["trajectory"], probe, spec.where)
+        checked = _check_trajectory(table["trajectory"], probe, spec.where)
+        if checked is not None:  # waypoints: the table as planned (its record: "used")
+            spec = TaskSpec(index, kind, probe.name, frozen({**kept, "trajectory": checked}), laws)
     return spec, probe
 
 
@@ -194,6 +196,16 @@ def _check_frame_table(table: Mapping[str, Any], kind: str, where: str) -> None:
         raise InvalidExperiment(f"{where}: give position or [task.trajectory], not both")
     if "orientation" in table and "rpy" in table:
         raise InvalidExperiment(f"{where}: give orientation or rpy, not both")
+    motion = table.get("trajectory")
+    if isinstance(motion, Mapping) and motion.get("type") == "waypoints":
+        points = motion.get("points")
+        poses = isinstance(points, list) and any(
+            isinstance(p, list) and len(p) == 6 for p in points
+        )
+        if poses and ("orientation" in table or "rpy" in table):
+            raise InvalidExperiment(
+                f"{where}: pose waypoints set the orientation: give no orientation or rpy"
+            )
     if "position" in table:
         as_numbers(table["position"], "position [m]", where, 3)
     if "rpy" in table:
@@ -226,14 +238,14 @@ def _strings(value: Any, key: str, where: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _check_trajectory(value: Any, probe: KinematicTask, where: str) -> None:
-    """``[task.trajectory]``: a circle of the position axes the task keeps."""
+def _check_trajectory(value: Any, probe: KinematicTask, where: str) -> Mapping[str, Any] | None:
+    """``[task.trajectory]``: a circle of the position axes the task keeps, or waypoints
+    (returned as planned, with ``used``)."""
     shown = f"{where} [task.trajectory]"
     table = as_table(value, shown)
     n_pos = int(np.sum(getattr(probe, "rows", np.zeros(0)) < 3))
     if table.get("type") == "waypoints" and "builtin" not in table:
-        _check_waypoints(table, probe, n_pos, shown)
-        return
+        return _check_waypoints(table, probe, n_pos, shown)
     if "builtin" in table or table.get("type") not in ("circle", "circle-relative"):
         raise InvalidExperiment(
             f'{shown}: expected type = "circle", "circle-relative" or "waypoints"'
@@ -251,17 +263,18 @@ def _check_trajectory(value: Any, probe: KinematicTask, where: str) -> None:
         raise InvalidExperiment(str(exc).replace("[trajectory]", shown, 1)) from None
     if "orientation" in table:
         raise InvalidExperiment(f"{shown}: unknown key 'orientation'")
+    return None
 
 
 def _check_waypoints(
     table: Mapping[str, Any], probe: KinematicTask, n_pos: int, shown: str
-) -> None:
+) -> Mapping[str, Any]:
     """``[task.trajectory]`` of ``type = "waypoints"``: positions for the x, y, z axes, or
     poses for a ``pose`` task of all six axes."""
     rows = getattr(probe, "rows", np.zeros(0))
     if n_pos != 3:
         raise InvalidExperiment(f"{shown}: waypoints need the axes x, y, z")
-    parse_motion(table, (3, 6) if rows.size == 6 else (3,), shown, None)
+    return parse_motion(table, (3, 6) if rows.size == 6 else (3,), shown, None)
 
 
 def build_task(spec: TaskSpec, arm: Arm, q0: np.ndarray, law: Any = None) -> KinematicTask:
@@ -333,7 +346,7 @@ def _frame_task(
         **common,
     }
     position = _plain(table.get("position"))
-    if table.get("trajectory", {}).get("type") == "waypoints":
+    if table.get("trajectory", {}).get("type") == "waypoints" and arm is not None:
         motion = motion_from_table(table["trajectory"])
         if motion.dim == 6:
             if kwargs["orientation"] is not None:
