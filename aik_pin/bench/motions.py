@@ -103,7 +103,8 @@ def measure(ticks: int, repeats: int) -> list[str]:
         "|---|---|",
         f"| `Stream.row_into` per tick (the filter; a target every 200 ticks) | "
         f"{statistics.median(at):.2f} |",
-        f"| `Stream.set_target` (its checks, the state now, one Ruckig calculation) | {statistics.median(target):.2f} |",
+        "| `Stream.set_target` (its checks, the state now, one Ruckig calculation) | "
+        f"{statistics.median(target):.2f} |",
         f"| `Tracker.step` on a circle (block sampling) | {c:.2f} |",
         f"| `Tracker.step` on a 50 Hz stream | {s:.2f} |",
         f"| ratio stream / circle (must stay below 1.5) | {s / c:.2f} |",
