@@ -450,3 +450,37 @@ def test_task_table_waypoints_are_checked_and_recorded(tmp_path):
     (tmp_path / "bad.toml").write_text(text.replace("max_jerk = [20.0, 40.0]", ""))
     with pytest.raises(InvalidExperiment, match=r"\[task.trajectory\] \(waypoints\): missing"):
         load_experiment(tmp_path / "bad.toml")
+
+
+def run_example(name: str, *args: str):
+    import subprocess
+
+    root = Path(__file__).resolve().parents[1]
+    return subprocess.run(
+        [sys.executable, str(root / "examples" / name), *args],
+        capture_output=True,
+        text=True,
+        timeout=300,
+        cwd=root,
+    )
+
+
+@pytest.mark.slow
+def test_streamed_target_example_prints_the_error_as_it_goes():
+    done = run_example("streamed_target.py", "--duration", "0.6")
+    assert done.returncode == 0, done.stderr
+    lines = done.stdout.splitlines()
+    assert [line.split()[2] for line in lines[:-1]] == ["0.00", "0.25", "0.50"]
+    assert lines[-1].startswith("csosm-aik (Ruckig filter): RMS error")
+
+
+@pytest.mark.slow
+def test_recorded_path_example_tracks_the_shipped_csv_and_refuses_a_bad_file(tmp_path):
+    done = run_example("recorded_path.py")
+    assert done.returncode == 0, done.stderr
+    assert done.stdout.startswith("401 samples at 100 Hz, cut-off 5 Hz")
+    assert len(done.stdout.splitlines()) == 5
+    (tmp_path / "bad.csv").write_text("t,x,y,z\n0,0,0,0\n0,1,1,1\n")
+    done = run_example("recorded_path.py", "--file", str(tmp_path / "bad.csv"))
+    assert done.returncode == 2 and "Traceback" not in done.stderr
+    assert done.stderr.startswith("recorded_path.py: error: expected at least 5 recorded")
