@@ -14,6 +14,11 @@ trajectory whose declared axes are not the task's; one that declares nothing is 
 on its dimension alone. Circles are positions (``x, y[, z]`` in [m]); a :class:`Sinusoid`
 declares its ``axis`` and ``unit`` when given them; :class:`Stacked` joins its parts'; the
 paper's presets declare every coordinate.
+
+Motions of the user's own, with consistent derivatives: :class:`Waypoints` (a jerk-limited
+profile through positions or poses, :mod:`.waypoints`), :class:`Recorded` (a path read
+from a file and smoothed, :mod:`.recorded`) and :class:`Stream` (targets sent to a
+:class:`~aik_pin.Tracker` with ``set_target``, filtered online, :mod:`.stream`).
 """
 
 from __future__ import annotations
@@ -32,9 +37,12 @@ from .stream import Stream
 from .waypoints import Waypoints
 
 __all__ = [
+    "PRESETS",
+    "Axes",
     "Circle",
     "PoseTrajectory",
     "Recorded",
+    "Samples",
     "Sinusoid",
     "Stacked",
     "Stream",
@@ -42,6 +50,9 @@ __all__ = [
     "Waypoints",
     "declared_axes",
     "evaluate",
+    "paper_anthropomorphic",
+    "paper_three_link",
+    "paper_two_link",
     "preset",
 ]
 
