@@ -12,8 +12,9 @@ Where things live:
 - The multi-task step: :mod:`aik_pin.kinematics` (:class:`Snapshot`: one Pinocchio pass,
   frames' placements, Jacobians and drifts), :mod:`aik_pin.tasks` (:class:`FrameTask`,
   :class:`PostureTask`, :class:`JointTask`, :class:`ComTask`), :mod:`aik_pin.limits`
-  (configuration, velocity, acceleration rows), :mod:`aik_pin.ik` (the stack of tasks with
-  their laws, the prioritized solve, :func:`solve`, the multi-task loop
+  (configuration, velocity, acceleration and collision rows), :mod:`aik_pin.collision`
+  (:class:`Obstacle`, the arm's collision geometry and its pairs), :mod:`aik_pin.ik` (the
+  stack of tasks with their laws, the prioritized solve, :func:`solve`, the multi-task loop
   :func:`track_tasks`).
 - :mod:`aik_pin.controllers` — the laws :class:`TIK`, :class:`SOSMIK`, :class:`CSOSMAIK`,
   :class:`CLIK`, each written once as a description (:mod:`aik_pin.controllers.law`), the
@@ -50,6 +51,7 @@ import importlib
 from typing import TYPE_CHECKING, Any
 
 from . import limits, tasks, trajectories, uncertainty
+from .collision import Obstacle
 from .controllers import CLIK, CSOSMAIK, SOSMIK, TIK, Controller, DampedInverse
 from .controllers.law import LawDescription, Term
 from .controllers.registry import register_law
@@ -116,6 +118,7 @@ __all__ = [
     "LawDescription",
     "MissingExtra",
     "NonFiniteCommand",
+    "Obstacle",
     "Plant",
     "ResultFileError",
     "SolverFailure",

@@ -22,10 +22,15 @@ import numpy as np
 import pinocchio as pin
 
 from ..checks import positive_number
+from ..collision.obstacle import Obstacle
+from ..collision.report import collision_report
+from ..collision.scene import CollisionScene
+from ..controllers.antiwindup import freeze_windup
 from ..controllers.base import Controller
 from ..errors import InvalidInput, SolverFailure
 from ..kinematics import Snapshot
 from ..limits.base import Limit
+from ..limits.collision import CollisionLimit
 from ..limits.joints import joint_limits as joint_limit_objects
 from ..model.arm import Arm
 from ..model.limits import JointLimits
@@ -71,6 +76,8 @@ class TaskRun:
         limited: True where a limit bound the command, shape (N,).
         law: The loop's law name; integrator, dt, success, message as ``TrackingResult``.
         limit_report, at_bound: The joint-limit report (``TrackingResult``'s).
+        collision_report: The distances over the run
+            (:func:`aik_pin.collision.report.collision_report`).
     """
 
     t: np.ndarray
@@ -90,6 +97,7 @@ class TaskRun:
     label: str = ""
     limit_report: Any = field(default_factory=dict)
     at_bound: np.ndarray | None = None
+    collision_report: Any = field(default_factory=dict)
 
     def task(self, name: str) -> TaskSamples:
         """The samples of the task called ``name``."""
@@ -102,6 +110,11 @@ class TaskRun:
     def within_limits(self) -> bool:
         """Whether every joint stayed within its limits (the report's verdict)."""
         return bool(self.limit_report.get("within", True))
+
+    @property
+    def collision_free(self) -> bool:
+        """False when a pair came within the collision margin or penetrated."""
+        return bool(self.collision_report.get("free", True))
 
     def __repr__(self) -> str:
         errs = ", ".join(
@@ -131,6 +144,7 @@ def track_tasks(
     max_error: float | None = None,
     label: str = "",
     compiled: bool | None = None,
+    obstacles: Sequence[Obstacle] = (),
 ) -> TaskRun:
     """Run ``tasks`` on ``arm`` with ``controller`` as the law of every task without its own.
 
@@ -150,6 +164,9 @@ def track_tasks(
             from, an unreachable point or a joint value beyond half a turn.
         compiled: ``True``/``False`` forces the compiled or readable numerics; ``None``
             follows ``AIK_PIN_COMPILED`` (default readable for short runs).
+        obstacles: Obstacles only reported on, not avoided (a
+            :class:`~aik_pin.limits.CollisionLimit` in ``limits`` avoids its own); the
+            distances of the arm's self pairs are reported in any case.
 
     Returns:
         A :class:`TaskRun`; on divergence it holds the samples up to the stop.
@@ -183,6 +200,8 @@ def track_tasks(
             "integrator 'rk4' evaluates the law between samples"
         )
     stack = TaskStack(tasks, controller, model_arm.model, all_limits, controller.inverse)
+    avoiding = [lim for lim in all_limits if isinstance(lim, CollisionLimit)]
+    report_scene, report_margin = _report_scene(arm, avoiding, obstacles)
     reach = max(arm.reach(), 1e-3)
     if max_error is not None:
         bound_rows = np.full(
@@ -236,6 +255,8 @@ def track_tasks(
         return stack.step(tk, desired, measured, model, zk, dt, solver)
 
     def rates_of(result: Any) -> np.ndarray:
+        if avoiding and result.limited:
+            return _held_rates(stack, result)
         return np.asarray(result.state_rates)
 
     for k in range(n):
@@ -349,7 +370,42 @@ def track_tasks(
             vs[:-1][sl],
             enforced=enforced is not None,
         ),
+        collision_report=collision_report(report_scene, t[sl], qs[sl], report_margin),
     )
+
+
+def _report_scene(
+    arm: Arm, avoiding: list[CollisionLimit], obstacles: Sequence[Obstacle]
+) -> tuple[CollisionScene | None, float]:
+    """The scene the run's report measures, and its margin [m]: the collision limit's
+    (its obstacles, with ``obstacles`` refused next to it), else the arm's self pairs and
+    ``obstacles`` with margin 0."""
+    obstacles = [obstacles] if isinstance(obstacles, Obstacle) else list(obstacles)
+    if len(avoiding) > 1:
+        raise InvalidInput("expected at most one CollisionLimit in limits")
+    if avoiding:
+        if obstacles:
+            raise InvalidInput("obstacles= goes without a CollisionLimit: give them to the limit")
+        return avoiding[0].scene, avoiding[0].margin
+    if arm.collision_model is None and not obstacles:
+        return None, 0.0
+    return CollisionScene(arm, obstacles), 0.0
+
+
+def _held_rates(stack: TaskStack, res: Any) -> np.ndarray:
+    """The laws' state rates, stopped on the task axes a limit held back
+    (:func:`~aik_pin.controllers.antiwindup.freeze_windup`, task by task)."""
+    rates = np.array(res.state_rates, dtype=float)
+    offset = 0
+    for i, task in enumerate(stack.tasks):
+        size = stack.state_sizes[i]
+        if size:
+            rows = stack.rows_of(i)
+            realized = res.jacobian[rows] @ res.command
+            block = rates[offset : offset + size].reshape(-1, task.dim)
+            rates[offset : offset + size] = freeze_windup(block, res.rhs[rows], realized).ravel()
+        offset += size
+    return rates
 
 
 def _shown_targets(task: KinematicTask, x_d_full: np.ndarray) -> np.ndarray:

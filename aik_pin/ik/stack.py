@@ -410,6 +410,8 @@ class TaskStack:
         limited = False
         active = self._none_active
         if self.limits:
+            for lim in self._other_limits:
+                lim.update(t)
             found = [
                 r for lim in self._other_limits if (r := lim.rows(model, h, self.order)) is not None
             ]

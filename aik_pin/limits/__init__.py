@@ -4,6 +4,8 @@
 - :mod:`aik_pin.limits.joints` — :class:`ConfigurationLimit` (Del Prete viability),
   :class:`VelocityLimit`, :class:`AccelerationLimit`, built from
   :class:`~aik_pin.model.limits.JointLimits`; :func:`joint_limits` gives all three.
+- :mod:`aik_pin.limits.collision` — :class:`CollisionLimit` (pairs of links and obstacles
+  kept a margin apart).
 
 :data:`LIMIT_KINDS` maps each ``kind`` of an experiment's ``[[limit]]`` table to its class;
 :func:`register_limit` adds a user's (read at call time, like the tasks' registry). The
@@ -12,6 +14,7 @@ joint limits come from the ``[limits]`` table instead.
 
 from ..errors import InvalidInput
 from .base import Limit, LimitRows
+from .collision import CollisionLimit
 from .joints import AccelerationLimit, ConfigurationLimit, VelocityLimit, box_of, joint_limits
 
 #: ``[[limit]] kind`` -> class (filled by :func:`register_limit`).
@@ -35,6 +38,7 @@ def register_limit(cls: type[Limit]) -> type[Limit]:
 __all__ = [
     "LIMIT_KINDS",
     "AccelerationLimit",
+    "CollisionLimit",
     "ConfigurationLimit",
     "Limit",
     "LimitRows",

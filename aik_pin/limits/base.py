@@ -44,6 +44,9 @@ class Limit(ABC):
     name: str = "limit"
     kind: ClassVar[str] = ""
 
+    def update(self, t: float) -> None:  # noqa: B027 - a hook: most limits do not move
+        """Called with the time [s] of each step before :meth:`rows` (obstacles move)."""
+
     @abstractmethod
     def rows(self, snap: Snapshot, h: float, order: int) -> LimitRows | None:
         """The rows at this state for a command held ``h`` [s] (``h <= 0``: the period is not

@@ -1,0 +1,74 @@
+"""The distances over a run: per pair of links (or link and obstacle) the smallest
+distance and when, and whether the run stayed outside the margin.
+
+Every sample of the run is placed again on the true arm; the broad phase
+(:meth:`CollisionScene.near`) leaves out the pairs whose bounding spheres are farther
+apart than ``reach`` [m], so a pair that never came that near is not listed (its distance
+stayed above ``reach``).
+"""
+
+from __future__ import annotations
+
+import math
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from .scene import CollisionScene
+
+#: Pairs are measured when their bounding spheres come this near [m].
+REACH = 0.10
+
+
+def collision_report(
+    scene: CollisionScene | None,
+    t: np.ndarray,
+    q: np.ndarray,
+    margin: float = 0.0,
+    reach: float = REACH,
+) -> dict[str, Any]:
+    """The report of a run with samples ``t`` [s], ``q`` (N, nq).
+
+    Returns:
+        ``{"free", "margin", "min_distance", "pair", "time", "pairs", "checked"}``:
+        ``free`` is False when a pair came within ``margin`` [m] (or penetrated);
+        ``min_distance`` [m], ``pair`` (two names) and ``time`` [s] are the closest
+        approach (``None`` when no pair came within ``reach``); ``pairs`` lists, closest
+        first, per pair of names its ``min_distance`` and ``time``; ``checked`` is the
+        number of object pairs watched.
+    """
+    empty: dict[str, Any] = {
+        "free": True,
+        "margin": float(margin),
+        "min_distance": None,
+        "pair": None,
+        "time": None,
+        "pairs": [],
+        "checked": 0,
+    }
+    if scene is None or scene.pairs.shape[0] == 0 or len(t) == 0:
+        return empty
+    model = scene.model
+    data = model.createData()
+    best: dict[tuple[str, str], tuple[float, float]] = {}
+    for k in range(len(t)):
+        pin.forwardKinematics(model, data, q[k])
+        scene.place(data, float(t[k]))
+        for prox in scene.near(max(reach, margin)):
+            names = scene.pair_names(prox.pair)
+            old = best.get(names)
+            if old is None or prox.distance < old[0]:
+                best[names] = (prox.distance, float(t[k]))
+    ranked = sorted(best.items(), key=lambda item: item[1][0])
+    pairs = [{"pair": list(k), "min_distance": d, "time": tk} for k, (d, tk) in ranked]
+    out = dict(empty, checked=int(scene.pairs.shape[0]), pairs=pairs)
+    if ranked:
+        names, (closest, when) = ranked[0]
+        out.update(
+            min_distance=closest,
+            pair=list(names),
+            time=when,
+            free=bool(closest >= margin and math.isfinite(closest)),
+        )
+    return out
