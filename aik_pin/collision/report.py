@@ -17,6 +17,9 @@ import pinocchio as pin
 
 from .scene import CollisionScene
 
+#: How far below a positive margin a run is still collision-free [m].
+TOLERANCE = 1e-3
+
 #: Pairs are measured when their bounding spheres come this near [m].
 REACH = 0.10
 
@@ -27,8 +30,9 @@ def collision_report(
     q: np.ndarray,
     margin: float = 0.0,
     reach: float = REACH,
-) -> dict[str, Any]:
-    """The report of a run with samples ``t`` [s], ``q`` (N, nq).
+) -> tuple[dict[str, Any], np.ndarray]:
+    """The report of a run with samples ``t`` [s], ``q`` (N, nq), and per sample the
+    smallest distance of any pair [m] (``inf`` where none came within ``reach``).
 
     Returns:
         ``{"free", "margin", "min_distance", "pair", "time", "pairs", "checked"}``:
@@ -36,7 +40,8 @@ def collision_report(
         ``min_distance`` [m], ``pair`` (two names) and ``time`` [s] are the closest
         approach (``None`` when no pair came within ``reach``); ``pairs`` lists, closest
         first, per pair of names its ``min_distance`` and ``time``; ``checked`` is the
-        number of object pairs watched.
+        number of object pairs watched. ``free`` allows :data:`TOLERANCE` below a
+        positive margin (the limit holds the margin to first order), none below 0.
     """
     empty: dict[str, Any] = {
         "free": True,
@@ -47,8 +52,9 @@ def collision_report(
         "pairs": [],
         "checked": 0,
     }
+    series = np.full(len(t), np.inf)
     if scene is None or scene.pairs.shape[0] == 0 or len(t) == 0:
-        return empty
+        return empty, series
     model = scene.model
     data = model.createData()
     best: dict[tuple[str, str], tuple[float, float]] = {}
@@ -56,6 +62,7 @@ def collision_report(
         pin.forwardKinematics(model, data, q[k])
         scene.place(data, float(t[k]))
         for prox in scene.near(max(reach, margin)):
+            series[k] = min(series[k], prox.distance)
             names = scene.pair_names(prox.pair)
             old = best.get(names)
             if old is None or prox.distance < old[0]:
@@ -69,6 +76,6 @@ def collision_report(
             min_distance=closest,
             pair=list(names),
             time=when,
-            free=bool(closest >= margin and math.isfinite(closest)),
+            free=bool(closest >= max(margin - TOLERANCE, 0.0) and math.isfinite(closest)),
         )
-    return out
+    return out, series

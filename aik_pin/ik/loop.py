@@ -78,6 +78,8 @@ class TaskRun:
         limit_report, at_bound: The joint-limit report (``TrackingResult``'s).
         collision_report: The distances over the run
             (:func:`aik_pin.collision.report.collision_report`).
+        collision_distance: Per sample the smallest distance of a pair [m] (``inf``: none
+            within 0.1 m), shape (N,).
     """
 
     t: np.ndarray
@@ -98,6 +100,7 @@ class TaskRun:
     limit_report: Any = field(default_factory=dict)
     at_bound: np.ndarray | None = None
     collision_report: Any = field(default_factory=dict)
+    collision_distance: np.ndarray | None = None
 
     def task(self, name: str) -> TaskSamples:
         """The samples of the task called ``name``."""
@@ -202,6 +205,8 @@ def track_tasks(
     stack = TaskStack(tasks, controller, model_arm.model, all_limits, controller.inverse)
     avoiding = [lim for lim in all_limits if isinstance(lim, CollisionLimit)]
     report_scene, report_margin = _report_scene(arm, avoiding, obstacles)
+    for lim in avoiding:
+        lim.relaxed_steps = 0
     reach = max(arm.reach(), 1e-3)
     if max_error is not None:
         bound_rows = np.full(
@@ -320,6 +325,8 @@ def track_tasks(
             )
             break
     sl = slice(0, k_end)
+    report, closest = collision_report(report_scene, t[sl], qs[sl], report_margin)
+    report["relaxed_steps"] = avoiding[0].relaxed_steps if avoiding else 0
     samples = []
     offset = 0
     for i, task in enumerate(stack.tasks):
@@ -370,7 +377,8 @@ def track_tasks(
             vs[:-1][sl],
             enforced=enforced is not None,
         ),
-        collision_report=collision_report(report_scene, t[sl], qs[sl], report_margin),
+        collision_report=report,
+        collision_distance=closest,
     )
 
 

@@ -21,9 +21,10 @@ import pinocchio as pin
 
 from ..controllers.base import Controller
 from ..controllers.linalg import DampedInverse
-from ..errors import InvalidInput
+from ..errors import InvalidInput, SolverFailure
 from ..kinematics import Snapshot
 from ..limits.base import Limit
+from ..limits.collision import relax
 from ..limits.joints import (
     AccelerationLimit,
     ConfigurationLimit,
@@ -429,7 +430,16 @@ class TaskStack:
             else:
                 general = []
             if not fits and np.all(np.isfinite(y)):
-                y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
+                try:
+                    y_star = y
+                    y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
+                except SolverFailure:
+                    if not any(r.soft for r in general):
+                        raise
+                    general = relax(general, (lo, hi), y_star)
+                    y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
+                    for lim in self._other_limits:
+                        lim.relaxed()
                 limited = True
                 tol = 1e-9 * (1.0 + np.abs(y))
                 active = (y >= hi - tol) | (y <= lo + tol)

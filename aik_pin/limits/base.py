@@ -25,11 +25,15 @@ class LimitRows:
     Attributes:
         matrix: ``G`` of shape (r, nv), or ``None`` for a box on ``y`` (r = nv).
         lower, upper: Shapes (r,); ``-inf`` / ``inf`` where a row does not bind.
+        soft: General rows the solve may lower to what the other limits allow when not
+            all rows can hold (a collision distance's; see
+            :func:`aik_pin.limits.collision.relax`).
     """
 
     matrix: np.ndarray | None
     lower: np.ndarray
     upper: np.ndarray
+    soft: bool = False
 
 
 class Limit(ABC):
@@ -46,6 +50,9 @@ class Limit(ABC):
 
     def update(self, t: float) -> None:  # noqa: B027 - a hook: most limits do not move
         """Called with the time [s] of each step before :meth:`rows` (obstacles move)."""
+
+    def relaxed(self) -> None:  # noqa: B027 - a hook: only soft rows are relaxed
+        """Called when the solve lowered this limit's soft rows on a step."""
 
     @abstractmethod
     def rows(self, snap: Snapshot, h: float, order: int) -> LimitRows | None:

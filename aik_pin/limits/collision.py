@@ -38,6 +38,12 @@ it in one step (``s_max = D / h``). ``a`` is a constant of the limit, ``decelera
 (2 m/s^2 by default): the joint acceleration bounds must leave the arm that much on the
 distance, else the solve finds no command and the run stops saying so.
 
+**When the rows cannot all hold.** Under the joint limits' box the rows of several pairs
+(or one pair and a joint at its bound) can leave no command. The rows are *soft*: the solve
+then lowers each to the nearest the box allows (:func:`relax`), counts the step
+(:attr:`CollisionLimit.relaxed_steps`, in the run's collision report) and goes on; the
+report's distances say whether the margin held.
+
 Pairs farther than the influence distance give no row; :class:`CollisionLimit` also keeps
 what the last step saw (:attr:`CollisionLimit.last`) for the anti-windup of the loop.
 """
@@ -49,13 +55,14 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
+import daqp
 import numpy as np
 
 from ..checks import positive_number
 from ..collision.obstacle import Obstacle
 from ..collision.scene import CollisionScene, Proximity
 from ..controllers.limited import stopping_speed
-from ..errors import InvalidInput
+from ..errors import InvalidInput, SolverFailure
 from ..kinematics import Snapshot
 from ..model.arm import Arm
 from .base import Limit, LimitRows
@@ -124,6 +131,11 @@ class CollisionLimit(Limit):
         self.t = 0.0
         #: The pairs within the influence distance at the last :meth:`rows`.
         self.last: list[Proximity] = []
+        #: Steps on which the joint limits did not leave the rows (:func:`relax`).
+        self.relaxed_steps = 0
+
+    def relaxed(self) -> None:
+        self.relaxed_steps += 1
 
     def update(self, t: float) -> None:
         """The time [s] at which the obstacles are placed in the next :meth:`rows`."""
@@ -166,7 +178,7 @@ class CollisionLimit(Limit):
                 return None
             s_max = stopping_speed(room, np.full(room.size, self.deceleration), h)
             lower = (-s_max - c - g @ snap.v) / h
-        return LimitRows(g, lower, np.full(room.size, math.inf))
+        return LimitRows(g, lower, np.full(room.size, math.inf), soft=True)
 
     def record(self) -> dict[str, Any]:
         """The limit's settings as plain data."""
@@ -178,3 +190,55 @@ class CollisionLimit(Limit):
             "deceleration": self.deceleration,
             "obstacles": [o.record() for o in self.scene.obstacles],
         }
+
+
+def relax(
+    rows: list[LimitRows], box: tuple[np.ndarray, np.ndarray], y_star: np.ndarray
+) -> list[LimitRows]:
+    """The soft rows lowered to what the box lets them reach, when not all can hold.
+
+    One QP over ``(y, s)``: ``min ||s||^2 + eps ||y - y_star||^2`` with ``lo <= y <= hi``,
+    ``G y + s >= lower``, ``s >= 0`` (feasible whenever the box is). Each soft row's lower
+    bound becomes ``min(lower, G y)`` at its solution: the distance is kept as well as the
+    joint limits allow, and the tasks are solved under rows that can all hold. Hard rows
+    are returned as they are.
+
+    Raises:
+        SolverFailure: DAQP fails on this QP (not expected: it is feasible and convex).
+    """
+    soft = [r for r in rows if r.soft and r.matrix is not None]
+    if not soft:
+        return rows
+    lo, hi = box
+    nv = y_star.size
+    g = np.vstack([r.matrix for r in soft])
+    lower = np.concatenate([r.lower for r in soft])
+    m = lower.size
+    eps = 1e-6
+    hessian = np.diag(np.concatenate([np.full(nv, eps), np.ones(m)]))
+    linear = np.concatenate([-eps * y_star, np.zeros(m)])
+    a = np.block(
+        [
+            [np.eye(nv), np.zeros((nv, m))],
+            [g, np.eye(m)],
+            [np.zeros((m, nv)), np.eye(m)],
+        ]
+    )
+    big = 1e30
+    upper = np.concatenate([np.minimum(hi, big), np.full(2 * m, big)])
+    low = np.concatenate([np.maximum(lo, -big), np.maximum(lower, -big), np.zeros(m)])
+    sol, _, flag, _ = daqp.solve(
+        hessian, linear, a, upper, low, np.zeros(a.shape[0], dtype=np.intc), primal_tol=1e-9
+    )
+    if flag != 1:
+        raise SolverFailure(f"DAQP failed on relaxing the collision rows (exit flag {flag})")
+    reach = g @ np.asarray(sol[:nv], dtype=float)
+    out = [r for r in rows if not (r.soft and r.matrix is not None)]
+    start = 0
+    for r in soft:
+        k = r.lower.size
+        part = reach[start : start + k]
+        slack = 1e-9 * (1.0 + np.abs(part))
+        out.append(LimitRows(r.matrix, np.minimum(r.lower, part - slack), r.upper, soft=True))
+        start += k
+    return out
