@@ -120,6 +120,13 @@ def _warnings(results: Sequence[Any]) -> list[str]:
     return lines
 
 
+def describe_collision(report: dict[str, Any]) -> str:
+    """``free`` or ``HIT``, with the closest distance [mm] when a pair came near."""
+    verdict = "free" if report.get("free", True) else "HIT"
+    closest = report.get("min_distance")
+    return verdict if closest is None else f"{verdict} {1e3 * closest:.1f} mm"
+
+
 def task_metrics_table(runs: Sequence[Any]) -> str:
     """A text table of multi-task runs: one row per controller and task, with the largest
     ``|e|`` of the task's axes of each unit and the axis it was on (every axis and metric is
@@ -131,7 +138,7 @@ def task_metrics_table(runs: Sequence[Any]) -> str:
     kind_w = max([4, *(len(s.kind) for _, s in rows)])
     lines = [
         f"{'label':<{label_w}}  {'law':<{law_w}}  {'ok':<3}  {'task':<{task_w}}  "
-        f"{'kind':<{kind_w}}  priority  limits  max |e| (axis)"
+        f"{'kind':<{kind_w}}  priority  limits  collision       max |e| (axis)"
     ]
     for run, task in rows:
         worst: dict[str, tuple[float, str]] = {}
@@ -142,7 +149,8 @@ def task_metrics_table(runs: Sequence[Any]) -> str:
         lines.append(
             f"{run.label:<{label_w}}  {run.law:<{law_w}}  {'yes' if run.success else 'NO':<3}  "
             f"{task.name:<{task_w}}  {task.kind:<{kind_w}}  {task.priority:>8}  "
-            f"{describe_limits(run.limit_report):<6}  {cells}"
+            f"{describe_limits(run.limit_report):<6}  "
+            f"{describe_collision(run.collision_report):<14}  {cells}"
         )
     lines += [f"{r.label}: {r.message}" for r in runs if not r.success]
     return "\n".join(lines)

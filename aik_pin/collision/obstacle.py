@@ -194,3 +194,38 @@ class Obstacle:
     def __repr__(self) -> str:
         where = "moving" if self.moving else f"at {np.round(self.position, 4).tolist()}"
         return f"Obstacle({self.shape}, size {self.size.tolist()}, {where})"
+
+
+class Line:
+    """A point moving at constant velocity from ``start`` to ``end`` [m] over ``duration``
+    [s], then resting at ``end`` (a trajectory of dimension 3 for a moving obstacle).
+
+    Raises:
+        InvalidInput: ``start`` or ``end`` not three finite numbers, ``duration <= 0``.
+    """
+
+    dim = 3
+    axes = ("x", "y", "z")
+    units = ("m", "m", "m")
+
+    def __init__(self, start: Sequence[float], end: Sequence[float], duration: float):
+        self.start = _numbers(start, "the line's start [m]")
+        self.end = _numbers(end, "the line's end [m]")
+        if self.start.size != 3 or self.end.size != 3:
+            raise InvalidInput("expected the line's start and end as [x, y, z] [m]")
+        if (
+            isinstance(duration, bool)
+            or not isinstance(duration, (int, float))
+            or not (math.isfinite(duration) and duration > 0.0)
+        ):
+            raise InvalidInput(f"expected the line's duration > 0 [s], got {duration!r}")
+        self.duration = float(duration)
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Position [m], velocity [m/s] and acceleration (zero) at times ``t`` [s]."""
+        t = np.asarray(t, dtype=float).reshape(-1)
+        s = np.clip(t / self.duration, 0.0, 1.0)[:, None]
+        x = self.start + s * (self.end - self.start)
+        moving = ((t >= 0.0) & (t < self.duration))[:, None]
+        v = np.where(moving, (self.end - self.start) / self.duration, 0.0)
+        return x, v, np.zeros_like(x)

@@ -27,6 +27,7 @@ from typing import Any
 
 import numpy as np
 
+from ..collision.obstacle import Obstacle
 from ..controllers import Controller, DampedInverse, law_class
 from ..errors import AikPinError, InvalidExperiment
 from ..files import read_text
@@ -41,6 +42,7 @@ from ..sim.simulate import track
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty, from_table
 from ..uncertainty.jacobian import JacobianOffset
+from .collision import CollisionSpec, build_collision, parse_collision, parse_obstacles
 from .imports import KEY as IMPORTS_KEY
 from .imports import import_modules, module_names
 from .limits import LimitsSpec, build_limits, parse_limits
@@ -97,6 +99,8 @@ class Experiment:
             single-task file. In a multi-task file :attr:`uncertainty` holds the
             uncertainties besides the Jacobian offsets, which sit on their tasks.
         limit_tables: One spec per ``[[limit]]`` (multi-task files only).
+        collision: The ``[collision]`` table, or ``None`` (:mod:`aik_pin.experiment.collision`).
+        obstacles: One per ``[[obstacle]]`` (multi-task files only).
     """
 
     name: str
@@ -113,6 +117,8 @@ class Experiment:
     imports: tuple[str, ...] = ()
     tasks: tuple[TaskSpec, ...] = ()
     limit_tables: tuple[LimitTableSpec, ...] = ()
+    collision: CollisionSpec | None = None
+    obstacles: tuple[Obstacle, ...] = ()
 
     @property
     def multi_task(self) -> bool:
@@ -214,6 +220,13 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
             f"{shown}: [[limit]] tables apply to files with [[task]] tables; joint limits "
             "are the [limits] table"
         )
+    else:
+        for key, table in (("collision", "[collision]"), ("obstacle", "[[obstacle]]")):
+            if key in data:
+                raise InvalidExperiment(
+                    f"{shown}: {table} applies to files with [[task]] tables (aik-pin run "
+                    "drives them through the multi-task step)"
+                )
     for table in ("robot", "simulation") if multi else ("robot", "trajectory", "simulation"):
         if table not in data:
             raise InvalidExperiment(f"{shown}: missing table [{table}]")
@@ -269,6 +282,9 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
             from_table(as_table(t, f"[[uncertainty]] #{i}"), where=f"[[uncertainty]] #{i}")
             for i, t in enumerate(extra, start=1)
         )
+    base = path.parent if path is not None else Path.cwd()
+    collision = parse_collision(data["collision"], base, shown) if "collision" in data else None
+    obstacles = parse_obstacles(data.get("obstacle", []), base, shown)
     default_name = path.stem if path is not None else "experiment"
     return Experiment(
         name=as_string(data.get("name", default_name), "name", "top level"),
@@ -285,6 +301,8 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
         imports=imports,
         tasks=task_specs,
         limit_tables=limit_tables,
+        collision=collision,
+        obstacles=obstacles,
     )
 
 
@@ -626,6 +644,7 @@ def run_task_experiment(
         where = f"[[controller]] #{i} ({spec.label})"
         start = time.perf_counter()
         try:
+            avoid, reported = build_collision(exp.collision, exp.obstacles, arm)
             run = track_tasks(
                 arm,
                 _built_tasks(exp, spec, arm, q0),
@@ -636,11 +655,12 @@ def run_task_experiment(
                 qdot0=sim.qdot0,
                 uncertainty=exp.uncertainty,
                 joint_limits=joint_limits,
-                limits=[build_limit(t) for t in exp.limit_tables],
+                limits=[*(build_limit(t) for t in exp.limit_tables), *avoid],
                 integrator=sim.integrator,
                 max_joint_speed=sim.max_joint_speed,
                 label=spec.label,
                 compiled=compiled,
+                obstacles=reported,
             )
         except AikPinError as exc:
             raise InvalidExperiment(f"{where}: {' '.join(str(exc).split())}") from None

@@ -110,6 +110,8 @@ def task_experiment_record(
         "tables": {
             "task": [jsonable(t.table) for t in exp.tasks],
             "limit": [jsonable(t.table) for t in exp.limit_tables],
+            "collision": None if exp.collision is None else _fields(exp.collision),
+            "obstacle": [o.record() for o in exp.obstacles],
         },
         "simulation": sim,
         "uncertainty": [u.record() for u in exp.uncertainty],
@@ -139,8 +141,20 @@ def _run_summary(run: TaskRun, table: Any, offsets: dict[str, Any]) -> dict[str,
         "message": run.message,
         "steps_limited": int(np.sum(run.limited)),
         "limits": limits_summary(run.limit_report),
+        "collision": collision_summary(run.collision_report),
         "tasks": [_task_entry(s, offsets.get(s.name)) for s in run.tasks],
     }
+
+
+def collision_summary(report: dict[str, Any]) -> dict[str, Any]:
+    """``{"free", "min_distance", "pair", "time", "margin", "relaxed_steps", "pairs"}`` of a
+    run's collision report (distances [m], time [s]; ``None`` when no pair came near)."""
+    keys = ("free", "min_distance", "pair", "time", "margin", "relaxed_steps", "pairs")
+    out = {key: report.get(key) for key in keys}
+    out["free"] = bool(report.get("free", True))
+    out["relaxed_steps"] = int(report.get("relaxed_steps") or 0)
+    out["pairs"] = list(report.get("pairs") or [])
+    return out
 
 
 def _task_entry(samples: TaskSamples, offset: Any) -> dict[str, Any]:

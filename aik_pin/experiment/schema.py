@@ -35,6 +35,8 @@ TOP_KEYS = (
     "sweep",
     "task",
     "limit",
+    "collision",
+    "obstacle",
 )
 
 #: Default task of each built-in arm, and the parameters its factory takes.

@@ -386,15 +386,16 @@ def _report_scene(
     arm: Arm, avoiding: list[CollisionLimit], obstacles: Sequence[Obstacle]
 ) -> tuple[CollisionScene | None, float]:
     """The scene the run's report measures, and its margin [m]: the collision limit's
-    (its obstacles, with ``obstacles`` refused next to it), else the arm's self pairs and
+    (with ``obstacles`` and the self pairs added when given), else the arm's self pairs and
     ``obstacles`` with margin 0."""
     obstacles = [obstacles] if isinstance(obstacles, Obstacle) else list(obstacles)
     if len(avoiding) > 1:
         raise InvalidInput("expected at most one CollisionLimit in limits")
     if avoiding:
-        if obstacles:
-            raise InvalidInput("obstacles= goes without a CollisionLimit: give them to the limit")
-        return avoiding[0].scene, avoiding[0].margin
+        limit = avoiding[0]
+        if not obstacles:
+            return limit.scene, limit.margin
+        return CollisionScene(arm, [*limit.scene.obstacles, *obstacles]), limit.margin
     if arm.collision_model is None and not obstacles:
         return None, 0.0
     return CollisionScene(arm, obstacles), 0.0

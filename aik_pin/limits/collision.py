@@ -211,7 +211,7 @@ def relax(
         return rows
     lo, hi = box
     nv = y_star.size
-    g = np.vstack([r.matrix for r in soft])
+    g = np.vstack([r.matrix for r in soft if r.matrix is not None])
     lower = np.concatenate([r.lower for r in soft])
     m = lower.size
     eps = 1e-6
