@@ -67,6 +67,7 @@ nav:
       - Tasks and trajectories: guide/tasks.md
       - Several tasks: guide/multitask.md
       - Joint limits: guide/joint-limits.md
+      - Collision avoidance: guide/collision.md
       - Plants: guide/plants.md
       - Uncertainty: guide/uncertainty.md
       - The online loop: guide/tracker.md
