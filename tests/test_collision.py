@@ -267,9 +267,9 @@ def test_report_without_geometry_is_free():
 @pytest.mark.slow
 @pytest.mark.parametrize("law", ["tik", "clik"])
 def test_panda_box_is_reported_then_avoided(law):
-    """examples/panda_obstacle.toml: without [collision] the fingers hit the box, with it
-    the hand keeps 2 cm (less 1 mm) and the error is back under 0.1 mm within 0.5 s after
-    the hand leaves the box's influence."""
+    """examples/panda_obstacle.toml: without [collision] the fingers hit the box (and MuJoCo
+    counts contacts), with it the hand keeps 2 cm (less 1 mm), MuJoCo counts none, and the
+    error is back under 0.1 mm within 0.5 s after the hand leaves the box's influence."""
     from aik_pin.bench.collision import obstacle_rows
 
     off, on = obstacle_rows((law,))
@@ -277,6 +277,8 @@ def test_panda_box_is_reported_then_avoided(law):
     assert on.success and on.free and on.min_distance >= MARGIN - 1e-3
     assert on.left is not None and on.settled is not None
     assert on.settled - on.left <= 0.5
+    if off.mujoco_contacts is not None:  # MuJoCo's own collision detection agrees
+        assert off.mujoco_contacts > 100 and on.mujoco_contacts == 0
 
 
 # ---------------------------------------------------------------- UR5 self-collision

@@ -4,13 +4,17 @@
 as written (``[collision]`` on) and without its ``[collision]`` table (the box only
 reported on), and prints one Markdown table: whether the run finished, the closest pair
 and its distance, the verdict, the largest tracking error, when the hand left the box's
-influence distance and when the tracking error was back under 0.1 mm for good.
+influence distance, when the tracking error was back under 0.1 mm for good, and in how
+many samples MuJoCo's own collision detection found the arm touching the box
+(:func:`aik_pin.collision.mujoco_check.mujoco_contacts`; "-" without the ``[mujoco]``
+extra).
 """
 
 from __future__ import annotations
 
 import argparse
 import dataclasses
+import importlib.util
 import sys
 import time
 from dataclasses import dataclass
@@ -19,6 +23,7 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..collision.mujoco_check import mujoco_contacts
 from ..collision.scene import CollisionScene
 from ..experiment import build_arm, load_experiment, run_task_experiment
 from ..experiment.loader import Experiment
@@ -43,6 +48,7 @@ class ObstacleRow:
     settled: float | None
     relaxed_steps: int
     seconds: float
+    mujoco_contacts: int | None
 
 
 def obstacle_case() -> Experiment:
@@ -95,6 +101,9 @@ def obstacle_rows(laws: tuple[str, ...] | None = None) -> list[ObstacleRow]:
             report = run.collision_report
             left = left_influence(exp, run, influence)
             pair = report["pair"]
+            contacts = None
+            if importlib.util.find_spec("mujoco") is not None:
+                contacts = int(np.sum(mujoco_contacts(build_arm(exp), exp.obstacles, run.q) > 0))
             rows.append(
                 ObstacleRow(
                     law=spec.label,
@@ -108,6 +117,7 @@ def obstacle_rows(laws: tuple[str, ...] | None = None) -> list[ObstacleRow]:
                     settled=settle_time(run, left),
                     relaxed_steps=int(report.get("relaxed_steps", 0)),
                     seconds=seconds,
+                    mujoco_contacts=contacts,
                 )
             )
     return rows
@@ -122,8 +132,8 @@ def markdown(rows: list[ObstacleRow]) -> str:
     lines = [
         "| law | avoidance | finished | collision-free | closest pair | min distance [mm] "
         "| max error [mm] | leaves influence [s] | error < 0.1 mm from [s] | relaxed steps "
-        "| run [s] |",
-        "| --- | --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: |",
+        "| MuJoCo contact samples | run [s] |",
+        "| --- | --- | --- | --- | --- | ---: | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
     for r in rows:
         distance = "-" if r.min_distance is None else f"{1e3 * r.min_distance:.2f}"
@@ -131,7 +141,8 @@ def markdown(rows: list[ObstacleRow]) -> str:
         lines.append(
             f"| {r.law} | {'on' if r.avoiding else 'off'} | {'yes' if r.success else 'NO'} "
             f"| {'yes' if r.free else 'NO'} | {pair} | {distance} | {1e3 * r.max_error:.2f} "
-            f"| {_time(r.left)} | {_time(r.settled)} | {r.relaxed_steps} | {r.seconds:.1f} |"
+            f"| {_time(r.left)} | {_time(r.settled)} | {r.relaxed_steps} "
+            f"| {'-' if r.mujoco_contacts is None else r.mujoco_contacts} | {r.seconds:.1f} |"
         )
     return "\n".join(lines)
 
