@@ -13,6 +13,7 @@ from __future__ import annotations
 
 import xml.etree.ElementTree as ET
 from collections.abc import Sequence
+from typing import Any
 
 import numpy as np
 import pinocchio as pin
@@ -73,9 +74,9 @@ def with_obstacles(text: str, obstacles: Sequence[Obstacle]) -> str:
     return ET.tostring(root, encoding="unicode")
 
 
-def mujoco_contacts(arm: Arm, obstacles: Sequence[Obstacle], q: np.ndarray) -> np.ndarray:
-    """Per sample of ``q`` (N, nq) the number of MuJoCo contacts between the arm's moving
-    links and the obstacles, shape (N,).
+def mujoco_model(arm: Arm, obstacles: Sequence[Obstacle]) -> tuple[Any, np.ndarray, np.ndarray]:
+    """MuJoCo's model of the arm with the obstacles (each a body of its own, the parent
+    filter off), and per geom whether it is an obstacle's and whether it moves.
 
     Raises:
         MissingExtra: MuJoCo is not installed.
@@ -88,16 +89,31 @@ def mujoco_contacts(arm: Arm, obstacles: Sequence[Obstacle], q: np.ndarray) -> n
         compiler.set("fusestatic", "false")  # each obstacle stays a body of its own
     model = load_model(ET.tostring(root, encoding="unicode"), arm.name)
     model.opt.disableflags |= int(mujoco.mjtDisableBit.mjDSBL_FILTERPARENT)
-    data = mujoco.MjData(model)
-    joints = JointMap(arm, model, mujoco)
     body_name = [
         mujoco.mj_id2name(model, mujoco.mjtObj.mjOBJ_BODY, int(model.geom_bodyid[g])) or ""
         for g in range(model.ngeom)
     ]
-    is_obstacle = np.array([name.startswith(_PREFIX) for name in body_name])
-    # the links that do not move (on the world's body, or fixed to it) are left out, as in
-    # the collision scene
-    moving = np.array([model.body_weldid[model.geom_bodyid[g]] != 0 for g in range(model.ngeom)])
+    is_obstacle = np.array([name.startswith(_PREFIX) for name in body_name], dtype=bool)
+    # links that do not move (on the world's body, or fixed to it) are left out, as in the
+    # collision scene
+    moving = np.array(
+        [model.body_weldid[model.geom_bodyid[g]] != 0 for g in range(model.ngeom)], dtype=bool
+    )
+    return model, is_obstacle, moving
+
+
+def mujoco_contacts(arm: Arm, obstacles: Sequence[Obstacle], q: np.ndarray) -> np.ndarray:
+    """Per sample of ``q`` (N, nq) the number of MuJoCo contacts between the arm's moving
+    links and the obstacles, shape (N,).
+
+    Raises:
+        MissingExtra: MuJoCo is not installed.
+        InvalidInput: A moving obstacle, a capsule or a mesh.
+    """
+    mujoco = import_mujoco()
+    model, is_obstacle, moving = mujoco_model(arm, obstacles)
+    data = mujoco.MjData(model)
+    joints = JointMap(arm, model, mujoco)
     counts = np.zeros(len(q), dtype=int)
     for k in range(len(q)):
         data.qpos[joints.qpos] = joints.angles(np.asarray(q[k], dtype=float))

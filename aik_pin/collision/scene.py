@@ -118,6 +118,14 @@ class CollisionScene:
         self._transforms = [coal.Transform3s() for _ in names]
         self._world = np.zeros((len(names), 3))
         self._place = [pin.SE3.Identity() for _ in names]
+        # objects on the world (joint 0) and fixed obstacles never move
+        self._static = [
+            i
+            for i in range(len(names))
+            if joints[i] == 0 or (joints[i] < 0 and not obstacles[i - self.n_arm].moving)
+        ]
+        self._placed_each_time = [i for i in range(len(names)) if i not in set(self._static)]
+        self._static_placed = False
         pairs = self._obstacle_pairs()
         self.n_self = 0
         if self_collision and self.n_arm:
@@ -171,19 +179,32 @@ class CollisionScene:
     # ------------------------------------------------------------ placements
     def place(self, data: pin.Data, t: float) -> None:
         """Every object's world placement from ``data.oMi`` (after forward kinematics) and
-        the obstacles' at time ``t`` [s]."""
-        for i in range(len(self.names)):
+        the obstacles' at time ``t`` [s]; objects that never move are placed once."""
+        for i in self._placed_each_time:
             joint = int(self.joints[i])
-            if joint >= 0:
+            if joint > 0:
                 placement = data.oMi[joint] * self.placements[i]
             else:
                 position, _ = self.obstacles[i - self.n_arm].state(t)
                 placement = pin.SE3(self.placements[i].rotation, position)
-            self._place[i] = placement
-            self._world[i] = placement.act(self.centers[i])
-            tf = self._transforms[i]
-            tf.setRotation(placement.rotation)
-            tf.setTranslation(placement.translation)
+            self._set(i, placement)
+        if not self._static_placed:
+            for i in self._static:
+                joint = int(self.joints[i])
+                if joint == 0:
+                    placement = self.placements[i]
+                else:
+                    obs = self.obstacles[i - self.n_arm]
+                    placement = pin.SE3(self.placements[i].rotation, obs.position)
+                self._set(i, placement)
+            self._static_placed = True
+
+    def _set(self, i: int, placement: pin.SE3) -> None:
+        self._place[i] = placement
+        self._world[i] = placement.act(self.centers[i])
+        tf = self._transforms[i]
+        tf.setRotation(placement.rotation)
+        tf.setTranslation(placement.translation)
 
     def gaps(self) -> np.ndarray:
         """Per pair the gap between the bounding spheres at the last :meth:`place` [m], a
