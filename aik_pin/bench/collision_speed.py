@@ -69,9 +69,15 @@ def target(arm: Arm) -> np.ndarray:
     return arm.placement(Q0).translation + [0.05, 0.0, 0.0]
 
 
-def aik_us(arm: Arm, obstacles: list[Obstacle], self_collision: bool, steps: int) -> float:
-    """Median step [us] of aik_pin (CLIK, K = 20 1/s)."""
+def aik_us(
+    arm: Arm, obstacles: list[Obstacle], self_collision: bool, steps: int, compiled: bool
+) -> float:
+    """Median step [us] of aik_pin (CLIK, K = 20 1/s), on the compiled or readable numerics
+    of the step (the collision rows are Python on both)."""
     from ..controllers import CLIK
+    from ..ik.compiled import numerics_for
+
+    solver = numerics_for(compiled)
 
     limit = CollisionLimit(
         arm, MARGIN, INFLUENCE, obstacles=obstacles, self_collision=self_collision
@@ -89,7 +95,7 @@ def aik_us(arm: Arm, obstacles: list[Obstacle], self_collision: bool, steps: int
     for _ in range(steps):
         start = time.perf_counter()
         snap.update(q, np.zeros(arm.nv), check=False)
-        res = stack.step(0.0, desired, snap, snap, z, DT)
+        res = stack.step(0.0, desired, snap, snap, z, DT, solver)
         times.append(time.perf_counter() - start)
         q = pin.integrate(arm.model, q, DT * res.command)
     return 1e6 * statistics.median(times)
@@ -180,52 +186,41 @@ def _tool_body(model: Any) -> str:
     raise RuntimeError("no tool body in MuJoCo's Panda")
 
 
-def rows(
-    counts: list[int], steps: int
-) -> list[tuple[str, int, int, float, float | None, float | None]]:
-    """``(case, obstacles, pairs, aik_us, pink_us, mink_us)`` per case."""
+Row = tuple[str, int, int, float, float, float | None, float | None]
+
+
+def rows(counts: list[int], steps: int) -> list[Row]:
+    """``(case, obstacles, pairs, aik compiled, aik readable, pink, mink)`` [us] per case."""
     arm = robots.example("panda_collision")
-    out: list[tuple[str, int, int, float, float | None, float | None]] = []
-    for n in counts:
+    aik_us(arm, [], True, 5, True)  # compiles the numba kernels before any timing
+    out: list[Row] = []
+    cases = [("obstacles", n, False) for n in counts]
+    cases += [("self pairs", 0, True), ("both", counts[-1], True)]
+    for case, n, own in cases:
         obs = spheres(arm, n)
-        _, pairs = _pink_geometry(arm, obs, False)
+        _, pairs = _pink_geometry(arm, obs, own)
         out.append(
             (
-                "obstacles",
+                case,
                 n,
                 pairs,
-                aik_us(arm, obs, False, steps),
-                pink_us(arm, obs, False, steps),
-                mink_us(arm, obs, steps),
+                aik_us(arm, obs, own, steps, True),
+                aik_us(arm, obs, own, steps, False),
+                pink_us(arm, obs, own, steps),
+                None if own else mink_us(arm, obs, steps),
             )
         )
-    _, pairs = _pink_geometry(arm, [], True)
-    out.append(
-        ("self pairs", 0, pairs, aik_us(arm, [], True, steps), pink_us(arm, [], True, steps), None)
-    )
-    obs = spheres(arm, counts[-1])
-    _, pairs = _pink_geometry(arm, obs, True)
-    out.append(
-        (
-            "both",
-            counts[-1],
-            pairs,
-            aik_us(arm, obs, True, steps),
-            pink_us(arm, obs, True, steps),
-            None,
-        )
-    )
     return out
 
 
-def markdown(table: list[tuple[str, int, int, float, float | None, float | None]]) -> str:
+def markdown(table: list[Row]) -> str:
+    """The rows as a Markdown table [us per step]."""
     lines = [
-        "| pairs checked | obstacles | pairs | aik_pin [us/step] | pink [us/step] "
-        "| mink [us/step] |",
-        "| --- | ---: | ---: | ---: | ---: | ---: |",
+        "| pairs checked | obstacles | pairs | aik_pin compiled | aik_pin readable | pink | mink |",
+        "| --- | ---: | ---: | ---: | ---: | ---: | ---: |",
     ]
-    for case, n, pairs, aik, pink_t, mink_t in table:
-        cell = [("-" if x is None else f"{x:.0f}") for x in (aik, pink_t, mink_t)]
+    for case, n, pairs, fast, aik, pink_t, mink_t in table:
+        cell = [("-" if x is None else f"{x:.0f}") for x in (fast, aik, pink_t, mink_t)]
         lines.append(f"| {case} | {n} | {pairs} | {' | '.join(cell)} |")
     return "\n".join(lines)
 
