@@ -17,6 +17,7 @@ from aik_pin.collision import CollisionScene, Line
 from aik_pin.collision.report import collision_report
 from aik_pin.controllers.limited import stopping_speed
 from aik_pin.limits import CollisionLimit
+from aik_pin.resources import examples_dir
 
 POINT = """<robot name="point">
 <link name="world"/><link name="px"/><link name="py"/>
@@ -378,7 +379,7 @@ def test_random_chains_with_random_obstacles_keep_the_margin(lengths, seed, orde
 def test_collision_tables_are_checked(tmp_path):
     from aik_pin.experiment import load_experiment
 
-    base = (aik_pin.resources.examples_dir() / "panda_obstacle.toml").read_text()
+    base = (examples_dir() / "panda_obstacle.toml").read_text()
     exp = load_experiment(base)
     assert exp.collision is not None and exp.collision.margin == MARGIN
     assert [o.shape for o in exp.obstacles] == ["box"]
@@ -392,6 +393,30 @@ def test_collision_tables_are_checked(tmp_path):
         assert old in base
         with pytest.raises(InvalidExperiment, match=message):
             load_experiment(base.replace(old, new, 1))
-    single = (aik_pin.resources.examples_dir() / "panda_joint_limits.toml").read_text()
+    single = (examples_dir() / "panda_joint_limits.toml").read_text()
     with pytest.raises(InvalidExperiment, match=r"\[collision\] applies to files with"):
         load_experiment(single + "\n[collision]\nmargin = 0.02\n")
+
+
+def test_run_json_and_table_carry_the_collision_verdict(tmp_path, capsys):
+    """``aik-pin run`` of a short cut of examples/panda_obstacle.toml: the table's column and
+    ``--json``'s ``collision`` of each controller."""
+    import json
+
+    from aik_pin.cli import main
+
+    text = (examples_dir() / "panda_obstacle.toml").read_text()
+    short = text.replace("duration = 3.0", "duration = 0.02")
+    short = short[: short.index("# The gains of panda_circle.toml")]  # tik only
+    path = tmp_path / "short.toml"
+    path.write_text(short)
+    assert main(["run", str(path), "--json", "--quiet"]) == 0
+    record = json.loads(capsys.readouterr().out)
+    (tik,) = record["controllers"]
+    collision = tik["collision"]
+    assert collision["free"] is True and collision["margin"] == MARGIN
+    assert collision["min_distance"] > MARGIN and len(collision["pair"]) == 2
+    assert record["tables"]["obstacle"][0]["shape"] == "box"
+    assert main(["run", str(path), "--quiet"]) == 0
+    table = capsys.readouterr().out
+    assert "collision" in table.splitlines()[1] and "free " in table
