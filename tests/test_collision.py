@@ -183,7 +183,6 @@ def run_point(law, *, avoid: bool, duration=1.5, q0=(0.0, 0.0, 0.0), qdot0=None,
     )
 
 
-@pytest.mark.slow
 @pytest.mark.parametrize(
     "law", [aik_pin.TIK(Kp=400.0, Kd=40.0), aik_pin.CLIK(K=20.0)], ids=["tik", "clik"]
 )
@@ -200,7 +199,6 @@ def test_point_mass_stops_at_the_margin(law):
     assert held.q[-1, 0] == pytest.approx(0.18, abs=1e-3)
 
 
-@pytest.mark.slow
 def test_braking_condition_holds_from_a_fast_approach():
     """The ball starts 9 cm from the wall at 1 m/s towards it: the order-2 row brakes it
     within the deceleration and it stops at the margin, never inside."""

@@ -83,6 +83,8 @@ def parse_collision(value: Any, base: Path, shown: str) -> CollisionSpec:
     srdf = None
     if "srdf" in table:
         srdf = str(base / as_string(table["srdf"], "srdf", where))
+        if not Path(srdf).is_file():
+            raise InvalidExperiment(f"{where}: srdf file {srdf!r} not found")
     return CollisionSpec(
         margin=margin,
         influence=influence,
