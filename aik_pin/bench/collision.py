@@ -49,6 +49,8 @@ class ObstacleRow:
     relaxed_steps: int
     seconds: float
     mujoco_contacts: int | None
+    t: np.ndarray = dataclasses.field(repr=False, default_factory=lambda: np.zeros(0))
+    distance: np.ndarray = dataclasses.field(repr=False, default_factory=lambda: np.zeros(0))
 
 
 def obstacle_case() -> Experiment:
@@ -56,18 +58,26 @@ def obstacle_case() -> Experiment:
     return load_experiment(examples_dir() / "panda_obstacle.toml")
 
 
-def left_influence(exp: Experiment, run: Any, influence: float) -> float | None:
-    """The last sample time [s] at which an arm object was within ``influence`` [m] of an
-    obstacle (``None``: never)."""
+def obstacle_distance(exp: Experiment, run: Any, reach: float = 0.5) -> np.ndarray:
+    """Per sample the distance [m] from the arm to the nearest obstacle (``inf`` beyond
+    ``reach``), shape (N,)."""
     scene = CollisionScene(build_arm(exp), exp.obstacles, self_collision=False)
     data = scene.model.createData()
-    last = None
+    out = np.full(run.t.size, np.inf)
     for k in range(run.t.size):
         pin.forwardKinematics(scene.model, data, run.q[k])
         scene.place(data, float(run.t[k]))
-        if scene.near(influence):
-            last = float(run.t[k])
-    return last
+        near = scene.near(reach)
+        if near:
+            out[k] = min(p.distance for p in near)
+    return out
+
+
+def left_influence(run: Any, distance: np.ndarray, influence: float) -> float | None:
+    """The last sample time [s] at which ``distance`` was within ``influence`` [m]
+    (``None``: never)."""
+    inside = np.flatnonzero(distance < influence)
+    return None if inside.size == 0 else float(run.t[inside[-1]])
 
 
 def settle_time(run: Any, after: float | None, bound: float = SETTLED) -> float | None:
@@ -99,7 +109,8 @@ def obstacle_rows(laws: tuple[str, ...] | None = None) -> list[ObstacleRow]:
             (run,) = run_task_experiment(one)
             seconds = time.perf_counter() - start
             report = run.collision_report
-            left = left_influence(exp, run, influence)
+            distance = obstacle_distance(exp, run)
+            left = left_influence(run, distance, influence)
             pair = report["pair"]
             contacts = None
             if importlib.util.find_spec("mujoco") is not None:
@@ -118,6 +129,8 @@ def obstacle_rows(laws: tuple[str, ...] | None = None) -> list[ObstacleRow]:
                     relaxed_steps=int(report.get("relaxed_steps", 0)),
                     seconds=seconds,
                     mujoco_contacts=contacts,
+                    t=run.t,
+                    distance=distance,
                 )
             )
     return rows
@@ -147,13 +160,49 @@ def markdown(rows: list[ObstacleRow]) -> str:
     return "\n".join(lines)
 
 
+def figure(rows: list[ObstacleRow], path: str, margin: float) -> None:
+    """The distance from the arm to the box over time, per law, without avoidance (dashed)
+    and with it (solid), and the margin; written to ``path`` (the ``plot`` extra)."""
+    from ..extras import require
+    from ..style import LAW_COLOURS, LAW_NAMES
+
+    require("matplotlib", "plot", "the collision figure")
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, ax = plt.subplots(figsize=(7.0, 3.6), layout="constrained")
+    for r in rows:
+        shown = np.where(np.isfinite(r.distance), 1e3 * r.distance, np.nan)
+        ax.plot(
+            r.t,
+            shown,
+            color=LAW_COLOURS.get(r.law, "#7f7f7f"),
+            linestyle="-" if r.avoiding else "--",
+            linewidth=1.2,
+            label=f"{LAW_NAMES.get(r.law, r.law)}, {'avoiding' if r.avoiding else 'not avoiding'}",
+        )
+    ax.axhline(1e3 * margin, color="black", linewidth=0.8, linestyle=":", label="margin")
+    ax.axhline(0.0, color="#7f7f7f", linewidth=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("distance from the arm to the box [mm]")
+    ax.legend(fontsize=7, ncol=2)
+    fig.savefig(path, dpi=120)
+    plt.close(fig)
+
+
 def main(argv: list[str] | None = None) -> int:
-    """Print the table (``--law`` to run some laws only)."""
+    """Print the table (``--law`` to run some laws only, ``--figure`` to draw it)."""
     parser = argparse.ArgumentParser(prog="python -m aik_pin.bench.collision")
     parser.add_argument("--law", action="append", help="a law to run (repeatable)")
+    parser.add_argument("--figure", metavar="PNG", help="draw the distances over time")
     args = parser.parse_args(argv)
     rows = obstacle_rows(tuple(args.law) if args.law else None)
     print(markdown(rows))
+    if args.figure:
+        exp = obstacle_case()
+        figure(rows, args.figure, exp.collision.margin if exp.collision else 0.0)
     return 0
 
 

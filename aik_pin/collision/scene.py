@@ -16,6 +16,7 @@ near, not with all pairs.
 
 from __future__ import annotations
 
+import math
 import os
 from collections.abc import Sequence
 from dataclasses import dataclass
@@ -115,17 +116,31 @@ class CollisionScene:
                 self.radii[self.n_arm + k] = obs.bounding_radius()
         self._request = coal.DistanceRequest()
         self._result = coal.DistanceResult()
-        self._transforms = [coal.Transform3s() for _ in names]
-        self._world = np.zeros((len(names), 3))
-        self._place = [pin.SE3.Identity() for _ in names]
-        # objects on the world (joint 0) and fixed obstacles never move
-        self._static = [
-            i
-            for i in range(len(names))
-            if joints[i] == 0 or (joints[i] < 0 and not obstacles[i - self.n_arm].moving)
+        # Pinocchio places every object in C++ (updateGeometryPlacements); an obstacle hangs
+        # on the world (joint 0) at its placement, rewritten when it moves
+        self.geometry_model = pin.GeometryModel()
+        for k in range(len(names)):
+            placement = placements[k]
+            if joints[k] < 0:
+                obs = obstacles[k - self.n_arm]
+                placement = pin.SE3(obs.rotation, obs.position)
+            self.geometry_model.addGeometryObject(
+                pin.GeometryObject(names[k], int(max(joints[k], 0)), placement, geoms[k])
+            )
+        self._moving_obstacles = [
+            k for k in range(self.n_arm, len(names)) if obstacles[k - self.n_arm].moving
         ]
-        self._placed_each_time = [i for i in range(len(names)) if i not in set(self._static)]
-        self._static_placed = False
+        # the bounding spheres' centres: in their joint's frame for the arm's objects, in
+        # the world for the obstacles
+        self._joint_of = np.maximum(self.joints[: self.n_arm], 0)
+        self._center_in_joint = np.array(
+            [placements[k].act(self.centers[k]) for k in range(self.n_arm)]
+        ).reshape(-1, 3)
+        self._world = np.zeros((len(names), 3))
+        for k in range(self.n_arm, len(names)):
+            obs = obstacles[k - self.n_arm]
+            self._world[k] = obs.rotation @ self.centers[k] + obs.position
+        self.geometry_data = pin.GeometryData(self.geometry_model)
         pairs = self._obstacle_pairs()
         self.n_self = 0
         if self_collision and self.n_arm:
@@ -133,6 +148,9 @@ class CollisionScene:
             self.n_self = len(own)
             pairs = own + pairs
         self.pairs = np.array(pairs, dtype=np.intp).reshape(-1, 2)
+        for i, j in self.pairs:
+            self.geometry_model.addCollisionPair(pin.CollisionPair(int(i), int(j)))
+        self.geometry_data = pin.GeometryData(self.geometry_model)
 
     # ------------------------------------------------------------------ pairs
     def _obstacle_pairs(self) -> list[tuple[int, int]]:
@@ -179,32 +197,18 @@ class CollisionScene:
     # ------------------------------------------------------------ placements
     def place(self, data: pin.Data, t: float) -> None:
         """Every object's world placement from ``data.oMi`` (after forward kinematics) and
-        the obstacles' at time ``t`` [s]; objects that never move are placed once."""
-        for i in self._placed_each_time:
-            joint = int(self.joints[i])
-            if joint > 0:
-                placement = data.oMi[joint] * self.placements[i]
-            else:
-                position, _ = self.obstacles[i - self.n_arm].state(t)
-                placement = pin.SE3(self.placements[i].rotation, position)
-            self._set(i, placement)
-        if not self._static_placed:
-            for i in self._static:
-                joint = int(self.joints[i])
-                if joint == 0:
-                    placement = self.placements[i]
-                else:
-                    obs = self.obstacles[i - self.n_arm]
-                    placement = pin.SE3(self.placements[i].rotation, obs.position)
-                self._set(i, placement)
-            self._static_placed = True
-
-    def _set(self, i: int, placement: pin.SE3) -> None:
-        self._place[i] = placement
-        self._world[i] = placement.act(self.centers[i])
-        tf = self._transforms[i]
-        tf.setRotation(placement.rotation)
-        tf.setTranslation(placement.translation)
+        the obstacles' at time ``t`` [s]."""
+        for k in self._moving_obstacles:
+            obs = self.obstacles[k - self.n_arm]
+            position, _ = obs.state(t)
+            self.geometry_model.geometryObjects[k].placement = pin.SE3(obs.rotation, position)
+            self._world[k] = obs.rotation @ self.centers[k] + position
+        pin.updateGeometryPlacements(self.model, data, self.geometry_model, self.geometry_data)
+        if self.n_arm:
+            frames = np.array([m.homogeneous for m in data.oMi])[self._joint_of]
+            self._world[: self.n_arm] = (
+                np.einsum("nij,nj->ni", frames[:, :3, :3], self._center_in_joint) + frames[:, :3, 3]
+            )
 
     def gaps(self) -> np.ndarray:
         """Per pair the gap between the bounding spheres at the last :meth:`place` [m], a
@@ -216,24 +220,20 @@ class CollisionScene:
         return between - self.radii[a] - self.radii[b]
 
     def _distance(self, i: int, j: int) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+        """Distance, witness points and normal of objects ``i`` and ``j`` at the last
+        :meth:`place` (any two objects, a pair or not)."""
         res = self._result
         res.clear()
+        placed = self.geometry_data.oMg
         d = coal.distance(
             self.geometries[i],
-            self._transforms[i],
+            coal.Transform3s(placed[i].rotation, placed[i].translation),
             self.geometries[j],
-            self._transforms[j],
+            coal.Transform3s(placed[j].rotation, placed[j].translation),
             self._request,
             res,
         )
-        p_a = np.array(res.getNearestPoint1(), dtype=float)
-        p_b = np.array(res.getNearestPoint2(), dtype=float)
-        normal = np.array(res.normal, dtype=float)
-        gap = p_b - p_a
-        length = float(np.linalg.norm(gap))
-        if length > 1e-9:
-            normal = gap / length if d > 0.0 else -gap / length
-        return float(d), p_a, p_b, normal
+        return _witnesses(float(d), res)
 
     def near(self, cutoff: float) -> list[Proximity]:
         """The pairs whose distance is below ``cutoff`` [m] at the last :meth:`place`
@@ -241,9 +241,9 @@ class CollisionScene:
         gaps = self.gaps()
         found = []
         for index in np.flatnonzero(gaps < cutoff):
-            i, j = self.pairs[index]
-            d, p_a, p_b, normal = self._distance(int(i), int(j))
-            if d < cutoff:
+            res = pin.computeDistance(self.geometry_model, self.geometry_data, int(index))
+            if res.min_distance < cutoff:
+                d, p_a, p_b, normal = _witnesses(float(res.min_distance), res)
                 found.append(Proximity(int(index), d, p_a, p_b, normal))
         return found
 
@@ -270,3 +270,18 @@ class CollisionScene:
             f"CollisionScene({self.n_arm} arm objects, {len(self.obstacles)} obstacles, "
             f"{self.n_self} self pairs, {self.pairs.shape[0] - self.n_self} obstacle pairs)"
         )
+
+
+def _witnesses(
+    d: float, res: coal.DistanceResult
+) -> tuple[float, np.ndarray, np.ndarray, np.ndarray]:
+    """``(d, p_a, p_b, n)`` of a coal result, ``n`` the unit vector from ``a`` towards ``b``
+    (from the witness points when they are apart, else coal's normal)."""
+    p_a = np.array(res.getNearestPoint1(), dtype=float)
+    p_b = np.array(res.getNearestPoint2(), dtype=float)
+    normal = np.array(res.normal, dtype=float)
+    gap = p_b - p_a
+    length = math.sqrt(float(gap @ gap))
+    if length > 1e-9:
+        normal = gap / length if d > 0.0 else -gap / length
+    return d, p_a, p_b, normal
