@@ -418,3 +418,23 @@ def test_run_json_and_table_carry_the_collision_verdict(tmp_path, capsys):
     assert main(["run", str(path), "--quiet"]) == 0
     table = capsys.readouterr().out
     assert "collision" in table.splitlines()[1] and "free " in table
+
+
+@pytest.mark.slow
+def test_law_states_stop_while_an_obstacle_holds_the_arm(monkeypatch):
+    """CSOSM-AIK's integral, ``s`` and ``zeta_hat`` stop growing while the wall holds the
+    ball on the x axis; without the anti-windup they keep integrating the error."""
+    import aik_pin.ik.loop as loop
+
+    law = aik_pin.CSOSMAIK(Kp=1600.0, Kd=80.0, Ki=6400.0, K1=20.0)
+    held = run_point(law, avoid=True, duration=1.0)
+    states = held.tasks[0].states
+    late = held.t >= 0.6  # the ball waits at the margin from about 0.3 s
+    assert held.q[late, 0] == pytest.approx(0.18, abs=1e-4)
+    for name in ("integral", "s", "zeta_hat"):
+        x = states[name][late, 0]
+        assert np.ptp(x) < 1e-9 * max(1.0, abs(x[0])), name
+    monkeypatch.setattr(loop, "_held_rates", lambda stack, res: np.asarray(res.state_rates))
+    wound = run_point(law, avoid=True, duration=1.0)
+    grown = wound.tasks[0].states["integral"][:, 0]
+    assert grown[-1] > 2.0 * states["integral"][-1, 0]
