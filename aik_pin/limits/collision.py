@@ -30,13 +30,14 @@ on the distance), so the row is
 
     ``G qddot >= (-s_max - c - G v) / h``.
 
-It keeps ``d' >= d_s`` over this step (``h s <= D``) and, since the next step can again
-decelerate by ``a``, on every later step: the condition is recursive as long as the QP
-finds a command within the joint limits that meets it, and says so (the solve fails, the
-run stops) when it cannot. Inside the margin (``D < 0``) the bound asks the pair to leave
-it in one step (``s_max = D / h``). ``a`` is a constant of the limit, ``deceleration``
-(2 m/s^2 by default): the joint acceleration bounds must leave the arm that much on the
-distance, else the solve finds no command and the run stops saying so.
+It keeps ``d' >= d_s`` over this step (``h s <= D``), and it is recursive: on the bound,
+``D' = D - h s_max(D)`` gives ``s_max(D')^2 + 2 a h s_max(D') = s_max(D)^2``, so the next
+step's bound asks a deceleration ``(s_max(D) - s_max(D')) / h = 2 a s_max(D') /
+(s_max(D) + s_max(D')) <= a``: an arm that can put ``a`` on the distance keeps the margin
+on every later step. Inside the margin (``D < 0``) the bound asks the pair to leave it in
+one step (``s_max = D / h``). ``a`` is a constant of the limit, ``deceleration`` (2 m/s^2
+by default), which the joint acceleration bounds must leave the arm on the distance; a
+pair that enters the influence distance faster than ``s_max(d_i - d_s)`` needs more.
 
 **When the rows cannot all hold.** Under the joint limits' box the rows of several pairs
 (or one pair and a joint at its bound) can leave no command. The rows are *soft*: the solve
@@ -44,8 +45,8 @@ then lowers each to the nearest the box allows (:func:`relax`), counts the step
 (:attr:`CollisionLimit.relaxed_steps`, in the run's collision report) and goes on; the
 report's distances say whether the margin held.
 
-Pairs farther than the influence distance give no row; :class:`CollisionLimit` also keeps
-what the last step saw (:attr:`CollisionLimit.last`) for the anti-windup of the loop.
+Pairs farther than the influence distance give no row; :attr:`CollisionLimit.last` keeps
+the pairs the last step saw.
 """
 
 from __future__ import annotations
