@@ -88,6 +88,7 @@ nav:
       - api/uncertainty.md
       - api/sim.md
       - api/plants.md
+      - api/collision.md
       - api/experiment.md
       - api/sweep.md
       - api/viewer.md
