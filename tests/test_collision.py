@@ -17,6 +17,7 @@ from aik_pin.collision import CollisionScene, Line
 from aik_pin.collision.report import collision_report
 from aik_pin.controllers.limited import stopping_speed
 from aik_pin.limits import CollisionLimit
+from aik_pin.limits.collision import DAMPER_SPEED
 from aik_pin.resources import examples_dir
 
 POINT = """<robot name="point">
@@ -438,3 +439,29 @@ def test_law_states_stop_while_an_obstacle_holds_the_arm(monkeypatch):
     wound = run_point(law, avoid=True, duration=1.0)
     grown = wound.tasks[0].states["integral"][:, 0]
     assert grown[-1] > 2.0 * states["integral"][-1, 0]
+
+
+def test_moving_obstacle_table_and_one_solve():
+    """An ``[[obstacle]]`` with a ``line`` moves; ``aik_pin.solve`` takes the limit too."""
+    from aik_pin.experiment import load_experiment
+
+    text = (examples_dir() / "panda_obstacle.toml").read_text()
+    moving = text.replace(
+        "position = [-0.4393, 0.2728, 0.4869]    # its near face 3 cm inside the circle's "
+        "far point",
+        "position = [-0.4393, 0.2728, 0.4869]\nline = { end = [-0.4393, 0.6, 0.4869], "
+        "duration = 2.0 }",
+    )
+    assert moving != text
+    (box,) = load_experiment(moving).obstacles
+    assert box.moving and np.allclose(box.state(1.0)[1], [0.0, (0.6 - 0.2728) / 2.0, 0.0])
+    with pytest.raises(InvalidExperiment, match="line"):
+        load_experiment(moving.replace("duration = 2.0 }", "duration = -2.0 }"))
+    arm = point_mass()
+    limit = CollisionLimit(arm, MARGIN, INFLUENCE, obstacles=[wall()])
+    snap = aik_pin.Snapshot(arm.model).update([0.17, 0.0, 0.0], [0.0, 0.0, 0.0])
+    task = FrameTask("ball", "position", position=[0.6, 0.0, 0.0])
+    step = aik_pin.solve(snap, [task], [limit], h=0.01)  # CLIK, K = 1/h: 43 cm in one step
+    assert step.limited and step.command[0] == pytest.approx(
+        DAMPER_SPEED * (0.03 - MARGIN) / (INFLUENCE - MARGIN), rel=1e-6
+    )
