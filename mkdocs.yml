@@ -68,6 +68,7 @@ nav:
       - Your own motions: guide/motions.md
       - Several tasks: guide/multitask.md
       - Joint limits: guide/joint-limits.md
+      - Collision avoidance: guide/collision.md
       - Plants: guide/plants.md
       - Uncertainty: guide/uncertainty.md
       - The online loop: guide/tracker.md
@@ -88,6 +89,7 @@ nav:
       - api/uncertainty.md
       - api/sim.md
       - api/plants.md
+      - api/collision.md
       - api/experiment.md
       - api/sweep.md
       - api/viewer.md

@@ -14,7 +14,7 @@ module's code on both paths.
 from __future__ import annotations
 
 import math
-from collections.abc import Sequence
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -22,10 +22,14 @@ import numpy as np
 import pinocchio as pin
 
 from ..checks import positive_number
+from ..collision.obstacle import Obstacle
+from ..collision.report import RunDistances
+from ..collision.scene import CollisionScene
 from ..controllers.base import Controller
 from ..errors import InvalidInput, SolverFailure
 from ..kinematics import Snapshot
 from ..limits.base import Limit
+from ..limits.collision import CollisionLimit
 from ..limits.joints import joint_limits as joint_limit_objects
 from ..model.arm import Arm
 from ..model.limits import JointLimits
@@ -71,6 +75,8 @@ class TaskRun:
         limited: True where a limit bound the command, shape (N,).
         law: The loop's law name; integrator, dt, success, message as ``TrackingResult``.
         limit_report, at_bound: The joint-limit report (``TrackingResult``'s).
+        collision: The distances over the run, measured when first read
+            (:attr:`collision_report`, :attr:`collision_distance`).
     """
 
     t: np.ndarray
@@ -90,6 +96,7 @@ class TaskRun:
     label: str = ""
     limit_report: Any = field(default_factory=dict)
     at_bound: np.ndarray | None = None
+    collision: RunDistances | None = None
 
     def task(self, name: str) -> TaskSamples:
         """The samples of the task called ``name``."""
@@ -102,6 +109,23 @@ class TaskRun:
     def within_limits(self) -> bool:
         """Whether every joint stayed within its limits (the report's verdict)."""
         return bool(self.limit_report.get("within", True))
+
+    @property
+    def collision_report(self) -> dict[str, Any]:
+        """The distances over the run (:func:`aik_pin.collision.report.collision_report`),
+        measured on first read."""
+        return self.collision.report() if self.collision is not None else {}
+
+    @property
+    def collision_distance(self) -> np.ndarray | None:
+        """Per sample the smallest distance of a pair [m] (``inf``: none within 0.1 m),
+        shape (N,); measured on first read."""
+        return self.collision.distance() if self.collision is not None else None
+
+    @property
+    def collision_free(self) -> bool:
+        """False when a pair came within the collision margin or penetrated."""
+        return bool(self.collision_report.get("free", True))
 
     def __repr__(self) -> str:
         errs = ", ".join(
@@ -131,6 +155,7 @@ def track_tasks(
     max_error: float | None = None,
     label: str = "",
     compiled: bool | None = None,
+    obstacles: Sequence[Obstacle] = (),
 ) -> TaskRun:
     """Run ``tasks`` on ``arm`` with ``controller`` as the law of every task without its own.
 
@@ -150,6 +175,9 @@ def track_tasks(
             from, an unreachable point or a joint value beyond half a turn.
         compiled: ``True``/``False`` forces the compiled or readable numerics; ``None``
             follows ``AIK_PIN_COMPILED`` (default readable for short runs).
+        obstacles: Obstacles only reported on, not avoided (a
+            :class:`~aik_pin.limits.CollisionLimit` in ``limits`` avoids its own); the
+            distances of the arm's self pairs are reported in any case.
 
     Returns:
         A :class:`TaskRun`; on divergence it holds the samples up to the stop.
@@ -183,6 +211,10 @@ def track_tasks(
             "integrator 'rk4' evaluates the law between samples"
         )
     stack = TaskStack(tasks, controller, model_arm.model, all_limits, controller.inverse)
+    avoiding = [lim for lim in all_limits if isinstance(lim, CollisionLimit)]
+    report_scene, report_margin = _report_scene(arm, avoiding, obstacles)
+    for lim in avoiding:
+        lim.relaxed_steps = 0
     reach = max(arm.reach(), 1e-3)
     if max_error is not None:
         bound_rows = np.full(
@@ -309,6 +341,13 @@ def track_tasks(
             success, message, k_end = False, f"{stopped[status]} at t = {t[k]:.4g} s", k + 1
             break
     sl = slice(0, k_end)
+    distances = RunDistances(
+        report_scene,
+        t[sl],
+        qs[sl],
+        report_margin,
+        avoiding[0].relaxed_steps if avoiding else 0,
+    )
     samples = []
     offset = 0
     for i, task in enumerate(stack.tasks):
@@ -359,7 +398,30 @@ def track_tasks(
             vs[:-1][sl],
             enforced=enforced is not None,
         ),
+        collision=distances,
     )
+
+
+def _report_scene(
+    arm: Arm, avoiding: list[CollisionLimit], obstacles: Sequence[Obstacle]
+) -> tuple[Callable[[], CollisionScene | None], float]:
+    """What makes the scene the run's report measures (built when the report is first
+    read), and its margin [m]: the collision limit's scene (with ``obstacles`` added when
+    given), else the arm's self pairs and ``obstacles`` with margin 0."""
+    obstacles = [obstacles] if isinstance(obstacles, Obstacle) else list(obstacles)
+    for obs in obstacles:  # checked now, though the scene is built when first read
+        if not isinstance(obs, Obstacle):
+            raise InvalidInput(f"expected aik_pin Obstacle objects, got {type(obs).__name__}")
+    if len(avoiding) > 1:
+        raise InvalidInput("expected at most one CollisionLimit in limits")
+    if avoiding:
+        limit = avoiding[0]
+        if not obstacles:
+            return (lambda: limit.scene), limit.margin
+        return (lambda: CollisionScene(arm, [*limit.scene.obstacles, *obstacles])), limit.margin
+    if arm.collision_model is None and not obstacles:
+        return (lambda: None), 0.0
+    return (lambda: CollisionScene(arm, obstacles)), 0.0
 
 
 def _shown_targets(task: KinematicTask, x_d_full: np.ndarray) -> np.ndarray:

@@ -19,11 +19,13 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
+from ..controllers.antiwindup import freeze_windup
 from ..controllers.base import Controller
 from ..controllers.linalg import DampedInverse
-from ..errors import InvalidInput
+from ..errors import InvalidInput, SolverFailure
 from ..kinematics import Snapshot
 from ..limits.base import Limit
+from ..limits.collision import CollisionLimit, relax
 from ..limits.joints import (
     AccelerationLimit,
     ConfigurationLimit,
@@ -118,6 +120,8 @@ class TaskStack:
         if len(set(names)) != len(names):
             raise InvalidInput(f"task names must differ (name= each task), got {names}")
         self.model, self.tasks, self.limits = model, tasks, list(limits)
+        #: Whether the laws' states stop on the axes a limit holds back (collision limits).
+        self._holds_windup = any(isinstance(lim, CollisionLimit) for lim in self.limits)
         self.inverse = inverse if inverse is not None else law.inverse
         self.laws: list[Controller] = []
         for task in tasks:
@@ -392,7 +396,7 @@ class TaskStack:
         head = self._gather(k, t, measured, model)
         with np.errstate(invalid="ignore", divide="ignore"):  # inf / inf: an unbounded joint
             y, lams, a, b, lam, lo, hi, inside = fused(k, *head, *self._tail(k, z, model, h))
-        y, limited, active = self._settle(y, lams, a, b, lo, hi, inside, model, h, num)
+        y, limited, active = self._settle(y, lams, a, b, lo, hi, inside, model, t, h, num)
         return StepResult(
             y,
             lam,
@@ -442,7 +446,10 @@ class TaskStack:
         if status != numerics.TICK_LIMITED:
             return int(status)
         inside = bool(num.inside_box(r.y, r.lo, r.hi, 1e-12))
-        y, limited, _ = self._settle(r.y, r.level_lams, r.a, r.b, r.lo, r.hi, inside, model, h, num)
+        y, limited, _ = self._settle(
+            r.y, r.level_lams, r.a, r.b, r.lo, r.hi, inside, model, t, h, num
+        )
+        rates = self.held_rates(y) if limited and self._holds_windup else self._rates
         lam = float(np.max(r.level_lams)) if r.level_lams.size else 0.0
         v = model.v
         return int(
@@ -455,7 +462,7 @@ class TaskStack:
                 model.q,
                 v,
                 z,
-                self._rates,
+                rates,
                 self._x,
                 self._e,
                 self.order,
@@ -465,6 +472,24 @@ class TaskStack:
                 *r.arrays,
             )
         )
+
+    def held_rates(self, y: np.ndarray) -> np.ndarray:
+        """The laws' state rates of the last step, stopped on the task axes where the
+        command ``y`` falls short of the law's (a limit held them back:
+        :func:`~aik_pin.controllers.antiwindup.freeze_windup`, task by task)."""
+        rates = self._rates.copy()
+        offset = 0
+        for i, task in enumerate(self.tasks):
+            size = self.state_sizes[i]
+            if size:
+                rows = self._rows[i]
+                realized = self._jac[rows] @ y
+                block = rates[offset : offset + size].reshape(-1, task.dim)
+                rates[offset : offset + size] = freeze_windup(
+                    block, self._rhs[rows], realized
+                ).ravel()
+            offset += size
+        return rates
 
     def _entry(self, num: Any, name: str) -> Any:
         """``num``'s function ``name``, compiled ones without numba's dispatcher once
@@ -575,6 +600,7 @@ class TaskStack:
         hi: np.ndarray,
         inside: bool,
         model: Snapshot,
+        t: float,
         h: float,
         num: Any,
     ) -> tuple[np.ndarray, bool, np.ndarray]:
@@ -582,6 +608,8 @@ class TaskStack:
         cascade when ``y`` leaves them. Returns ``(y, limited, active)``."""
         if not self.limits:
             return y, False, self._none_active
+        for lim in self._other_limits:
+            lim.update(t)
         found = [
             r for lim in self._other_limits if (r := lim.rows(model, h, self.order)) is not None
         ]
@@ -599,7 +627,16 @@ class TaskStack:
                 fits = hierarchy.within(y, (lo, hi), general, 1e-12)
         if fits or not np.all(np.isfinite(y)):
             return y, False, self._none_active
-        y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
+        try:
+            y_star = y
+            y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
+        except SolverFailure:
+            if not any(r.soft for r in general):
+                raise
+            general = relax(general, (lo, hi), y_star)
+            y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
+            for lim in self._other_limits:
+                lim.relaxed()
         tol = 1e-9 * (1.0 + np.abs(y))
         return y, True, (y >= hi - tol) | (y <= lo + tol)
 
