@@ -4,6 +4,7 @@ Usage (from the repository root)::
 
     python examples/streamed_target.py               # CSOSM-AIK, 3 s, the Ruckig filter
     python examples/streamed_target.py --raw         # the raw target (no velocity, no filter)
+    python examples/streamed_target.py --table --limits 0.5 2 20   # every law, other limits
 
 A hand-tracking device sends the tool position at 50 Hz: a 6 cm figure of eight, with 1 mm
 of noise and one sample in ten lost. The control loop ticks at 1 kHz; each tick calls
@@ -32,38 +33,80 @@ STREAM_RATE = 50.0  # device samples [Hz]
 Q0 = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])
 
 
+W = np.pi  # the figure of eight's angular frequency [rad/s] (a 2 s period)
+
+
 def hand(t: float, start: np.ndarray) -> np.ndarray:
     """The hand's true position [m] at ``t`` [s]: a figure of eight in the x-z plane."""
-    w = 2.0 * np.pi / 2.0
-    return start + 0.06 * np.array([np.sin(w * t), 0.0, 0.5 * np.sin(2 * w * t)])
+    return start + 0.06 * np.array([np.sin(W * t), 0.0, 0.5 * np.sin(2 * W * t)])
+
+
+class TrueHand:
+    """The hand's exact position, velocity and acceleration, as a trajectory (the reference
+    for what following the hand itself asks of the joints)."""
+
+    dim = 3
+    axes = ("x", "y", "z")
+    units = ("m", "m", "m")
+
+    def __init__(self, start: np.ndarray):
+        self.start = start
+
+    def sample(self, t: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Rows of ``x``, ``xdot``, ``xddot`` at ``t`` [s], each (N, 3)."""
+        t = np.asarray(t, dtype=float).reshape(-1, 1)
+        zero = np.zeros_like(t)
+        x = np.hstack([np.sin(W * t), zero, 0.5 * np.sin(2 * W * t)])
+        v = W * np.hstack([np.cos(W * t), zero, np.cos(2 * W * t)])
+        a = -(W**2) * np.hstack([np.sin(W * t), zero, 2.0 * np.sin(2 * W * t)])
+        return self.start + 0.06 * x, 0.06 * v, 0.06 * a
+
+
+LIMITS = (0.5, 4.0, 80.0)  # the filter's [m/s, m/s^2, m/s^3] per axis
 
 
 def run_stream(
-    law_name: str, duration: float, raw: bool, seed: int = 3, verbose: bool = True
+    law_name: str,
+    duration: float,
+    raw: bool,
+    seed: int = 3,
+    verbose: bool = True,
+    limits: tuple[float, float, float] = LIMITS,
+    velocity_hint: bool = False,
 ) -> dict[str, float]:
-    """The loop; returns the error's RMS and peak [m] and the peak joint acceleration."""
+    """The loop; returns the error's RMS and peak [m], the peak joint acceleration
+    [rad/s^2] and its time [s], and the peak of ``xddot_d`` over the axes [m/s^2].
+    ``velocity_hint``: each sample also sends the hand's true velocity (a device that
+    reports it)."""
     arm = robots.example("ur5")
     start = arm.task_pose(Q0)
     if raw:  # no limits: x_d jumps to each sample, with zero velocity and acceleration
         stream = trajectories.Stream(start)
     else:
-        stream = trajectories.Stream(start, max_velocity=0.5, max_acceleration=4.0, max_jerk=80.0)
+        v_max, a_max, j_max = limits
+        stream = trajectories.Stream(
+            start, max_velocity=v_max, max_acceleration=a_max, max_jerk=j_max
+        )
     law = LAWS[law_name].matched(20.0)
     tracker = aik_pin.Tracker(arm, stream, law, period=1.0 / RATE)
     q, qdot = Q0.copy(), np.zeros(arm.nv)
     tracker.reset(q, qdot)
     rng = np.random.default_rng(seed)
     every = int(round(RATE / STREAM_RATE))
-    errors, peak_qddot = [], 0.0
+    errors, peak_qddot, peak_time, peak_xddot_d = [], 0.0, 0.0, 0.0
     for k in range(int(round(duration * RATE)) + 1):
         t = k / RATE
         if k % every == 0 and rng.random() > 0.1:  # one sample in ten is lost
-            tracker.set_target(hand(t, start) + rng.normal(0.0, 1e-3, 3))
+            sample = hand(t, start) + rng.normal(0.0, 1e-3, 3)
+            hint = TrueHand(start).sample(np.array([t]))[1][0] if velocity_hint else None
+            tracker.set_target(sample, velocity=hint)
         cmd = tracker.step(t, q, qdot)
         q, qdot = cmd.q_ref, cmd.qdot_ref
         true_error = float(np.linalg.norm(hand(t, start) - cmd.x))
         errors.append(true_error)
-        peak_qddot = max(peak_qddot, float(np.max(np.abs(cmd.qddot))))
+        peak_xddot_d = max(peak_xddot_d, float(np.max(np.abs(stream.at(t)[2]))))
+        if np.max(np.abs(cmd.qddot)) > peak_qddot:
+            peak_qddot, peak_time = float(np.max(np.abs(cmd.qddot))), t
         if verbose and k % 250 == 0:
             print(f"t = {t:4.2f} s  |hand - tool| = {1e3 * true_error:6.2f} mm")
     err = np.array(errors)
@@ -71,25 +114,51 @@ def run_stream(
         "rms": float(np.sqrt(np.mean(err**2))),
         "peak": float(err.max()),
         "peak_qddot": peak_qddot,
+        "peak_time": peak_time,
+        "peak_xddot_d": peak_xddot_d,
     }
 
 
-def table(duration: float) -> str:
+def true_hand_peak(law_name: str, duration: float) -> float:
+    """The peak joint acceleration [rad/s^2] of the law fed the true hand (exact ``x_d``,
+    ``xdot_d``, ``xddot_d``, no noise), the arm started on the hand's velocity: what
+    following the hand asks of the joints, the least any filter that follows it can reach."""
+    arm = robots.example("ur5")
+    hand_motion = TrueHand(arm.task_pose(Q0))
+    tracker = aik_pin.Tracker(arm, hand_motion, LAWS[law_name].matched(20.0), period=1.0 / RATE)
+    q = Q0.copy()
+    qdot = np.linalg.pinv(arm.jacobian(q)) @ hand_motion.sample(np.zeros(1))[1][0]
+    tracker.reset(q, qdot)
+    peak = 0.0
+    for k in range(int(round(duration * RATE)) + 1):
+        cmd = tracker.step(k / RATE, q, qdot)
+        q, qdot = cmd.q_ref, cmd.qdot_ref
+        peak = max(peak, float(np.max(np.abs(cmd.qddot))))
+    return peak
+
+
+def table(duration: float, limits: tuple[float, float, float] = LIMITS) -> str:
     """Every law with the filter and with the raw target: RMS and peak error, peak joint
-    acceleration, and the ratio of the peaks (raw / filter)."""
+    acceleration and when it happens, the ratio of the peaks (raw / filter), and the peak
+    with the true hand (:func:`true_hand_peak`) with the ratio raw / true hand, the most
+    any filter that follows the hand can cut."""
     lines = [
         "| law | RMS error, filter / raw [mm] | peak error, filter / raw [mm] | "
-        "peak max_j abs(qddot_j), filter / raw [rad/s^2] | raw / filter |",
-        "|---|---|---|---|---|",
+        "peak max_j abs(qddot_j), filter / raw [rad/s^2] | at t, filter / raw [s] | "
+        "raw / filter | true hand [rad/s^2] | raw / true hand |",
+        "|---|---|---|---|---|---|---|---|",
     ]
     for name in LAWS:
-        f = run_stream(name, duration, raw=False, verbose=False)
+        f = run_stream(name, duration, raw=False, verbose=False, limits=limits)
         r = run_stream(name, duration, raw=True, verbose=False)
+        exact = true_hand_peak(name, duration)
         lines.append(
             f"| {name} | {1e3 * f['rms']:.2f} / {1e3 * r['rms']:.2f} | "
             f"{1e3 * f['peak']:.2f} / {1e3 * r['peak']:.2f} | "
             f"{f['peak_qddot']:.3g} / {r['peak_qddot']:.3g} | "
-            f"{r['peak_qddot'] / f['peak_qddot']:.3g} |"
+            f"{f['peak_time']:.3f} / {r['peak_time']:.3f} | "
+            f"{r['peak_qddot'] / f['peak_qddot']:.3g} | {exact:.3g} | "
+            f"{r['peak_qddot'] / exact:.3g} |"
         )
     return "\n".join(lines)
 
@@ -113,19 +182,36 @@ def main(argv: list[str] | None = None) -> int:
     parser.add_argument(
         "--table", action="store_true", help="every law, filter and raw: a Markdown table"
     )
+    parser.add_argument(
+        "--velocity-hint",
+        action="store_true",
+        help="send the hand's true velocity with each sample (a device that reports it)",
+    )
+    parser.add_argument(
+        "--limits",
+        type=_positive,
+        nargs=3,
+        default=list(LIMITS),
+        metavar=("V", "A", "J"),
+        help="the filter's limits per axis [m/s, m/s^2, m/s^3] (default 0.5 4 80)",
+    )
     args = parser.parse_args(argv)
+    limits = tuple(args.limits)
     if args.table:
-        print(table(args.duration))
+        print(table(args.duration, limits))
         return 0
     try:
-        out = run_stream(args.law, args.duration, args.raw)
+        out = run_stream(
+            args.law, args.duration, args.raw, limits=limits, velocity_hint=args.velocity_hint
+        )
     except AikPinError as exc:
         print(f"streamed_target.py: error: {exc}", file=sys.stderr)
         return 2
     print(
         f"{args.law} ({'raw target' if args.raw else 'Ruckig filter'}): RMS error "
         f"{1e3 * out['rms']:.2f} mm, peak {1e3 * out['peak']:.2f} mm, "
-        f"peak |qddot| {out['peak_qddot']:.3g} rad/s^2"
+        f"peak |qddot| {out['peak_qddot']:.3g} rad/s^2 at t = {out['peak_time']:.3f} s, "
+        f"peak |xddot_d| {out['peak_xddot_d']:.3g} m/s^2"
     )
     return 0 if out["rms"] < 2e-2 else 3
 

@@ -293,6 +293,23 @@ def test_the_filter_cuts_the_peak_joint_acceleration_of_a_velocity_level_law_ten
     assert filtered["rms"] < 2e-2
 
 
+@pytest.mark.slow
+def test_an_acceleration_level_law_on_the_raw_stream_peaks_below_ten_times_the_true_hand():
+    """Why the tenfold cut holds for CLIK only: TIK's raw-target peak is a step ``Kp dx``, not
+    an impulse, and under ten times what following the true hand takes (no filter can go
+    below the latter); the filtered peak is the filter's, at its limits."""
+    sys.path.insert(0, "examples")
+    try:
+        from streamed_target import run_stream, true_hand_peak
+    finally:
+        sys.path.pop(0)
+    raw = run_stream("tik", 2.0, raw=True, verbose=False)
+    exact = true_hand_peak("tik", 2.0)
+    assert 1.0 < exact < raw["peak_qddot"] < 10.0 * exact
+    filtered = run_stream("tik", 2.0, raw=False, verbose=False, limits=(0.5, 4.0, 80.0))
+    assert 0.8 * 4.0 < filtered["peak_xddot_d"] <= 4.0 * (1 + 1e-9)
+
+
 # ------------------------------------------------------------------ experiment files
 UR5_TOML = """\
 name = "motion"
