@@ -5,9 +5,11 @@ The examples are the experiment files (``*.toml``) and scripts (``*.py``) of ``e
 described by its row in the table of that folder's ``README.md`` and listed in the table's
 order; a file the table leaves out by the first sentence of its ``description`` key (TOML)
 or of its docstring (scripts), after the others. ``aik-pin examples copy DIR`` copies them,
-with the ``README.md`` (the keys of an experiment file), into ``DIR``; a copied file runs
-where it lands (``aik-pin run DIR/three_link_nominal.toml``): none names another file by a
-relative path.
+with the ``README.md`` (the keys of an experiment file) and the data files that scripts read
+(``*.csv``, ``*.npz``: ``recorded_path.py`` reads ``recorded_path.csv``), into ``DIR``; a
+copied file runs where it lands (``aik-pin run DIR/three_link_nominal.toml``): none names
+another file by a relative path but a data file next to it, which ``--only`` copies along
+with the example of the same stem.
 """
 
 from __future__ import annotations
@@ -28,6 +30,8 @@ from .files import read_text
 
 #: What ``copy`` adds to the examples when it copies all of them.
 README = "README.md"
+#: Data files an example reads from its own folder; copied with the example of their stem.
+DATA_SUFFIXES = (".csv", ".npz")
 #: Longest description ``aik-pin examples`` prints [characters]; longer ones are cut.
 WIDTH = 100
 _FIRST_SENTENCE = re.compile(r"(.+?[.!?])(?:\s+[A-Z]|\s*$)")
@@ -115,8 +119,8 @@ def _select(examples: list[Example], only: Sequence[str]) -> list[Example]:
 def copy_examples(
     target: str | Path, only: Sequence[str] = (), *, force: bool = False
 ) -> list[Path]:
-    """Copy the examples (those named in ``only``, else all of them and ``README.md``) into
-    ``target``, created if missing; return the written paths.
+    """Copy the examples (those named in ``only``, else all of them and ``README.md``) and
+    their data files into ``target``, created if missing; return the written paths.
 
     Raises:
         CopyRefused: A file to write exists already and ``force`` is false; nothing is copied.
@@ -125,7 +129,14 @@ def copy_examples(
     """
     examples = shipped_examples()
     sources = [e.path for e in _select(examples, only)] if only else [e.path for e in examples]
-    readme = resources.examples_dir() / README
+    stems = {p.stem for p in sources}
+    folder = resources.examples_dir()
+    sources += [
+        p
+        for p in sorted(folder.iterdir())
+        if p.suffix in DATA_SUFFIXES and p.is_file() and (not only or p.stem in stems)
+    ]
+    readme = folder / README
     if not only and readme.is_file():
         sources.append(readme)
     out = Path(target)

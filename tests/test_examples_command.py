@@ -22,6 +22,7 @@ from aik_pin.experiment import load_experiment
 ROOT = Path(__file__).resolve().parents[1]
 EXAMPLES = ROOT / "examples"
 SHIPPED = sorted(p.name for p in EXAMPLES.iterdir() if p.suffix in (".toml", ".py"))
+DATA = sorted(p.name for p in EXAMPLES.iterdir() if p.suffix in (".csv", ".npz"))
 
 
 def examples(cwd: Path, *args: str) -> subprocess.CompletedProcess[str]:
@@ -96,7 +97,7 @@ def test_copy_writes_every_example_and_the_readme_byte_for_byte(tmp_path: Path) 
     proc = examples(tmp_path, "copy", "ex")
     assert proc.returncode == 0, proc.stderr
     copied = sorted(p.name for p in (tmp_path / "ex").iterdir())
-    assert copied == sorted([*SHIPPED, "README.md"])
+    assert copied == sorted([*SHIPPED, *DATA, "README.md"])
     for name in copied:
         assert (tmp_path / "ex" / name).read_bytes() == (EXAMPLES / name).read_bytes(), name
     assert proc.stdout.splitlines()[0] == str(Path("ex") / "three_link_eq45.toml")
@@ -115,7 +116,8 @@ def test_copy_refuses_to_overwrite_and_copies_nothing(tmp_path: Path, here: Any)
     target.mkdir()
     (target / "three_link_nominal.toml").write_text("mine\n")
     line = one_error_line(here("copy", "ex"))
-    assert f"1 of the {len(SHIPPED) + 1} files exist already" in line and "--force" in line
+    assert f"1 of the {len(SHIPPED) + len(DATA) + 1} files exist already" in line
+    assert "--force" in line
     assert "three_link_nominal.toml" in line
     assert sorted(p.name for p in target.iterdir()) == ["three_link_nominal.toml"]
     assert (target / "three_link_nominal.toml").read_text() == "mine\n"

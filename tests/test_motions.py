@@ -501,3 +501,20 @@ def test_recorded_path_example_tracks_the_shipped_csv_and_refuses_a_bad_file(tmp
     done = run_example("recorded_path.py", "--file", str(tmp_path / "bad.csv"))
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.startswith("recorded_path.py: error: expected at least 5 recorded")
+
+
+def test_examples_copy_brings_the_csv_that_recorded_path_py_reads(tmp_path, monkeypatch, capsys):
+    from aik_pin.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["examples", "copy", "one", "--only", "recorded_path"]) == 0
+    names = sorted(p.name for p in (tmp_path / "one").iterdir())
+    assert names == ["recorded_path.csv", "recorded_path.py"]
+    shipped = Path(__file__).resolve().parents[1] / "examples" / "recorded_path.csv"
+    assert (tmp_path / "one" / "recorded_path.csv").read_bytes() == shipped.read_bytes()
+    path = trajectories.Recorded.from_file(tmp_path / "one" / "recorded_path.csv")
+    assert path.sample_rate == pytest.approx(100.0)
+    assert main(["examples", "copy", "all"]) == 0
+    assert (tmp_path / "all" / "recorded_path.csv").is_file()
+    assert main(["examples", "copy", "toml", "--only", "ur5_circle"]) == 0
+    assert sorted(p.name for p in (tmp_path / "toml").iterdir()) == ["ur5_circle.toml"]
