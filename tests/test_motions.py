@@ -518,3 +518,29 @@ def test_examples_copy_brings_the_csv_that_recorded_path_py_reads(tmp_path, monk
     assert (tmp_path / "all" / "recorded_path.csv").is_file()
     assert main(["examples", "copy", "toml", "--only", "ur5_circle"]) == 0
     assert sorted(p.name for p in (tmp_path / "toml").iterdir()) == ["ur5_circle.toml"]
+
+
+def test_stream_angular_limits_hold_per_component_as_documented():
+    """A turn about a diagonal runs every rotation-vector rate at its limit: the world angular
+    speed exceeds the limit and stays within sqrt(3) times it; the angular acceleration
+    within sqrt(3) a_max + |phi| |phidot|^2 / 6, phi the turn since the target."""
+    w_max, a_max = 1.0, 4.0
+    limits = {"max_velocity": (0.5, w_max), "max_acceleration": (2.0, a_max), "max_jerk": 40}
+    stream = trajectories.Stream(([0.4, 0.0, 0.5], np.eye(3)), **limits)
+    stream.set_target(0.0, [0.4, 0.0, 0.5, *(2.0 / np.sqrt(3.0) * np.ones(3))])
+    t = np.arange(0.0, 3.0, 1e-3)
+    x, v, a = stream.sample(t)
+    speed = np.linalg.norm(v[:, 3:], axis=1)
+    assert speed.max() > 1.7 * w_max and speed.max() <= np.sqrt(3.0) * w_max * (1 + 1e-9)
+    turn = np.linalg.norm(x[:, 3:], axis=1)  # the start is the identity: phi = log3(R)
+    bound = np.sqrt(3.0) * a_max + turn * 3.0 * w_max**2 / 6.0
+    assert np.all(np.linalg.norm(a[:, 3:], axis=1) <= bound * (1 + 1e-9))
+    # a skewed target: the per-component bound with the rotation's curvature term
+    stream.set_target(3.0, [0.4, 0.0, 0.5, 0.3, -1.2, 0.8])
+    t = np.arange(3.0, 6.0, 1e-3)
+    x, v, a = stream.sample(t)
+    start = pin.exp3(np.array(2.0 / np.sqrt(3.0) * np.ones(3)))
+    turn = np.array([np.linalg.norm(pin.log3(pin.exp3(r) @ start.T)) for r in x[:, 3:]])
+    assert np.all(np.linalg.norm(v[:, 3:], axis=1) <= np.sqrt(3.0) * w_max * (1 + 1e-9))
+    bound = np.sqrt(3.0) * a_max + turn * 3.0 * w_max**2 / 6.0
+    assert np.all(np.linalg.norm(a[:, 3:], axis=1) <= bound * (1 + 1e-9))

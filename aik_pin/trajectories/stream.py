@@ -9,8 +9,14 @@ set at time ``t_k`` changes the motion right after ``t_k``.
 
 After the profile ends the motion continues at the target's ``velocity`` (a device's
 velocity hint; 0 by default). Orientations move through the rotation vector ``phi`` from
-the orientation at the time of the target (:mod:`.rotations`): the limits apply to the
-components of ``phidot`` and ``phiddot`` (``|w| <= |phidot|``).
+the orientation at the time of the target (:mod:`.rotations`), and the angular limits hold
+per component of ``phidot`` and ``phiddot``, not for the world angular velocity ``w =
+J_l(phi) phidot`` and acceleration ``wdot = J_l(phi) phiddot + Jdot_l phidot``. Exactly:
+the singular values of ``J_l`` are at most 1, so ``|w| <= |phidot| <= sqrt(3) w_max``
+(reached when all three components run at the limit, a turn about a diagonal), and
+``|Jdot_l phidot| <= |phi| |phidot|^2 / 6``, so ``|wdot| <= sqrt(3) a_max + |phi| (3
+w_max^2) / 6``, where ``|phi|`` is the turn since the last target (0 when a profile
+starts). For a norm bound on ``w``, pass ``w_max / sqrt(3)``.
 
 Without limits (``Stream(start)``) there is no filter: ``x_d`` jumps to each target with
 ``xdot_d = xddot_d = 0`` (the raw target, for comparison; Ruckig is then not needed).
@@ -44,8 +50,10 @@ class Stream:
         start: Where the motion rests at first: a position (3,) [m] or a pose (a 6-vector
             ``[p, log3 R]`` or a pair ``(p, R)``).
         max_velocity, max_acceleration, max_jerk: Task-space limits (one number, per
-            coordinate, or for a pose ``(linear, angular)``) [m/s, m/s^2, m/s^3; rad/s...];
-            all three ``None``: the raw target (see the module docstring).
+            coordinate, or for a pose ``(linear, angular)``) [m/s, m/s^2, m/s^3; rad/s...],
+            each per component (the angular ones of the rotation vector's rates: the world
+            angular speed may reach ``sqrt(3)`` times the limit, see the module docstring);
+            all three ``None``: the raw target.
         t0: Time of the start [s].
 
     Raises:
