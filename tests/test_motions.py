@@ -544,3 +544,51 @@ def test_stream_angular_limits_hold_per_component_as_documented():
     assert np.all(np.linalg.norm(v[:, 3:], axis=1) <= np.sqrt(3.0) * w_max * (1 + 1e-9))
     bound = np.sqrt(3.0) * a_max + turn * 3.0 * w_max**2 / 6.0
     assert np.all(np.linalg.norm(a[:, 3:], axis=1) <= bound * (1 + 1e-9))
+
+
+UR5_TASK_TOML = """\
+name = "task_file"
+[robot]
+example = "ur5"
+[[task]]
+kind = "position"
+frame = "tool0"
+[task.trajectory]
+type = "file"
+path = "{path}"
+cutoff = 4.0
+[simulation]
+q0 = [0.0, -1.2, 1.6, -1.9, -1.57, 0.0]
+duration = 0.05
+dt = 1e-3
+[[controller]]
+law = "tik"
+Kp = 400.0
+Kd = 40.0
+"""
+
+
+def test_a_task_table_reads_a_recorded_file_relative_to_the_experiment_file(tmp_path, monkeypatch):
+    from aik_pin.errors import InvalidExperiment
+    from aik_pin.experiment import load_experiment, run_task_experiment
+    from aik_pin.experiment.record import task_experiment_record
+
+    (tmp_path / "exp" / "data").mkdir(parents=True)
+    t = np.arange(0.0, 1.0, 0.01)
+    path = np.tile(START, (t.size, 1)) + 0.01 * t[:, None]
+    write_csv(tmp_path / "exp" / "data" / "path.csv", t, path)
+    (tmp_path / "exp" / "ok.toml").write_text(UR5_TASK_TOML.format(path="data/path.csv"))
+    monkeypatch.chdir(tmp_path)  # not the file's folder
+    exp = load_experiment(tmp_path / "exp" / "ok.toml")
+    used = exp.tasks[0].table["trajectory"]["used"]
+    assert used["cutoff"] == 4.0 and used["sample_rate"] == pytest.approx(100.0)
+    runs = run_task_experiment(exp)
+    assert all(r.success for r in runs)
+    record = task_experiment_record(exp, runs)
+    kept = record["tables"]["task"][0]["trajectory"]
+    assert kept["used"]["cutoff"] == 4.0 and kept["used"]["samples"] == t.size
+    assert Path(kept["path"]) == tmp_path / "exp" / "data" / "path.csv"
+    (tmp_path / "exp" / "bad.toml").write_text(UR5_TASK_TOML.format(path="data/absent.csv"))
+    with pytest.raises(InvalidExperiment, match=r"\[task.trajectory\] \(file\)") as err:
+        load_experiment(tmp_path / "exp" / "bad.toml")
+    assert "\n" not in str(err.value)

@@ -262,7 +262,7 @@ def experiment_from_data(data: Mapping[str, Any], path: Path | None = None) -> E
     task_specs: tuple[TaskSpec, ...] = ()
     limit_tables: tuple[LimitTableSpec, ...] = ()
     if multi:
-        task_specs = _task_specs(data["task"], controllers, shown)
+        task_specs = _task_specs(data["task"], controllers, shown, base)
         task_specs, uncertainty = _task_uncertainty(extra, task_specs)
         limit_tables = _limit_tables(data.get("limit", []), shown)
     else:
@@ -316,8 +316,11 @@ def _refuse_single_task_keys(data: Mapping[str, Any], sweep: Any, shown: str) ->
             )
 
 
-def _task_specs(tables: Any, controllers: list[ControllerSpec], shown: str) -> tuple[TaskSpec, ...]:
-    """The ``[[task]]`` tables checked, their laws against every ``[[controller]]``'s order."""
+def _task_specs(
+    tables: Any, controllers: list[ControllerSpec], shown: str, base: Path | None
+) -> tuple[TaskSpec, ...]:
+    """The ``[[task]]`` tables checked, their laws against every ``[[controller]]``'s order
+    (``base``: the file's folder, for a ``[task.trajectory]`` of ``type = "file"``)."""
     if not isinstance(tables, list) or not tables:
         raise InvalidExperiment(f"{shown}: expected [[task]] tables, got a single value")
     run_orders = [build_controller(c).order for c in controllers]
@@ -325,7 +328,7 @@ def _task_specs(tables: Any, controllers: list[ControllerSpec], shown: str) -> t
     for index, table in enumerate(tables, start=1):
         where = f"[[task]] #{index}"
         laws = _task_laws(as_table(table, where).get("law"), where)
-        spec, _ = parse_task(table, index, tuple(law for law, _ in laws))
+        spec, _ = parse_task(table, index, tuple(law for law, _ in laws), base)
         orders = [order for _, order in laws]
         for i, (ctrl, order) in enumerate(zip(controllers, run_orders, strict=True), start=1):
             if orders and order not in orders:

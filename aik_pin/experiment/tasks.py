@@ -6,9 +6,9 @@ A file with ``[[task]]`` tables runs every ``[[controller]]`` on all its tasks t
 
 - ``position``, ``orientation``, ``pose`` (a :class:`~aik_pin.tasks.FrameTask`): ``frame``,
   optional ``relative_to``, ``axes``, ``position = [x, y, z]`` [m] or a
-  ``[task.trajectory]`` (``circle`` or ``circle-relative``, as ``[trajectory]``, for the
-  position axes kept), ``orientation`` (a 3x3 rotation matrix) or ``rpy = [r, p, y]`` [rad];
-  a target left out holds the start value;
+  ``[task.trajectory]`` (``circle``, ``circle-relative``, ``waypoints`` or ``file``, as
+  ``[trajectory]``, for the position axes kept), ``orientation`` (a 3x3 rotation matrix)
+  or ``rpy = [r, p, y]`` [rad]; a target left out holds the start value;
 - ``posture``: ``q_rest`` (nq numbers; ``q0`` by default); ``joint``: ``joints`` and
   optional ``values`` [rad or m]; ``com``: optional ``target`` [m] and ``axes``;
 - a registered kind: its class's keyword arguments.
@@ -29,6 +29,7 @@ from __future__ import annotations
 import inspect
 from collections.abc import Mapping
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 import numpy as np
@@ -51,7 +52,7 @@ from .schema import (
     frozen,
     parse_trajectory,
 )
-from .trajectory import motion_from_table, parse_motion, plane_basis
+from .trajectory import MOTION_TYPES, motion_from_table, parse_motion, plane_basis
 
 #: Keys of every ``[[task]]`` table.
 COMMON_TASK_KEYS = ("kind", "priority", "weight", "name", "law")
@@ -129,7 +130,7 @@ def task_keys(cls: type[KinematicTask]) -> tuple[str, ...]:
 
 
 def parse_task(
-    table: Any, index: int, laws: tuple[ControllerSpec, ...] = ()
+    table: Any, index: int, laws: tuple[ControllerSpec, ...] = (), base: Path | None = None
 ) -> tuple[TaskSpec, KinematicTask]:
     """Check one ``[[task]]`` table; returns its spec and a task built from it (unbound, with
     its targets held: the trajectory needs the arm).
@@ -138,6 +139,8 @@ def parse_task(
         table: The table.
         index: Its position in the file, from 1.
         laws: Its ``law`` tables, checked by the loader.
+        base: The experiment file's folder (a ``type = "file"`` path is relative to it);
+            ``None``: the current folder.
 
     Raises:
         InvalidExperiment: Missing or unknown kind, an unknown key, a wrong type or value.
@@ -170,8 +173,8 @@ def parse_task(
     probe = _built(kept, kind, where, None, None, None, None)
     spec = TaskSpec(index, kind, probe.name, kept, laws)
     if cls is FrameTask and "trajectory" in table:
-        checked = _check_trajectory(table["trajectory"], probe, spec.where)
-        if checked is not None:  # waypoints: the table as planned (its record: "used")
+        checked = _check_trajectory(table["trajectory"], probe, spec.where, base)
+        if checked is not None:  # waypoints, file: the table as planned (its record: "used")
             spec = TaskSpec(index, kind, probe.name, frozen({**kept, "trajectory": checked}), laws)
     return spec, probe
 
@@ -197,14 +200,16 @@ def _check_frame_table(table: Mapping[str, Any], kind: str, where: str) -> None:
     if "orientation" in table and "rpy" in table:
         raise InvalidExperiment(f"{where}: give orientation or rpy, not both")
     motion = table.get("trajectory")
-    if isinstance(motion, Mapping) and motion.get("type") == "waypoints":
-        points = motion.get("points")
+    if isinstance(motion, Mapping) and motion.get("type") in MOTION_TYPES:
+        points, columns = motion.get("points"), motion.get("columns")
         poses = isinstance(points, list) and any(
             isinstance(p, list) and len(p) == 6 for p in points
         )
+        poses = poses or (isinstance(columns, list) and len(columns) == 7)
         if poses and ("orientation" in table or "rpy" in table):
             raise InvalidExperiment(
-                f"{where}: pose waypoints set the orientation: give no orientation or rpy"
+                f"{where}: a pose {motion['type']} trajectory sets the orientation: give no "
+                "orientation or rpy"
             )
     if "position" in table:
         as_numbers(table["position"], "position [m]", where, 3)
@@ -238,17 +243,19 @@ def _strings(value: Any, key: str, where: str) -> tuple[str, ...]:
     return tuple(value)
 
 
-def _check_trajectory(value: Any, probe: KinematicTask, where: str) -> Mapping[str, Any] | None:
-    """``[task.trajectory]``: a circle of the position axes the task keeps, or waypoints
-    (returned as planned, with ``used``)."""
+def _check_trajectory(
+    value: Any, probe: KinematicTask, where: str, base: Path | None
+) -> Mapping[str, Any] | None:
+    """``[task.trajectory]``: a circle of the position axes the task keeps, or waypoints or
+    a file (returned as planned or read, with ``used``; ``base``: the file's folder)."""
     shown = f"{where} [task.trajectory]"
     table = as_table(value, shown)
     n_pos = int(np.sum(getattr(probe, "rows", np.zeros(0)) < 3))
-    if table.get("type") == "waypoints" and "builtin" not in table:
-        return _check_waypoints(table, probe, n_pos, shown)
+    if table.get("type") in MOTION_TYPES and "builtin" not in table:
+        return _check_motion(table, probe, n_pos, shown, base)
     if "builtin" in table or table.get("type") not in ("circle", "circle-relative"):
         raise InvalidExperiment(
-            f'{shown}: expected type = "circle", "circle-relative" or "waypoints"'
+            f'{shown}: expected type = "circle", "circle-relative", "waypoints" or "file"'
         )
     if n_pos < 2:
         raise InvalidExperiment(f"{shown}: a circle needs two or three position axes")
@@ -266,15 +273,15 @@ def _check_trajectory(value: Any, probe: KinematicTask, where: str) -> Mapping[s
     return None
 
 
-def _check_waypoints(
-    table: Mapping[str, Any], probe: KinematicTask, n_pos: int, shown: str
+def _check_motion(
+    table: Mapping[str, Any], probe: KinematicTask, n_pos: int, shown: str, base: Path | None
 ) -> Mapping[str, Any]:
-    """``[task.trajectory]`` of ``type = "waypoints"``: positions for the x, y, z axes, or
-    poses for a ``pose`` task of all six axes."""
+    """``[task.trajectory]`` of ``type = "waypoints"`` or ``"file"``: positions for the x, y,
+    z axes, or poses for a ``pose`` task of all six axes."""
     rows = getattr(probe, "rows", np.zeros(0))
     if n_pos != 3:
-        raise InvalidExperiment(f"{shown}: waypoints need the axes x, y, z")
-    return parse_motion(table, (3, 6) if rows.size == 6 else (3,), shown, None)
+        raise InvalidExperiment(f"{shown}: {table['type']} needs the axes x, y, z")
+    return parse_motion(table, (3, 6) if rows.size == 6 else (3,), shown, base)
 
 
 def build_task(spec: TaskSpec, arm: Arm, q0: np.ndarray, law: Any = None) -> KinematicTask:
@@ -346,12 +353,12 @@ def _frame_task(
         **common,
     }
     position = _plain(table.get("position"))
-    if table.get("trajectory", {}).get("type") == "waypoints" and arm is not None:
+    if table.get("trajectory", {}).get("type") in MOTION_TYPES and arm is not None:
         motion = motion_from_table(table["trajectory"])
         if motion.dim == 6:
             if kwargs["orientation"] is not None:
                 raise InvalidExperiment(
-                    "pose waypoints set the orientation: give no orientation or rpy"
+                    "a pose trajectory sets the orientation: give no orientation or rpy"
                 )
             kwargs["orientation"] = motion
         return FrameTask(table["frame"], position=motion.position, **kwargs)
