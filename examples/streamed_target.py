@@ -73,11 +73,13 @@ def run_stream(
     verbose: bool = True,
     limits: tuple[float, float, float] = LIMITS,
     velocity_hint: bool = False,
+    velocity_window: float = 0.0,
 ) -> dict[str, float]:
     """The loop; returns the error's RMS and peak [m], the peak joint acceleration
     [rad/s^2] and its time [s], and the peak of ``xddot_d`` over the axes [m/s^2].
     ``velocity_hint``: each sample also sends the hand's true velocity (a device that
-    reports it)."""
+    reports it); ``velocity_window`` [s]: the stream estimates the velocity from the samples
+    of that window (0: none)."""
     arm = robots.example("ur5")
     start = arm.task_pose(Q0)
     if raw:  # no limits: x_d jumps to each sample, with zero velocity and acceleration
@@ -85,7 +87,11 @@ def run_stream(
     else:
         v_max, a_max, j_max = limits
         stream = trajectories.Stream(
-            start, max_velocity=v_max, max_acceleration=a_max, max_jerk=j_max
+            start,
+            max_velocity=v_max,
+            max_acceleration=a_max,
+            max_jerk=j_max,
+            velocity_window=velocity_window,
         )
     law = LAWS[law_name].matched(20.0)
     tracker = aik_pin.Tracker(arm, stream, law, period=1.0 / RATE)
@@ -137,7 +143,9 @@ def true_hand_peak(law_name: str, duration: float) -> float:
     return peak
 
 
-def table(duration: float, limits: tuple[float, float, float] = LIMITS) -> str:
+def table(
+    duration: float, limits: tuple[float, float, float] = LIMITS, velocity_window: float = 0.0
+) -> str:
     """Every law with the filter and with the raw target: RMS and peak error, peak joint
     acceleration and when it happens, the ratio of the peaks (raw / filter), and the peak
     with the true hand (:func:`true_hand_peak`) with the ratio raw / true hand, the most
@@ -149,7 +157,9 @@ def table(duration: float, limits: tuple[float, float, float] = LIMITS) -> str:
         "|---|---|---|---|---|---|---|---|",
     ]
     for name in LAWS:
-        f = run_stream(name, duration, raw=False, verbose=False, limits=limits)
+        f = run_stream(
+            name, duration, raw=False, verbose=False, limits=limits, velocity_window=velocity_window
+        )
         r = run_stream(name, duration, raw=True, verbose=False)
         exact = true_hand_peak(name, duration)
         lines.append(
@@ -174,6 +184,17 @@ def _positive(text: str) -> float:
     return value
 
 
+def _non_negative(text: str) -> float:
+    """An argparse type: a finite number >= 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"expected a number, got {text!r}") from None
+    if not (np.isfinite(value) and value >= 0.0):
+        raise argparse.ArgumentTypeError(f"expected a finite number >= 0, got {text!r}")
+    return value
+
+
 def main(argv: list[str] | None = None) -> int:
     parser = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     parser.add_argument("--law", default="csosm-aik", choices=sorted(LAWS))
@@ -188,6 +209,13 @@ def main(argv: list[str] | None = None) -> int:
         help="send the hand's true velocity with each sample (a device that reports it)",
     )
     parser.add_argument(
+        "--velocity-window",
+        type=_non_negative,
+        default=0.0,
+        metavar="S",
+        help="estimate the velocity from the samples of the last S seconds (default 0: none)",
+    )
+    parser.add_argument(
         "--limits",
         type=_positive,
         nargs=3,
@@ -198,11 +226,16 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     limits = tuple(args.limits)
     if args.table:
-        print(table(args.duration, limits))
+        print(table(args.duration, limits, args.velocity_window))
         return 0
     try:
         out = run_stream(
-            args.law, args.duration, args.raw, limits=limits, velocity_hint=args.velocity_hint
+            args.law,
+            args.duration,
+            args.raw,
+            limits=limits,
+            velocity_hint=args.velocity_hint,
+            velocity_window=args.velocity_window,
         )
     except AikPinError as exc:
         print(f"streamed_target.py: error: {exc}", file=sys.stderr)

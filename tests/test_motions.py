@@ -592,3 +592,40 @@ def test_a_task_table_reads_a_recorded_file_relative_to_the_experiment_file(tmp_
     with pytest.raises(InvalidExperiment, match=r"\[task.trajectory\] \(file\)") as err:
         load_experiment(tmp_path / "exp" / "bad.toml")
     assert "\n" not in str(err.value)
+
+
+def test_a_target_with_a_velocity_is_met_where_it_has_moved_to():
+    stream = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS)
+    stream.set_target(0.0, [0.05, 0.0, 0.0], velocity=[0.1, 0.0, 0.0])
+    x, v, _ = stream.sample(np.array([1.0, 1.5]))  # long after the profile's end
+    assert np.allclose(x[:, 0], [0.15, 0.2], atol=2e-4)  # on the moving point, not behind it
+    assert np.allclose(v, [[0.1, 0.0, 0.0]] * 2, atol=1e-12)
+    check_limits(stream, np.arange(0.0, 1.0, 1e-4), LIMITS)
+
+
+def test_velocity_window_estimates_the_velocity_of_a_stream_without_one():
+    stream = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS, velocity_window=0.06)
+    stop = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS)
+    for k in range(51):  # a point moving at 0.1 m/s along x, sent at 50 Hz without velocity
+        t = 0.02 * k
+        stream.set_target(t, [0.1 * t, 0.0, 0.0])
+        stop.set_target(t, [0.1 * t, 0.0, 0.0])
+    x, v, _ = stream.sample(np.array([1.0]))
+    assert abs(x[0, 0] - 0.1) < 1e-3 and abs(v[0, 0] - 0.1) < 1e-3
+    x_stop, _, _ = stop.sample(np.array([1.0]))
+    assert 0.1 - x_stop[0, 0] > 2e-3  # stopping at every target trails the point
+    assert stream.record()["velocity_window"] == 0.06
+    with pytest.raises(InvalidInput, match="velocity_window"):
+        trajectories.Stream([0.0, 0.0, 0.0], **LIMITS, velocity_window=-1.0)
+
+
+def test_velocity_window_estimates_the_angular_velocity_of_a_pose_stream():
+    turn = lambda t: pin.exp3(np.array([0.0, 0.0, 0.5 * t])) @ pin.exp3(np.array([3.0, 0, 0]))  # noqa: E731
+    stream = trajectories.Stream(([0.4, 0.0, 0.5], turn(0.0)), **POSE_LIMITS, velocity_window=0.06)
+    for k in range(51):  # 0.5 rad/s about the world z axis, at 50 Hz
+        t = 0.02 * k
+        stream.set_target(t, ([0.4, 0.0, 0.5], turn(t)))
+    x, v, _ = stream.sample(np.array([1.0]))
+    assert np.allclose(v[0, 3:], [0.0, 0.0, 0.5], atol=1e-3)
+    # on the turning target, to the bisection's resolution (a few ms of the turn's rate)
+    assert np.linalg.norm(pin.log3(pin.exp3(x[0, 3:]) @ turn(1.0).T)) < 5e-3

@@ -7,8 +7,12 @@ target arrives to that target, as Ruckig's online mode does on each new input: `
 ``xdot_d`` and ``xddot_d`` are its samples, continuous and within the limits, and a target
 set at time ``t_k`` changes the motion right after ``t_k``.
 
-After the profile ends the motion continues at the target's ``velocity`` (a device's
-velocity hint; 0 by default). Orientations move through the rotation vector ``phi`` from
+A target with a ``velocity`` (a device's hint, or estimated from the recent targets with
+``velocity_window``) is a point moving at that velocity: the profile ends where the point
+is at its end and then moves on with it (the profile's duration ``T`` and its end ``p + v
+T`` found together by bisection on ``T``, about 20 Ruckig calculations). Aiming at the
+sample itself would arrive ``T`` late, ``|v| T`` behind. Without a velocity (0 by default)
+the profile stops at the target. Orientations move through the rotation vector ``phi`` from
 the orientation at the time of the target (:mod:`.rotations`), and the angular limits hold
 per component of ``phidot`` and ``phiddot``, not for the world angular velocity ``w =
 J_l(phi) phidot`` and acceleration ``wdot = J_l(phi) phiddot + Jdot_l phidot``. Exactly:
@@ -24,6 +28,7 @@ Without limits (``Stream(start)``) there is no filter: ``x_d`` jumps to each tar
 
 from __future__ import annotations
 
+from collections import deque
 from typing import Any
 
 import numpy as np
@@ -42,6 +47,11 @@ from .motion import (
 )
 from .rotations import chart_rates, world_rates
 
+#: Halvings of the bisection that finds where a moving target is met (1/256 of the bracket).
+CATCH_HALVINGS = 8
+#: Longest lead [s] a moving target is aimed ahead by (a point faster than the limits).
+CATCH_HORIZON = 2.0
+
 
 class Stream:
     """A streamed target and its jerk-limited filter.
@@ -54,6 +64,9 @@ class Stream:
             each per component (the angular ones of the rotation vector's rates: the world
             angular speed may reach ``sqrt(3)`` times the limit, see the module docstring);
             all three ``None``: the raw target.
+        velocity_window: A target sent without a velocity gets the slope of the
+            least-squares line through the targets of the last ``velocity_window`` seconds
+            [s] (rotations as ``log3(R_i R^T)`` about the newest); 0: none (velocity 0).
         t0: Time of the start [s].
 
     Raises:
@@ -69,6 +82,7 @@ class Stream:
         max_velocity: Any = None,
         max_acceleration: Any = None,
         max_jerk: Any = None,
+        velocity_window: float = 0.0,
         t0: float = 0.0,
     ):
         given = [lim is not None for lim in (max_velocity, max_acceleration, max_jerk)]
@@ -84,6 +98,11 @@ class Stream:
         self.axes = POSE_AXES if self.pose else POSITION_AXES
         self.units = POSE_UNITS if self.pose else ("m", "m", "m")
         self.targets_set = 0
+        window = float(real_number(velocity_window, "velocity_window [s]"))
+        if window < 0.0:
+            raise InvalidInput(f"expected a velocity_window >= 0 s, got {window}")
+        self.velocity_window = window
+        self._history: deque[tuple[float, np.ndarray, np.ndarray | None]] = deque()
         if not self.filtered:
             self.max_velocity = self.max_acceleration = self.max_jerk = np.full(self.dim, np.inf)
             self.hold(float(real_number(t0, "t0 [s]")), position, rotation)
@@ -113,6 +132,7 @@ class Stream:
     def restart(self, t: float) -> None:
         """Rest at the last target from time ``t`` [s] (what a tracker's reset does)."""
         end = self._end
+        self._history.clear()
         rotation = exp3(end[3:]) @ self._rotation if self.pose else None
         self.hold(float(t), end[:3].copy(), rotation)
 
@@ -135,11 +155,10 @@ class Stream:
         if (rotation is not None) != self.pose:
             kind = "pose" if self.pose else "position"
             raise InvalidInput(f"this stream moves a {kind}: expected a {kind} target")
-        vel = (
-            np.zeros(self.dim)
-            if velocity is None
-            else finite_vector(velocity, "target velocity", self.dim)
-        )
+        if velocity is None:
+            vel = self._estimate(t, position, rotation)
+        else:
+            vel = finite_vector(velocity, "target velocity", self.dim)
         vel = np.minimum(np.maximum(vel, -self.max_velocity), self.max_velocity)
         self.targets_set += 1
         if not self.filtered:
@@ -164,15 +183,63 @@ class Stream:
         inp.current_position = current.tolist()
         inp.current_velocity = np.minimum(np.maximum(cur_v, -lim_v), lim_v).tolist()
         inp.current_acceleration = np.minimum(np.maximum(cur_a, -lim_a), lim_a).tolist()
-        inp.target_position = goal_x.tolist()
-        inp.target_velocity = np.minimum(np.maximum(goal_v, -lim_v), lim_v).tolist()
+        goal_v = np.minimum(np.maximum(goal_v, -lim_v), lim_v)
+        inp.target_velocity = goal_v.tolist()
         inp.target_acceleration = self._zeros
-        result = self._planner.calculate(inp, self._profile)
-        if result not in (self._ruckig.Result.Working, self._ruckig.Result.Finished):
-            raise InvalidInput(f"the stream filter found no profile to the target ({result})")
+        self._catch(goal_x, goal_v)
         self._t0, self._duration, self._moving = t, float(self._profile.duration), True
         self._end = np.array(inp.target_position)
-        self._end_velocity = np.array(inp.target_velocity)
+        self._end_velocity = goal_v
+
+    def _plan(self, end: np.ndarray) -> float:
+        """Plan the profile to ``end`` (the input's other fields set); its duration [s]."""
+        self._input.target_position = end.tolist()
+        result = self._planner.calculate(self._input, self._profile)
+        if result not in (self._ruckig.Result.Working, self._ruckig.Result.Finished):
+            raise InvalidInput(f"the stream filter found no profile to the target ({result})")
+        return float(self._profile.duration)
+
+    def _catch(self, goal: np.ndarray, velocity: np.ndarray) -> None:
+        """Plan to the point ``goal + s velocity`` moving at ``velocity``, where it is when
+        the profile ends (``s`` = the duration): bisection on ``s``, to 1/256 of the first
+        bracket; a point faster than the limits allow is aimed at ``CATCH_HORIZON`` s on."""
+        first = self._plan(goal)
+        if not np.any(velocity) or first <= 0.0:
+            return
+        lo, hi = 0.0, first
+        while self._plan(goal + hi * velocity) > hi:
+            lo, hi = hi, 2.0 * hi
+            if hi > CATCH_HORIZON:
+                self._plan(goal + CATCH_HORIZON * velocity)
+                return
+        for _ in range(CATCH_HALVINGS):
+            mid = 0.5 * (lo + hi)
+            if self._plan(goal + mid * velocity) > mid:
+                lo = mid
+            else:
+                hi = mid
+        self._plan(goal + hi * velocity)
+
+    def _estimate(self, t: float, position: np.ndarray, rotation: np.ndarray | None) -> np.ndarray:
+        """The velocity of a target sent without one: the slope of the least-squares line
+        through the targets of the last ``velocity_window`` s; 0 without a window or with
+        one target in it."""
+        if self.velocity_window <= 0.0:
+            return np.zeros(self.dim)
+        history = self._history
+        history.append((t, position, rotation))
+        while history[0][0] < t - self.velocity_window - 1e-12:
+            history.popleft()
+        times = np.array([item[0] for item in history])
+        dt = times - times.mean()
+        spread = float(dt @ dt)
+        if spread <= 0.0:
+            return np.zeros(self.dim)
+        coords = np.array([item[1] for item in history])
+        if rotation is not None:
+            turns = np.array([log3(item[2] @ rotation.T) for item in history])
+            coords = np.hstack([coords, turns])
+        return np.asarray(dt @ (coords - coords.mean(axis=0)) / spread)
 
     def _chart(self, t: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
         """Coordinates (position and ``phi``), rates and accelerations at ``t``."""
@@ -241,5 +308,6 @@ class Stream:
             "max_velocity": self.max_velocity.tolist(),
             "max_acceleration": self.max_acceleration.tolist(),
             "max_jerk": self.max_jerk.tolist(),
+            "velocity_window": self.velocity_window,
             "targets_set": self.targets_set,
         }
