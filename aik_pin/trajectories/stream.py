@@ -10,7 +10,7 @@ set at time ``t_k`` changes the motion right after ``t_k``.
 A target with a ``velocity`` (a device's hint, or estimated from the recent targets with
 ``velocity_window``) is a point moving at that velocity: the profile ends where the point
 is at its end and then moves on with it (the profile's duration ``T`` and its end ``p + v
-T`` found together by bisection on ``T``, about 20 Ruckig calculations). Aiming at the
+T`` found together by bisection on ``T``, about a dozen Ruckig calculations). Aiming at the
 sample itself would arrive ``T`` late, ``|v| T`` behind. Without a velocity (0 by default)
 the profile stops at the target. Orientations move through the rotation vector ``phi`` from
 the orientation at the time of the target (:mod:`.rotations`), and the angular limits hold
