@@ -5,15 +5,17 @@ Usage (from the repository root)::
     python examples/streamed_target.py               # CSOSM-AIK, 3 s, the Ruckig filter
     python examples/streamed_target.py --raw         # the raw target (no velocity, no filter)
     python examples/streamed_target.py --table --limits 0.5 2 20   # every law, other limits
+    python examples/streamed_target.py --velocity-window 0.06   # velocity from the samples
+    python examples/streamed_target.py --velocity-hint   # the hand's true velocity sent too
 
 A hand-tracking device sends the tool position at 50 Hz: a 6 cm figure of eight, with 1 mm
 of noise and one sample in ten lost. The control loop ticks at 1 kHz; each tick calls
 ``Tracker.step``, and each received sample calls ``Tracker.set_target``. The tracker's
 :class:`~aik_pin.trajectories.Stream` filters the samples into a jerk-limited motion.
-It prints the error every 0.25 s and the peak joint acceleration at the end (``--table``:
-every law, filter and raw, as in ``docs/guide/motions.md``); exit 0 when
-the error's RMS is under 2 cm. Needs the ``motion`` extra (``pip install
-"aik_pin[motion]"``).
+It prints the error every 0.25 s and, at the end, the peak joint acceleration and when it
+happened (``--table``: every law, filter and raw, and what following the true hand takes,
+as in ``docs/guide/motions.md``); exit 0 when the error's RMS is under 2 cm. Needs the
+``motion`` extra (``pip install "aik_pin[motion]"``).
 """
 
 from __future__ import annotations
