@@ -601,6 +601,11 @@ def test_a_target_with_a_velocity_is_met_where_it_has_moved_to():
     assert np.allclose(x[:, 0], [0.15, 0.2], atol=2e-4)  # on the moving point, not behind it
     assert np.allclose(v, [[0.1, 0.0, 0.0]] * 2, atol=1e-12)
     check_limits(stream, np.arange(0.0, 1.0, 1e-4), LIMITS)
+    # a point as fast as the limit (0.9 clipped to 0.5) is never met: the profile aims
+    # CATCH_HORIZON s ahead, then moves with it, a little behind
+    stream.set_target(2.0, [0.2, 0.0, 0.0], velocity=[0.9, 0.0, 0.0])
+    x, v, _ = stream.sample(np.array([6.0]))
+    assert 0.0 < 0.2 + 0.5 * (6.0 - 2.0) - x[0, 0] < 0.05 and v[0, 0] == 0.5
 
 
 def test_velocity_window_estimates_the_velocity_of_a_stream_without_one():

@@ -49,7 +49,7 @@ from .rotations import chart_rates, world_rates
 
 #: Halvings of the bisection that finds where a moving target is met (1/256 of the bracket).
 CATCH_HALVINGS = 8
-#: Longest lead [s] a moving target is aimed ahead by (a point faster than the limits).
+#: Longest lead [s] a moving target is aimed ahead by (a point the limits cannot catch).
 CATCH_HORIZON = 2.0
 
 
@@ -202,7 +202,8 @@ class Stream:
     def _catch(self, goal: np.ndarray, velocity: np.ndarray) -> None:
         """Plan to the point ``goal + s velocity`` moving at ``velocity``, where it is when
         the profile ends (``s`` = the duration): bisection on ``s``, to 1/256 of the first
-        bracket; a point faster than the limits allow is aimed at ``CATCH_HORIZON`` s on."""
+        bracket; a point the limits cannot catch (as fast as ``max_velocity``) is aimed at
+        ``CATCH_HORIZON`` s on."""
         first = self._plan(goal)
         if not np.any(velocity) or first <= 0.0:
             return
