@@ -293,6 +293,23 @@ def test_the_filter_cuts_the_peak_joint_acceleration_of_a_velocity_level_law_ten
     assert filtered["rms"] < 2e-2
 
 
+@pytest.mark.slow
+def test_an_acceleration_level_law_on_the_raw_stream_peaks_below_ten_times_the_true_hand():
+    """Why the tenfold cut holds for CLIK only: TIK's raw-target peak is a step ``Kp dx``, not
+    an impulse, and under ten times what following the true hand takes (no filter can go
+    below the latter); the filtered peak is the filter's, at its limits."""
+    sys.path.insert(0, "examples")
+    try:
+        from streamed_target import run_stream, true_hand_peak
+    finally:
+        sys.path.pop(0)
+    raw = run_stream("tik", 2.0, raw=True, verbose=False)
+    exact = true_hand_peak("tik", 2.0)
+    assert 1.0 < exact < raw["peak_qddot"] < 10.0 * exact
+    filtered = run_stream("tik", 2.0, raw=False, verbose=False, limits=(0.5, 4.0, 80.0))
+    assert 0.8 * 4.0 < filtered["peak_xddot_d"] <= 4.0 * (1 + 1e-9)
+
+
 # ------------------------------------------------------------------ experiment files
 UR5_TOML = """\
 name = "motion"
@@ -484,3 +501,136 @@ def test_recorded_path_example_tracks_the_shipped_csv_and_refuses_a_bad_file(tmp
     done = run_example("recorded_path.py", "--file", str(tmp_path / "bad.csv"))
     assert done.returncode == 2 and "Traceback" not in done.stderr
     assert done.stderr.startswith("recorded_path.py: error: expected at least 5 recorded")
+
+
+def test_examples_copy_brings_the_csv_that_recorded_path_py_reads(tmp_path, monkeypatch, capsys):
+    from aik_pin.cli import main
+
+    monkeypatch.chdir(tmp_path)
+    assert main(["examples", "copy", "one", "--only", "recorded_path"]) == 0
+    names = sorted(p.name for p in (tmp_path / "one").iterdir())
+    assert names == ["recorded_path.csv", "recorded_path.py"]
+    shipped = Path(__file__).resolve().parents[1] / "examples" / "recorded_path.csv"
+    assert (tmp_path / "one" / "recorded_path.csv").read_bytes() == shipped.read_bytes()
+    path = trajectories.Recorded.from_file(tmp_path / "one" / "recorded_path.csv")
+    assert path.sample_rate == pytest.approx(100.0)
+    assert main(["examples", "copy", "all"]) == 0
+    assert (tmp_path / "all" / "recorded_path.csv").is_file()
+    assert main(["examples", "copy", "toml", "--only", "ur5_circle"]) == 0
+    assert sorted(p.name for p in (tmp_path / "toml").iterdir()) == ["ur5_circle.toml"]
+
+
+def test_stream_angular_limits_hold_per_component_as_documented():
+    """A turn about a diagonal runs every rotation-vector rate at its limit: the world angular
+    speed exceeds the limit and stays within sqrt(3) times it; the angular acceleration
+    within sqrt(3) a_max + |phi| |phidot|^2 / 6, phi the turn since the target."""
+    w_max, a_max = 1.0, 4.0
+    limits = {"max_velocity": (0.5, w_max), "max_acceleration": (2.0, a_max), "max_jerk": 40}
+    stream = trajectories.Stream(([0.4, 0.0, 0.5], np.eye(3)), **limits)
+    stream.set_target(0.0, [0.4, 0.0, 0.5, *(2.0 / np.sqrt(3.0) * np.ones(3))])
+    t = np.arange(0.0, 3.0, 1e-3)
+    x, v, a = stream.sample(t)
+    speed = np.linalg.norm(v[:, 3:], axis=1)
+    assert speed.max() > 1.7 * w_max and speed.max() <= np.sqrt(3.0) * w_max * (1 + 1e-9)
+    turn = np.linalg.norm(x[:, 3:], axis=1)  # the start is the identity: phi = log3(R)
+    bound = np.sqrt(3.0) * a_max + turn * 3.0 * w_max**2 / 6.0
+    assert np.all(np.linalg.norm(a[:, 3:], axis=1) <= bound * (1 + 1e-9))
+    # a skewed target: the per-component bound with the rotation's curvature term
+    stream.set_target(3.0, [0.4, 0.0, 0.5, 0.3, -1.2, 0.8])
+    t = np.arange(3.0, 6.0, 1e-3)
+    x, v, a = stream.sample(t)
+    start = pin.exp3(np.array(2.0 / np.sqrt(3.0) * np.ones(3)))
+    turn = np.array([np.linalg.norm(pin.log3(pin.exp3(r) @ start.T)) for r in x[:, 3:]])
+    assert np.all(np.linalg.norm(v[:, 3:], axis=1) <= np.sqrt(3.0) * w_max * (1 + 1e-9))
+    bound = np.sqrt(3.0) * a_max + turn * 3.0 * w_max**2 / 6.0
+    assert np.all(np.linalg.norm(a[:, 3:], axis=1) <= bound * (1 + 1e-9))
+
+
+UR5_TASK_TOML = """\
+name = "task_file"
+[robot]
+example = "ur5"
+[[task]]
+kind = "position"
+frame = "tool0"
+[task.trajectory]
+type = "file"
+path = "{path}"
+cutoff = 4.0
+[simulation]
+q0 = [0.0, -1.2, 1.6, -1.9, -1.57, 0.0]
+duration = 0.05
+dt = 1e-3
+[[controller]]
+law = "tik"
+Kp = 400.0
+Kd = 40.0
+"""
+
+
+def test_a_task_table_reads_a_recorded_file_relative_to_the_experiment_file(tmp_path, monkeypatch):
+    from aik_pin.errors import InvalidExperiment
+    from aik_pin.experiment import load_experiment, run_task_experiment
+    from aik_pin.experiment.record import task_experiment_record
+
+    (tmp_path / "exp" / "data").mkdir(parents=True)
+    t = np.arange(0.0, 1.0, 0.01)
+    path = np.tile(START, (t.size, 1)) + 0.01 * t[:, None]
+    write_csv(tmp_path / "exp" / "data" / "path.csv", t, path)
+    (tmp_path / "exp" / "ok.toml").write_text(UR5_TASK_TOML.format(path="data/path.csv"))
+    monkeypatch.chdir(tmp_path)  # not the file's folder
+    exp = load_experiment(tmp_path / "exp" / "ok.toml")
+    used = exp.tasks[0].table["trajectory"]["used"]
+    assert used["cutoff"] == 4.0 and used["sample_rate"] == pytest.approx(100.0)
+    runs = run_task_experiment(exp)
+    assert all(r.success for r in runs)
+    record = task_experiment_record(exp, runs)
+    kept = record["tables"]["task"][0]["trajectory"]
+    assert kept["used"]["cutoff"] == 4.0 and kept["used"]["samples"] == t.size
+    assert Path(kept["path"]) == tmp_path / "exp" / "data" / "path.csv"
+    (tmp_path / "exp" / "bad.toml").write_text(UR5_TASK_TOML.format(path="data/absent.csv"))
+    with pytest.raises(InvalidExperiment, match=r"\[task.trajectory\] \(file\)") as err:
+        load_experiment(tmp_path / "exp" / "bad.toml")
+    assert "\n" not in str(err.value)
+
+
+def test_a_target_with_a_velocity_is_met_where_it_has_moved_to():
+    stream = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS)
+    stream.set_target(0.0, [0.05, 0.0, 0.0], velocity=[0.1, 0.0, 0.0])
+    x, v, _ = stream.sample(np.array([1.0, 1.5]))  # long after the profile's end
+    assert np.allclose(x[:, 0], [0.15, 0.2], atol=2e-4)  # on the moving point, not behind it
+    assert np.allclose(v, [[0.1, 0.0, 0.0]] * 2, atol=1e-12)
+    check_limits(stream, np.arange(0.0, 1.0, 1e-4), LIMITS)
+    # a point as fast as the limit (0.9 clipped to 0.5) is never met: the profile aims
+    # CATCH_HORIZON s ahead, then moves with it, a little behind
+    stream.set_target(2.0, [0.2, 0.0, 0.0], velocity=[0.9, 0.0, 0.0])
+    x, v, _ = stream.sample(np.array([6.0]))
+    assert 0.0 < 0.2 + 0.5 * (6.0 - 2.0) - x[0, 0] < 0.05 and v[0, 0] == 0.5
+
+
+def test_velocity_window_estimates_the_velocity_of_a_stream_without_one():
+    stream = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS, velocity_window=0.06)
+    stop = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS)
+    for k in range(51):  # a point moving at 0.1 m/s along x, sent at 50 Hz without velocity
+        t = 0.02 * k
+        stream.set_target(t, [0.1 * t, 0.0, 0.0])
+        stop.set_target(t, [0.1 * t, 0.0, 0.0])
+    x, v, _ = stream.sample(np.array([1.0]))
+    assert abs(x[0, 0] - 0.1) < 1e-3 and abs(v[0, 0] - 0.1) < 1e-3
+    x_stop, _, _ = stop.sample(np.array([1.0]))
+    assert 0.1 - x_stop[0, 0] > 2e-3  # stopping at every target trails the point
+    assert stream.record()["velocity_window"] == 0.06
+    with pytest.raises(InvalidInput, match="velocity_window"):
+        trajectories.Stream([0.0, 0.0, 0.0], **LIMITS, velocity_window=-1.0)
+
+
+def test_velocity_window_estimates_the_angular_velocity_of_a_pose_stream():
+    turn = lambda t: pin.exp3(np.array([0.0, 0.0, 0.5 * t])) @ pin.exp3(np.array([3.0, 0, 0]))  # noqa: E731
+    stream = trajectories.Stream(([0.4, 0.0, 0.5], turn(0.0)), **POSE_LIMITS, velocity_window=0.06)
+    for k in range(51):  # 0.5 rad/s about the world z axis, at 50 Hz
+        t = 0.02 * k
+        stream.set_target(t, ([0.4, 0.0, 0.5], turn(t)))
+    x, v, _ = stream.sample(np.array([1.0]))
+    assert np.allclose(v[0, 3:], [0.0, 0.0, 0.5], atol=1e-3)
+    # on the turning target, to the bisection's resolution (a few ms of the turn's rate)
+    assert np.linalg.norm(pin.log3(pin.exp3(x[0, 3:]) @ turn(1.0).T)) < 5e-3
