@@ -10,6 +10,7 @@ extra, ``pip install "aik_pin[EXTRA]"``:
 - ``dask`` (distributed): a sweep on a Dask cluster (``--scheduler``);
 - ``fast`` (numba): the compiled step; without it the readable path runs;
 - ``mujoco`` (mujoco): the MuJoCo plant;
+- ``peers`` (pin-pink, mink): the laws ``pink`` and ``mink`` (:mod:`aik_pin.peers`);
 - ``bench`` (pin-pink and the measuring tools): ``aik-pin bench``.
 
 :func:`require` imports a module or raises :class:`~aik_pin.errors.MissingExtra` naming the

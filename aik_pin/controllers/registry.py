@@ -17,6 +17,8 @@ from __future__ import annotations
 from importlib.metadata import entry_points
 
 from ..errors import InvalidInput, UnknownName, names_list
+from ..peers.mink_law import MinkLaw
+from ..peers.pink_law import PinkLaw
 from .base import Controller
 from .clik import CLIK
 from .csosm_aik import CSOSMAIK
@@ -25,7 +27,9 @@ from .tik import TIK
 
 #: Every registered law by key, in the order figures and tables list them. Read it through
 #: :func:`registered_laws`, which adds the installed packages' laws first.
-LAWS: dict[str, type[Controller]] = {cls.law: cls for cls in (TIK, SOSMIK, CSOSMAIK, CLIK)}
+LAWS: dict[str, type[Controller]] = {
+    cls.law: cls for cls in (TIK, SOSMIK, CSOSMAIK, CLIK, PinkLaw, MinkLaw)
+}
 
 #: Entry-point group of installed packages' laws: each entry names a Controller subclass.
 ENTRY_POINT_GROUP = "aik_pin.laws"

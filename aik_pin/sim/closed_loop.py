@@ -34,7 +34,7 @@ from ..controllers.base import Controller, LawKernel
 from ..controllers.limited import LimitedInverse
 from ..controllers.linalg import solve_workspace
 from ..controllers.posture import offset_into
-from ..errors import SolverFailure
+from ..errors import InvalidInput, SolverFailure
 from ..model.arm import Arm
 from ..model.tasks import builtin_measurement, measurement_into
 from ..uncertainty import Bound
@@ -356,6 +356,15 @@ class ClosedLoop:
         none_active = None if limiter is None else limiter.none_active
         hold_back, zdot_block = self.anti_windup and self.n_states > 0, self.zdot.reshape(-1, m)
         this = self
+        # a peer law (aik_pin.peers) solves the joint velocity on its own
+        peer = getattr(ctrl, "velocity", None) if getattr(ctrl, "peer", False) else None
+        if peer is not None:
+            if limiter is not None:
+                raise InvalidInput(
+                    f"the {ctrl.law} law enforces its own default limits; drop joint_limits"
+                )
+            ctrl.attach(self.model)  # type: ignore[attr-defined]
+        edited_jacobian = bool(self.bound)
 
         def rates(
             t: float,
@@ -373,6 +382,10 @@ class ClosedLoop:
             if zs is not z_states:
                 copyto(z_states, zs)
             law_into(gain_matrix, z, robust_gain, robust_start, y)
+            if peer is not None:
+                xdot_d = desired[m : 2 * m]
+                jacobian = jac if edited_jacobian else None
+                return peer(q, e, xdot_d, this.horizon, jacobian), 0.0
             posture = None
             if redundant:
                 posture = posture_of(offset, v, out=offset, work=tmp_nv)

@@ -101,6 +101,8 @@ def tracker_wants(choice: bool | None) -> bool:
 def unsupported(loop: ClosedLoop) -> str:
     """Why the compiled path does not cover ``loop``, or ``""``."""
     task = loop.measured.task
+    if getattr(loop.controller, "peer", False):
+        return f"the {loop.controller.law} law solves its own step"
     if type(task) not in (Task, PlanarTask):
         return f"the {task.name!r} task has its own pose or error"
     if loop.nv < 2:

@@ -1,0 +1,165 @@
+"""mink as a law of aik_pin: ``law = "mink"``.
+
+mink works on MuJoCo models. :class:`MinkLaw` builds one from the arm's URDF
+(:func:`~aik_pin.plants.mujoco_urdf.mujoco_urdf`, no plant edits) with a site
+``aik_pin_frame`` at the end-effector frame; each tick it writes the controller's model copy
+(every joint placement, and the frame's placement on its joint) into that MuJoCo model, so
+mink sees the same wrong model as the other laws, and maps the joints by name.
+
+What mink is given each tick: a ``mink.Configuration`` of that model at the measured ``q``;
+one ``mink.FrameTask`` on the site with cost 1 on the task's axes and 0 on the others, task
+gain ``alpha = K dt`` and no Levenberg-Marquardt damping, whose target is the model's frame
+pose moved by the measured error (and the lead ``xdot_d / K``, :mod:`aik_pin.peers.base`);
+``mink.solve_ik`` with its defaults: a ``ConfigurationLimit`` on the model's joint ranges,
+damping 1e-12, ``safety_break=False``, the DAQP solver. Under a Jacobian offset the
+configuration reports the offset Jacobian.
+"""
+
+from __future__ import annotations
+
+from typing import Any
+
+import numpy as np
+import pinocchio as pin
+
+from ..errors import InvalidInput, SolverFailure
+from ..extras import require
+from ..model.arm import Arm
+from ..plants.edits import DynamicEdits
+from ..plants.mujoco_urdf import load_model, mujoco_urdf
+from .base import PeerLaw, axis_costs
+
+#: The site mink's frame task follows: the arm's end-effector frame.
+SITE = "aik_pin_frame"
+
+
+def import_mink() -> Any:
+    """The ``mink`` module, or :class:`~aik_pin.errors.MissingExtra`."""
+    require("mujoco", "peers", "the mink law")
+    return require("mink", "peers", "the mink law")
+
+
+def quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
+    """MuJoCo's ``(w, x, y, z)`` quaternion of a rotation matrix."""
+    x, y, z, w = pin.Quaternion(rotation).coeffs()
+    return np.array([w, x, y, z])
+
+
+class MuJoCoCopy:
+    """A MuJoCo model of an arm that follows its Pinocchio model's placements.
+
+    Attributes:
+        model: The ``mujoco.MjModel`` (with the site :data:`SITE`).
+        qpos: ``qpos`` index of each Pinocchio joint's coordinate, in the order of ``q``.
+        dofs: Velocity index of each Pinocchio joint, in the order of ``v``.
+    """
+
+    def __init__(self, arm: Arm):
+        mujoco = require("mujoco", "peers", "the mink law")
+        text, _ = mujoco_urdf(arm, DynamicEdits())
+        spec = mujoco.MjSpec.from_string(text)
+        pmodel = arm.model
+        frame = pmodel.frames[arm.frame_id]
+        host = load_model(text, arm.name).joint(pmodel.names[frame.parentJoint]).bodyid
+        spec.body(load_model(text, arm.name).body(int(host[0])).name).add_site(name=SITE)
+        self.model = model = spec.compile()
+        self.bodies: list[int] = []
+        qpos: list[int] = []
+        dofs: list[int] = []
+        for j in range(1, pmodel.njoints):
+            name = pmodel.names[j]
+            if pmodel.nqs[j] != 1 or pmodel.nvs[j] != 1:
+                raise InvalidInput(f"the mink law maps 1-DoF joints only; {name!r} is not one")
+            joint = model.joint(name)
+            body = int(joint.bodyid[0])
+            parent = int(pmodel.parents[j])
+            above = int(model.body_parentid[body])
+            if (parent and above != self.bodies[parent - 1]) or (not parent and above != 0):
+                raise InvalidInput(
+                    f"the MuJoCo model of {arm.name!r} nests joint {name!r} differently"
+                )
+            self.bodies.append(body)
+            qpos.append(int(joint.qposadr[0]))
+            dofs.append(int(joint.dofadr[0]))
+        self.qpos, self.dofs = np.array(qpos), np.array(dofs)
+        self.site = model.site(SITE).id
+        model.site_sameframe[self.site] = 0  # its placement is written by follow()
+        self.q = np.zeros(self.model.nq)
+
+    def follow(self, pmodel: pin.Model, frame_id: int) -> None:
+        """Write ``pmodel``'s joint placements and the frame's placement into the model."""
+        model = self.model
+        for j, body in enumerate(self.bodies, start=1):
+            placement = pmodel.jointPlacements[j]
+            model.body_pos[body] = placement.translation
+            model.body_quat[body] = quaternion_wxyz(placement.rotation)
+        frame = pmodel.frames[frame_id].placement
+        model.site_pos[self.site] = frame.translation
+        model.site_quat[self.site] = quaternion_wxyz(frame.rotation)
+
+    def qpos_of(self, q: np.ndarray) -> np.ndarray:
+        """MuJoCo's ``qpos`` of a Pinocchio configuration."""
+        self.q[self.qpos] = q
+        return self.q
+
+
+class MinkLaw(PeerLaw):
+    """mink's differential IK as a first-order law (see the module for what it is given)."""
+
+    law = "mink"
+    title = "mink"
+
+    def _open(self, model_arm: Arm) -> None:
+        mink = import_mink()
+        self._mink = mink
+        self.copy = MuJoCoCopy(model_arm)
+        self.copy.follow(model_arm.model, model_arm.frame_id)
+        position_cost, orientation_cost = axis_costs(model_arm.task.rows)
+        self._task = mink.FrameTask(
+            SITE, "site", position_cost=position_cost, orientation_cost=orientation_cost
+        )
+        self._configuration = mink.Configuration(self.copy.model)
+        self._offset_configuration = _offset_configuration(mink.Configuration)(self.copy.model)
+
+    def velocity(
+        self,
+        q: np.ndarray,
+        error: np.ndarray,
+        xdot_d: np.ndarray,
+        dt: float,
+        jacobian: np.ndarray | None = None,
+    ) -> np.ndarray:
+        arm, mink, task = self._ready(), self._mink, self._task
+        task.gain = self.task_gain(dt)
+        target = self.target(q, error, xdot_d)
+        task.set_target(
+            mink.SE3.from_rotation_and_translation(
+                mink.SO3.from_matrix(target.rotation), target.translation
+            )
+        )
+        self.copy.follow(arm.model, arm.frame_id)
+        offset = self.jacobian_offset(q, jacobian)
+        configuration = self._configuration if offset is None else self._offset_configuration
+        if offset is not None:
+            configuration.offset = offset
+        configuration.update(self.copy.qpos_of(q))
+        try:
+            v = mink.solve_ik(
+                configuration, [task], dt, solver=self.solver, damping=self.qp_damping
+            )
+        except (mink.exceptions.MinkError, ValueError) as exc:
+            raise SolverFailure(f"mink could not solve its step: {exc}".splitlines()[0]) from None
+        return np.asarray(v)[self.copy.dofs]
+
+
+def _offset_configuration(base: type) -> type:
+    """A ``mink.Configuration`` whose frame Jacobian carries an offset (local, (6, nv))."""
+
+    class OffsetConfiguration(base):  # type: ignore[misc, valid-type]
+        offset: np.ndarray
+
+        def get_frame_jacobian(self, frame_name: Any, frame_type: str) -> np.ndarray:
+            jac = super().get_frame_jacobian(frame_name, frame_type)
+            return jac + self.offset  # type: ignore[no-any-return]
+
+    return OffsetConfiguration
