@@ -64,6 +64,7 @@ nav:
   - Concepts: DESIGN.md
   - Features:
       - Laws and gains: guide/laws.md
+      - pink and mink as laws: guide/peers.md
       - Tasks and trajectories: guide/tasks.md
       - Several tasks: guide/multitask.md
       - Joint limits: guide/joint-limits.md

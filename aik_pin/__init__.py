@@ -21,6 +21,8 @@ Where things live:
   closed-loop matrices and poles) and :mod:`aik_pin.controllers.tuning` (gains from a
   bandwidth).
 - :mod:`aik_pin.uncertainty` — perturbations of the controller's model copy or the plant.
+- :mod:`aik_pin.peers` — pink and mink run as laws (``law = "pink"``, ``"mink"``; the
+  ``[peers]`` extra).
 - :mod:`aik_pin.sim` — :class:`Tracker` (one control tick, :mod:`aik_pin.sim.tracker`), the
   closed loop's rate function (:mod:`aik_pin.sim.closed_loop`), the integrators
   (:mod:`aik_pin.sim.integrators`), plants (:mod:`aik_pin.sim.plant`), :func:`track`,

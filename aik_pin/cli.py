@@ -264,8 +264,9 @@ def _add_reproduce(subparsers: Any) -> None:
         "which",
         nargs="?",
         default="all",
-        choices=("three-link", "anthropomorphic", "two-link", "all"),
-        help="which section to reproduce (default: all)",
+        choices=("three-link", "anthropomorphic", "two-link", "evidence", "all"),
+        help="which section to reproduce (default: all); evidence: the study of which law "
+        "to use (docs/REPRODUCTION.md), at full size unless --runs",
     )
     p.add_argument("--out", metavar="DIR", default="reproduction", help="output folder")
     p.add_argument(
@@ -280,6 +281,19 @@ def _add_reproduce(subparsers: Any) -> None:
         "--keep-results",
         action="store_true",
         help="also keep every raw result in OUT/results/ (about 190 MB for all)",
+    )
+    p.add_argument(
+        "--runs",
+        type=int,
+        default=None,
+        metavar="N",
+        help="evidence: Monte Carlo runs per random cell (default: 50, the full size)",
+    )
+    p.add_argument(
+        "--scheduler",
+        default=None,
+        metavar="ADDR",
+        help="evidence: run on a Dask cluster (tcp://HOST:PORT) instead of local processes",
     )
     p.set_defaults(func=lambda a: _lazy("aik_pin.report", "reproduce_command")(a))
 

@@ -26,6 +26,7 @@ from ..errors import InvalidInput, MissingExtra
 from ..experiment.loader import build_controller
 from ..plants.mujoco_urdf import INSTALL_HINT, import_mujoco
 from ..sim.results import TrackingResult
+from . import evidence
 from . import sections as text
 from .cases import (
     FAIR_OMEGA,
@@ -57,25 +58,31 @@ def reproduce(
     progress: bool = True,
     keep_results: bool = False,
 ) -> Path:
-    """Run the studies of ``which`` (a group of :data:`GROUPS` or ``"all"``); returns REPORT.md.
+    """Run the studies of ``which`` (a group of :data:`GROUPS` or ``"all"``); returns REPORT.md
+    (``"evidence"``: the evidence study at full size; returns ``EVIDENCE.md``).
 
     Args:
-        which: ``"all"`` or a group name.
+        which: ``"all"``, ``"evidence"`` or a group name.
         out: Output folder: ``REPORT.md`` and ``figures/``.
         workers: Processes (default: up to 2).
         progress: Print progress lines on stderr.
         keep_results: Also keep every raw result in ``out/results/`` (npz + JSON).
     """
-    if which != "all" and which not in GROUPS:
-        raise InvalidInput(f"unknown group {which!r}; expected one of: all, {', '.join(GROUPS)}")
+    if which not in ("all", "evidence") and which not in GROUPS:
+        raise InvalidInput(
+            f"unknown group {which!r}; expected one of: all, evidence, {', '.join(GROUPS)}"
+        )
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise InvalidInput(f"expected workers >= 1, got {workers!r}")
-    groups = list(GROUPS) if which == "all" else [which]
+    groups = list(GROUPS) if which in ("all", "evidence") else [which]
     out = Path(out)
     out.mkdir(parents=True, exist_ok=True)
     figures = out / "figures"
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else None
     start = time.perf_counter()
+    if which == "evidence":  # at full size: aik-pin reproduce evidence --runs N for another
+        rows, info = evidence.run_study(evidence.FULL_RUNS, workers=workers, progress=say)
+        return evidence.write_evidence(out, rows, info)
     cases = paper_cases(groups)
     dynamic = which == "all" and _has_mujoco()
     if "three-link" in groups:
@@ -135,6 +142,12 @@ def reproduce(
         )
     if which == "all":
         sections.append(limits_section(runs, figures, out))
+        if say:
+            say(f"evidence study: {evidence.SMALL_RUNS} run(s) per random cell")
+        rows, info = evidence.run_study(
+            evidence.SMALL_RUNS, duration=evidence.SMALL_DURATION, workers=workers, progress=say
+        )
+        sections.append(evidence.evidence_section(rows, info))
     sections.append(text.convergence_section(runs))
     sections.append(conclusions(runs))
     report = out / "REPORT.md"
@@ -218,6 +231,10 @@ def reproduce_command(args: argparse.Namespace) -> int:
     """Entry point of ``aik-pin reproduce``."""
     update = getattr(args, "update_docs", False)
     docs = resources.docs_dir(UPDATE_DOCS) if update else None  # refused before any run
+    if args.which == "evidence":
+        return evidence_command(args, docs)
+    if getattr(args, "runs", None) is not None or getattr(args, "scheduler", None) is not None:
+        raise InvalidInput("--runs and --scheduler size and place aik-pin reproduce evidence only")
     report = reproduce(
         args.which,
         args.out,
@@ -228,3 +245,29 @@ def reproduce_command(args: argparse.Namespace) -> int:
         print(f"updated {update_docs(report, docs)}", file=sys.stderr)
     print(report)
     return 0
+
+
+def evidence_command(args: argparse.Namespace, docs: Path | None) -> int:
+    """``aik-pin reproduce evidence``: the study at ``--runs`` (default: full size) into
+    ``OUT/EVIDENCE.md`` and ``OUT/evidence.csv``; ``--update-docs`` puts the section into
+    ``docs/REPRODUCTION.md`` in place of the older one."""
+    runs = evidence.FULL_RUNS if getattr(args, "runs", None) is None else args.runs
+    say = None if getattr(args, "quiet", False) else _say
+    rows, info = evidence.run_study(
+        runs,
+        workers=getattr(args, "workers", None),
+        scheduler=getattr(args, "scheduler", None),
+        progress=say,
+    )
+    path = evidence.write_evidence(Path(args.out), rows, info)
+    if docs is not None:
+        target = docs / "REPRODUCTION.md"
+        text_ = target.read_text() if target.is_file() else ""
+        target.write_text(evidence.replace_section(text_, path.read_text()))
+        print(f"updated {target}", file=sys.stderr)
+    print(path)
+    return 0
+
+
+def _say(message: str) -> None:
+    print(message, file=sys.stderr, flush=True)
