@@ -12,6 +12,8 @@ LAW_COLOURS = {
     "sosmik": "#d62728",
     "csosm-aik": "#2ca02c",
     "clik": "#9467bd",
+    "pink": "#ff7f0e",
+    "mink": "#8c564b",
 }
 
 

@@ -40,7 +40,7 @@ HEAVY = ("matplotlib", "distributed", "dask", "meshcat", "numba", "mujoco", "pla
 #: The budget of ``import aik_pin`` without Pinocchio's own import [s].
 IMPORT_BUDGET = 0.5
 #: The runtime extras that ``all`` gathers.
-RUNTIME_EXTRAS = ("plot", "viewer", "dask", "fast", "mujoco", "bench")
+RUNTIME_EXTRAS = ("plot", "viewer", "dask", "fast", "mujoco", "bench", "peers")
 #: Python source: the paper's three-link circle for DURATION s with CSOSM-AIK (Table 1).
 TRACK = """
 result = aik_pin.track(
@@ -198,7 +198,9 @@ def test_every_require_names_an_extra_that_installs_its_module() -> None:
         assert extra in extras, (where, extra)
         needs = NEEDS if where == "__main__.py" and module == "?" else (module,)
         for name in needs:
-            assert name.partition(".")[0] in _names(extras[extra]), (where, name, extra)
+            top = name.partition(".")[0]
+            top = {"pink": "pin-pink"}.get(top, top)  # the module pink is the package pin-pink
+            assert top in _names(extras[extra]), (where, name, extra)
 
 
 # ----------------------------------------------------------------------- missing extras

@@ -34,8 +34,7 @@ SITE = "aik_pin_frame"
 
 
 def import_mink() -> Any:
-    """The ``mink`` module, or :class:`~aik_pin.errors.MissingExtra`."""
-    require("mujoco", "peers", "the mink law")
+    """The ``mink`` module (which brings ``mujoco``), or :class:`~aik_pin.errors.MissingExtra`."""
     return require("mink", "peers", "the mink law")
 
 
@@ -55,7 +54,9 @@ class MuJoCoCopy:
     """
 
     def __init__(self, arm: Arm):
-        mujoco = require("mujoco", "peers", "the mink law")
+        import_mink()
+        import mujoco  # installed with mink
+
         text, _ = mujoco_urdf(arm, DynamicEdits())
         spec = mujoco.MjSpec.from_string(text)
         pmodel = arm.model
