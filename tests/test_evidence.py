@@ -134,3 +134,16 @@ def test_cli_refuses_bad_sizes_in_one_line(capsys, tmp_path):
     assert "expected runs as an integer >= 1" in err and "Traceback" not in err
     assert main(["reproduce", "two-link", "--runs", "3", "--out", str(tmp_path)]) == 2
     assert "reproduce evidence only" in capsys.readouterr().err
+
+
+def test_update_docs_keeps_the_committed_evidence_section(tmp_path):
+    from aik_pin.report import update_docs
+
+    docs, out = tmp_path / "docs", tmp_path / "out"
+    docs.mkdir()
+    out.mkdir()
+    (docs / "REPRODUCTION.md").write_text(f"# old\n\n{HEADING}\n\nfull size\n\n## End\n")
+    (out / "REPORT.md").write_text(f"# new\n\n{HEADING}\n\nsmall sample\n\n## End\n\nnew\n")
+    text = update_docs(out / "REPORT.md", docs).read_text()
+    assert text.startswith("# new") and "full size" in text and "small sample" not in text
+    assert text.rstrip().endswith("new")

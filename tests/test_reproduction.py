@@ -18,6 +18,7 @@ import pytest
 import wheel_helpers
 
 from aik_pin.report import DOCS
+from aik_pin.report.evidence import section_of
 
 ROOT = Path(__file__).resolve().parent.parent
 #: The README's bound on what ``aik-pin reproduce all`` writes by default [bytes].
@@ -36,8 +37,9 @@ VERSIONS = re.compile(r"\((aik_pin|Pinocchio|numpy)[^)]*\)")
 
 
 def numbers(text: str) -> list[float]:
-    """Every number in a Markdown report, figures' file names and versions excluded."""
-    text = VERSIONS.sub("", text)
+    """Every number in a Markdown report, figures' file names and versions excluded, and the
+    evidence section too (``aik-pin reproduce evidence`` writes it at its own size)."""
+    text = VERSIONS.sub("", text.replace(section_of(text), ""))
     text = re.sub(r"\]\([^)]*\)", "]", text)  # image links
     return [float(m) for m in NUMBER.findall(text)]
 

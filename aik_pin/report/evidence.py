@@ -557,10 +557,20 @@ def evidence_section(rows: Sequence[dict[str, Any]], info: dict[str, Any]) -> st
     return "\n\n".join(parts)
 
 
+def _section_pattern() -> re.Pattern[str]:
+    return re.compile(rf"^{re.escape(HEADING)}\n.*?(?=^## |\Z)", re.S | re.M)
+
+
+def section_of(document: str) -> str:
+    """The evidence section of ``document`` (to the next ``## `` heading), or ``""``."""
+    found = _section_pattern().search(document)
+    return found.group(0).rstrip() + "\n" if found else ""
+
+
 def replace_section(document: str, section: str) -> str:
     """``document`` with its evidence section (from :data:`HEADING` to the next ``## ``
     heading) replaced by ``section``, or ``section`` appended."""
-    pattern = re.compile(rf"^{re.escape(HEADING)}\n.*?(?=^## |\Z)", re.S | re.M)
+    pattern = _section_pattern()
     if pattern.search(document):
         return pattern.sub(lambda _: section.rstrip() + "\n\n", document, count=1).rstrip() + "\n"
     return document.rstrip() + "\n\n" + section.rstrip() + "\n"

@@ -215,6 +215,9 @@ def _sweep_curves(
 def update_docs(report: Path, docs: Path | None = None) -> Path:
     """Copy a report and its figures to ``docs/REPRODUCTION.md`` and ``docs/figures/``.
 
+    The evidence section already there (written by ``aik-pin reproduce evidence
+    --update-docs``, at a larger sample than ``reproduce all``'s) is kept.
+
     ``docs`` defaults to the checkout's (:class:`~aik_pin.resources.NeedsCheckout` from a
     wheel).
     """
@@ -223,7 +226,11 @@ def update_docs(report: Path, docs: Path | None = None) -> Path:
     for png in sorted((report.parent / "figures").glob("*.png")):
         shutil.copy2(png, docs / "figures" / png.name)
     target = docs / "REPRODUCTION.md"
-    shutil.copy2(report, target)
+    kept = evidence.section_of(target.read_text()) if target.is_file() else ""
+    if kept:  # the evidence study's section changes with aik-pin reproduce evidence only
+        target.write_text(evidence.replace_section(report.read_text(), kept))
+    else:
+        shutil.copy2(report, target)
     return target
 
 
