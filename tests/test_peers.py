@@ -13,7 +13,7 @@ import pinocchio as pin
 import pytest
 
 import aik_pin
-from aik_pin.experiment.loader import load_experiment
+from aik_pin.experiment.loader import build_controller, load_experiment
 from aik_pin.experiment.trajectory import trajectory_from_table
 from aik_pin.model import robots
 
@@ -130,6 +130,13 @@ def test_mujoco_copy_follows_an_edited_model():
 def test_peer_law_from_toml_and_bandwidth():
     law = aik_pin.controllers.law_class("pink").matched(25.0)
     assert law.order == 1 and law.gains_for(3)["K"].tolist() == [25.0] * 3
+    text = open("examples/ur5_circle.toml").read().split("[[controller]]")[0]
+    text += '[[controller]]\nlaw = "mink"\nbandwidth = 20.0\n'
+    text += '[[controller]]\nlaw = "pink"\nK = 15.0\nfeedforward = "none"\n'
+    exp = load_experiment(text)
+    mink_law, pink_law = (build_controller(spec) for spec in exp.controllers)
+    assert isinstance(mink_law, MinkLaw) and mink_law.gains_for(3)["K"].tolist() == [20.0] * 3
+    assert isinstance(pink_law, PinkLaw) and pink_law.feedforward == "none"
     with pytest.raises(aik_pin.InvalidGain, match="one task gain"):
         PinkLaw([1.0, 2.0, 3.0])
 
