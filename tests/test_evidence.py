@@ -110,7 +110,7 @@ def test_the_decision_table_names_the_winner_and_its_margin():
             rows.append(_row(arm, name, law, after))
     [line] = decisions(rows)
     assert line[0] == "link lengths" and line[1] == "CLIK"
-    assert line[2] == "CSOSM-AIK: 2x"
+    assert line[2] == "CSOSM-AIK: 2.00x"
     assert "UR5 2" in line[4]  # CSOSM-AIK / CLIK on each arm
     # a law that fails a run of a cell loses there
     rows = [r if (r["law"], r["arm"]) != ("clik", "UR5") else {**r, "success": False} for r in rows]

@@ -494,10 +494,15 @@ def decisions(rows: Sequence[dict[str, Any]]) -> list[list[str]]:
         first, second = ranked[0], ranked[1]
         margin = score[second] / score[first] if math.isfinite(score[second]) else math.inf
         out.append([
-            condition.error, _name(first), f"{_name(second)}: {margin:.2g}x",
+            condition.error, _name(first), f"{_name(second)}: {_factor(margin)}",
             ", ".join(winners), ", ".join(csosm) or "-",
         ])  # fmt: skip
     return out
+
+
+def _factor(x: float) -> str:
+    """A ratio as ``1.4x``, ``12x``, ``350x``."""
+    return f"{x:.2f}x" if x < 10 else f"{x:.3g}x"
 
 
 def evidence_section(rows: Sequence[dict[str, Any]], info: dict[str, Any]) -> str:
