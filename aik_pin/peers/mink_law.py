@@ -17,6 +17,7 @@ configuration reports the offset Jacobian.
 
 from __future__ import annotations
 
+import copy
 from typing import Any
 
 import numpy as np
@@ -44,6 +45,28 @@ def quaternion_wxyz(rotation: np.ndarray) -> np.ndarray:
     return np.array([w, x, y, z])
 
 
+#: Compiled models with the site, by (URDF text, frame): each copy starts from one of them.
+_COMPILED: dict[tuple[str, str], Any] = {}
+
+
+def _compiled(arm: Arm) -> Any:
+    """The MuJoCo model of ``arm``'s URDF with the site :data:`SITE` on the frame's body
+    (compiled once per URDF text and frame in a process; callers copy it)."""
+    import_mink()
+    import mujoco  # installed with mink
+
+    text, _ = mujoco_urdf(arm, DynamicEdits())
+    frame = arm.model.frames[arm.frame_id]
+    key = (text, frame.name)
+    if key not in _COMPILED:
+        base = load_model(text, arm.name)
+        host = base.body(int(base.joint(arm.model.names[frame.parentJoint]).bodyid[0])).name
+        spec = mujoco.MjSpec.from_string(text)
+        spec.body(host).add_site(name=SITE)
+        _COMPILED[key] = spec.compile()
+    return _COMPILED[key]
+
+
 class MuJoCoCopy:
     """A MuJoCo model of an arm that follows its Pinocchio model's placements.
 
@@ -54,16 +77,8 @@ class MuJoCoCopy:
     """
 
     def __init__(self, arm: Arm):
-        import_mink()
-        import mujoco  # installed with mink
-
-        text, _ = mujoco_urdf(arm, DynamicEdits())
-        spec = mujoco.MjSpec.from_string(text)
         pmodel = arm.model
-        frame = pmodel.frames[arm.frame_id]
-        host = load_model(text, arm.name).joint(pmodel.names[frame.parentJoint]).bodyid
-        spec.body(load_model(text, arm.name).body(int(host[0])).name).add_site(name=SITE)
-        self.model = model = spec.compile()
+        self.model = model = copy.deepcopy(_compiled(arm))
         self.bodies: list[int] = []
         qpos: list[int] = []
         dofs: list[int] = []
