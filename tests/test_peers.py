@@ -137,8 +137,11 @@ def test_peer_law_from_toml_and_bandwidth():
     mink_law, pink_law = (build_controller(spec) for spec in exp.controllers)
     assert isinstance(mink_law, MinkLaw) and mink_law.gains_for(3)["K"].tolist() == [20.0] * 3
     assert isinstance(pink_law, PinkLaw) and pink_law.feedforward == "none"
-    with pytest.raises(aik_pin.InvalidGain, match="one task gain"):
-        PinkLaw([1.0, 2.0, 3.0])
+    for bad in ([1.0, 2.0, 3.0], "fast", []):
+        with pytest.raises(aik_pin.InvalidGain, match="one task gain"):
+            PinkLaw(bad)
+    with pytest.raises(aik_pin.InvalidGain, match="K dt = 2 > 1"):
+        MinkLaw(2000.0).task_gain(1e-3)
 
 
 def test_peer_refuses_aik_pin_joint_limits_and_a_missing_period():

@@ -73,7 +73,7 @@ class PeerLaw(Controller):
         K: Task gain [1/s] (one value: the peer's task gain is a scalar ``alpha = K dt``).
         feedforward: ``"target-lead"`` leads the target by ``xdot_d / K``; ``"none"`` gives
             the peer the error only.
-        damping: The peer's Tikhonov damping of its QP (its ``solve_ik`` default, 1e-12).
+        qp_damping: The peer's Tikhonov damping of its QP (its ``solve_ik`` default, 1e-12).
         solver: The QP solver the peer asks qpsolvers for.
         **kwargs: ``inverse`` and ``posture_gain`` of :class:`Controller` (unused: the peer
             solves on its own).
@@ -91,19 +91,23 @@ class PeerLaw(Controller):
         K: ArrayLike,  # noqa: N803
         *,
         feedforward: str = "target-lead",
-        damping: float = 1e-12,
+        qp_damping: float = 1e-12,
         solver: str = "daqp",
         **kwargs: Any,
     ):
         super().__init__(**kwargs)
-        gain = np.asarray(K, dtype=float)
-        if gain.size < 1 or not np.all(gain.reshape(-1) == gain.reshape(-1)[0]):
+        try:
+            gain = np.asarray(K, dtype=float).reshape(-1)
+        except (TypeError, ValueError):
+            raise InvalidGain(f"{self.law}: expected one task gain K [1/s], got {K!r}") from None
+        if gain.size < 1 or not np.all(gain == gain[0]):
             raise InvalidGain(f"{self.law}: expected one task gain K [1/s], got {K!r}")
-        self.set_gains(K=float(gain.reshape(-1)[0]) if gain.ndim else float(gain))
+        self.set_gains(K=float(gain[0]))
+        self.task_rate = float(gain[0])  # K [1/s]
         self.feedforward = self.check_option("feedforward", feedforward)
-        if not (isinstance(damping, (int, float)) and damping >= 0.0):
-            raise InvalidGain(f"{self.law}: expected damping >= 0, got {damping!r}")
-        self.qp_damping = float(damping)
+        if not (isinstance(qp_damping, (int, float)) and qp_damping >= 0.0):
+            raise InvalidGain(f"{self.law}: expected qp_damping >= 0, got {qp_damping!r}")
+        self.qp_damping = float(qp_damping)
         self.solver = str(solver)
         self.arm: Arm | None = None
 
@@ -140,7 +144,7 @@ class PeerLaw(Controller):
             raise InvalidInput(
                 f"the {self.law} law needs a fixed period: use track() or Tracker(period=...)"
             )
-        alpha = float(self.gains["K"][0]) * dt
+        alpha = self.task_rate * dt
         if alpha > 1.0:
             raise InvalidGain(f"{self.law}: K dt = {alpha:g} > 1; lower K or the period dt")
         return alpha
@@ -151,7 +155,7 @@ class PeerLaw(Controller):
         arm = self._ready()
         shift = np.array(error, dtype=float)
         if self.feedforward == "target-lead":
-            shift += np.asarray(xdot_d) / float(self.gains["K"][0])
+            shift += np.asarray(xdot_d) / self.task_rate
         pin.framesForwardKinematics(arm.model, self._data, q)
         placement = self._data.oMf[arm.frame_id]
         rotation, translation = shifted_target(placement, arm.task.rows, shift)
