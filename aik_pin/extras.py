@@ -12,6 +12,7 @@ extra, ``pip install "aik_pin[EXTRA]"``:
 - ``mujoco`` (mujoco): the MuJoCo plant;
 - ``motion`` (ruckig): :class:`~aik_pin.trajectories.Waypoints` and
   :class:`~aik_pin.trajectories.Stream` (jerk-limited motions);
+- ``peers`` (pin-pink, mink): the laws ``pink`` and ``mink`` (:mod:`aik_pin.peers`);
 - ``bench`` (pin-pink and the measuring tools): ``aik-pin bench``.
 
 :func:`require` imports a module or raises :class:`~aik_pin.errors.MissingExtra` naming the
