@@ -311,6 +311,16 @@ def _add_view(subparsers: Any) -> None:
     p.set_defaults(func=lambda a: _lazy("aik_pin.viewer", "view_command")(a))
 
 
+def _add_live(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "live", help="drag a target in the browser and watch the laws follow it (viser)"
+    )
+    p.add_argument("file", help="single-task experiment file (TOML), position or pose task")
+    p.add_argument("--port", type=int, help="page port on 127.0.0.1 (default 8090)")
+    p.add_argument("--out", metavar="DIR", help="folder of recorded result files (default .)")
+    p.set_defaults(func=lambda a: _lazy("aik_pin.live", "live_command")(a))
+
+
 def _add_examples(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "examples",
@@ -353,7 +363,15 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"%(prog)s {__version__}")
     subparsers = parser.add_subparsers(dest="command", metavar="COMMAND")
     subparsers.required = True
-    for add in (_add_run, _add_reproduce, _add_sweep, _add_view, _add_examples, _add_bench):
+    for add in (
+        _add_run,
+        _add_reproduce,
+        _add_sweep,
+        _add_view,
+        _add_live,
+        _add_examples,
+        _add_bench,
+    ):
         add(subparsers)
     return parser
 
