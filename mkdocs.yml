@@ -74,6 +74,7 @@ nav:
       - Experiment files: guide/experiment-files.md
       - Monte Carlo sweeps: guide/sweeps.md
       - Viewer: guide/viewer.md
+      - Live: guide/live.md
   - Gallery: gallery.md
   - Reports:
       - Reproduction: REPRODUCTION.md

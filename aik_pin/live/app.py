@@ -3,6 +3,8 @@
 from __future__ import annotations
 
 import argparse
+import contextlib
+import io
 import os
 import signal
 import threading
@@ -26,7 +28,8 @@ class LiveApp:
 
     Args:
         path: A single-task experiment file (TOML) with a position or pose task.
-        port: The page's port on 127.0.0.1.
+        port: The page's port on 127.0.0.1 (viser takes the next free one when it is
+            taken; :attr:`url` is where it serves).
         out_dir: Where ``record`` writes result files.
 
     Raises:
@@ -51,7 +54,8 @@ class LiveApp:
         limits = None if exp.joint_limits is None else build_limits(exp.joint_limits, arm)
         self.loop = ControlLoop(exp, arm, q0, limits, out_dir)
         try:
-            self.server = viser.ViserServer(host=LOOPBACK, port=int(port), verbose=False)
+            with contextlib.redirect_stdout(io.StringIO()):  # viser's banner; we print the URL
+                self.server = viser.ViserServer(host=LOOPBACK, port=int(port), verbose=False)
         except OSError as exc:
             raise InvalidInput(f"expected a free port {port} on {LOOPBACK}, got: {exc}") from None
         from .page import LivePage
@@ -69,7 +73,8 @@ class LiveApp:
         """Stop the loop (saving a recording in progress), the drawing and the server."""
         self.page.stop()
         self.loop.stop()
-        self.server.stop()
+        with contextlib.redirect_stdout(io.StringIO()):
+            self.server.stop()
 
 
 def live_command(args: argparse.Namespace) -> int:

@@ -54,6 +54,9 @@ class LivePage:
         self.history: deque[tuple[float, float, np.ndarray]] = deque()
         scene, gui = server.scene, server.gui
         scene.add_grid("/ground", width=2.0, height=2.0, cell_size=0.1)
+        reach, middle = max(arm.reach(), 0.3), 0.5 * loop.start_pose[:3]
+        server.initial_camera.position = middle + reach * np.array([0.5, -1.1, 0.6])
+        server.initial_camera.look_at = middle
         labels = loop.labels
         self.solid = ArmCopy(scene, arm, "/arm", rgb(loop.laws[0], 0), 1.0)
         self.ghosts: dict[int, ArmCopy] = {}
@@ -105,6 +108,7 @@ class LivePage:
             series=({"label": "t [s]"}, {"label": "|e| [mm]", "stroke": "#d62728", "width": 2}),
             title="task error",
             aspect=2.0,
+            scales={"x": {"time": False}},
         )
         joint_series = tuple(
             {"label": name, "stroke": OTHER_COLOURS[j % len(OTHER_COLOURS)], "width": 1}
@@ -120,7 +124,7 @@ class LivePage:
             ),
             title="joints, -1 at the lower limit, +1 at the upper",
             aspect=2.0,
-            scales={"y": {"auto": False, "range": (-1.1, 1.1)}},
+            scales={"x": {"time": False}, "y": {"auto": False, "range": (-1.1, 1.1)}},
         )
         self._paused = False
         self._recording = False
@@ -210,7 +214,7 @@ class LivePage:
 
     def plot(self) -> None:
         """Redraw both plots from the history."""
-        if len(self.history) < 2:
+        if len(self.history) < 2 or self.loop.arm.nq != self.loop.arm.nv:
             return
         t = np.array([h[0] for h in self.history])
         self.error_plot.data = (t, 1e3 * np.array([h[1] for h in self.history]))

@@ -15,9 +15,6 @@ import pinocchio as pin
 
 from ..model.arm import Arm
 
-#: Most triangles kept per mesh: a finer mesh is decimated by keeping every k-th face.
-MAX_FACES = 20_000
-
 
 def triangles(geometry: Any) -> tuple[np.ndarray, np.ndarray] | None:
     """Vertices (n, 3) [m] and faces (f, 3) of one coal geometry, or ``None`` when it has
@@ -30,8 +27,7 @@ def triangles(geometry: Any) -> tuple[np.ndarray, np.ndarray] | None:
         count = int(geometry.num_tris)
         if count == 0 or vertices.size == 0:
             return None
-        step = max(1, count // MAX_FACES)
-        corners = [geometry.tri_indices(i) for i in range(0, count, step)]
+        corners = [geometry.tri_indices(i) for i in range(count)]
         faces = np.array([(c[0], c[1], c[2]) for c in corners], dtype=np.uint32)
         return vertices, faces
     if kind == "Box":
