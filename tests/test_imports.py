@@ -40,7 +40,7 @@ HEAVY = ("matplotlib", "distributed", "dask", "meshcat", "numba", "mujoco", "pla
 #: The budget of ``import aik_pin`` without Pinocchio's own import [s].
 IMPORT_BUDGET = 0.5
 #: The runtime extras that ``all`` gathers.
-RUNTIME_EXTRAS = ("plot", "viewer", "dask", "fast", "mujoco", "bench", "motion")
+RUNTIME_EXTRAS = ("plot", "viewer", "dask", "fast", "mujoco", "bench", "motion", "live")
 #: Python source: the paper's three-link circle for DURATION s with CSOSM-AIK (Table 1).
 TRACK = """
 result = aik_pin.track(

@@ -37,7 +37,7 @@ from ..uncertainty import Uncertainty
 from .recording import Recording
 
 #: Largest backlog of simulated time the loop catches up [s]; beyond it the loop slows.
-MAX_LAG = 0.05
+MAX_LAG = 0.5
 #: Task-space limits of the target's filter: (linear, angular) [m/s, rad/s and up].
 STREAM_LIMITS = {"max_velocity": (0.5, 1.5), "max_acceleration": (4.0, 12.0)}
 STREAM_JERK = (80.0, 240.0)
