@@ -192,3 +192,26 @@ def test_cli_serves_on_loopback_and_stops_on_a_signal(tmp_path: Path, stop: int)
         if proc.poll() is None:
             proc.kill()
             proc.wait()
+
+
+@pytest.mark.slow
+def test_loop_turns_a_pose_task_to_a_rotated_target() -> None:
+    import pinocchio as pin
+
+    from aik_pin.experiment.loader import build_arm, initial_configuration, load_experiment
+    from aik_pin.live.loop import ControlLoop
+
+    text = UR5.read_text().replace('task = "position"', 'task = "pose"')
+    exp = load_experiment(text)
+    arm = build_arm(exp)
+    loop = ControlLoop(exp, arm, initial_configuration(exp, arm))
+    start = loop.start_pose.copy()
+    rotation = pin.exp3(np.array([0.0, 0.0, 0.3])) @ pin.exp3(start[3:].copy())
+    goal = np.concatenate([start[:3] + [0.03, 0.02, -0.02], pin.log3(rotation)])
+    loop.request("target", goal)
+    for _ in range(1500):
+        loop._drain()
+        loop.tick()
+    x = arm.task_pose(loop.lanes[0].q)
+    assert np.linalg.norm(x[:3] - goal[:3]) < 1e-3
+    assert np.linalg.norm(pin.log3(pin.exp3(x[3:].copy()).T @ rotation)) < 1e-3

@@ -39,16 +39,16 @@ class LiveApp:
 
     def __init__(self, path: str | os.PathLike[str], port: int = DEFAULT_PORT, out_dir: str = "."):
         viser = require("viser", "live", "aik-pin live")
+        if not 0 < int(port) < 65536:
+            raise InvalidInput(f"expected a port in 1-65535, got {port}")
+        if not Path(out_dir).is_dir():
+            raise InvalidInput(f"expected a folder for recordings, got {str(out_dir)!r}")
         exp = load_experiment(path)
         if exp.multi_task:
             raise InvalidExperiment(
                 f"{exp.name}: aik-pin live drives the [[controller]] laws of a single-task "
                 "file; this one has [[task]] tables"
             )
-        if not 0 < int(port) < 65536:
-            raise InvalidInput(f"expected a port in 1-65535, got {port}")
-        if not Path(out_dir).is_dir():
-            raise InvalidInput(f"expected a folder for recordings, got {str(out_dir)!r}")
         arm = build_arm(exp)
         q0 = initial_configuration(exp, arm)
         limits = None if exp.joint_limits is None else build_limits(exp.joint_limits, arm)
@@ -79,7 +79,8 @@ class LiveApp:
 
 def live_command(args: argparse.Namespace) -> int:
     """``aik-pin live FILE [--port N] [--out DIR]``: serve until Ctrl-C or SIGTERM."""
-    app = LiveApp(args.file, args.port or DEFAULT_PORT, args.out or ".")
+    port = DEFAULT_PORT if args.port is None else args.port
+    app = LiveApp(args.file, port, args.out or ".")
     done = threading.Event()
 
     def stop(signum: int, frame: FrameType | None) -> Any:
