@@ -66,11 +66,12 @@ def _fmt(values: Sequence[float]) -> str:
 def metrics_table(results: Sequence[Any]) -> str:
     """A text table: one row per result, per-axis values side by side in each column.
 
-    Three header lines: the metric, the task axis, and the unit of each column.
+    Three header lines: the metric, the task axis, and the unit of each column. The
+    ``*_after`` columns are from 0.5 s on (:func:`aik_pin.sim.metrics.after_transient`).
     """
-    from .sim.metrics import CHATTERING_UNIT, metric_units, unreachable_fraction
+    from .sim.metrics import CHATTERING_UNIT, metric, metric_units, unreachable_fraction
 
-    names = ("ISE", "IAE", "ITAE", "max_abs")
+    names = ("ISE", "IAE", "ITAE", "max_abs", "IAE_after", "max_abs_after")
     axes = list(results[0].axes) if results else []
     units = metric_units(list(results[0].units)) if results else {}
     width = 10 * len(axes) - 1
@@ -85,7 +86,7 @@ def metrics_table(results: Sequence[Any]) -> str:
     lines[0] += "  limits"  # the joint-limit report (see aik_pin.sim.limits_report)
     for r in results:
         row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
-        row += "  ".join(_fmt(list(r.metrics[n])) for n in names)
+        row += "  ".join(_fmt(list(metric(r, n))) for n in names)
         row += f"  {float(r.metrics['chattering']):10.4g}"
         reach = 100 * unreachable_fraction(r)
         lines.append(row + f"  {reach:11.3g}  {describe_limits(r.limit_report)}")

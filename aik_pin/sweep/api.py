@@ -19,12 +19,12 @@ from ..extras import require
 from ..model.tasks import get_task
 from .engines import DaskEngine, Engine, LocalEngine, batches
 from .figure import FEATURE as FIGURE_FEATURE
-from .figure import sweep_plot
+from .figure import sweep_plot_by_unit
 from .progress import Progress
 from .sampling import load_plan
 from .scheduler import FEATURE as DASK_FEATURE
 from .scheduler import parse_address
-from .summary import controller_values, summarize
+from .summary import controller_values, summarize, unit_groups
 from .table import RunTable, atomic_write
 
 
@@ -130,16 +130,14 @@ def run_sweep(
         "file": plan.source,
         "seed": plan.spec.seed,
         "runs": total,
-        **summarize(rows, task.axes, laws=laws),
+        **summarize(rows, task.axes, laws=laws, units=task.units),
     }
     atomic_write(directory / "summary.json", json.dumps(summary, indent=2, allow_nan=False) + "\n")
-    units = ", ".join(dict.fromkeys(task.units))
-    sweep_plot(
-        controller_values(rows, task.axes),
+    sweep_plot_by_unit(
+        {u: controller_values(rows, a) for u, a in unit_groups(task.axes, task.units).items()},
         laws,
         directory / "sweep.png",
         title=f"{nominal.name}: {total} runs",
-        units=units,
     )
     failed = sum(row["success"] != "true" for row in rows)
     return SweepOutcome(directory, summary, total, resumed, failed)

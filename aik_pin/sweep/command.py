@@ -25,16 +25,34 @@ def _fmt(value: float | None) -> str:
 
 
 def summary_table(summary: dict[str, Any]) -> str:
-    """One line per controller: runs, success rate, IAE and max |e| median / p95 / max."""
-    head = f"{'label':<12} {'law':<10} {'runs':>5} {'ok':>6}  {'IAE median/p95/max':<26}  "
-    head += "max |e| median/p95/max"
-    lines = [head]
+    """One line per controller and unit: runs, success rate, and median / p95 / max of IAE,
+    max |e| over the whole run and max |e| after the transient, over the axes of that unit.
+
+    A summary without ``by_unit`` (written before it existed) gives one line per controller
+    with its all-axes IAE and max |e|.
+    """
+    after = summary.get("after_t")
+    cols = ("IAE", "max_abs", "max_abs_after")
+    lines = []
     for label, c in summary["controllers"].items():
-        iae = "/".join(_fmt(c["IAE"][k]) for k in ("median", "p95", "max"))
-        worst = "/".join(_fmt(c["max_abs"][k]) for k in ("median", "p95", "max"))
         rate = "-" if c["success_rate"] is None else f"{100 * c['success_rate']:.1f}%"
-        lines.append(f"{label:<12} {c['law']:<10} {c['runs']:>5} {rate:>6}  {iae:<26}  {worst}")
-    return "\n".join(lines)
+        groups = c.get("by_unit") or {"": {k: c[k] for k in cols[:2]}}
+        for unit, g in groups.items():
+            cells = [
+                "/".join(_fmt(g[name][k]) for k in ("median", "p95", "max")) if name in g else "-"
+                for name in cols
+            ]
+            lines.append(
+                f"{label:<12} {c['law']:<10} {c['runs']:>5} {rate:>6}  {unit:<4} "
+                + "  ".join(f"{cell:<26}" for cell in cells).rstrip()
+            )
+    units = {u for c in summary["controllers"].values() for u in c.get("by_unit", {})}
+    iae = "IAE [unit s]" if units else "IAE"
+    worst = "max |e| [unit]" if units else "max |e|"
+    late = f"max |e| after {after:g} s [unit]" if after is not None else "-"
+    head = f"{'label':<12} {'law':<10} {'runs':>5} {'ok':>6}  {'unit':<4} "
+    head += "  ".join(f"{h + ' med/p95/max':<26}" for h in (iae, worst)) + f"  {late}"
+    return "\n".join([head, *lines])
 
 
 def sweep_command(args: argparse.Namespace) -> int:

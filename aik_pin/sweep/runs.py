@@ -14,6 +14,7 @@ from typing import Any
 
 from ..errors import AikPinError
 from ..experiment import run_experiment
+from ..sim.metrics import SWEEP_METRICS
 from .sampling import SweepPlan
 
 Row = dict[str, Any]
@@ -30,8 +31,10 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
         One row per (run, controller): ``run``, ``label``, ``law``, the sampled values,
         ``success``, ``within_limits`` (``None`` for an arm without joint limits),
         ``IAE_<axis>``, ``ISE_<axis>``, ``ITAE_<axis>``, ``max_abs_<axis>`` (paper eq. (46)
-        and the largest error), ``chattering`` [1/s^3 times the unit of qddot] and
-        ``wall_s`` (the run's wall time [s]).
+        and the largest error), the same after the transient (``IAE_after_<axis>``,
+        ``ISE_after_<axis>``, ``max_abs_after_<axis>``, ``band_entry_<axis>``,
+        ``max_abs_band_<axis>``: :func:`aik_pin.sim.metrics.after_transient`),
+        ``chattering`` [1/s^3 times the unit of qddot] and ``wall_s`` (the run's wall time [s]).
 
     Raises:
         InvalidExperiment: A module of the file's ``imports`` fails to import here.
@@ -53,7 +56,7 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
             row: Row = {"run": index, "label": result.label, "law": result.law, **sample}
             row["success"] = bool(result.success)
             row["within_limits"] = result.within_limits  # None: the arm has no joint limits
-            for metric in ("IAE", "ISE", "ITAE", "max_abs"):
+            for metric in SWEEP_METRICS:
                 for axis, value in zip(result.axes, result.metrics[metric], strict=True):
                     row[f"{metric}_{axis}"] = float(value)
             row["chattering"] = float(result.metrics["chattering"])

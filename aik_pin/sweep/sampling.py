@@ -25,6 +25,7 @@ from ..experiment.loader import parse_toml
 from ..experiment.sweep_table import Distribution, SweepSpec, set_value, split_sweep
 from ..files import read_text
 from ..model.tasks import get_task
+from ..sim.metrics import SWEEP_METRICS
 
 #: Most runs a sweep may have. Its table is held in memory while it runs (about 4 KB per
 #: run and controller, :data:`aik_pin.sweep.table.CELL_MEMORY`), so the cap is about 8 GB
@@ -119,7 +120,7 @@ class SweepPlan:
         """Columns of ``runs.csv``, in order (the metric names use the task's axes)."""
         nominal = self.nominal
         axes = get_task(nominal.robot.task).axes
-        metrics = [f"{m}_{a}" for m in ("IAE", "ISE", "ITAE", "max_abs") for a in axes]
+        metrics = [f"{m}_{a}" for m in SWEEP_METRICS for a in axes]
         outcome = ("success", "within_limits", *metrics, "chattering", "wall_s")
         return ("run", "label", "law", *self.spec.columns, *outcome)
 
