@@ -43,6 +43,8 @@ def random_configuration(
                 arm.model.lowerPositionLimit[joint.idx_q],
                 arm.model.upperPositionLimit[joint.idx_q],
             )
+            if hi - lo > 1e300:  # declared without limits: beyond +-pi on purpose
+                lo, hi = -2 * math.pi, 2 * math.pi
             theta = rng.uniform(lo, hi)
             q[joint.idx_q] = theta
         by_name[name] = theta

@@ -58,7 +58,8 @@ def _random_cfg(urdf: yourdfpy.URDF, rng: np.random.Generator) -> dict[str, floa
     cfg = {}
     for joint in urdf.actuated_joints:
         limit = joint.limit
-        if joint.type == "continuous" or limit is None or limit.lower is None:
+        unlimited = limit is None or limit.lower is None or limit.upper - limit.lower > 1e300
+        if joint.type == "continuous" or unlimited:
             cfg[joint.name] = rng.uniform(-2 * math.pi, 2 * math.pi)
         else:
             cfg[joint.name] = rng.uniform(limit.lower, limit.upper)

@@ -101,21 +101,21 @@
     <child link="link1"/>
     <origin xyz="0.0 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="100.0" velocity="10.0" lower="-3.141592653589793" upper="3.141592653589793"/>
+    <limit effort="100.0" velocity="0.0" lower="-1.7976931348623157e+308" upper="1.7976931348623157e+308"/>
   </joint>
   <joint name="joint2" type="revolute">
     <parent link="link1"/>
     <child link="link2"/>
     <origin xyz="0.5 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="100.0" velocity="10.0" lower="-3.141592653589793" upper="3.141592653589793"/>
+    <limit effort="100.0" velocity="0.0" lower="-1.7976931348623157e+308" upper="1.7976931348623157e+308"/>
   </joint>
   <joint name="joint3" type="revolute">
     <parent link="link2"/>
     <child link="link3"/>
     <origin xyz="0.5 0.0 0.0" rpy="0.0 -0.0 0.0"/>
     <axis xyz="0.0 0.0 1.0"/>
-    <limit effort="100.0" velocity="10.0" lower="-3.141592653589793" upper="3.141592653589793"/>
+    <limit effort="100.0" velocity="0.0" lower="-1.7976931348623157e+308" upper="1.7976931348623157e+308"/>
   </joint>
   <joint name="ee_joint" type="fixed">
     <parent link="link3"/>

@@ -25,6 +25,7 @@ limit gets no acceleration bound. ``acceleration=`` overrides the rule for every
 from __future__ import annotations
 
 import math
+import sys
 from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field
 from typing import Any
@@ -192,7 +193,8 @@ class JointLimits:
             enforce_position, enforce_velocity: Which bounds enforcement keeps.
 
         A velocity limit of 0 or less (a URDF without one) means no bound; so does a root
-        joint's limit at or above :data:`ROOT_SPEED_CEILING`.
+        joint's limit at or above :data:`ROOT_SPEED_CEILING`, and position limits at the
+        largest double (Pinocchio's value for none).
 
         Raises:
             InvalidInput: A joint with more than one degree of freedom, an unknown joint
@@ -217,15 +219,17 @@ class JointLimits:
                 continue
             if joint.nv != 1:
                 raise InvalidInput(f"joint {name!r} has {joint.nv} degrees of freedom; expected 1")
-            unbounded = joint.nq == 2  # continuous: (cos, sin)
             iq, iv = joint.idx_q, joint.idx_v
-            lower.append(-math.inf if unbounded else float(model.lowerPositionLimit[iq]))
-            upper.append(math.inf if unbounded else float(model.upperPositionLimit[iq]))
+            lo, hi = float(model.lowerPositionLimit[iq]), float(model.upperPositionLimit[iq])
+            # continuous joints (cos, sin), and limits at Pinocchio's none (the largest double)
+            unbounded = joint.nq == 2 or (lo <= -sys.float_info.max and hi >= sys.float_info.max)
+            lower.append(-math.inf if unbounded else lo)
+            upper.append(math.inf if unbounded else hi)
             speed = float(model.velocityLimit[iv])
             velocity.append(speed if speed > 0.0 else math.inf)
             names.append(name)
             q_index.append(int(iq))
-            continuous.append(unbounded)
+            continuous.append(joint.nq == 2)
             rotation.append(False)
         accel = default_acceleration(np.array(velocity))
         accel = _override(accel, acceleration, tuple(names))

@@ -202,7 +202,8 @@ def _reduce_to_chain(
 def check_chain_limits(model: pin.Model, where: str) -> None:
     """Refuse position limits with ``lower >= upper`` on the chain's bounded joints, and warn
     of a velocity limit of 0, which :class:`~aik_pin.model.limits.JointLimits` reads as no
-    limit.
+    limit (not on a joint whose position limits are the largest double: one declared
+    without limits, as :func:`aik_pin.model.urdfgen.three_link_urdf` writes).
 
     Raises:
         InvalidURDF: A revolute or prismatic joint has ``lower >= upper`` (or a non-finite
@@ -213,6 +214,7 @@ def check_chain_limits(model: pin.Model, where: str) -> None:
         if joint.shortname() in ROOT_JOINTS:
             continue  # the root has no position bound (see aik_pin.model.limits)
         unit = "m" if joint.shortname().startswith("JointModelP") else "rad"
+        free = False  # position limits at the largest double: a joint declared unlimited
         if joint.nq == 1:  # continuous joints, stored as (cos, sin), have no position bound
             lower = float(model.lowerPositionLimit[joint.idx_q])
             upper = float(model.upperPositionLimit[joint.idx_q])
@@ -221,7 +223,8 @@ def check_chain_limits(model: pin.Model, where: str) -> None:
                     f"{where}: joint {name!r}: expected <limit lower < upper>, got lower = "
                     f"{lower:g} {unit}, upper = {upper:g} {unit} (absent bounds read as 0 and 0)"
                 )
-        if not float(model.velocityLimit[joint.idx_v]) > 0.0:
+            free = lower <= -sys.float_info.max and upper >= sys.float_info.max
+        if not float(model.velocityLimit[joint.idx_v]) > 0.0 and not free:
             warnings.warn(
                 f'{where}: joint {name!r} has <limit velocity="0">: aik_pin reads it '
                 f"as no velocity limit, so enforced limits will not bound its speed [{unit}/s]",

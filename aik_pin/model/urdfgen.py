@@ -31,6 +31,9 @@ MOVING_TYPES = ("revolute", "continuous", "prismatic")
 #: The shipped URDFs: the checkout's ``urdf/``, or the installed package's copy.
 URDF_DIR = resources.urdf_dir()
 _EFFORT, _VELOCITY = 100.0, 10.0  # [N m] or [N], [rad/s] or [m/s]
+#: Position limit that means none: Pinocchio's own default (the largest double), which
+#: :meth:`aik_pin.model.limits.JointLimits.from_model` reads as no bound.
+NO_LIMIT = sys.float_info.max
 
 
 def _floats(value: ArrayLike, n: int, what: str, positive: bool = False) -> list[float]:
@@ -63,6 +66,10 @@ class JointSpec:
         lower: Lower limit [rad] or [m]; used by revolute and prismatic joints.
         upper: Upper limit [rad] or [m]; used by revolute and prismatic joints.
         name: Joint name, or ``None`` for the default (``jointK``, ``fixedI``).
+        limited: ``False``: a revolute or prismatic joint without position or velocity
+            limits (written as position limits of :data:`NO_LIMIT` and velocity 0, which
+            URDF readers take as none), keeping one coordinate per joint where a continuous
+            joint would take two (cos, sin).
     """
 
     type: str
@@ -72,6 +79,7 @@ class JointSpec:
     lower: float = -math.pi
     upper: float = math.pi
     name: str | None = None
+    limited: bool = True
 
     def __post_init__(self) -> None:
         if self.type not in JOINT_TYPES:
@@ -134,9 +142,12 @@ def _joint(spec: JointSpec, name: str, parent: str, child: str) -> yourdfpy.Join
     if spec.type != "fixed":
         joint.axis = np.asarray(spec.axis) / np.linalg.norm(spec.axis)
         bounded = spec.type != "continuous"
-        joint.limit = yourdfpy.Limit(
-            _EFFORT, _VELOCITY, spec.lower if bounded else None, spec.upper if bounded else None
-        )
+        if not spec.limited:
+            joint.limit = yourdfpy.Limit(_EFFORT, 0.0, -NO_LIMIT, NO_LIMIT)
+        else:
+            joint.limit = yourdfpy.Limit(
+                _EFFORT, _VELOCITY, spec.lower if bounded else None, spec.upper if bounded else None
+            )
     return joint
 
 
@@ -190,20 +201,25 @@ def serial_chain_urdf(
     return etree.tostring(root, pretty_print=True, encoding="unicode")
 
 
-def _planar_urdf(name: str, lengths: list[float]) -> str:
-    """Return a planar arm with revolute z joints ``lengths`` [m] apart along x."""
+def _planar_urdf(name: str, lengths: list[float], *, limited: bool = True) -> str:
+    """Return a planar arm with revolute z joints ``lengths`` [m] apart along x; with
+    ``limited`` each limited to +-pi [rad] and 10 rad/s, else unlimited."""
     offsets = [0.0, *lengths[:-1]]
-    joints = [JointSpec("revolute", (0, 0, 1), (a, 0.0, 0.0)) for a in offsets]
+    joints = [JointSpec("revolute", (0, 0, 1), (a, 0.0, 0.0), limited=limited) for a in offsets]
     return serial_chain_urdf(name, joints, (lengths[-1], 0, 0), link_radius=0.06 * min(lengths))
 
 
 def three_link_urdf(a: Sequence[float] = (0.5, 0.5, 0.5)) -> str:
-    """Return the planar three-link arm of the paper, eq. (41).
+    """Return the planar three-link arm of the paper, eq. (41), without joint limits.
+
+    The paper's arm has none, and its runs start at q1 = pi and turn past it; the joints
+    are revolute (one angle each) with no position or velocity limit (:class:`JointSpec`
+    ``limited=False``).
 
     Args:
         a: Link lengths ``(a1, a2, a3)`` [m].
     """
-    return _planar_urdf("three_link", _floats(a, 3, "a [m]", positive=True))
+    return _planar_urdf("three_link", _floats(a, 3, "a [m]", positive=True), limited=False)
 
 
 def two_link_urdf(l1: float = 1.2, l2: float = 1.3) -> str:
