@@ -9,6 +9,7 @@ from pathlib import Path
 
 import numpy as np
 
+from ..sim.metrics import metric
 from ..sim.results import TrackingResult
 from ..trajectories import preset
 
@@ -69,7 +70,18 @@ def settled_band(r: TrackingResult) -> float:
     return float(np.abs(r.error[r.t >= TWO_LINK_SETTLED]).max())
 
 
+def position_rows(r: TrackingResult) -> list[int]:
+    """Indices of the position axes (unit m)."""
+    return [i for i, u in enumerate(r.units) if u == "m"]
+
+
+def position_max(r: TrackingResult, *, after: bool = False) -> float:
+    """Largest position-axis error [m]: over the whole run (the transient from rest
+    included), or with ``after`` from :data:`aik_pin.sim.metrics.AFTER_T` on."""
+    values = metric(r, "max_abs_after" if after else "max_abs")
+    return float(np.max(values[position_rows(r)]))
+
+
 def position_iae(r: TrackingResult) -> float:
     """IAE summed over the position axes [m s]."""
-    rows = [i for i, u in enumerate(r.units) if u == "m"]
-    return float(np.sum(np.asarray(r.metrics["IAE"])[rows]))
+    return float(np.sum(np.asarray(r.metrics["IAE"])[position_rows(r)]))

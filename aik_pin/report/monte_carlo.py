@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import InvalidExperiment
 from ..experiment.loader import load_experiment
+from ..sim.metrics import AFTER_T
 from ..style import LAW_NAMES
 from ..sweep import run_sweep
 from ..sweep.figure import sweep_plot
@@ -53,11 +54,12 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
     for label, law in laws.items():
         v = values[label]
         ok = v["success"]
-        iae, worst = v["IAE"][ok], v["max_abs"][ok]
+        iae, worst, late = v["IAE"][ok], v["max_abs"][ok], v["max_abs_after"][ok]
         cells = [LAW_NAMES.get(law, law), str(ok.size), f"{100 * ok.mean():.1f} %"]
         for data in (iae, worst):
             cells += [fmt(float(np.median(data))), fmt(float(np.percentile(data, 95.0)))]
         cells.append(fmt(float(worst.max())) if worst.size else "-")
+        cells += [fmt(float(np.median(late))), fmt(float(np.percentile(late, 95.0)))]
         lines.append(cells)
         if iae.size:
             medians[LAW_NAMES.get(law, law)] = float(np.median(iae))
@@ -79,7 +81,8 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
             "from t = 0, and the offset of eq. (45), scaled by U(0, 2), joins at t = 2 s. "
             f"Semi-implicit Euler at dt = {fmt(exp.simulation.dt)} s (RK4 at the same step costs "
             "about six times as much per run). Errors are over the successful runs; positions "
-            "only.",
+            "only. The whole-run maximum includes the transient from rest at the start; the "
+            f"largest error after {AFTER_T:g} s (last two columns) leaves it out.",
             table(
                 (
                     "law",
@@ -90,6 +93,8 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
                     "max position error median [m]",
                     "p95 [m]",
                     "max [m]",
+                    f"max position error after {AFTER_T:g} s median [m]",
+                    "p95 [m]",
                 ),
                 lines,
             ),

@@ -41,6 +41,7 @@ from .cases import (
 from .conclusions import conclusions
 from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
 from .limits import limits_cases, limits_section
+from .machine import load, timing
 from .monte_carlo import monte_carlo_section, run_monte_carlo
 
 _CHECKOUT = resources.checkout()
@@ -75,7 +76,7 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     figures = out / "figures"
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else None
-    start = time.perf_counter()
+    start, start_load = time.perf_counter(), load()
     cases = paper_cases(groups)
     dynamic = which == "all" and _has_mujoco()
     if "three-link" in groups:
@@ -140,7 +141,7 @@ def reproduce(
     report = out / "REPORT.md"
     report.write_text("\n\n".join(sections).rstrip() + "\n")
     if say:
-        say(f"wrote {report} ({time.perf_counter() - start:.0f} s)")
+        say(f"wrote {report} ({timing(time.perf_counter() - start, start_load)})")
     return report
 
 

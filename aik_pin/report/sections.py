@@ -10,6 +10,7 @@ import pinocchio as pin
 
 from .. import __version__
 from ..model import robots
+from ..sim.metrics import AFTER_T
 from ..sim.results import TrackingResult
 from . import paper_data
 from .cases import FAIR_OMEGA, FAIR_SCENARIOS, GROUPS, SWEEP_DT, fair_controller
@@ -20,6 +21,9 @@ from .format import (
     Runs,
     fmt,
     images,
+    position_iae,
+    position_max,
+    position_rows,
     rel,
     scenario_results,
     table,
@@ -39,7 +43,12 @@ def header(which: str, runs: Runs) -> str:
             "",
             f"Integrator: `{any_result.integrator}`; steps per experiment are listed in the "
             "convergence section. Error = desired minus measured task pose (x, y in m, "
-            "phi in rad). ISE [m^2 s], IAE [m s], ITAE [m s^2] are eq. (46) over the run.",
+            "phi in rad). ISE [m^2 s], IAE [m s], ITAE [m s^2] are eq. (46) over the run, per "
+            "axis; sums add only axes of one unit (IAE x+y in m s, never with phi in rad s). "
+            "Each run starts at rest, so its largest error over the whole run is the transient "
+            "of the first tens of milliseconds; the tables give the largest error after "
+            f"{AFTER_T:g} s beside it (`aik_pin.sim.metrics.after_transient`, the same "
+            "definition as `aik-pin run` and `aik-pin sweep`).",
         ]
     )
 
@@ -170,7 +179,8 @@ def experiment_section(
     extra = [
         [
             r.label,
-            fmt(float(np.max(r.metrics["max_abs"][:2]))),
+            fmt(position_max(r)),
+            fmt(position_max(r, after=True)),
             fmt(float(r.metrics["chattering"])),
             fmt(float(np.abs(r.qddot).max())),
             "yes" if r.success else "no",
@@ -181,7 +191,8 @@ def experiment_section(
         table(
             (
                 "law",
-                "max position error [m]",
+                "max position error, whole run [m]",
+                f"after {AFTER_T:g} s [m]",
                 "chattering [rad/s^3]",
                 "peak abs(qddot) [rad/s^2]",
                 "success",
@@ -254,32 +265,43 @@ def fair_section(fair: Runs) -> str:
         values = fair_controller(law)
         gains.append([law, ", ".join(f"{k} = {fmt(v)}" for k, v in values.items() if k != "law")])
     rows = []
+    peaks: list[float] = []  # times of the whole-run maxima [s]
     for scenario in FAIR_SCENARIOS:
         entries = list(scenario_results(fair, scenario).items())
         if not entries:
             continue
-        iae = {law: float(r.metrics["IAE"][:2].sum()) for law, r in entries}
+        for _, r in entries:
+            pos = np.abs(r.error[:, position_rows(r)]).max(axis=1)
+            peaks.append(float(r.t[int(np.argmax(pos))]))
+        iae = {law: position_iae(r) for law, r in entries}
         best = min(iae, key=iae.get)  # type: ignore[arg-type]
         for law, r in entries:
             verdict = "**best**" if law == best else f"{iae[law] / iae[best]:.2f}x"
             peak = float(np.abs(r.qddot).max())
-            max_e = float(r.metrics["max_abs"][:2].max())
+            max_e, late = position_max(r), position_max(r, after=True)
             chat = float(r.metrics["chattering"])
-            rows.append([scenario, law, fmt(iae[law]), fmt(max_e), fmt(peak), fmt(chat), verdict])
+            rows.append(
+                [scenario, law, fmt(iae[law]), fmt(max_e), fmt(late), fmt(peak), fmt(chat), verdict]
+            )
     return "\n\n".join(
         [
             "## A fair comparison: the same nominal poles",
             f"Table 1's gains give the laws very different closed loops (section above). Here "
             f"every law has its nominal poles at -{FAIR_OMEGA:g} 1/s (`aik_pin.controllers.tuning."
             "matched_gains`); SOSMIK's inner loop keeps a slow root near -1 1/s that no gain "
-            "choice removes, which its switching term compensates.",
+            "choice removes, which its switching term compensates. The whole-run maximum is "
+            f"at t = {fmt(min(peaks, default=0.0))} to {fmt(max(peaks, default=0.0))} s: in "
+            "the scenarios whose uncertainty starts later it is the transient from rest, the "
+            f"same with or without the uncertainty; the largest error after {AFTER_T:g} s is "
+            "the next column.",
             table(("law", "gains"), gains),
             table(
                 (
                     "scenario",
                     "law",
                     "IAE x+y [m s]",
-                    "max position error [m]",
+                    "max position error, whole run [m]",
+                    f"after {AFTER_T:g} s [m]",
                     "peak qddot [rad/s^2]",
                     "chattering [rad/s^3]",
                     "IAE vs best",
