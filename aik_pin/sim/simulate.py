@@ -23,6 +23,7 @@ from ..model.limits import JointLimits
 from ..renames import renamed_keywords
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty
+from ..uncertainty.signals import SignalChain, split_signals
 from .closed_loop import ClosedLoop, stack_desired
 from .desired import sample_trajectory
 from .integrators import Recorder, euler, rk4
@@ -30,6 +31,7 @@ from .limits_report import result_fields
 from .metrics import tracking_metrics
 from .plant import Plant, drive
 from .results import TrackingResult
+from .signal_loop import euler_signals
 from .tracker import Tracker, enforced_limits
 
 INTEGRATOR = "semi-implicit-euler"
@@ -146,7 +148,10 @@ def track(
         duration: Length of the run [s].
         dt: Fixed control step [s].
         qdot0: Initial joint velocities, shape (nv,); zero by default.
-        uncertainty: Perturbations of the controller's model copy or of the plant.
+        uncertainty: Perturbations of the controller's model copy or of the plant, and
+            errors of the loop's signals (:mod:`aik_pin.uncertainty.signals`: noise,
+            quantization, delay, servo lag; semi-implicit Euler on the kinematic plant
+            only, on the readable path).
         initial_states: Initial controller states by name; zero otherwise.
         q_rest: Rest posture for the null-space term of redundant tasks; ``q0`` by default.
         max_error: The run stops (``success=False``) when any ``|e_i|`` exceeds this. By
@@ -192,6 +197,14 @@ def track(
         )
     if not isinstance(controller, Controller):
         raise InvalidInput(f"expected an aik_pin Controller, got {type(controller).__name__}")
+    uncertainty, signal_errors = split_signals(uncertainty)
+    if signal_errors and (plant is not None or integrator != INTEGRATOR):
+        kinds = ", ".join(dict.fromkeys(e.kind for e in signal_errors))
+        where = f"a {plant.engine} plant" if plant is not None else f"integrator {integrator!r}"
+        raise InvalidInput(
+            f"uncertainty {kinds} runs on the kinematic plant with semi-implicit Euler, "
+            f"not with {where}"
+        )
     q = arm.check_configuration(q0, "q0").copy()
     v = np.zeros(arm.nv) if qdot0 is None else arm.check_velocity(qdot0, "qdot0").copy()
     if q_rest is not None:
@@ -226,7 +239,8 @@ def track(
     tracker.reset(q, v, 0.0, states=initial_states)
     loop = tracker.loop
     assert loop is not None
-    loop.use_compiled(t.size * (4 if integrator == "rk4" and plant is None else 1))
+    if not signal_errors:  # the compiled step does not apply signal errors
+        loop.use_compiled(t.size * (4 if integrator == "rk4" and plant is None else 1))
     unreachable = unreachable_mask(tracker.measured_arm, x_d)
     notes: list[str] = []
     if unreachable.any():
@@ -240,7 +254,12 @@ def track(
     rec = Recorder(t.size, loop, q, v)
     stops = (error_bound, max_joint_speed, _divergence)
     try:
-        if plant is not None:
+        if signal_errors:
+            chain = SignalChain(signal_errors, arm.nq, arm.nv, m, q, v, controller.order)
+            success, message, k_end = euler_signals(
+                loop, rec, t, desired, tracker.z, dt, *stops, chain=chain
+            )
+        elif plant is not None:
             success, message, k_end = drive(tracker, plant, rec, t, dt, *stops)
         elif integrator == "rk4":
             mid = sample_trajectory(trajectory, t[:-1] + 0.5 * dt, m)
@@ -274,7 +293,8 @@ def track(
         joint_names=arm.joint_names,
         law=controller.law,
         options=controller.options(),
-        uncertainty=tuple(b.record for b in tracker.bound),
+        uncertainty=tuple(b.record for b in tracker.bound)
+        + tuple(e.record() for e in signal_errors),
         integrator=integrator if plant is None else plant.engine,
         dt=dt,
         success=success,

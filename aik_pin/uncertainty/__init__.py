@@ -9,11 +9,17 @@ from .jacobian import JacobianOffset
 from .model_edits import JointOffsets, LinkLengths, LinkScale, RandomPlacements
 from .offsets import BUILTIN_OFFSETS, expression_offset, paper_eq45, paper_eq50
 from .parse import KINDS, from_table
+from .signals import Delay, MeasurementNoise, Quantization, ServoLag, SignalError
 from .time_varying import SinusoidLinks
 
 __all__ = [
     "BUILTIN_OFFSETS",
     "KINDS",
+    "Delay",
+    "MeasurementNoise",
+    "Quantization",
+    "ServoLag",
+    "SignalError",
     "TARGETS",
     "Bound",
     "JacobianOffset",

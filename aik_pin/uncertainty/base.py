@@ -16,6 +16,8 @@ Kinds (the ``kind`` key of an ``[[uncertainty]]`` table):
 - ``random``: seeded Gaussian noise on every joint placement and on the end-effector frame.
 - ``sinusoid``: link lengths ``base + amplitude sin(2 pi frequency t + phase)`` (section 4.3).
 - ``jacobian-offset``: ``J + Delta J(q)`` in the controller (see :mod:`.offsets`).
+- ``measurement-noise``, ``quantization``, ``delay``, ``servo-lag``: errors of the loop's
+  signals rather than of a model (:mod:`.signals`), applied by :func:`aik_pin.track`.
 
 Every kind takes ``at`` (a step from ``t >= at`` [s], default 0) and ``target``
 (``"controller"`` or ``"plant"``). Several geometric edits of one arm compose in the order

@@ -9,6 +9,7 @@ from ..errors import InvalidExperiment, InvalidInput, UnknownName
 from .base import Uncertainty
 from .jacobian import JacobianOffset
 from .model_edits import JointOffsets, LinkLengths, LinkScale, RandomPlacements
+from .signals import Delay, MeasurementNoise, Quantization, ServoLag
 from .time_varying import SinusoidLinks
 
 #: kind -> (class, keys of that kind and their accepted types)
@@ -33,6 +34,13 @@ KINDS: dict[str, tuple[type[Uncertainty], dict[str, tuple[type, ...]]]] = {
         JacobianOffset,
         {"builtin": (str,), "expr": (str,), "scale": (float, int)},
     ),
+    "measurement-noise": (
+        MeasurementNoise,
+        {"std": (list, float, int), "on": (str,), "seed": (int,)},
+    ),
+    "quantization": (Quantization, {"resolution": (list, float, int)}),
+    "delay": (Delay, {"measure_ticks": (int,), "command_ticks": (int,)}),
+    "servo-lag": (ServoLag, {"bandwidth": (float, int), "order": (int,), "damping": (float, int)}),
 }
 _COMMON = {"kind": (str,), "target": (str,), "at": (float, int)}
 
