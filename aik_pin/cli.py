@@ -84,6 +84,7 @@ def metrics_table(results: Sequence[Any]) -> str:
     unit_line = lead + "  ".join(" ".join(f"{'[' + u + ']':>9}" for u in units[n]) for n in names)
     lines = [head, axis_line, unit_line + f"  {'[' + CHATTERING_UNIT + ']':>10}  {'[%]':>11}"]
     lines[0] += "  limits"  # the joint-limit report (see aik_pin.sim.limits_report)
+    lines[2] += "  [excess: rad or m, rad/s or m/s]"
     for r in results:
         row = f"{r.label:<{label_w}}  {r.law:<{law_w}}  {'yes' if r.success else 'NO':<3}  "
         row += "  ".join(_fmt(list(metric(r, n))) for n in names)

@@ -24,6 +24,14 @@ TITLES = {
     "two_link_sinusoid_on_circle": "4.3 two-link, sinusoidal links, started on the circle",
 }
 TWO_LINK_SETTLED = 5.0  # [s]: the two-link band is measured from here on
+#: The order of the laws in every table (others after them, as they come).
+LAW_ORDER = ("tik", "sosmik", "csosm-aik", "clik")
+
+
+def in_law_order(results: Sequence[TrackingResult]) -> list[TrackingResult]:
+    """``results`` sorted by :data:`LAW_ORDER` (stable for laws outside it)."""
+    rank = {law: i for i, law in enumerate(LAW_ORDER)}
+    return sorted(results, key=lambda r: rank.get(r.law, len(rank)))
 
 
 def implied_lengths() -> np.ndarray:

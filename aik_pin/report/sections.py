@@ -21,6 +21,7 @@ from .format import (
     Runs,
     fmt,
     images,
+    in_law_order,
     position_iae,
     position_max,
     position_rows,
@@ -153,6 +154,7 @@ def _published(tbl: dict, metrics: Sequence[str]) -> list[list[str]]:
 def experiment_section(
     name: str, results: list[TrackingResult], runs: Runs, paths: list[Path], out: Path
 ) -> str:
+    results = in_law_order(results)
     axes = results[0].axes
     parts = [f"## {TITLES[name]}"]
     metrics: tuple[str, ...]
@@ -170,7 +172,9 @@ def experiment_section(
     elif name.startswith("two_link_sinusoid"):
         matched: list[TrackingResult] = []
         if name == FAIR_SCENARIOS["two-link sinusoidal links (plant)"][0]:
-            matched = list(scenario_results(runs, "two-link sinusoidal links (plant)").values())
+            matched = in_law_order(
+                list(scenario_results(runs, "two-link sinusoidal links (plant)").values())
+            )
         parts.append(_two_link(results, matched))
     else:
         metrics, idx = ("ISE", "IAE", "max_abs"), tuple(range(len(axes)))

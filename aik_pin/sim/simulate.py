@@ -26,7 +26,7 @@ from ..uncertainty import Uncertainty
 from ..uncertainty.signals import SignalChain, split_signals
 from .closed_loop import ClosedLoop, stack_desired
 from .desired import sample_trajectory
-from .integrators import Recorder, euler, rk4
+from .integrators import Divergence, Recorder, euler, rk4
 from .limits_report import result_fields
 from .metrics import tracking_metrics
 from .plant import Plant, drive
@@ -252,7 +252,7 @@ def track(
         warnings.warn(notes[-1], RuntimeWarning, stacklevel=2)
 
     rec = Recorder(t.size, loop, q, v)
-    stops = (error_bound, max_joint_speed, _divergence)
+    stops = (error_bound, max_joint_speed, divergence_test(task.axes, task.units))
     try:
         if signal_errors:
             chain = SignalChain(signal_errors, arm.nq, arm.nv, m, q, v, controller.order)
@@ -360,15 +360,26 @@ def _solver_stop(
     return False, f"diverged at t = {float(t[k]):.6g} s: {exc}", k + 1
 
 
-def _divergence(e: np.ndarray, v_next: np.ndarray, max_error: np.ndarray, max_speed: float) -> str:
-    """Why the run must stop, or ``""``."""
-    if not np.all(np.isfinite(v_next)):
-        return "non-finite joint command"
-    over = np.abs(e) > max_error
-    if np.any(over):
-        i = int(np.argmax(np.abs(e) - max_error))
-        return f"task error {abs(float(e[i])):.4g} on axis {i} exceeds its bound {max_error[i]:.4g}"
-    speed = float(np.max(np.abs(v_next)))
-    if speed > max_speed:
-        return f"joint speed {speed:.3g} exceeds max_joint_speed {max_speed:g}"
-    return ""
+def divergence_test(axes: Sequence[str], units: Sequence[str]) -> Divergence:
+    """The divergence test of a task with these axes and units: why the run must stop, or
+    ``""`` (the messages name the axis and give the values with their unit)."""
+
+    def divergence(
+        e: np.ndarray, v_next: np.ndarray, max_error: np.ndarray, max_speed: float
+    ) -> str:
+        if not np.all(np.isfinite(v_next)):
+            return "non-finite joint command"
+        over = np.abs(e) > max_error
+        if np.any(over):
+            i = int(np.argmax(np.abs(e) - max_error))
+            u = units[i]
+            return (
+                f"task error {abs(float(e[i])):.4g} {u} on axis {axes[i]} exceeds its bound "
+                f"{max_error[i]:.4g} {u}"
+            )
+        speed = float(np.max(np.abs(v_next)))
+        if speed > max_speed:
+            return f"joint speed {speed:.3g} rad/s or m/s exceeds max_joint_speed {max_speed:g}"
+        return ""
+
+    return divergence
