@@ -59,7 +59,9 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
         for data in (iae, worst):
             cells += [fmt(float(np.median(data))), fmt(float(np.percentile(data, 95.0)))]
         cells.append(fmt(float(worst.max())) if worst.size else "-")
-        cells += [fmt(float(np.median(late))), fmt(float(np.percentile(late, 95.0)))]
+        checked = [r["within_limits"] for r in rows if r["label"] == label and r["within_limits"]]
+        within = f"{100 * checked.count('true') / len(checked):.1f} %" if checked else "-"
+        cells += [fmt(float(np.median(late))), fmt(float(np.percentile(late, 95.0))), within]
         lines.append(cells)
         if iae.size:
             medians[LAW_NAMES.get(law, law)] = float(np.median(iae))
@@ -82,7 +84,8 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
             f"Semi-implicit Euler at dt = {fmt(exp.simulation.dt)} s (RK4 at the same step costs "
             "about six times as much per run). Errors are over the successful runs; positions "
             "only. The whole-run maximum includes the transient from rest at the start; the "
-            f"largest error after {AFTER_T:g} s (last two columns) leaves it out.",
+            f"largest error after {AFTER_T:g} s leaves it out. The three-link arm has no joint "
+            "limits (`urdf/three_link.urdf`), so every run is within them.",
             table(
                 (
                     "law",
@@ -95,6 +98,7 @@ def monte_carlo_section(rows: Rows, figures: Path, out: Path) -> str:
                     "max [m]",
                     f"max position error after {AFTER_T:g} s median [m]",
                     "p95 [m]",
+                    "within joint limits",
                 ),
                 lines,
             ),

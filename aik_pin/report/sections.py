@@ -297,13 +297,14 @@ def fair_section(fair: Runs) -> str:
             f"at t = {fmt(min(peaks, default=0.0))} to {fmt(max(peaks, default=0.0))} s: in "
             "the scenarios whose uncertainty starts later it is the transient from rest, the "
             f"same with or without the uncertainty; the largest error after {AFTER_T:g} s is "
-            "the next column.",
+            "the next column. The IAE adds the position axes only (x + y; x + y + z on the "
+            "anthropomorphic arm), never an angle's rad s.",
             table(("law", "gains"), gains),
             table(
                 (
                     "scenario",
                     "law",
-                    "IAE x+y [m s]",
+                    "IAE of the position axes [m s]",
                     "max position error, whole run [m]",
                     f"after {AFTER_T:g} s [m]",
                     "peak qddot [rad/s^2]",
