@@ -42,6 +42,7 @@ from .cases import (
 from .conclusions import conclusions
 from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
 from .limits import limits_cases, limits_section
+from .machine import load, timing
 from .monte_carlo import monte_carlo_section, run_monte_carlo
 
 _CHECKOUT = resources.checkout()
@@ -79,7 +80,7 @@ def reproduce(
     out.mkdir(parents=True, exist_ok=True)
     figures = out / "figures"
     say = (lambda msg: print(msg, file=sys.stderr, flush=True)) if progress else None
-    start = time.perf_counter()
+    start, start_load = time.perf_counter(), load()
     if which == "evidence":  # at full size: aik-pin reproduce evidence --runs N for another
         rows, info = evidence.run_study(evidence.FULL_RUNS, workers=workers, progress=say)
         return evidence.write_evidence(out, rows, info)
@@ -153,7 +154,7 @@ def reproduce(
     report = out / "REPORT.md"
     report.write_text("\n\n".join(sections).rstrip() + "\n")
     if say:
-        say(f"wrote {report} ({time.perf_counter() - start:.0f} s)")
+        say(f"wrote {report} ({timing(time.perf_counter() - start, start_load)})")
     return report
 
 
