@@ -634,3 +634,15 @@ def test_velocity_window_estimates_the_angular_velocity_of_a_pose_stream():
     assert np.allclose(v[0, 3:], [0.0, 0.0, 0.5], atol=1e-3)
     # on the turning target, to the bisection's resolution (a few ms of the turn's rate)
     assert np.linalg.norm(pin.log3(pin.exp3(x[0, 3:]) @ turn(1.0).T)) < 5e-3
+
+
+def test_stream_plans_the_target_ruckig_fails_on_exactly():
+    """Ruckig 0.19 raises on the UR5's start plus 2 cm along z from rest; the stream moves
+    the target by 1e-9 m and plans."""
+    pytest.importorskip("ruckig")
+    arm = aik_pin.robots.example("ur5")
+    p0 = arm.task_pose(np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0]))
+    stream = trajectories.Stream(p0, max_velocity=0.5, max_acceleration=4.0, max_jerk=80.0)
+    stream.set_target(0.0, p0 + np.array([0.0, 0.0, 0.02]))
+    x_end, _, _ = stream.sample(np.array([5.0]))
+    np.testing.assert_allclose(x_end[0], p0 + [0.0, 0.0, 0.02], atol=1e-8)

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..controllers.base import Controller
 from ..controllers.tuning import matched_controller
-from ..errors import AikPinError, InvalidExperiment, InvalidInput
+from ..errors import AikPinError, InvalidExperiment
 from ..experiment.loader import Experiment, build_controller
 from ..experiment.plant import build_plant
 from ..model.arm import Arm
@@ -41,8 +41,6 @@ MAX_LAG = 0.5
 #: Task-space limits of the target's filter: (linear, angular) [m/s, rad/s and up].
 STREAM_LIMITS = {"max_velocity": (0.5, 1.5), "max_acceleration": (4.0, 12.0)}
 STREAM_JERK = (80.0, 240.0)
-#: The step by which a target Ruckig refuses is moved before the next try [m; rad].
-NUDGE = 1e-6
 
 
 def stream_for(start: np.ndarray) -> Stream:
@@ -61,21 +59,13 @@ def stream_for(start: np.ndarray) -> Stream:
 
 
 def send_target(tracker: Tracker, target: np.ndarray) -> None:
-    """``tracker.set_target(target)``; when Ruckig finds no profile (it fails on a few
-    exact inputs), the target nudged by :data:`NUDGE` on each axis, then the error.
+    """``tracker.set_target(target)`` (the stream's filter handles Ruckig's failures on a
+    few exact inputs itself).
 
     Raises:
-        InvalidInput: No profile even after the nudges.
+        InvalidInput: The filter found no profile to the target.
     """
-    for k in range(4):
-        try:
-            tracker.set_target(target + k * NUDGE)
-            return
-        except AikPinError:
-            raise
-        except Exception:  # noqa: BLE001 - RuckigError, raised for a few exact inputs
-            continue
-    raise InvalidInput("the target filter (Ruckig) found no profile to the dragged target")
+    tracker.set_target(target)
 
 
 @dataclass

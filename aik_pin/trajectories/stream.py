@@ -51,6 +51,8 @@ from .rotations import chart_rates, world_rates
 CATCH_HALVINGS = 8
 #: Longest lead [s] a moving target is aimed ahead by (a point the limits cannot catch).
 CATCH_HORIZON = 2.0
+#: How far a target is moved when Ruckig fails on its exact value [m or rad].
+NUDGE = 1e-9
 
 
 class Stream:
@@ -192,9 +194,21 @@ class Stream:
         self._end_velocity = goal_v
 
     def _plan(self, end: np.ndarray) -> float:
-        """Plan the profile to ``end`` (the input's other fields set); its duration [s]."""
-        self._input.target_position = end.tolist()
-        result = self._planner.calculate(self._input, self._profile)
+        """Plan the profile to ``end`` (the input's other fields set); its duration [s].
+
+        Ruckig 0.19 raises ``RuckigError`` ("error in step 1") for a few exact inputs (the
+        UR5's start plus 2 cm along z, from rest): the target is then moved by
+        :data:`NUDGE` [m or rad] per axis, up to three times, which leaves the motion
+        unchanged to that size.
+        """
+        result = None
+        for k in range(4):
+            self._input.target_position = (end + k * NUDGE).tolist()
+            try:
+                result = self._planner.calculate(self._input, self._profile)
+            except self._ruckig.RuckigError:
+                continue
+            break
         if result not in (self._ruckig.Result.Working, self._ruckig.Result.Finished):
             raise InvalidInput(f"the stream filter found no profile to the target ({result})")
         return float(self._profile.duration)
