@@ -150,7 +150,8 @@ def mink_us(arm: Arm, obstacles: list[Obstacle], steps: int) -> float:
 
     from ..collision.mujoco_check import mujoco_model
 
-    model, is_obstacle, moving = mujoco_model(arm, obstacles)
+    model, contacts = mujoco_model(arm, obstacles)
+    is_obstacle, moving = contacts.is_obstacle, contacts.moving
     arm_geoms = [int(g) for g in np.flatnonzero(moving & ~is_obstacle)]
     obstacle_geoms = [int(g) for g in np.flatnonzero(is_obstacle)]
     conf = mink.Configuration(model)

@@ -16,6 +16,12 @@ dropped, inertias kept), with contacts and joint limits off (the kinematic plant
 neither), gravity from the Pinocchio model, and the URDF's joint damping and friction
 replaced by the plant's (``0`` by default; the nominal controller knows none).
 
+Obstacles (``obstacles=``, :class:`aik_pin.Obstacle`) are put in MuJoCo's world
+(:mod:`aik_pin.plants.mujoco_world`: static geoms, or mocap bodies moved along their
+trajectories); they never push the arm (contacts stay off in the dynamics), but after every
+tick MuJoCo's collision detection counts the arm's contacts with them, the independent
+check of aik_pin's collision report (:meth:`MuJoCoPlant.record`: ``obstacle_contacts``).
+
 A tracker's plant-side kinematic uncertainty (``target="plant"``, e.g. longer links) edits
 the copy of the arm through which the tracker measures the end effector; MuJoCo's links
 and inertias keep the URDF's geometry. The plant's own edits (payload, masses, joint
@@ -25,10 +31,12 @@ damping, friction) are its dynamic uncertainty.
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from typing import Any, Protocol
 
 import numpy as np
 
+from ..collision.obstacle import Obstacle
 from ..errors import InvalidInput
 from ..model.arm import Arm
 from ..model.robots import random_configurations
@@ -38,6 +46,7 @@ from .joint_control import JointController
 from .joint_control import joint_controller as make_joint_controller
 from .joint_map import JointMap
 from .mujoco_urdf import import_mujoco, load_model, mujoco_urdf
+from .mujoco_world import ObstacleContacts, world_model
 from .reference import start_velocity, substep_reference
 
 #: Default MuJoCo timestep [s] (the joint servo's rate, 4 kHz).
@@ -74,9 +83,13 @@ class MuJoCoPlant:
         joint_damping: Plant viscous joint damping [N m s/rad], one value or one per joint.
         friction: Plant Coulomb joint friction [N m], one value or one per joint.
         urdf: URDF text to build from; the arm's own (``Arm.urdf``) by default.
+        obstacles: Obstacles in MuJoCo's world (spheres, boxes, capsules, cylinders),
+            counted against, never pushing the arm.
 
     Raises:
         MissingExtra: The ``mujoco`` package is not installed.
+        InvalidInput: An entry of ``obstacles`` is not an :class:`aik_pin.Obstacle`, or is
+            a mesh.
     """
 
     engine = "mujoco"
@@ -92,8 +105,15 @@ class MuJoCoPlant:
         joint_damping: float | tuple[float, ...] = 0.0,
         friction: float | tuple[float, ...] = 0.0,
         urdf: str | None = None,
+        obstacles: Sequence[Obstacle] = (),
     ):
         self._mujoco = import_mujoco()
+        self.obstacles = tuple(obstacles)
+        for obs in self.obstacles:
+            if not isinstance(obs, Obstacle):
+                raise InvalidInput(f"expected aik_pin.Obstacle entries in obstacles=, got {obs!r}")
+            if obs.shape == "mesh":
+                raise InvalidInput("MuJoCo's world takes no mesh obstacle; use a primitive shape")
         if isinstance(timestep, bool) or not (
             isinstance(timestep, (int, float)) and math.isfinite(timestep) and timestep > 0
         ):
@@ -115,6 +135,10 @@ class MuJoCoPlant:
         self._blown = False
         self._reference_velocity = np.zeros(0)
         self.warning: str | None = None
+        self.contacts: ObstacleContacts | None = None
+        self.time = 0.0
+        #: Per tick, MuJoCo's contacts between the arm's moving links and the obstacles.
+        self.obstacle_contacts: list[int] = []
 
     # ----------------------------------------------------------------- the protocol
     def reset(self, arm: Arm, q: np.ndarray, qdot: np.ndarray) -> None:
@@ -139,7 +163,10 @@ class MuJoCoPlant:
                     f"{what} = {values.tolist()}: MuJoCo simulates joint values below {_MAXVAL:g}"
                 )
         text, self.meshes_dropped = mujoco_urdf(arm, self.edits, self.urdf)
-        model = load_model(text, arm.name)
+        if self.obstacles:
+            model = world_model(text, self.obstacles, arm.name)
+        else:
+            model = load_model(text, arm.name)
         model.opt.disableflags |= int(
             mj.mjtDisableBit.mjDSBL_CONTACT
             | mj.mjtDisableBit.mjDSBL_LIMIT
@@ -155,6 +182,10 @@ class MuJoCoPlant:
         self._check_kinematics(arm, q)
         self.data.qpos[joints.qpos] = joints.angles(q)
         self.data.qvel[joints.dofs] = qdot
+        self.time, self.obstacle_contacts = 0.0, []
+        self.contacts = ObstacleContacts(model, self.obstacles) if self.obstacles else None
+        if self.contacts is not None:
+            self.contacts.place(self.data, 0.0)
         mj.mj_forward(self.model, self.data)
         self.controller.bind(arm, q)
         self._reference_velocity = qdot.copy()  # where the last period's reference ended
@@ -211,6 +242,11 @@ class MuJoCoPlant:
             mj.set_mju_user_warning(previous)
         if warnings:
             self._blown, self.warning = True, warnings[0]
+        self.time += float(dt)
+        if self.contacts is not None:
+            self.contacts.place(data, self.time)
+            if not self._blown:
+                self.obstacle_contacts.append(self.contacts.count(data.qpos, self.time))
         return self.state()
 
     def record(self) -> dict[str, Any]:
@@ -231,6 +267,17 @@ class MuJoCoPlant:
             "contacts": False,
             "joint_limits": False,
             "warning": self.warning,
+            **self._obstacle_record(),
+        }
+
+    def _obstacle_record(self) -> dict[str, Any]:
+        if not self.obstacles:
+            return {}
+        counts = self.obstacle_contacts
+        return {
+            "obstacles": len(self.obstacles),
+            "obstacle_contacts": int(sum(counts)),
+            "obstacle_contact_ticks": int(sum(1 for c in counts if c > 0)),
         }
 
     # ----------------------------------------------------------------- state
