@@ -16,11 +16,13 @@ import meshcat
 import numpy as np
 import umsgpack
 
+from ..collision.obstacle import Obstacle
 from ..errors import InvalidInput, UnknownName
 from ..model import robots
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
 from . import scene, shapes
+from .obstacles import NEAR, check_obstacles
 from .server import Server, probe, start_server
 
 
@@ -123,6 +125,8 @@ def play(
     rate: float = 30.0,
     port: int | None = None,
     focus: str | None = None,
+    obstacles: Sequence[Obstacle] | Obstacle | None = None,
+    near: float = NEAR,
 ) -> Player:
     """Load results into a meshcat viewer served on 127.0.0.1 (its URL is ``Player.url``).
 
@@ -134,16 +138,23 @@ def play(
         rate: Display rate of the animation [frames/s]; playback runs in real time.
         port: Web port of the started server (default: the first free from 7000).
         focus: Label of the result whose arm is drawn opaque.
+        obstacles: :class:`aik_pin.Obstacle` objects to draw (moving ones move); each
+            turns red, and a red rod joins the nearest pair, while a link is within
+            ``near`` [m] of it.
+        near: Distance [m] under which a link and an obstacle are drawn near contact.
 
     Raises:
-        InvalidInput: No result, a result that does not fit its arm, a bad rate, or no
-            server answering.
+        InvalidInput: No result, a result that does not fit its arm, a bad rate, a bad
+            obstacle or ``near``, or no server answering.
         UnknownName: An arm that cannot be rebuilt from its name.
     """
     res = _results(results)
     arms = _arms(res, arm)
     if not (isinstance(rate, (int, float)) and np.isfinite(rate) and rate > 0):
         raise InvalidInput(f"expected a display rate > 0 [frames/s], got {rate!r}")
+    items = check_obstacles(obstacles)
+    if isinstance(near, bool) or not (isinstance(near, (int, float)) and np.isfinite(near)):
+        raise InvalidInput(f"expected the near-contact distance as a number [m], got {near!r}")
     server = None
     if zmq_url is None:
         server = start_server(port)
@@ -154,7 +165,9 @@ def play(
         with contextlib.redirect_stdout(io.StringIO()):  # meshcat prints its URL
             viewer = meshcat.Visualizer(zmq_url=zmq_url)
         entries = scene.make_entries(res, arms)
-        scene.build(viewer, entries, rate=float(rate), focus=focus)
+        scene.build(
+            viewer, entries, rate=float(rate), focus=focus, obstacles=items, near=float(near)
+        )
     except BaseException:
         if server is not None:
             server.close()
@@ -172,6 +185,8 @@ def to_html(
     *,
     rate: float = 30.0,
     focus: str | None = None,
+    obstacles: Sequence[Obstacle] | Obstacle | None = None,
+    near: float = NEAR,
 ) -> Path:
     """Write the playback as a self-contained HTML page that works offline.
 
@@ -183,7 +198,7 @@ def to_html(
             cannot be written; and as :func:`play`.
     """
     out = html_target(path)
-    with play(results, arm, rate=rate, focus=focus) as player:
+    with play(results, arm, rate=rate, focus=focus, obstacles=obstacles, near=near) as player:
         text = player.static_html()
     try:
         out.write_text(text, encoding="utf-8")

@@ -10,6 +10,8 @@ Scene tree (under meshcat's root ``/meshcat``)::
     aik/markers/<slug>              sphere on the end effector, animated
     aik/limits/<slug>/<joint>       red sphere on a joint, shown while it sits at a bound
     aik/labels/<slug>/text|swatch   legend entry in the scene
+    aik/obstacles/<name>/...        obstacles, red while a link is near contact, and
+    aik/contacts/<slug>             a rod across the nearest pair (:mod:`.obstacles`)
 
 All arms play in one meshcat ``Animation`` whose frame ``k`` is the time ``k / rate`` [s],
 so playback runs at real-time speed and the results stay in sync.
@@ -27,9 +29,11 @@ import pinocchio as pin
 from meshcat.animation import Animation
 from pinocchio.visualize import MeshcatVisualizer
 
+from ..collision.obstacle import Obstacle
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
 from ..style import LAW_NAMES, law_rank
+from . import obstacles as obstacle_scene
 from . import shapes, staging
 from .meshes import warn_missing
 
@@ -124,12 +128,24 @@ def build(
     rate: float = 30.0,
     focus: str | None = None,
     play: bool = True,
+    obstacles: list[Obstacle] | None = None,
+    near: float = obstacle_scene.NEAR,
 ) -> staging.View:
-    """Draw every entry and load the synchronised animation; returns the camera view."""
+    """Draw every entry and the obstacles, and load the synchronised animation (an
+    obstacle turns red while a link is within ``near`` [m]); returns the camera view."""
     drawn_paths = [paths(e) for e in entries]
     task = np.vstack([p for desired, traced, _ in drawn_paths for p in (desired, traced)])
     size = line_scale(max([e.arm.reach() for e in entries] + [1e-3]), task)
-    points = _animate(vis, entries, rate=rate, focus=focus, size=size, play=play)
+    points = _animate(
+        vis,
+        entries,
+        rate=rate,
+        focus=focus,
+        size=size,
+        play=play,
+        obstacles=obstacles or [],
+        near=near,
+    )
     drawn: list[np.ndarray] = []
     for entry, (desired, traced, idx) in zip(entries, drawn_paths, strict=True):
         points += [desired, traced]
@@ -173,14 +189,32 @@ def _animate(
     focus: str | None,
     size: float,
     play: bool,
+    obstacles: list[Obstacle],
+    near: float,
 ) -> list[np.ndarray]:
-    """Load the arms and their animation; returns the joint positions visited, (n, 3)."""
+    """Load the arms, the obstacles and their animation; returns the joint positions
+    visited, (n, 3)."""
     several = len(entries) > 1
     duration = max(float(e.result.t[-1] - e.result.t[0]) for e in entries)
     times = np.arange(int(np.floor(duration * rate + 1e-9)) + 1) / rate
     anim = Animation(default_framerate=rate)
     visited = []
+    obstacle_scene.draw(vis, obstacles)
+    near_obstacle = np.zeros((len(obstacles), len(times)), dtype=bool)
     for entry in entries:
+        pairs = None
+        if obstacles:
+            sampled = frame_indices(entry.result, times + entry.result.t[0])
+            pairs = obstacle_scene.closest(
+                entry.arm,
+                obstacles,
+                np.asarray(entry.result.q)[sampled],
+                np.asarray(entry.result.t)[sampled],
+                max(near, 0.0) + 0.05,
+            )
+            close = pairs.distance < near
+            near_obstacle[pairs.obstacle[close], np.flatnonzero(close)] = True
+            obstacle_scene.draw_contact(vis, entry.slug, 0.002 * size)
         opaque = not several or focus in (entry.label, entry.slug)
         viz = _load_arm(vis, entry, 1.0 if opaque else 0.4, tint=several)
         marker = vis[f"aik/markers/{entry.slug}"]
@@ -207,8 +241,29 @@ def _animate(
                         shown = bool(entry.result.at_bound[i, column])  # type: ignore[index]
                         scale = 1.0 if shown else 1e-6  # hidden: shrunk to a point
                         T = _translation(data.oMi[joint].translation)
-                        T[:3, :3] *= scale
-                        node[path].set_transform(T)
+                        obstacle_scene.put(node[path], (T, np.full(3, scale)), node is at)
+                    if pairs is not None:
+                        placement = (
+                            obstacle_scene.rod(pairs.point_a[frame], pairs.point_b[frame])
+                            if pairs.distance[frame] < near
+                            else obstacle_scene.hidden()
+                        )
+                        obstacle_scene.put(
+                            node[f"aik/contacts/{entry.slug}"], placement, node is at
+                        )
+    start = min(float(e.result.t[0]) for e in entries)
+    for frame in range(len(times)):
+        with anim.at_frame(vis, frame) as at:
+            for node in (at, vis) if frame == 0 else (at,):
+                for k, obs in enumerate(obstacles):
+                    path = f"aik/obstacles/{obs.name}"
+                    if obs.moving:
+                        node[path].set_transform(
+                            obstacle_scene.placement_at(obs, start + times[frame])
+                        )
+                    red = near_obstacle[k, frame]
+                    placement = obstacle_scene.shown() if red else obstacle_scene.hidden()
+                    obstacle_scene.put(node[f"{path}/near"], placement, node is at)
     vis.set_animation(anim, play=play, repetitions=1)
     return [np.array(visited)]
 

@@ -125,3 +125,37 @@ def text_label(text: str, size: float) -> mg.Mesh:
     """A square plane of side ``size`` [m] facing +z with ``text`` written across it."""
     material = mg.MeshBasicMaterial(map=_TextTexture(text), transparent=True, depthWrite=False)
     return mg.Mesh(_Plane(size, size), material)
+
+
+#: Colour of an obstacle [0xRRGGBB], and of one with an arm's link near contact.
+OBSTACLE_COLOR = 0x8C8C8C
+NEAR_COLOR = 0xE0301E
+
+_Y_TO_Z = np.array([[1.0, 0.0, 0.0], [0.0, 0.0, -1.0], [0.0, 1.0, 0.0]])  # x rotation +90 deg
+
+
+def obstacle_parts(obs: Any) -> list[tuple[mg.Geometry, np.ndarray]]:
+    """Meshcat geometries drawing an :class:`aik_pin.Obstacle`, each with its 4 x 4
+    placement in the obstacle's frame (meshcat's cylinders run along y, the obstacle's
+    along z; a capsule is a cylinder and two spheres)."""
+    s = [float(x) for x in obs.size]
+    along_z = np.eye(4)
+    along_z[:3, :3] = _Y_TO_Z
+    if obs.shape == "sphere":
+        return [(mg.Sphere(s[0]), np.eye(4))]
+    if obs.shape == "box":
+        return [(mg.Box(s), np.eye(4))]
+    if obs.shape == "cylinder":
+        return [(mg.Cylinder(s[1], s[0]), along_z)]
+    if obs.shape == "capsule":
+        parts: list[tuple[mg.Geometry, np.ndarray]] = [(mg.Cylinder(s[1], s[0]), along_z)]
+        for end in (-0.5, 0.5):
+            cap = np.eye(4)
+            cap[2, 3] = end * s[1]
+            parts.append((mg.Sphere(s[0]), cap))
+        return parts
+    loaders = {".stl": mg.StlMeshGeometry, ".obj": mg.ObjMeshGeometry, ".dae": mg.DaeMeshGeometry}
+    suffix = str(obs.mesh).lower()[-4:]
+    scale = np.eye(4)
+    scale[:3, :3] = np.diag(np.broadcast_to(np.asarray(s, dtype=float), (3,)))
+    return [(loaders.get(suffix, mg.StlMeshGeometry).from_file(str(obs.mesh)), scale)]
