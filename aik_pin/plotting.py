@@ -1,8 +1,9 @@
 """Matplotlib figures of finished results (the paper's Figs. 6-13, 15-19, 22-31, 37-39).
 
-Plotting reads :class:`~aik_pin.sim.results.TrackingResult` objects only; nothing here runs a
-simulation. Every figure has labelled axes with units, a legend, one colour per controller,
-and a dashed vertical line at the uncertainty onset. Importing this module needs the
+Plotting reads :class:`~aik_pin.sim.results.TrackingResult` objects (and, for the distance
+figure, multi-task runs); nothing here runs a simulation. Every figure has labelled axes
+with units, a legend, one colour per controller, and a dashed vertical line at the
+uncertainty onset. Importing this module needs the
 ``plot`` extra (matplotlib); without it the import raises
 :class:`~aik_pin.errors.MissingExtra`.
 """
@@ -254,3 +255,37 @@ def experiment_figures(
         save(time_series(results, "x", f"{title}: task coordinates"), directory / f"{stem}_x.png"),
         save(path_figure(results, f"{title}: end-effector path"), directory / f"{stem}_path.png"),
     ]
+
+
+def distance_figure(runs: Sequence[Any], title: str, margin: float | None = None) -> Figure:
+    """The smallest distance of any collision pair [mm] over time, one line per run, and
+    the collision margin.
+
+    ``runs`` are multi-task runs (:class:`aik_pin.TaskRun`: ``t``, ``collision_distance``,
+    ``law``, ``label``); samples where no pair was within the report's reach (``inf``) are
+    left blank. ``margin`` [m] defaults to the first run's report's.
+
+    Raises:
+        InvalidInput: A run without a collision report (no obstacles and no self pairs).
+    """
+    from .errors import InvalidInput
+
+    fig, ax = plt.subplots(figsize=(7.0, 3.6), layout="constrained")
+    for k, run in enumerate(runs):
+        distance = getattr(run, "collision_distance", None)
+        if distance is None:
+            raise InvalidInput(f"run {k + 1} has no collision report (no obstacle, no self pair)")
+        shown = np.where(np.isfinite(distance), 1e3 * np.asarray(distance), np.nan)
+        name = run.label or LAW_NAMES.get(run.law, run.law)
+        colour = LAW_COLOURS.get(run.law, _EXTRA[k % len(_EXTRA)])
+        ax.plot(run.t, shown, color=colour, lw=1.2, label=name)
+    if margin is None and runs:
+        margin = runs[0].collision_report.get("margin")
+    if margin:
+        ax.axhline(1e3 * margin, color="black", lw=0.8, ls=":", label="margin")
+    ax.axhline(0.0, color="0.5", lw=0.6)
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("smallest pair distance [mm]")
+    ax.set_title(title)
+    ax.legend(fontsize=7)
+    return fig

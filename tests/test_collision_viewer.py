@@ -132,3 +132,52 @@ def test_browser_shows_the_box_red_only_at_contact_and_moves_the_ball(box_page, 
     for frame, s in seen.items():  # the ball on its line: y from -0.5 to 0.5 m in 1 s
         y = -0.5 + min(frame / RATE, 1.0)
         np.testing.assert_allclose(s["ball"][:3, 3], [0.3, y, 0.3], atol=1e-6)
+
+
+def test_the_distance_figure_draws_each_run_and_the_margin(tmp_path: Path):
+    """plotting.distance_figure on a point mass pushed into a wall: its line is the run's
+    collision distance in mm, the margin a horizontal line."""
+    pytest.importorskip("matplotlib")
+    from aik_pin import plotting
+    from aik_pin.limits import CollisionLimit
+
+    point = """<robot name="point">
+  <link name="world"/>
+  <link name="a">{inertial}</link>
+  <link name="ball">{inertial}
+    <collision><geometry><sphere radius="0.05"/></geometry></collision></link>
+  <joint name="x" type="prismatic"><parent link="world"/><child link="a"/><axis xyz="1 0 0"/>
+    <limit lower="-2" upper="2" effort="1" velocity="10"/></joint>
+  <joint name="y" type="prismatic"><parent link="a"/><child link="ball"/><axis xyz="0 1 0"/>
+    <limit lower="-2" upper="2" effort="1" velocity="10"/></joint>
+</robot>"""
+    inertial = (
+        '<inertial><mass value="1"/>'
+        '<inertia ixx="1" iyy="1" izz="1" ixy="0" ixz="0" iyz="0"/></inertial>'
+    )
+    arm = aik_pin.load_arm(point.format(inertial=inertial), "ball")
+    wall = aik_pin.Obstacle("box", [0.1, 1.0, 1.0], [0.3, 0.0, 0.0], name="wall")
+    task = aik_pin.FrameTask("ball", "position", position=[0.4, 0.0, 0.0], axes=("x", "y"))
+    limit = CollisionLimit(arm, 0.02, 0.10, obstacles=[wall])
+    run = aik_pin.track_tasks(
+        arm,
+        [task],
+        aik_pin.TIK(Kp=100.0, Kd=20.0),
+        limits=[limit],
+        q0=[0.0, 0.0],
+        duration=1.0,
+        dt=1e-2,
+    )
+    fig = plotting.distance_figure([run], "point mass at a wall")
+    (line, margin, zero) = fig.axes[0].lines
+    np.testing.assert_allclose(np.asarray(line.get_xdata()), run.t)
+    expected = 1e3 * run.collision_distance
+    got = np.asarray(line.get_ydata(), dtype=float)
+    near = np.isfinite(expected)
+    assert near.any() and not near.all()  # the ball starts out of reach, ends at the wall
+    np.testing.assert_allclose(got[near], expected[near])
+    assert np.all(np.isnan(got[~near]))
+    assert np.allclose(margin.get_ydata(), 20.0)
+    assert plotting.save(fig, tmp_path / "distance.png").stat().st_size > 0
+    with pytest.raises(InvalidInput, match="no collision report"):
+        plotting.distance_figure([object()], "none")
