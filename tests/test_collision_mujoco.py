@@ -75,11 +75,20 @@ def test_the_plant_counts_the_panda_hitting_the_box_as_the_replay_does(panda):
 
 
 @pytest.mark.slow
-def test_the_panda_box_case_with_avoidance_has_no_mujoco_contact():
+def test_the_panda_box_case_with_avoidance_has_no_mujoco_contact(tmp_path):
     """examples/panda_obstacle.toml under CSOSM-AIK: without [collision] MuJoCo counts
-    contacts where aik_pin reports the penetration; with it, none, as aik_pin says."""
+    contacts where aik_pin reports the penetration; with it, none, as aik_pin says. The
+    report's section tabulates both runs and draws their distances."""
+    pytest.importorskip("matplotlib")
     from aik_pin.bench.collision import obstacle_rows
+    from aik_pin.report.collision import collision_section
 
     off, on = obstacle_rows(("csosm-aik",))
     assert not off.free and off.mujoco_contacts is not None and off.mujoco_contacts > 100
     assert on.free and on.mujoco_contacts == 0
+    text = collision_section([off, on], tmp_path / "figures", tmp_path)
+    assert f"| {off.law} | off | yes | NO |" in text and f"| {on.law} | on | yes | yes |" in text
+    assert f"| {on.mujoco_contacts} |" in text and "run [s]" not in text
+    assert f"{-1e3 * off.min_distance:.1f} mm" in text
+    assert "](figures/panda_obstacle_distance.png)" in text
+    assert (tmp_path / "figures" / "panda_obstacle_distance.png").stat().st_size > 0
