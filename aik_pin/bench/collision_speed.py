@@ -150,7 +150,7 @@ def mink_us(arm: Arm, obstacles: list[Obstacle], steps: int) -> float:
 
     from ..collision.mujoco_check import mujoco_model
 
-    model, contacts = mujoco_model(arm, obstacles)
+    model, contacts = mujoco_model(arm, obstacles, fuse_static=False)
     is_obstacle, moving = contacts.is_obstacle, contacts.moving
     arm_geoms = [int(g) for g in np.flatnonzero(moving & ~is_obstacle)]
     obstacle_geoms = [int(g) for g in np.flatnonzero(is_obstacle)]

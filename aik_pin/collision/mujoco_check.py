@@ -26,15 +26,18 @@ from ..plants.mujoco_world import ObstacleContacts, world_model
 from .obstacle import Obstacle
 
 
-def mujoco_model(arm: Arm, obstacles: Sequence[Obstacle]) -> tuple[Any, ObstacleContacts]:
-    """MuJoCo's model of the arm with the obstacles in its world, and its contact counter.
+def mujoco_model(
+    arm: Arm, obstacles: Sequence[Obstacle], *, fuse_static: bool = True
+) -> tuple[Any, ObstacleContacts]:
+    """MuJoCo's model of the arm with the obstacles in its world, and its contact counter
+    (``fuse_static``: :func:`~aik_pin.plants.mujoco_world.world_model`'s).
 
     Raises:
         MissingExtra: MuJoCo is not installed.
         InvalidInput: A mesh obstacle.
     """
     text, _ = mujoco_urdf(arm, DynamicEdits())
-    model = world_model(text, obstacles, arm.name)
+    model = world_model(text, obstacles, arm.name, fuse_static=fuse_static)
     return model, ObstacleContacts(model, obstacles)
 
 

@@ -17,6 +17,7 @@ contact-free.
 
 from __future__ import annotations
 
+import xml.etree.ElementTree as ET
 from collections.abc import Sequence
 from typing import Any
 
@@ -52,8 +53,12 @@ def _geom_of(mujoco: Any, obs: Obstacle) -> tuple[Any, list[float]]:
     )
 
 
-def world_model(text: str, obstacles: Sequence[Obstacle], arm_name: str) -> Any:
-    """``mujoco.MjModel`` of the prepared URDF ``text`` with the obstacles in its world.
+def world_model(
+    text: str, obstacles: Sequence[Obstacle], arm_name: str, *, fuse_static: bool = True
+) -> Any:
+    """``mujoco.MjModel`` of the prepared URDF ``text`` with the obstacles in its world;
+    ``fuse_static=False`` keeps every link on a fixed joint a body of its own (a tool frame
+    that a body-level solver addresses by name), the geoms where they are.
 
     Raises:
         MissingExtra: MuJoCo is not installed.
@@ -61,6 +66,11 @@ def world_model(text: str, obstacles: Sequence[Obstacle], arm_name: str) -> Any:
         InvalidDynamics: MuJoCo refuses the model.
     """
     mujoco = import_mujoco()
+    if not fuse_static:
+        root = ET.fromstring(text)
+        for compiler in root.iter("compiler"):
+            compiler.set("fusestatic", "false")
+        text = ET.tostring(root, encoding="unicode")
     try:
         spec = mujoco.MjSpec.from_string(text)
     except ValueError as exc:
