@@ -92,3 +92,25 @@ def test_the_panda_box_case_with_avoidance_has_no_mujoco_contact(tmp_path):
     assert f"{-1e3 * off.min_distance:.1f} mm" in text
     assert "](figures/panda_obstacle_distance.png)" in text
     assert (tmp_path / "figures" / "panda_obstacle_distance.png").stat().st_size > 0
+
+
+def test_the_plant_moves_a_mocap_obstacle_along_its_trajectory(panda):
+    """An arm held still while a sphere crosses its hand: the plant counts contacts only in
+    the ticks the sphere is at the hand, as the replay at the same times does."""
+    from types import SimpleNamespace
+
+    tcp = panda.placement(Q0).translation
+    side = np.array([0.0, 0.0, 0.5])
+    sphere = aik_pin.Obstacle("sphere", 0.03, trajectory=Line(tcp + side, tcp - side, 2.0))
+    plant = MuJoCoPlant(obstacles=[sphere])
+    plant.reset(panda, Q0, np.zeros(panda.nv))
+    hold = SimpleNamespace(qddot=np.zeros(panda.nv), qdot_ref=np.zeros(panda.nv), order=2)
+    q, t = [], []
+    for k in range(100):
+        qk, _ = plant.advance(hold, 0.02)
+        q.append(qk)
+        t.append(0.02 * (k + 1))
+    counts = np.array(plant.obstacle_contacts)
+    assert counts[0] == 0 and counts[-1] == 0 and counts[45:55].max() > 0
+    np.testing.assert_array_equal(counts, mujoco_contacts(panda, [sphere], np.array(q), t))
+    assert plant.record()["obstacle_contact_ticks"] == int(np.sum(counts > 0))
