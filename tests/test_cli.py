@@ -354,9 +354,10 @@ def test_table_headers_carry_units(user: Path) -> None:
     assert proc.returncode == 0
     head = proc.stdout.splitlines()[1:4]
     assert head[0].split()[3:] == [
-        "ISE", "IAE", "ITAE", "max_abs", "chattering", "unreachable", "limits"
+        "ISE", "IAE", "ITAE", "max_abs", "IAE_after", "max_abs_after", "chattering",
+        "unreachable", "limits",
     ]  # fmt: skip
-    assert head[1].split() == ["x", "y", "phi"] * 4
+    assert head[1].split() == ["x", "y", "phi"] * 6
     units = head[2].split()
     assert units[:3] == ["[m^2", "s]", "[m^2"]  # "[m^2 s]" split on its space
     assert "[rad/s^3]" in units and "[rad]" in units and "[m" in units
