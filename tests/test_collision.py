@@ -425,7 +425,7 @@ def test_run_json_and_table_carry_the_collision_verdict(tmp_path, capsys):
 def test_law_states_stop_while_an_obstacle_holds_the_arm(monkeypatch):
     """CSOSM-AIK's integral, ``s`` and ``zeta_hat`` stop growing while the wall holds the
     ball on the x axis; without the anti-windup they keep integrating the error."""
-    import aik_pin.ik.loop as loop
+    from aik_pin.ik.stack import TaskStack
 
     law = aik_pin.CSOSMAIK(Kp=1600.0, Kd=80.0, Ki=6400.0, K1=20.0)
     held = run_point(law, avoid=True, duration=1.0)
@@ -435,7 +435,7 @@ def test_law_states_stop_while_an_obstacle_holds_the_arm(monkeypatch):
     for name in ("integral", "s", "zeta_hat"):
         x = states[name][late, 0]
         assert np.ptp(x) < 1e-9 * max(1.0, abs(x[0])), name
-    monkeypatch.setattr(loop, "_held_rates", lambda stack, res: np.asarray(res.state_rates))
+    monkeypatch.setattr(TaskStack, "held_rates", lambda stack, y: stack._rates.copy())
     wound = run_point(law, avoid=True, duration=1.0)
     grown = wound.tasks[0].states["integral"][:, 0]
     assert grown[-1] > 2.0 * states["integral"][-1, 0]
