@@ -759,3 +759,10 @@ def test_records_round_trip() -> None:
 def test_unknown_uncertainty_kind() -> None:
     with pytest.raises(AikPinError, match="link-lengths"):
         aik_pin.uncertainty.from_table({"kind": "wobble"})
+
+
+@pytest.mark.parametrize("frequency", [-1e308, 1e10])
+def test_sinusoid_refuses_a_frequency_whose_phase_overflows(frequency: float):
+    """``2 pi f t`` of f = -1e308 Hz is -inf and ``sin`` raises ValueError mid-run."""
+    with pytest.raises(InvalidInput, match="frequency"):
+        SinusoidLinks(base=[1.2, 1.3], amplitude=0.1, frequency=frequency)

@@ -17,6 +17,10 @@ from .base import Bound, Uncertainty, per_link
 from .geometry import PlacementEdit, Slot, link_lengths, link_slots, slot_parent
 from .model_edits import ZERO_LENGTH
 
+#: Largest frequency of a sinusoid [Hz]: far above any control rate, and small enough that
+#: the phase ``2 pi f t`` stays finite over any run.
+MAX_FREQUENCY = 1e9
+
 
 @dataclass
 class SinusoidLinks(Uncertainty):
@@ -41,6 +45,10 @@ class SinusoidLinks(Uncertainty):
         super().__post_init__()
         self.kind = "sinusoid"
         self.frequency = real_number(self.frequency, "frequency [Hz]")
+        if abs(self.frequency) > MAX_FREQUENCY:  # 2 pi f t would overflow to inf
+            raise InvalidInput(
+                f"expected |frequency| <= {MAX_FREQUENCY:g} Hz, got {self.frequency!r}"
+            )
         self.phase = real_number(self.phase, "phase [rad]")
         base = float_vector(self.base, "base [m]")
         if np.any(base < 0):
