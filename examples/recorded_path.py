@@ -28,6 +28,9 @@ from aik_pin import robots, trajectories
 from aik_pin.controllers import LAWS
 from aik_pin.errors import AikPinError
 
+#: aik_pin's own laws (pink and mink, also registered, need the peers extra).
+OWN_LAWS = ("tik", "sosmik", "csosm-aik", "clik")
+
 CSV = Path(__file__).resolve().parent / "recorded_path.csv"
 Q0 = np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0])
 
@@ -49,7 +52,8 @@ def main(argv: list[str] | None = None) -> int:
     )
     arm = robots.example("ur5")
     worst = 0.0
-    for name, law in LAWS.items():
+    for name in OWN_LAWS:
+        law = LAWS[name]
         result = aik_pin.track(arm, path, law.matched(20.0), q0=Q0, duration=path.duration, dt=1e-3)
         error = 1e3 * float(np.max(np.linalg.norm(result.error, axis=1)))
         on_samples = np.rint(raw[:, 0] / 1e-3).astype(int)
