@@ -12,6 +12,7 @@ import pytest
 
 import aik_pin
 from aik_pin import TIK, robots, trajectories, viewer
+from aik_pin.model import urdfgen
 
 
 def scene_bytes(page: Path) -> bytes:
@@ -22,7 +23,9 @@ def scene_bytes(page: Path) -> bytes:
 
 @pytest.mark.slow
 def test_a_joint_held_at_its_bound_gets_a_marker(tmp_path: Path) -> None:
-    arm = robots.three_link()  # joint limits +-pi; the paper's q0 puts joint 1 on pi
+    # the paper's three-link arm with joint limits of +-pi: its q0 puts joint 1 on pi
+    limited = urdfgen._planar_urdf("three_link_limited", [0.5, 0.5, 0.5], limited=True)
+    arm = aik_pin.load_arm(limited, "ee", "planar", name="three-link")
     q0 = [math.pi, -math.pi / 2, -math.pi / 2]
     circle = trajectories.preset("paper-three-link")
     held = aik_pin.track(arm, circle, TIK(Kp=400, Kd=40), q0=q0, duration=0.3, dt=1e-3)
