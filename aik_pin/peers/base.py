@@ -24,7 +24,7 @@ from numpy.typing import ArrayLike
 
 from ..controllers.base import Controller
 from ..controllers.law import LawDescription, Term
-from ..errors import InvalidGain, InvalidInput
+from ..errors import InvalidGain, InvalidInput, SolverFailure
 from ..model.arm import Arm
 
 _LWA = pin.ReferenceFrame.LOCAL_WORLD_ALIGNED
@@ -85,6 +85,11 @@ class PeerLaw(Controller):
     option_values = {"feedforward": ("target-lead", "none")}
     #: The extra that installs the peer.
     extra = "peers"
+    #: Set by each peer's :meth:`_open`: its module (with ``solve_ik``), that module's
+    #: error class and the peer's frame task.
+    _peer: Any
+    _peer_error: type[Exception]
+    _task: Any
 
     def __init__(
         self,
@@ -184,7 +189,8 @@ class PeerLaw(Controller):
         dt: float,
         jacobian: np.ndarray | None = None,
     ) -> np.ndarray:
-        """The peer's joint velocity [rad/s or m/s], shape (nv,).
+        """The peer's joint velocity [rad/s or m/s], shape (nv,): its ``solve_ik`` on one
+        frame task of gain ``alpha = K dt`` towards :meth:`target`.
 
         Args:
             q: Measured configuration, shape (nq,).
@@ -193,10 +199,50 @@ class PeerLaw(Controller):
             dt: Period [s] the velocity is held.
             jacobian: The controller's task Jacobian (world-aligned, shape (m, nv)) under
                 an uncertainty; the peer adds its difference from the model's own.
+
+        Raises:
+            SolverFailure: The peer's QP has no solution.
         """
+        peer, task = self._peer, self._task
+        task.gain = self.task_gain(dt)
+        task.set_target(self._peer_target(self.target(q, error, xdot_d)))
+        configuration = self._configuration(q, self.jacobian_offset(q, jacobian))
+        try:
+            v = peer.solve_ik(
+                configuration, [task], dt, solver=self.solver, damping=self.qp_damping
+            )
+        except (self._peer_error, ValueError) as exc:
+            message = f"{self.law} could not solve its step: {exc}".splitlines()[0]
+            raise SolverFailure(message) from None
+        return self._joint_velocity(np.asarray(v))
+
+    def _peer_target(self, target: pin.SE3) -> Any:
+        """The target pose as the peer's frame task takes it (pink: a ``pin.SE3``)."""
+        return target
+
+    def _configuration(self, q: np.ndarray, offset: np.ndarray | None) -> Any:
+        """The peer's configuration of the model copy at ``q``, whose frame Jacobian
+        carries ``offset`` (local, shape (6, nv)) when there is one."""
         raise NotImplementedError
+
+    def _joint_velocity(self, v: np.ndarray) -> np.ndarray:
+        """aik_pin's joint velocity, shape (nv,), of the peer's velocity ``v``."""
+        return v
 
     def _ready(self) -> Arm:
         if self.arm is None:
             raise InvalidInput(f"the {self.law} law is not attached to an arm yet")
         return self.arm
+
+
+def offset_configuration(base: type) -> type:
+    """A subclass of a peer's configuration class ``base`` whose frame Jacobian carries an
+    offset (attribute ``offset``, local coordinates, shape (6, nv))."""
+
+    class OffsetConfiguration(base):  # type: ignore[misc, valid-type]
+        offset: np.ndarray
+
+        def get_frame_jacobian(self, *frame: Any) -> np.ndarray:
+            return super().get_frame_jacobian(*frame) + self.offset  # type: ignore[no-any-return]
+
+    return OffsetConfiguration

@@ -23,12 +23,12 @@ from typing import Any
 import numpy as np
 import pinocchio as pin
 
-from ..errors import InvalidInput, SolverFailure
+from ..errors import InvalidInput
 from ..extras import require
 from ..model.arm import Arm
 from ..plants.edits import DynamicEdits
 from ..plants.mujoco_urdf import load_model, mujoco_urdf
-from .base import PeerLaw, axis_costs
+from .base import PeerLaw, axis_costs, offset_configuration
 
 #: The site mink's frame task follows: the arm's end-effector frame.
 SITE = "aik_pin_frame"
@@ -127,55 +127,30 @@ class MinkLaw(PeerLaw):
 
     def _open(self, model_arm: Arm) -> None:
         mink = import_mink()
-        self._mink = mink
+        self._peer, self._peer_error = mink, mink.exceptions.MinkError
         self.copy = MuJoCoCopy(model_arm)
         self.copy.follow(model_arm.model, model_arm.frame_id)
         position_cost, orientation_cost = axis_costs(model_arm.task.rows)
         self._task = mink.FrameTask(
             SITE, "site", position_cost=position_cost, orientation_cost=orientation_cost
         )
-        self._configuration = mink.Configuration(self.copy.model)
-        self._offset_configuration = _offset_configuration(mink.Configuration)(self.copy.model)
+        self._configuration_plain = mink.Configuration(self.copy.model)
+        self._offset_configuration = offset_configuration(mink.Configuration)(self.copy.model)
 
-    def velocity(
-        self,
-        q: np.ndarray,
-        error: np.ndarray,
-        xdot_d: np.ndarray,
-        dt: float,
-        jacobian: np.ndarray | None = None,
-    ) -> np.ndarray:
-        arm, mink, task = self._ready(), self._mink, self._task
-        task.gain = self.task_gain(dt)
-        target = self.target(q, error, xdot_d)
-        task.set_target(
-            mink.SE3.from_rotation_and_translation(
-                mink.SO3.from_matrix(target.rotation), target.translation
-            )
+    def _peer_target(self, target: pin.SE3) -> Any:
+        mink = self._peer
+        return mink.SE3.from_rotation_and_translation(
+            mink.SO3.from_matrix(target.rotation), target.translation
         )
+
+    def _configuration(self, q: np.ndarray, offset: np.ndarray | None) -> Any:
+        arm = self._ready()
         self.copy.follow(arm.model, arm.frame_id)
-        offset = self.jacobian_offset(q, jacobian)
-        configuration = self._configuration if offset is None else self._offset_configuration
+        configuration = self._configuration_plain if offset is None else self._offset_configuration
         if offset is not None:
             configuration.offset = offset
         configuration.update(self.copy.qpos_of(q))
-        try:
-            v = mink.solve_ik(
-                configuration, [task], dt, solver=self.solver, damping=self.qp_damping
-            )
-        except (mink.exceptions.MinkError, ValueError) as exc:
-            raise SolverFailure(f"mink could not solve its step: {exc}".splitlines()[0]) from None
-        return np.asarray(v)[self.copy.dofs]
+        return configuration
 
-
-def _offset_configuration(base: type) -> type:
-    """A ``mink.Configuration`` whose frame Jacobian carries an offset (local, (6, nv))."""
-
-    class OffsetConfiguration(base):  # type: ignore[misc, valid-type]
-        offset: np.ndarray
-
-        def get_frame_jacobian(self, frame_name: Any, frame_type: str) -> np.ndarray:
-            jac = super().get_frame_jacobian(frame_name, frame_type)
-            return jac + self.offset  # type: ignore[no-any-return]
-
-    return OffsetConfiguration
+    def _joint_velocity(self, v: np.ndarray) -> np.ndarray:
+        return v[self.copy.dofs]

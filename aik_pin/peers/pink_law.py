@@ -16,10 +16,9 @@ from typing import Any
 
 import numpy as np
 
-from ..errors import SolverFailure
 from ..extras import require
 from ..model.arm import Arm
-from .base import PeerLaw, axis_costs
+from .base import PeerLaw, axis_costs, offset_configuration
 
 
 def import_pink() -> Any:
@@ -37,46 +36,16 @@ class PinkLaw(PeerLaw):
         pink = import_pink()
         position_cost, orientation_cost = axis_costs(model_arm.task.rows)
         frame = model_arm.model.frames[model_arm.frame_id].name
-        self._pink = pink
+        self._peer, self._peer_error = pink, pink.exceptions.PinkError
         self._task = pink.FrameTask(
             frame, position_cost=position_cost, orientation_cost=orientation_cost
         )
-        self._configuration_class = _offset_configuration(pink.Configuration)
+        self._configuration_class = offset_configuration(pink.Configuration)
 
-    def velocity(
-        self,
-        q: np.ndarray,
-        error: np.ndarray,
-        xdot_d: np.ndarray,
-        dt: float,
-        jacobian: np.ndarray | None = None,
-    ) -> np.ndarray:
-        arm, pink, task = self._ready(), self._pink, self._task
-        task.gain = self.task_gain(dt)
-        task.set_target(self.target(q, error, xdot_d))
-        offset = self.jacobian_offset(q, jacobian)
+    def _configuration(self, q: np.ndarray, offset: np.ndarray | None) -> Any:
+        arm = self._ready()
         if offset is None:
-            configuration = pink.Configuration(arm.model, self._data, q)
-        else:
-            configuration = self._configuration_class(arm.model, self._data, q)
-            configuration.offset = offset
-        try:
-            return np.asarray(
-                pink.solve_ik(
-                    configuration, [task], dt, solver=self.solver, damping=self.qp_damping
-                )
-            )
-        except (pink.exceptions.PinkError, ValueError) as exc:
-            raise SolverFailure(f"pink could not solve its step: {exc}".splitlines()[0]) from None
-
-
-def _offset_configuration(base: type) -> type:
-    """A ``pink.Configuration`` whose frame Jacobian carries an offset (local, (6, nv))."""
-
-    class OffsetConfiguration(base):  # type: ignore[misc, valid-type]
-        offset: np.ndarray
-
-        def get_frame_jacobian(self, frame: str) -> np.ndarray:
-            return super().get_frame_jacobian(frame) + self.offset  # type: ignore[no-any-return]
-
-    return OffsetConfiguration
+            return self._peer.Configuration(arm.model, self._data, q)
+        configuration = self._configuration_class(arm.model, self._data, q)
+        configuration.offset = offset
+        return configuration
