@@ -104,6 +104,15 @@ def _stopped(rec: Recorder, k: int, reason: str, t: float) -> tuple[bool, str, i
     return False, f"diverged at t = {t:.6g} s: {reason}", k + 1
 
 
+#: ``signals(k, t_k, q, v, z) -> (q_next, e)``: one tick of the loop through a real robot's
+#: signals (:func:`aik_pin.sim.signal_loop.signal_tick`), which records sample k's command,
+#: pose, velocity and true error, writes ``v[k + 1]`` and returns the joints' next
+#: configuration and the true error.
+SignalTick = Callable[
+    [int, float, np.ndarray, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndarray]
+]
+
+
 def euler(
     loop: ClosedLoop,
     rec: Recorder,
@@ -114,13 +123,18 @@ def euler(
     max_error: np.ndarray,
     max_speed: float,
     divergence: Divergence,
+    signals: SignalTick | None = None,
 ) -> tuple[bool, str, int]:
     """Semi-implicit Euler steps; returns ``(success, message, recorded samples)``.
 
     ``z`` (shape (S m,)) holds the states at the start and is advanced in place.
     ``divergence`` is called only when a cheap bound on ``|e|`` or ``|v_next|`` is exceeded.
+    ``signals`` puts a real robot's signal errors between the joints and the law (readable
+    path only): it makes the command and the joints' step, this loop records the states,
+    stops a diverging run and advances the states.
     """
     if loop.compiled is not None:
+        assert signals is None, "signal errors run on the readable path"
         from .compiled_loops import euler_compiled
 
         return euler_compiled(loop, rec, t, desired, dt, max_error, max_speed, divergence)
@@ -128,31 +142,44 @@ def euler(
     e, zdot, meas = loop.error, loop.zdot, loop.measured_state
     out_q, out_v, out_qdd, out_lam = rec.q, rec.v, rec.qdd, rec.lam
     out_xm, out_states, out_e = rec.x_xdot, rec.states.reshape(n, -1), rec.e
-    record_e = not loop.measured.task.linear_error  # else formed at the end, as x_d - x
+    # else formed at the end, as x_d - x (the signal tick records the true error itself)
+    record_e = signals is not None or not loop.measured.task.linear_error
     # cheap test: |e|^2 below the smallest per-axis bound squared clears every axis
     err_lim = float(np.min(max_error)) ** 2 * (1 - 1e-9)
     speed_lim = (max_speed**2) * (1 - 1e-9)
     tmp_nv, tmp_z = np.empty(loop.nv), np.empty_like(z)
     integrate, multiply = pin.integrate, np.multiply
+    q_next = None
     for k in range(n):
         q, v = out_q[k], out_v[k]
         out_states[k] = z
-        cmd, out_lam[k] = rates(t[k], desired[k], q, v, z)
-        out_xm[k] = meas
-        if record_e:
-            out_e[k] = e
         v_next = out_v[k + 1]
-        euler_joint_into(order, dt, v, cmd, v_next, out_qdd[k])
-        if not within_bounds(e, v_next, err_lim, speed_lim):
-            reason = divergence(e, v_next, max_error, max_speed)
-            if reason and loop.bound and not loop.model_finite():
-                reason = NONFINITE_MODEL
-            if reason:
-                _linear_errors(rec, desired, k + 1, record_e)
-                return _stopped(rec, k, reason, float(t[k]))
+        if signals is None:
+            cmd, out_lam[k] = rates(t[k], desired[k], q, v, z)
+            out_xm[k] = meas
+            if record_e:
+                out_e[k] = e
+            euler_joint_into(order, dt, v, cmd, v_next, out_qdd[k])
+            error = e
+        else:
+            q_next, error = signals(k, float(t[k]), q, v, z)
+        reason = ""
+        if not within_bounds(error, v_next, err_lim, speed_lim):
+            reason = divergence(error, v_next, max_error, max_speed)
+        if not reason and q_next is not None:
+            if not (np.all(np.isfinite(q_next)) and np.all(np.isfinite(zdot))):
+                reason = "non-finite state"
+        if reason and loop.bound and not loop.model_finite():
+            reason = NONFINITE_MODEL
+        if reason:
+            _linear_errors(rec, desired, k + 1, record_e)
+            return _stopped(rec, k, reason, float(t[k]))
         if k + 1 < n:
             euler_states_into(z, zdot, dt, tmp_z)
-            out_q[k + 1] = integrate(pmodel, q, multiply(v_next, dt, out=tmp_nv))
+            if q_next is None:
+                out_q[k + 1] = integrate(pmodel, q, multiply(v_next, dt, out=tmp_nv))
+            else:
+                out_q[k + 1] = q_next
     _linear_errors(rec, desired, n, record_e)
     return True, "ok", n
 

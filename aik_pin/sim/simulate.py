@@ -31,7 +31,7 @@ from .limits_report import result_fields
 from .metrics import tracking_metrics
 from .plant import Plant, drive
 from .results import TrackingResult
-from .signal_loop import euler_signals
+from .signal_loop import signal_tick
 from .tracker import Tracker, enforced_limits
 
 INTEGRATOR = "semi-implicit-euler"
@@ -256,8 +256,9 @@ def track(
     try:
         if signal_errors:
             chain = SignalChain(signal_errors, arm.nq, arm.nv, m, q, v, controller.order)
-            success, message, k_end = euler_signals(
-                loop, rec, t, desired, tracker.z, dt, *stops, chain=chain
+            tick = signal_tick(loop, rec, desired, dt, chain)
+            success, message, k_end = euler(
+                loop, rec, t, desired, tracker.z, dt, *stops, signals=tick
             )
         elif plant is not None:
             success, message, k_end = drive(tracker, plant, rec, t, dt, *stops)

@@ -293,7 +293,7 @@ def split_signals(
 
 class SignalChain:
     """The signal errors of one run, with their state: noise generators, delay lines and
-    the servos' references. Made by :func:`aik_pin.sim.signal_loop.euler_signals`.
+    the servos' references. Made by :func:`aik_pin.track` for the run.
 
     Args:
         errors: The signal errors, in order (at most one delay and one servo-lag).
