@@ -11,6 +11,8 @@ import pytest
 
 import aik_pin as ap
 from aik_pin import trajectories as tr
+from aik_pin.errors import SolverFailure
+from aik_pin.limits import CollisionLimit, Limit, LimitRows
 from aik_pin.model import robots
 from aik_pin.uncertainty import Delay
 
@@ -73,3 +75,40 @@ def test_peer_offset_configuration_adds_the_offset_to_its_own_jacobian(peer: str
     shifted = law._configuration(q, offset).get_frame_jacobian(*frame)
     assert np.any(own)
     np.testing.assert_array_equal(shifted, own + offset)
+
+
+class _Floor(Limit):
+    """A user's limit: joint 0's velocity at least ``lower`` [rad/s], as soft or hard rows."""
+
+    name = "floor"
+
+    def __init__(self, lower: float, soft: bool):
+        self.lower, self.soft, self.relaxed_steps = lower, soft, 0
+
+    def rows(self, snap: ap.Snapshot, h: float, order: int) -> LimitRows:
+        g = np.zeros((1, snap.nv))
+        g[0, 0] = 1.0
+        return LimitRows(g, np.array([self.lower]), np.array([np.inf]), soft=self.soft)
+
+    def relaxed(self) -> None:
+        self.relaxed_steps += 1
+
+
+def test_the_solve_relaxes_any_limits_soft_rows_and_holds_no_windup_by_default():
+    """Soft rows are the solve's generic fallback (not a collision limit's own): a user's
+    soft floor beyond the velocity box is lowered to the box and counted; as hard rows it
+    stops the solve. Only the collision limit asks the stack to hold the laws' states."""
+    arm = robots.example("panda", frame="panda_hand_tcp", task="position")
+    q = np.array([0.0, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    snap = ap.Snapshot(arm.model).update(q, np.zeros(arm.nv))
+    task = ap.FrameTask("panda_hand_tcp", "position", position=arm.placement(q).translation)
+    box = ap.limits.joint_limits(ap.JointLimits.from_model(arm.model))
+    top = float(arm.model.velocityLimit[0])
+    soft = _Floor(2.0 * top, soft=True)
+    step = ap.solve(snap, [task], [*box, soft], h=0.01)
+    assert step.limited and soft.relaxed_steps == 1
+    assert step.command[0] == pytest.approx(top, rel=1e-6)
+    with pytest.raises(SolverFailure):
+        ap.solve(snap, [task], [*box, _Floor(2.0 * top, soft=False)], h=0.01)
+    assert not any(lim.holds_windup for lim in [*box, soft])
+    assert CollisionLimit.holds_windup

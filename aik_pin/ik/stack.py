@@ -24,8 +24,7 @@ from ..controllers.base import Controller
 from ..controllers.linalg import DampedInverse
 from ..errors import InvalidInput, SolverFailure
 from ..kinematics import Snapshot
-from ..limits.base import Limit
-from ..limits.collision import CollisionLimit, relax
+from ..limits.base import Limit, relax_soft_rows
 from ..limits.joints import (
     AccelerationLimit,
     ConfigurationLimit,
@@ -120,8 +119,9 @@ class TaskStack:
         if len(set(names)) != len(names):
             raise InvalidInput(f"task names must differ (name= each task), got {names}")
         self.model, self.tasks, self.limits = model, tasks, list(limits)
-        #: Whether the laws' states stop on the axes a limit holds back (collision limits).
-        self._holds_windup = any(isinstance(lim, CollisionLimit) for lim in self.limits)
+        #: Whether the laws' states stop on the axes a limit holds back
+        #: (:attr:`Limit.holds_windup`).
+        self._holds_windup = any(lim.holds_windup for lim in self.limits)
         self.inverse = inverse if inverse is not None else law.inverse
         self.laws: list[Controller] = []
         for task in tasks:
@@ -633,7 +633,7 @@ class TaskStack:
         except SolverFailure:
             if not any(r.soft for r in general):
                 raise
-            general = relax(general, (lo, hi), y_star)
+            general = relax_soft_rows(general, (lo, hi), y_star)
             y = hierarchy.limited_cascade(a, b, self.starts, lams, y, (lo, hi), general)
             for lim in self._other_limits:
                 lim.relaxed()

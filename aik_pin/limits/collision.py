@@ -41,7 +41,8 @@ pair that enters the influence distance faster than ``s_max(d_i - d_s)`` needs m
 
 **When the rows cannot all hold.** Under the joint limits' box the rows of several pairs
 (or one pair and a joint at its bound) can leave no command. The rows are *soft*: the solve
-then lowers each to the nearest the box allows (:func:`relax`), counts the step
+then lowers each to the nearest the box allows
+(:func:`~aik_pin.limits.base.relax_soft_rows`), counts the step
 (:attr:`CollisionLimit.relaxed_steps`, in the run's collision report) and goes on; the
 report's distances say whether the margin held.
 
@@ -56,14 +57,13 @@ import os
 from collections.abc import Sequence
 from typing import Any
 
-import daqp
 import numpy as np
 
 from ..checks import positive_number
 from ..collision.obstacle import Obstacle
 from ..collision.scene import CollisionScene, Proximity
 from ..controllers.limited import stopping_speed
-from ..errors import InvalidInput, SolverFailure
+from ..errors import InvalidInput
 from ..kinematics import Snapshot
 from ..model.arm import Arm
 from .base import Limit, LimitRows
@@ -95,6 +95,7 @@ class CollisionLimit(Limit):
     """
 
     name = "collision"
+    holds_windup = True
 
     def __init__(
         self,
@@ -132,7 +133,8 @@ class CollisionLimit(Limit):
         self.t = 0.0
         #: The pairs within the influence distance at the last :meth:`rows`.
         self.last: list[Proximity] = []
-        #: Steps on which the joint limits did not leave the rows (:func:`relax`).
+        #: Steps on which the joint limits did not leave the rows (their soft rows relaxed:
+        #: :func:`~aik_pin.limits.base.relax_soft_rows`).
         self.relaxed_steps = 0
 
     def relaxed(self) -> None:
@@ -191,55 +193,3 @@ class CollisionLimit(Limit):
             "deceleration": self.deceleration,
             "obstacles": [o.record() for o in self.scene.obstacles],
         }
-
-
-def relax(
-    rows: list[LimitRows], box: tuple[np.ndarray, np.ndarray], y_star: np.ndarray
-) -> list[LimitRows]:
-    """The soft rows lowered to what the box lets them reach, when not all can hold.
-
-    One QP over ``(y, s)``: ``min ||s||^2 + eps ||y - y_star||^2`` with ``lo <= y <= hi``,
-    ``G y + s >= lower``, ``s >= 0`` (feasible whenever the box is). Each soft row's lower
-    bound becomes ``min(lower, G y)`` at its solution: the distance is kept as well as the
-    joint limits allow, and the tasks are solved under rows that can all hold. Hard rows
-    are returned as they are.
-
-    Raises:
-        SolverFailure: DAQP fails on this QP (not expected: it is feasible and convex).
-    """
-    soft = [r for r in rows if r.soft and r.matrix is not None]
-    if not soft:
-        return rows
-    lo, hi = box
-    nv = y_star.size
-    g = np.vstack([r.matrix for r in soft if r.matrix is not None])
-    lower = np.concatenate([r.lower for r in soft])
-    m = lower.size
-    eps = 1e-6
-    hessian = np.diag(np.concatenate([np.full(nv, eps), np.ones(m)]))
-    linear = np.concatenate([-eps * y_star, np.zeros(m)])
-    a = np.block(
-        [
-            [np.eye(nv), np.zeros((nv, m))],
-            [g, np.eye(m)],
-            [np.zeros((m, nv)), np.eye(m)],
-        ]
-    )
-    big = 1e30
-    upper = np.concatenate([np.minimum(hi, big), np.full(2 * m, big)])
-    low = np.concatenate([np.maximum(lo, -big), np.maximum(lower, -big), np.zeros(m)])
-    sol, _, flag, _ = daqp.solve(
-        hessian, linear, a, upper, low, np.zeros(a.shape[0], dtype=np.intc), primal_tol=1e-9
-    )
-    if flag != 1:
-        raise SolverFailure(f"DAQP failed on relaxing the collision rows (exit flag {flag})")
-    reach = g @ np.asarray(sol[:nv], dtype=float)
-    out = [r for r in rows if not (r.soft and r.matrix is not None)]
-    start = 0
-    for r in soft:
-        k = r.lower.size
-        part = reach[start : start + k]
-        slack = 1e-9 * (1.0 + np.abs(part))
-        out.append(LimitRows(r.matrix, np.minimum(r.lower, part - slack), r.upper, soft=True))
-        start += k
-    return out
