@@ -85,14 +85,22 @@ class DesiredSignals:
         self.trajectory, self.dim, self.order, self.period = trajectory, dim, order, period
         self._origin: float | None = None
         self._first, self._rows = 0, np.empty((0, 3 * dim))
+        #: The rows are the grid of :meth:`use_grid` (not a block sampled by :meth:`at`).
+        self._grid = False
 
     def use_grid(self, t: np.ndarray, rows: np.ndarray) -> None:
-        """Serve the ticks ``t = t[0] + k * period`` from ``rows`` (shape (N, 3m))."""
+        """Serve the ticks ``t = t[0] + k * period`` from ``rows`` (shape (N, 3m)), also
+        after a :meth:`reset` at ``t[0]``."""
         self._origin, self._first, self._rows = float(t[0]), 0, rows
+        self._grid = True
 
     def reset(self, t0: float) -> None:
-        """Start the grid of ticks at ``t0`` [s]."""
+        """Start the grid of ticks at ``t0`` [s]; a grid given to :meth:`use_grid` that
+        starts at ``t0`` is kept (a tracker is reset after :func:`aik_pin.track` gave it)."""
+        if self._grid and self._origin == float(t0):
+            return
         self._origin, self._first, self._rows = float(t0), 0, np.empty((0, 3 * self.dim))
+        self._grid = False
 
     def sample(self, t: np.ndarray) -> np.ndarray:
         """``[x_d, xdot_d, ff]`` at the times ``t``, shape (N, 3m)."""
@@ -107,7 +115,7 @@ class DesiredSignals:
             if k >= 0 and abs(origin + k * period - t) <= GRID_TOLERANCE * period:
                 i = k - self._first
                 if not 0 <= i < self._rows.shape[0]:
-                    self._first, i = k, 0
+                    self._first, i, self._grid = k, 0, False
                     self._rows = self.sample(origin + (k + np.arange(BLOCK)) * period)
                 return self._rows[i]  # type: ignore[no-any-return]
         return self.sample(np.array([float(t)]))[0]  # type: ignore[no-any-return]
