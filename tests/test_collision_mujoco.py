@@ -69,9 +69,8 @@ def test_the_plant_counts_the_panda_hitting_the_box_as_the_replay_does(panda):
     assert run.plant["obstacle_contact_ticks"] > 500
     replay = mujoco_contacts(panda, [box], run.q, run.t)
     assert replay[0] == 0
-    # the plant counts after each tick: its k-th count is the state of sample k + 1
-    ticks = np.array(plant.obstacle_contacts[: run.t.size - 1])
-    assert np.array_equal(replay[1:], ticks)
+    # the plant counts at its reset and after each tick: one count per sample
+    assert np.array_equal(replay, plant.obstacle_contacts)
 
 
 @pytest.mark.slow
@@ -110,7 +109,8 @@ def test_the_plant_moves_a_mocap_obstacle_along_its_trajectory(panda):
         qk, _ = plant.advance(hold, 0.02)
         q.append(qk)
         t.append(0.02 * (k + 1))
-    counts = np.array(plant.obstacle_contacts)
+    assert plant.obstacle_contacts[0] == 0  # at the reset
+    counts = np.array(plant.obstacle_contacts[1:])
     assert counts[0] == 0 and counts[-1] == 0 and counts[45:55].max() > 0
     np.testing.assert_array_equal(counts, mujoco_contacts(panda, [sphere], np.array(q), t))
     assert plant.record()["obstacle_contact_ticks"] == int(np.sum(counts > 0))

@@ -96,3 +96,40 @@ def test_tracker_reset_after_a_run_restarts_the_same_run(law: ap.Controller):
             out.append(q.copy())
         rows.append(np.array(out))
     np.testing.assert_array_equal(rows[0], rows[1])
+
+
+def test_a_mujoco_run_ends_its_plant_at_the_last_sample():
+    """``track()`` advanced the plant once more after its last sample: MuJoCo's contact
+    count (in the result's plant record) held the state at ``t_N + dt``, which no sample
+    shows, and missed the start. A sphere that reaches the held hand one period after the
+    run's end makes it visible."""
+    pytest.importorskip("mujoco")
+    from aik_pin.collision import Line
+    from aik_pin.collision.mujoco_check import mujoco_contacts
+    from aik_pin.plants import MuJoCoPlant
+
+    q0 = np.array([2.8, -0.785, 0.0, -2.356, 0.0, 1.571, 0.785])
+    panda = ap.robots.example("panda_collision")
+    x0 = panda.task_pose(q0)
+
+    class Hold:
+        dim = x0.size
+
+        def sample(self, t: np.ndarray) -> tuple[np.ndarray, ...]:
+            n = np.asarray(t).size
+            return np.tile(x0, (n, 1)), np.zeros((n, x0.size)), np.zeros((n, x0.size))
+
+    duration, dt = 0.1, 0.01
+    tcp = panda.placement(q0).translation
+    path = Line(tcp + [0.0, 0.0, 2.2], tcp, duration + dt)  # at the hand at t_N + dt
+    sphere = ap.Obstacle("sphere", 0.03, trajectory=path)
+    plant = MuJoCoPlant(obstacles=[sphere])
+    law = ap.TIK(Kp=400.0, Kd=40.0)
+    run = ap.track(panda, Hold(), law, q0=q0, duration=duration, dt=dt, plant=plant)
+    assert run.success, run.message
+    replay = mujoco_contacts(panda, [sphere], run.q, run.t)
+    assert replay[-1] > 0  # the hand touches the sphere's edge at the last sample
+    np.testing.assert_array_equal(plant.obstacle_contacts, replay)
+    assert run.plant["obstacle_contacts"] == int(replay.sum())
+    assert run.plant["obstacle_contact_ticks"] == int(np.count_nonzero(replay))
+    assert plant.time == pytest.approx(run.t[-1], abs=1e-12)

@@ -18,9 +18,10 @@ replaced by the plant's (``0`` by default; the nominal controller knows none).
 
 Obstacles (``obstacles=``, :class:`aik_pin.Obstacle`) are put in MuJoCo's world
 (:mod:`aik_pin.plants.mujoco_world`: static geoms, or mocap bodies moved along their
-trajectories); they never push the arm (contacts stay off in the dynamics), but after every
-tick MuJoCo's collision detection counts the arm's contacts with them, the independent
-check of aik_pin's collision report (:meth:`MuJoCoPlant.record`: ``obstacle_contacts``).
+trajectories); they never push the arm (contacts stay off in the dynamics), but at the reset
+and after every tick MuJoCo's collision detection counts the arm's contacts with them, the
+independent check of aik_pin's collision report (:meth:`MuJoCoPlant.record`:
+``obstacle_contacts``; under :func:`aik_pin.track` one count per sample of the run).
 
 A tracker's plant-side kinematic uncertainty (``target="plant"``, e.g. longer links) edits
 the copy of the arm through which the tracker measures the end effector; MuJoCo's links
@@ -137,7 +138,8 @@ class MuJoCoPlant:
         self.warning: str | None = None
         self.contacts: ObstacleContacts | None = None
         self.time = 0.0
-        #: Per tick, MuJoCo's contacts between the arm's moving links and the obstacles.
+        #: Per tick (at the reset, then at the end of each period), MuJoCo's contacts between
+        #: the arm's moving links and the obstacles.
         self.obstacle_contacts: list[int] = []
 
     # ----------------------------------------------------------------- the protocol
@@ -186,6 +188,7 @@ class MuJoCoPlant:
         self.contacts = ObstacleContacts(model, self.obstacles) if self.obstacles else None
         if self.contacts is not None:
             self.contacts.place(self.data, 0.0)
+            self.obstacle_contacts.append(self.contacts.count(self.data.qpos, 0.0))
         mj.mj_forward(self.model, self.data)
         self.controller.bind(arm, q)
         self._reference_velocity = qdot.copy()  # where the last period's reference ended

@@ -73,7 +73,10 @@ def drive(
     divergence: Divergence,
 ) -> tuple[bool, str, int]:
     """Run ``plant`` under ``tracker`` on the grid ``t``; returns ``(success, message,
-    recorded samples)`` like the integrators. The tracker must be reset at ``rec.q[0]``."""
+    recorded samples)`` like the integrators. The tracker must be reset at ``rec.q[0]``.
+
+    The plant advances between samples only (``t.size - 1`` periods): it ends at the last
+    sample, whose command is checked as the kinematic plant's (``qdot_ref``)."""
     loop = tracker.loop
     assert loop is not None  # reset by the caller
     q, v = rec.q[0].copy(), rec.v[0].copy()
@@ -89,8 +92,11 @@ def drive(
             cmd.damping_factor,
             cmd.qddot,
         )
-        q_next, v_next = plant.advance(cmd, dt)
-        q_next, v_next = np.asarray(q_next, dtype=float), np.asarray(v_next, dtype=float)
+        if k + 1 < n:
+            q_next, v_next = plant.advance(cmd, dt)
+            q_next, v_next = np.asarray(q_next, dtype=float), np.asarray(v_next, dtype=float)
+        else:  # the last sample: the plant stays there; its command checked as euler does
+            q_next, v_next = q, np.asarray(cmd.qdot_ref, dtype=float)
         rec.v[k + 1] = v_next
         reason = divergence(cmd.error, v_next, max_error, max_speed)
         if not reason and not np.all(np.isfinite(q_next)):
