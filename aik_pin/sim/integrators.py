@@ -99,6 +99,27 @@ def within_bounds(e: np.ndarray, v_next: np.ndarray, err_lim: float, speed_lim: 
     return bool(np.dot(e, e) < err_lim and np.dot(v_next, v_next) < speed_lim)
 
 
+def stop_reason(
+    loop: ClosedLoop,
+    e: np.ndarray,
+    v_next: np.ndarray,
+    max_error: np.ndarray,
+    max_speed: float,
+    divergence: Divergence,
+    finite: bool = True,
+    not_finite: str = "non-finite state",
+) -> str:
+    """Why a run stops after a step, or ``""``: ``divergence``'s reason, else ``not_finite``
+    when the step's state is not ``finite``; either becomes :data:`NONFINITE_MODEL` when the
+    controller's perturbed Jacobian or drift is what is not finite. Shared by every loop."""
+    reason = divergence(e, v_next, max_error, max_speed)
+    if not reason and not finite:
+        reason = not_finite
+    if reason and loop.bound and not loop.model_finite():
+        reason = NONFINITE_MODEL
+    return reason
+
+
 def _stopped(rec: Recorder, k: int, reason: str, t: float) -> tuple[bool, str, int]:
     rec.qdd[k] = np.where(np.isfinite(rec.qdd[k]), rec.qdd[k], 0.0)
     return False, f"diverged at t = {t:.6g} s: {reason}", k + 1
@@ -163,17 +184,12 @@ def euler(
             error = e
         else:
             q_next, error = signals(k, float(t[k]), q, v, z)
-        reason = ""
-        if not within_bounds(error, v_next, err_lim, speed_lim):
-            reason = divergence(error, v_next, max_error, max_speed)
-        if not reason and q_next is not None:
-            if not (np.all(np.isfinite(q_next)) and np.all(np.isfinite(zdot))):
-                reason = "non-finite state"
-        if reason and loop.bound and not loop.model_finite():
-            reason = NONFINITE_MODEL
-        if reason:
-            _linear_errors(rec, desired, k + 1, record_e)
-            return _stopped(rec, k, reason, float(t[k]))
+        finite = q_next is None or bool(np.all(np.isfinite(q_next)) and np.all(np.isfinite(zdot)))
+        if not (finite and within_bounds(error, v_next, err_lim, speed_lim)):
+            reason = stop_reason(loop, error, v_next, max_error, max_speed, divergence, finite)
+            if reason:
+                _linear_errors(rec, desired, k + 1, record_e)
+                return _stopped(rec, k, reason, float(t[k]))
         if k + 1 < n:
             euler_states_into(z, zdot, dt, tmp_z)
             if q_next is None:
@@ -250,11 +266,8 @@ def rk4(
             q_next, z_next = q, z
             v_next = v + dt * c1 if order == 2 else c1
         rec.v[k + 1] = v_next
-        reason = divergence(e, v_next, max_error, max_speed)
-        if not reason and not (np.all(np.isfinite(z_next)) and np.all(np.isfinite(q_next))):
-            reason = "non-finite state"
-        if reason and loop.bound and not loop.model_finite():
-            reason = NONFINITE_MODEL
+        finite = bool(np.all(np.isfinite(z_next)) and np.all(np.isfinite(q_next)))
+        reason = stop_reason(loop, e, v_next, max_error, max_speed, divergence, finite)
         if reason:
             return _stopped(rec, k, reason, tk)
         if k + 1 < n:

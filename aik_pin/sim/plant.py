@@ -15,7 +15,7 @@ import numpy as np
 import pinocchio as pin
 
 from ..model.arm import Arm
-from .integrators import NONFINITE_MODEL, Divergence, Recorder
+from .integrators import Divergence, Recorder, stop_reason
 from .tracker import Command, Tracker
 
 
@@ -98,11 +98,11 @@ def drive(
         else:  # the last sample: the plant stays there; its command checked as euler does
             q_next, v_next = q, np.asarray(cmd.qdot_ref, dtype=float)
         rec.v[k + 1] = v_next
-        reason = divergence(cmd.error, v_next, max_error, max_speed)
-        if not reason and not np.all(np.isfinite(q_next)):
-            reason = "non-finite joint position from the plant"
-        if reason and loop.bound and not loop.model_finite():
-            reason = NONFINITE_MODEL
+        finite = bool(np.all(np.isfinite(q_next)))
+        reason = stop_reason(
+            loop, cmd.error, v_next, max_error, max_speed, divergence, finite,
+            "non-finite joint position from the plant",
+        )  # fmt: skip
         if reason:
             rec.qdd[k] = np.where(np.isfinite(rec.qdd[k]), rec.qdd[k], 0.0)
             return False, f"diverged at t = {tk:.6g} s: {reason}", k + 1
