@@ -51,6 +51,12 @@ from .rotations import chart_rates, world_rates
 CATCH_HALVINGS = 8
 #: Longest lead [s] a moving target is aimed ahead by (a point the limits cannot catch).
 CATCH_HORIZON = 2.0
+#: Octaves below the acceleration and jerk limits a horizon's profile may go down to, and the
+#: halvings that find the least limits that arrive within the horizon.
+LIMIT_OCTAVES = 8
+LIMIT_HALVINGS = 6
+#: Doublings of the horizon tried before a profile falls back to the time-optimal one.
+HORIZON_DOUBLINGS = 2
 #: How far a target is moved when Ruckig fails on its exact value [m or rad].
 NUDGE = 1e-9
 
@@ -85,6 +91,7 @@ class Stream:
         max_acceleration: Any = None,
         max_jerk: Any = None,
         velocity_window: float = 0.0,
+        horizon: float = 0.0,
         t0: float = 0.0,
     ):
         given = [lim is not None for lim in (max_velocity, max_acceleration, max_jerk)]
@@ -104,6 +111,12 @@ class Stream:
         if window < 0.0:
             raise InvalidInput(f"expected a velocity_window >= 0 s, got {window}")
         self.velocity_window = window
+        span = float(real_number(horizon, "horizon [s]"))
+        if span < 0.0:
+            raise InvalidInput(f"expected a horizon >= 0 s, got {span}")
+        if span > 0.0 and not all(given):
+            raise InvalidInput("a horizon needs the filter's limits (the raw target has none)")
+        self.horizon = span
         self._history: deque[tuple[float, np.ndarray, np.ndarray | None]] = deque()
         if not self.filtered:
             self.max_velocity = self.max_acceleration = self.max_jerk = np.full(self.dim, np.inf)
@@ -188,7 +201,9 @@ class Stream:
         goal_v = np.minimum(np.maximum(goal_v, -lim_v), lim_v)
         inp.target_velocity = goal_v.tolist()
         inp.target_acceleration = self._zeros
-        self._catch(goal_x, goal_v)
+        if not any(self._gentle(goal_x + span * goal_v, span) for span in self._spans()):
+            inp.minimum_duration = None  # the time-optimal profile, as without a horizon
+            self._catch(goal_x, goal_v)
         self._t0, self._duration, self._moving = t, float(self._profile.duration), True
         self._end = np.array(inp.target_position)
         self._end_velocity = goal_v
@@ -211,6 +226,60 @@ class Stream:
             break
         if result not in (self._ruckig.Result.Working, self._ruckig.Result.Finished):
             raise InvalidInput(f"the stream filter found no profile to the target ({result})")
+        return float(self._profile.duration)
+
+    def _spans(self) -> list[float]:
+        """The durations a profile is tried over: the horizon, doubled up to
+        ``HORIZON_DOUBLINGS`` times (none without a horizon)."""
+        if self.horizon <= 0.0:
+            return []
+        return [self.horizon * 2.0**k for k in range(HORIZON_DOUBLINGS + 1)]
+
+    def _gentle(self, end: np.ndarray, span: float) -> bool:
+        """Plan to ``end`` in exactly ``span`` [s] with the least limits that get there in
+        time: the acceleration and jerk limits scaled by ``2**s``, ``s`` from
+        ``-LIMIT_OCTAVES`` to 0 found by bisection (``LIMIT_HALVINGS`` steps), the acceleration
+        limit never below the current acceleration. ``False`` when even the full limits
+        arrive later (the profile is then to be planned again)."""
+        on_time = span * (1.0 + 1e-9)
+        self._input.minimum_duration = span
+        self._input.target_position = end.tolist()
+        if self._duration_or_inf() > on_time:
+            return False
+        lo, hi = -float(LIMIT_OCTAVES), 0.0
+        for k in range(LIMIT_HALVINGS + 1):
+            mid = lo if k == 0 else 0.5 * (lo + hi)
+            self._scale(2.0**mid)
+            if self._duration_or_inf() <= on_time:
+                hi = mid
+                if k == 0:
+                    break
+            else:
+                lo = mid
+        if hi != mid:
+            self._scale(2.0**hi)
+            self._duration_or_inf()
+        self._scale(1.0)
+        return True
+
+    def _scale(self, factor: float) -> None:
+        """Set the input's acceleration and jerk limits to ``factor`` (<= 1) times the
+        stream's, the acceleration limit never below the current acceleration (which the
+        profile starts from)."""
+        inp = self._input
+        floor = np.minimum(np.abs(np.array(inp.current_acceleration)), self.max_acceleration)
+        inp.max_acceleration = np.maximum(self.max_acceleration * factor, floor).tolist()
+        inp.max_jerk = (self.max_jerk * factor).tolist()
+
+    def _duration_or_inf(self) -> float:
+        """The profile's duration for the input as set [s]; ``inf`` when Ruckig finds none
+        (a jerk so low that the duration overflows its range, for one)."""
+        try:
+            result = self._planner.calculate(self._input, self._profile)
+        except (self._ruckig.RuckigError, ValueError):  # ValueError: a code Result lacks
+            return float("inf")
+        if result not in (self._ruckig.Result.Working, self._ruckig.Result.Finished):
+            return float("inf")
         return float(self._profile.duration)
 
     def _catch(self, goal: np.ndarray, velocity: np.ndarray) -> None:
@@ -324,5 +393,6 @@ class Stream:
             "max_acceleration": self.max_acceleration.tolist(),
             "max_jerk": self.max_jerk.tolist(),
             "velocity_window": self.velocity_window,
+            "horizon": self.horizon,
             "targets_set": self.targets_set,
         }
