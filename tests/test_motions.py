@@ -246,12 +246,13 @@ def ur5_tracker(stream):
     return tracker, q0, arm
 
 
-def test_a_target_set_after_tick_k_moves_x_d_at_tick_k_plus_1():
+@pytest.mark.parametrize("horizon", [0.0, 0.1])
+def test_a_target_set_after_tick_k_moves_x_d_at_tick_k_plus_1(horizon):
     arm = robots.example("ur5")
     start = arm.task_pose(np.array([0.0, -1.2, 1.6, -1.9, -1.57, 0.0]))
     desired = []
     for moved in (False, True):
-        tracker, q, arm = ur5_tracker(trajectories.Stream(start, **LIMITS))
+        tracker, q, arm = ur5_tracker(trajectories.Stream(start, **LIMITS, horizon=horizon))
         v = np.zeros(arm.nv)
         rows = []
         for k in range(40):
@@ -304,7 +305,7 @@ def test_an_acceleration_level_law_on_the_raw_stream_peaks_below_ten_times_the_t
     finally:
         sys.path.pop(0)
     raw = run_stream("tik", 2.0, raw=True, verbose=False)
-    exact = true_hand_peak("tik", 2.0)
+    exact, _ = true_hand_peak("tik", 2.0)
     assert 1.0 < exact < raw["peak_qddot"] < 10.0 * exact
     filtered = run_stream("tik", 2.0, raw=False, verbose=False, limits=(0.5, 4.0, 80.0))
     assert 0.8 * 4.0 < filtered["peak_xddot_d"] <= 4.0 * (1 + 1e-9)
@@ -646,3 +647,77 @@ def test_stream_plans_the_target_ruckig_fails_on_exactly():
     stream.set_target(0.0, p0 + np.array([0.0, 0.0, 0.02]))
     x_end, _, _ = stream.sample(np.array([5.0]))
     np.testing.assert_allclose(x_end[0], p0 + [0.0, 0.0, 0.02], atol=1e-8)
+
+
+def test_a_horizon_spreads_a_step_over_it_consistent_and_within_limits():
+    fast = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS)
+    slow = trajectories.Stream([0.0, 0.0, 0.0], **LIMITS, horizon=0.5)
+    t = np.arange(0.0, 1.0, 1e-4)
+    for stream in (fast, slow):
+        stream.set_target(0.0, [0.01, 0.0, 0.0])
+        check_consistent(stream, t, tol_v=1e-6, tol_a=2.5e-3, pose=False)
+        check_limits(stream, t, LIMITS)
+    _, _, a = slow.sample(t)
+    _, _, a_fast = fast.sample(t)
+    before, _, _ = slow.sample(np.array([0.45]))
+    at, v_at, _ = slow.sample(np.array([0.5, 0.6]))
+    assert 0.01 - before[0, 0] > 1e-5  # still on its way 50 ms before the horizon
+    assert np.allclose(at[:, 0], 0.01, atol=1e-12) and np.all(np.abs(v_at) < 1e-12)
+    assert np.abs(a).max() < 0.3 * np.abs(a_fast).max()  # 1 cm in 0.5 s, not time-optimal
+    # mid-motion, to a moving point: met where it has moved to, then moving with it
+    slow.set_target(0.2, [0.0, 0.02, 0.0], velocity=[0.0, 0.05, 0.0])
+    t = np.arange(0.2, 2.0, 1e-4)  # the motion from the new target's time on
+    check_consistent(slow, t, tol_v=1e-6, tol_a=2.5e-3, pose=False)
+    check_limits(slow, t, LIMITS)
+    x, v, _ = slow.sample(np.array([2.0]))
+    assert np.allclose(x[0], [0.0, 0.02 + 1.8 * 0.05, 0.0], atol=1e-6)
+    assert np.allclose(v[0], [0.0, 0.05, 0.0], atol=1e-12)
+    assert slow.record()["horizon"] == 0.5
+
+
+def test_a_pose_stream_with_a_horizon_is_consistent():
+    start = ([0.4, 0.0, 0.5], pin.exp3(np.array([np.pi, 0.0, 0.0])))
+    stream = trajectories.Stream(start, **POSE_LIMITS, horizon=0.2)
+    stream.set_target(0.0, [0.45, 0.05, 0.45, 2.6, 0.5, 0.3])
+    stream.set_target(0.1, [0.4, 0.0, 0.5, 3.0, -0.3, 0.0])
+    t = np.arange(0.1, 2.0, 1e-4)
+    check_consistent(stream, t, tol_v=1e-6, tol_a=5e-3, pose=True)
+    x, _, _ = stream.sample(np.array([2.0]))
+    assert np.allclose(x[0, :3], [0.4, 0.0, 0.5], atol=1e-9)
+    end = pin.exp3(np.array([3.0, -0.3, 0.0]))
+    assert np.linalg.norm(pin.log3(pin.exp3(x[0, 3:]) @ end.T)) < 1e-9
+
+
+@pytest.mark.parametrize(
+    "kwargs, message",
+    [
+        ({**LIMITS, "horizon": -0.1}, "expected a horizon >= 0 s"),
+        ({**LIMITS, "horizon": "long"}, "horizon"),
+        ({**LIMITS, "horizon": float("nan")}, "horizon"),
+        ({"horizon": 0.1}, "a horizon needs the filter's limits"),
+    ],
+)
+def test_bad_horizons_are_refused(kwargs, message):
+    with pytest.raises(InvalidInput, match=message):
+        trajectories.Stream([0.0, 0.0, 0.0], **kwargs)
+
+
+@pytest.mark.slow
+def test_a_horizon_with_the_velocity_estimate_gets_closer_to_the_true_hand_floor():
+    """TIK on the example's stream, peaks from 0.5 s on (the start left out, for the filter,
+    the raw target and the true hand alike): re-plans over 0.1 s with the velocity from the
+    last 0.1 s of samples cut the raw peak by at least 35 % of what following the true hand
+    allows, with less lag than the time-optimal filter; that one gets about 25 %."""
+    sys.path.insert(0, "examples")
+    try:
+        from streamed_target import run_stream, true_hand_peak
+    finally:
+        sys.path.pop(0)
+    raw = run_stream("tik", 3.0, raw=True, verbose=False)["peak_qddot_after"]
+    _, exact = true_hand_peak("tik", 3.0)
+    optimal = run_stream("tik", 3.0, raw=False, verbose=False)
+    gentle = run_stream("tik", 3.0, raw=False, verbose=False, horizon=0.1, velocity_window=0.1)
+    ceiling = raw / exact
+    assert raw / gentle["peak_qddot_after"] >= 0.35 * ceiling
+    assert raw / optimal["peak_qddot_after"] < 0.3 * ceiling
+    assert gentle["rms"] < optimal["rms"]
