@@ -22,6 +22,18 @@ the singular values of ``J_l`` are at most 1, so ``|w| <= |phidot| <= sqrt(3) w_
 w_max^2) / 6``, where ``|phi|`` is the turn since the last target (0 when a profile
 starts). For a norm bound on ``w``, pass ``w_max / sqrt(3)``.
 
+With a ``horizon`` ``T`` [s] each new target's profile lasts ``T`` instead of the least
+time: it reaches the target (or the moving point, then at ``p + v T``) at ``T`` under the
+least limits that make it, the acceleration and jerk limits scaled by a common factor
+``2**s`` (``s`` in ``[-LIMIT_OCTAVES, 0]`` by bisection, the acceleration limit kept at least
+at the current acceleration); if even the full limits arrive later, ``2 T``, then ``4 T``,
+then the time-optimal profile. Why: a time-optimal re-plan is bang-bang in jerk and runs at
+the acceleration limit, so each noisy sample and each catch-up after a lost one is a burst
+at the limit; spread over ``T`` a correction ``dx`` needs about ``4 dx / T^2``. Ruckig's
+``minimum_duration`` alone does not do it: it stretches the profile but keeps its jerk at
+the limit (a horizon of up to 0.1 s at the full limits left the example's peak as it was).
+The cost is about ten Ruckig calculations per target instead of one.
+
 Without limits (``Stream(start)``) there is no filter: ``x_d`` jumps to each target with
 ``xdot_d = xddot_d = 0`` (the raw target, for comparison; Ruckig is then not needed).
 """
@@ -75,10 +87,12 @@ class Stream:
         velocity_window: A target sent without a velocity gets the slope of the
             least-squares line through the targets of the last ``velocity_window`` seconds
             [s] (rotations as ``log3(R_i R^T)`` about the newest); 0: none (velocity 0).
+        horizon: How long each new target's profile takes [s], at the least limits that
+            make it (see the module docstring); 0: the time-optimal profile.
         t0: Time of the start [s].
 
     Raises:
-        InvalidInput: Bad start or limits. MissingExtra: no Ruckig (the ``motion`` extra).
+        InvalidInput: Bad start, limits or horizon. MissingExtra: no Ruckig (the ``motion`` extra).
     """
 
     streamed = True
