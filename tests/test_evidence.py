@@ -147,3 +147,54 @@ def test_update_docs_keeps_the_committed_evidence_section(tmp_path):
     text = update_docs(out / "REPORT.md", docs).read_text()
     assert text.startswith("# new") and "full size" in text and "small sample" not in text
     assert text.rstrip().endswith("new")
+
+
+def test_a_part_of_the_study_is_chosen_by_arm_and_kind_of_error():
+    todo, _ = units(3, 1.0, arms=["UR5"], errors=["none", "measurement noise"])
+    assert {ARMS[u.arm].name for u in todo} == {"UR5"}
+    assert sorted(CONDITIONS[u.condition].error for u in todo) == ["measurement noise"] * 3 + [
+        "none"
+    ]
+    with pytest.raises(evidence.InvalidInput, match="no arm 'ur6'; expected one of"):
+        units(1, 1.0, arms=["ur6"])
+    with pytest.raises(evidence.InvalidInput, match="no kind of error 'noise'"):
+        units(1, 1.0, errors=["noise"])
+
+
+def _comparable(rows):
+    """Rows without their wall time, NaN made comparable, in a fixed order."""
+    out = [
+        {k: ("nan" if isinstance(v, float) and math.isnan(v) else v) for k, v in row.items()}
+        for row in rows
+    ]
+    for row in out:
+        del row["wall_s"]
+    return sorted(out, key=lambda r: (r["arm"], r["condition"], r["run"], r["law"]))
+
+
+@pytest.mark.slow
+def test_a_dask_local_cluster_gives_the_rows_of_local_processes():
+    """``--scheduler``: a real LocalCluster (2 worker processes on 127.0.0.1) runs a part of
+    the study and returns exactly the rows one local process gives (seeded per unit)."""
+    from distributed import LocalCluster
+
+    part = {
+        "arms": ["three-link"],
+        "errors": ["none", "Jacobian offset", "measurement noise", "delay 2"],
+    }
+    local, local_info = evidence.run_study(2, duration=0.6, workers=1, **part)
+    with LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    ) as cluster:
+        address = cluster.scheduler_address
+        assert address.startswith("tcp://127.0.0.1:")
+        remote, remote_info = evidence.run_study(2, duration=0.6, scheduler=address, **part)
+    assert remote_info["where"] == f"Dask scheduler {address}"
+    assert remote_info["units"] == local_info["units"] == 6
+    assert len(local) == 6 * len(evidence.study_laws())
+    assert all(r["success"] for r in local)
+    assert _comparable(remote) == _comparable(local)

@@ -301,16 +301,45 @@ def _row(unit: Unit, law: str, result: Any, message: str, wall: float) -> dict[s
 
 
 # ----------------------------------------------------------------------- running the study
-def units(runs: int, duration: float, seed: int = SEED) -> tuple[list[Unit], list[str]]:
-    """Every unit of the study, and a note per condition left out (and why)."""
+def units(
+    runs: int,
+    duration: float,
+    seed: int = SEED,
+    *,
+    arms: Sequence[str] | None = None,
+    errors: Sequence[str] | None = None,
+) -> tuple[list[Unit], list[str]]:
+    """Every unit of the study, and a note per condition left out (and why).
+
+    ``arms`` (names of :data:`ARMS`) and ``errors`` (:attr:`Condition.error` values) keep
+    a part of the study; ``None`` keeps all.
+
+    Raises:
+        InvalidInput: An arm or a kind of error the study does not have.
+    """
+    arm_names = [a.name for a in ARMS]
+    kinds = [c.error for c in CONDITIONS]
+    for given, known, what in ((arms, arm_names, "arm"), (errors, kinds, "kind of error")):
+        unknown = [x for x in given or () if x not in known]
+        if unknown:
+            raise InvalidInput(
+                f"the study has no {what} {unknown[0]!r}; expected one of: {', '.join(known)}"
+            )
     out, skipped = [], []
     for c, condition in enumerate(CONDITIONS):
+        if errors is not None and condition.error not in errors:
+            continue
         why = condition.available()
         if why:
             skipped.append(f"{condition.name}: {why}")
             continue
         count = runs if condition.random else 1
-        out += [Unit(a, c, r, duration, seed) for a in range(len(ARMS)) for r in range(count)]
+        out += [
+            Unit(a, c, r, duration, seed)
+            for a in range(len(ARMS))
+            if arms is None or ARMS[a].name in arms
+            for r in range(count)
+        ]
     return out, skipped
 
 
@@ -321,17 +350,23 @@ def run_study(
     workers: int | None = None,
     scheduler: str | None = None,
     progress: Callable[[str], None] | None = None,
+    arms: Sequence[str] | None = None,
+    errors: Sequence[str] | None = None,
 ) -> tuple[list[dict[str, Any]], dict[str, Any]]:
     """Run the study; returns its rows and how it ran (sizes, wall time, machine).
 
+    ``arms`` and ``errors`` run a part of it (:func:`units`). The rows do not depend on
+    where they ran: local processes and a Dask cluster give the same numbers.
+
     Raises:
-        InvalidInput: ``runs < 1``, a bad ``workers``, or an unreachable ``scheduler``.
+        InvalidInput: ``runs < 1``, a bad ``workers``, an unknown arm or kind of error, or
+            an unreachable ``scheduler``.
     """
     if isinstance(runs, bool) or not isinstance(runs, int) or runs < 1:
         raise InvalidInput(f"expected runs as an integer >= 1, got {runs!r}")
     if workers is not None and (isinstance(workers, bool) or int(workers) < 1):
         raise InvalidInput(f"expected workers >= 1, got {workers!r}")
-    todo, skipped = units(runs, duration)
+    todo, skipped = units(runs, duration, arms=arms, errors=errors)
     load_before = os.getloadavg()[0]
     start = time.perf_counter()
     rows: list[dict[str, Any]] = []
