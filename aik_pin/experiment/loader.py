@@ -542,7 +542,10 @@ def result_stem(exp: Experiment, label: str) -> str:
 
 
 def run_experiment(
-    exp: Experiment, *, progress: Callable[[str], None] | None = None
+    exp: Experiment,
+    *,
+    progress: Callable[[str], None] | None = None,
+    compiled: bool | None = None,
 ) -> list[TrackingResult]:
     """Run every ``[[controller]]`` of ``exp`` on the same case.
 
@@ -552,6 +555,7 @@ def run_experiment(
     Args:
         exp: A parsed experiment.
         progress: Called with one line of text after each controller's run.
+        compiled: As :func:`aik_pin.track`.
 
     Returns:
         One result per controller, in file order, labelled as in the file.
@@ -591,6 +595,7 @@ def run_experiment(
             plant=build_plant(exp.plant),  # a fresh plant per law
             label=spec.label,
             joint_limits=limits,
+            compiled=compiled,
         )
         results.append(result)
         if progress is not None:

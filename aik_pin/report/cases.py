@@ -21,6 +21,7 @@ from ..controllers.tuning import matched_gains
 from ..experiment.loader import load_experiment, run_experiment
 from ..experiment.plant import parse_plant
 from ..experiment.schema import ControllerSpec
+from ..sim.compiled import batch_wants
 from ..sim.results import TrackingResult
 from ..uncertainty import from_table
 
@@ -94,7 +95,7 @@ def run_case(item: Case, results_dir: str, examples: str) -> list[str]:
     if item.get("plant") is not None:
         exp = dataclasses.replace(exp, plant=parse_plant(item["plant"]))
     stems = []
-    for result in run_experiment(exp):
+    for result in run_experiment(exp, compiled=batch_wants()):  # the report's many runs
         stem = file_stem(f"{item['key']}__{result.label}")
         result.save(Path(results_dir) / stem)
         stems.append(stem)
@@ -137,14 +138,21 @@ def run_cases(
 
 
 # ----------------------------------------------------------------------- the studies
-def paper_cases(groups: Iterable[str], *, refine: int = 2) -> list[Case]:
-    """Each paper experiment as written, and again with ``dt / refine`` (convergence)."""
+#: The convergence check's second run of each paper experiment: its step times this.
+COARSEN = 2
+
+
+def paper_cases(groups: Iterable[str]) -> list[Case]:
+    """Each paper experiment as written, and again at ``COARSEN * dt`` (the convergence
+    check: the change between the two bounds the error of the run as written, at a quarter
+    of the cost of a run at ``dt / 2``)."""
     out = []
     for group in groups:
         for name in GROUPS[group]:
             exp = load_experiment(EXAMPLES / f"{name}.toml")
             out.append(case(name, name))
-            out.append(case(name, f"{name}@fine", simulation={"dt": exp.simulation.dt / refine}))
+            coarse = {"dt": exp.simulation.dt * COARSEN}
+            out.append(case(name, f"{name}@coarse", simulation=coarse))
     return out
 
 

@@ -21,6 +21,7 @@ from pathlib import Path
 import numpy as np
 
 from .. import plotting, resources
+from ..bench.collision import obstacle_rows
 from ..controllers.analysis import closed_loop_poles
 from ..errors import InvalidInput, MissingExtra
 from ..experiment.loader import build_controller
@@ -39,6 +40,8 @@ from .cases import (
     run_cases,
     sweep_cases,
 )
+from .collision import EXPERIMENT as COLLISION_CASE
+from .collision import collision_section
 from .conclusions import conclusions
 from .dynamics import dynamic_cases, dynamics_figure, dynamics_section
 from .limits import limits_cases, limits_section
@@ -143,6 +146,9 @@ def reproduce(
         )
     if which == "all":
         sections.append(limits_section(runs, figures, out))
+        if say:
+            say(f"collision: examples/{COLLISION_CASE}.toml, every law without and with avoidance")
+        sections.append(collision_section(obstacle_rows(), figures, out))
         if say:
             say(f"evidence study: {evidence.SMALL_RUNS} run(s) per random cell")
         rows, info = evidence.run_study(

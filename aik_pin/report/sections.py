@@ -13,7 +13,7 @@ from ..model import robots
 from ..sim.metrics import AFTER_T
 from ..sim.results import TrackingResult
 from . import paper_data
-from .cases import FAIR_OMEGA, FAIR_SCENARIOS, GROUPS, SWEEP_DT, fair_controller
+from .cases import COARSEN, FAIR_OMEGA, FAIR_SCENARIOS, GROUPS, SWEEP_DT, fair_controller
 from .format import (
     IMPLIED,
     TITLES,
@@ -343,24 +343,27 @@ def convergence_section(runs: Runs) -> str:
         for name in group:
             if name not in runs:
                 continue
-            for coarse, fine in zip(runs[name], runs[f"{name}@fine"], strict=True):
+            for written, coarse in zip(runs[name], runs[f"{name}@coarse"], strict=True):
                 worst = 0.0
                 for m in ("ISE", "IAE", "ITAE", "max_abs"):
-                    a, b = np.asarray(coarse.metrics[m]), np.asarray(fine.metrics[m])
+                    a, b = np.asarray(written.metrics[m]), np.asarray(coarse.metrics[m])
                     scale = np.maximum(np.abs(a), 1e-12)
                     worst = max(worst, float(np.max(np.abs(a - b) / scale)))
                 flag = (
                     ""
                     if worst <= 0.02
-                    else (" (switching term)" if coarse.law == "sosmik" else " **> 2 %**")
+                    else (" (switching term)" if written.law == "sosmik" else " **> 2 %**")
                 )
-                rows.append([name, coarse.label, fmt(coarse.dt), f"{100 * worst:.3g} %{flag}"])
+                rows.append([name, written.label, fmt(written.dt), f"{100 * worst:.3g} %{flag}"])
     return "\n\n".join(
         [
             "## Integration step: convergence check",
-            "Each paper experiment ran again with half the step. Largest relative change of any "
-            "reported metric (ISE, IAE, ITAE, max |e|, any axis):",
-            table(("experiment", "law", "dt [s]", "largest change at dt/2"), rows),
+            f"Each paper experiment ran again with {COARSEN} times the step. Largest relative "
+            "change of any reported metric (ISE, IAE, ITAE, max |e|, any axis). The run as "
+            "written is closer to the exact one than that: halving the step cuts RK4's error "
+            "about 16-fold and the metrics' trapezoidal sums about 4-fold, so its error is "
+            "at most about a third of the change listed.",
+            table(("experiment", "law", "dt [s]", f"largest change at {COARSEN} dt"), rows),
             "SOSMIK's `Kr sign(sdot)` switches at the step rate: its chattering index grows like "
             "1/dt and its error metrics move with dt; that is the switching term, not the "
             "integrator.",

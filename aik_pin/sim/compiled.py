@@ -88,6 +88,14 @@ def wanted(evaluations: float) -> bool:
     return available()
 
 
+def batch_wants() -> bool:
+    """Whether a process that runs many runs (a sweep's worker, ``aik-pin reproduce``) has
+    each take the compiled path, whatever its length: yes unless ``AIK_PIN_COMPILED=0`` or
+    numba is missing. The kernels load once per process, so short runs gain too (a 4000-step
+    three-link run: about 7 times less CPU); the numbers are those of the readable path."""
+    return mode() != "0" and available()
+
+
 def tracker_wants(choice: bool | None) -> bool:
     """Whether a :class:`~aik_pin.sim.tracker.Tracker` takes the compiled path, decided at
     its reset and fixed until the next one: ``choice`` when given; else from

@@ -24,6 +24,7 @@ from ..renames import renamed_keywords
 from ..trajectories import Trajectory
 from ..uncertainty import Uncertainty
 from ..uncertainty.signals import SignalChain, split_signals
+from . import compiled as compiled_path
 from .closed_loop import ClosedLoop, stack_desired
 from .desired import sample_trajectory
 from .integrators import Divergence, Recorder, euler, rk4
@@ -137,6 +138,7 @@ def track(
     label: str = "",
     joint_limits: JointLimits | bool | None = None,
     anti_windup: bool = True,
+    compiled: bool | None = None,
 ) -> TrackingResult:
     """Track ``trajectory`` with ``controller`` on ``arm``.
 
@@ -171,6 +173,9 @@ def track(
             these or, when none are enforced, the arm's URDF limits.
         anti_windup: With ``joint_limits``, freeze the law's states on the task axes a limit
             holds back (see :func:`aik_pin.controllers.antiwindup.freeze_windup`).
+        compiled: The compiled step (``True``) or the readable one (``False``) where the
+            compiled one covers the loop; ``None`` chooses by the run's length
+            (:func:`aik_pin.sim.compiled.wanted`). Both give the same numbers.
 
     Returns:
         The :class:`TrackingResult`; on divergence it holds the samples up to the stop.
@@ -240,7 +245,10 @@ def track(
     loop = tracker.loop
     assert loop is not None
     if not signal_errors:  # the compiled step does not apply signal errors
-        loop.use_compiled(t.size * (4 if integrator == "rk4" and plant is None else 1))
+        if compiled is None:
+            loop.use_compiled(t.size * (4 if integrator == "rk4" and plant is None else 1))
+        else:
+            loop.take_compiled(compiled_path.tracker_wants(bool(compiled)))
     unreachable = unreachable_mask(tracker.measured_arm, x_d)
     notes: list[str] = []
     if unreachable.any():
