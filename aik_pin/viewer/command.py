@@ -23,10 +23,12 @@ from typing import Any
 import numpy as np
 
 from .. import resources
+from ..collision.obstacle import Obstacle
 from ..errors import AikPinError, InvalidInput
+from ..ik.loop import TaskRun
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
-from .playback import html_target, play, to_html
+from .playback import Results, html_target, play, to_html
 
 #: The shipped experiment files (the checkout's ``examples/`` or the wheel's copy).
 EXAMPLES = resources.examples_dir()
@@ -34,16 +36,19 @@ DOCS_COMMAND = "python -m aik_pin.viewer docs"
 
 
 def serve(
-    results: TrackingResult | Sequence[TrackingResult],
+    results: Results,
     arm: Arm | Sequence[Arm] | None = None,
     *,
     port: int | None = None,
     poll: float = 0.5,
     notes: list[warnings.WarningMessage] | None = None,
+    obstacles: Sequence[Obstacle] | None = None,
 ) -> None:
-    """Play results on a loopback meshcat server until Ctrl-C (or SIGTERM), then stop it.
+    """Play results (or multi-task runs) on a loopback meshcat server until Ctrl-C (or
+    SIGTERM), then stop it.
 
-    ``notes``: warnings recorded while the scene is built, printed before the URL.
+    ``notes``: warnings recorded while the scene is built, printed before the URL;
+    ``obstacles``: drawn as by :func:`~aik_pin.viewer.play`.
     """
 
     def interrupt(*_: Any) -> None:
@@ -52,7 +57,7 @@ def serve(
     previous = signal.signal(signal.SIGTERM, interrupt)
     signal.signal(signal.SIGINT, signal.default_int_handler)  # even if started ignoring it
     try:
-        with play(results, arm, port=port) as player:
+        with play(results, arm, port=port, obstacles=obstacles) as player:
             if notes is not None:
                 _print_notes(notes)
             print(f"aik-pin view: serving {player.url} (Ctrl-C to stop)", flush=True)
@@ -64,16 +69,28 @@ def serve(
         signal.signal(signal.SIGTERM, previous)
 
 
-def _load(args: Any) -> tuple[list[TrackingResult], Arm | list[Arm] | None]:
-    results: list[TrackingResult] = []
+def _load(
+    args: Any,
+) -> tuple[list[TrackingResult | TaskRun], Arm | list[Arm] | None, list[Obstacle]]:
+    """The results to play, their arms (``None``: rebuilt from the results) and the
+    obstacles: an experiment file's runs (a file with ``[[task]]`` tables runs its tasks,
+    its ``[[obstacle]]`` tables drawn) and the ``--result`` files."""
+    results: list[TrackingResult | TaskRun] = []
     arms: list[Arm] = []
+    obstacles: list[Obstacle] = []
     if getattr(args, "file", None):
-        from ..experiment.loader import build_arm, load_experiment, run_experiment
+        from ..experiment.loader import (
+            build_arm,
+            load_experiment,
+            run_experiment,
+            run_task_experiment,
+        )
 
         exp = load_experiment(args.file)
-        run = run_experiment(exp)
-        results += run
-        arms += [build_arm(exp)] * len(run)
+        runs = run_task_experiment(exp) if exp.multi_task else run_experiment(exp)
+        results += runs
+        arms += [build_arm(exp)] * len(runs)
+        obstacles += exp.obstacles
     for path in getattr(args, "result", None) or []:
         res = TrackingResult.load(path)
         results.append(res)
@@ -83,7 +100,7 @@ def _load(args: Any) -> tuple[list[TrackingResult], Arm | list[Arm] | None]:
             arms.append(arm_for(res))
     if not results:
         raise InvalidInput("expected an experiment file or --result NPZ, got neither")
-    return results, (arms or None)
+    return results, (arms or None), obstacles
 
 
 def serves(args: Any) -> bool:
@@ -98,7 +115,8 @@ def view_command(args: Any) -> int:
     """``aik-pin view [FILE] [--result NPZ]... [--html OUT] [--serve] [--port N]``.
 
     ``--html OUT`` writes the page and returns; the server runs when no ``--html`` is
-    given, or with ``--serve``.
+    given, or with ``--serve``. A file with ``[[task]]`` tables plays every controller's
+    run with its ``[[obstacle]]`` tables.
 
     Raises:
         AikPinError: Bad input (no results, a missing or broken result file, a bad
@@ -106,15 +124,16 @@ def view_command(args: Any) -> int:
     """
     if getattr(args, "html", None):
         html_target(args.html)  # before any work: a missing folder is not created
-    results, arms = _load(args)
+    results, arms, obstacles = _load(args)
     with warnings.catch_warnings(record=True) as notes:
         warnings.simplefilter("always", UserWarning)
         if getattr(args, "html", None):
-            out = to_html(results, args.html, arms)
+            out = to_html(results, args.html, arms, obstacles=obstacles)
             _print_notes(notes)
             print(f"aik-pin view: wrote {out}")
         if serves(args):
-            serve(results, arms, port=getattr(args, "port", None), notes=notes)
+            port = getattr(args, "port", None)
+            serve(results, arms, port=port, notes=notes, obstacles=obstacles)
     return 0
 
 

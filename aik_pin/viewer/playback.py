@@ -1,4 +1,4 @@
-"""``play`` and ``to_html``: meshcat playback of tracking results."""
+"""``play`` and ``to_html``: meshcat playback of tracking results and multi-task runs."""
 
 from __future__ import annotations
 
@@ -18,21 +18,28 @@ import umsgpack
 
 from ..collision.obstacle import Obstacle
 from ..errors import InvalidInput, UnknownName
+from ..ik.loop import TaskRun
 from ..model import robots
 from ..model.arm import Arm
 from ..sim.results import TrackingResult
 from . import scene, shapes
 from .obstacles import NEAR, check_obstacles
 from .server import Server, probe, start_server
+from .task_runs import TaskRunView, view_of
+
+#: What :func:`play` and :func:`to_html` take: one result or run, or a sequence of them.
+Results = TrackingResult | TaskRun | Sequence[TrackingResult | TaskRun]
 
 
-def arm_for(result: TrackingResult) -> Arm:
-    """Rebuild the arm a result was tracked on from ``result.arm``.
+def arm_for(result: TrackingResult | TaskRun | TaskRunView) -> Arm:
+    """Rebuild the arm a result (or a multi-task run) was tracked on from ``result.arm``.
 
     Raises:
         UnknownName: The name is neither a builtin arm nor an example-robot-data robot;
             pass ``arm=`` to :func:`play` or :func:`to_html` for such results.
     """
+    if isinstance(result, TaskRun):
+        result = view_of(result)
     if result.arm in robots.BUILTINS:
         return robots.builtin(result.arm)
     try:
@@ -46,14 +53,20 @@ def arm_for(result: TrackingResult) -> Arm:
         ) from None
 
 
-def _results(results: TrackingResult | Sequence[TrackingResult]) -> list[TrackingResult]:
-    out = [results] if isinstance(results, TrackingResult) else list(results)
-    if not out or not all(isinstance(r, TrackingResult) for r in out):
-        raise InvalidInput(f"expected one or more TrackingResult, got {results!r}")
+def _results(results: Results) -> list[scene.Played]:
+    """The results as the scene plays them: each :class:`~aik_pin.TaskRun` as its view."""
+    items = [results] if isinstance(results, (TrackingResult, TaskRun)) else list(results)
+    out: list[scene.Played] = []
+    for r in items:
+        if not isinstance(r, (TrackingResult, TaskRun)):
+            raise InvalidInput(f"expected one or more TrackingResult or TaskRun, got {results!r}")
+        out.append(view_of(r) if isinstance(r, TaskRun) else r)
+    if not out:
+        raise InvalidInput(f"expected one or more TrackingResult or TaskRun, got {results!r}")
     return out
 
 
-def _arms(results: list[TrackingResult], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
+def _arms(results: list[scene.Played], arm: Arm | Sequence[Arm] | None) -> list[Arm]:
     if arm is None:
         arms = [arm_for(r) for r in results]
     elif isinstance(arm, Arm):
@@ -62,6 +75,10 @@ def _arms(results: list[TrackingResult], arm: Arm | Sequence[Arm] | None) -> lis
         arms = list(arm)
     if len(arms) != len(results):
         raise InvalidInput(f"expected {len(results)} arms (one per result), got {len(arms)}")
+    # a multi-task run's arm has the drawn task's frame as its end effector
+    arms = [
+        r.fit(a) if isinstance(r, TaskRunView) else a for r, a in zip(results, arms, strict=True)
+    ]
     for res, a in zip(results, arms, strict=True):
         if res.q.ndim != 2 or res.q.shape[1] != a.nq:
             raise InvalidInput(
@@ -117,7 +134,7 @@ class Player:
 
 
 def play(
-    results: TrackingResult | Sequence[TrackingResult],
+    results: Results,
     arm: Arm | Sequence[Arm] | None = None,
     *,
     open_browser: bool = False,
@@ -131,7 +148,9 @@ def play(
     """Load results into a meshcat viewer served on 127.0.0.1 (its URL is ``Player.url``).
 
     Args:
-        results: One result or several; several play in sync, one translucent arm each.
+        results: One result or several (:class:`~aik_pin.TrackingResult` or
+            :class:`~aik_pin.TaskRun`); several play in sync, one translucent arm each. A
+            run's path is that of its first frame task with position rows (none without).
         arm: The arm (or one per result); rebuilt from ``result.arm`` by default.
         open_browser: Open the page in the default web browser.
         zmq_url: Connect to this running meshcat server instead of starting one.
@@ -144,8 +163,8 @@ def play(
         near: Distance [m] under which a link and an obstacle are drawn near contact.
 
     Raises:
-        InvalidInput: No result, a result that does not fit its arm, a bad rate, a bad
-            obstacle or ``near``, or no server answering.
+        InvalidInput: No result, a result that does not fit its arm (its joints, or a run's
+            task frame), a bad rate, a bad obstacle or ``near``, or no server answering.
         UnknownName: An arm that cannot be rebuilt from its name.
     """
     res = _results(results)
@@ -179,7 +198,7 @@ def play(
 
 
 def to_html(
-    results: TrackingResult | Sequence[TrackingResult],
+    results: Results,
     path: str | os.PathLike[str],
     arm: Arm | Sequence[Arm] | None = None,
     *,

@@ -13,6 +13,10 @@ Scene tree (under meshcat's root ``/meshcat``)::
     aik/obstacles/<name>/...        obstacles, red while a link is near contact, and
     aik/contacts/<slug>             a rod across the nearest pair (:mod:`.obstacles`)
 
+A multi-task run (:class:`aik_pin.TaskRun`) plays through :class:`.task_runs.TaskRunView`:
+its path is its first frame task's with position rows, and a run without one has no path
+or marker.
+
 All arms play in one meshcat ``Animation`` whose frame ``k`` is the time ``k / rate`` [s],
 so playback runs at real-time speed and the results stay in sync.
 """
@@ -36,20 +40,24 @@ from ..style import LAW_NAMES, law_rank
 from . import obstacles as obstacle_scene
 from . import shapes, staging
 from .meshes import warn_missing
+from .task_runs import TaskRunView
+
+#: What the scene plays: a single-task result, or a multi-task run's view.
+Played = TrackingResult | TaskRunView
 
 
 @dataclass(frozen=True)
 class Entry:
     """One result placed in the scene."""
 
-    result: TrackingResult
+    result: Played
     arm: Arm
     label: str
     slug: str
     color: int
 
 
-def make_entries(results: list[TrackingResult], arms: list[Arm]) -> list[Entry]:
+def make_entries(results: list[Played], arms: list[Arm]) -> list[Entry]:
     """Pair results with arms, colours and unique, path-safe names, in the legend order
     of :data:`~aik_pin.style.LAW_ORDER`."""
     pairs = sorted(zip(results, arms, strict=True), key=lambda pair: law_rank(pair[0].law))
@@ -67,34 +75,45 @@ def make_entries(results: list[TrackingResult], arms: list[Arm]) -> list[Entry]:
     return entries
 
 
-def frame_indices(result: TrackingResult, times: np.ndarray) -> np.ndarray:
+def frame_indices(result: Played, times: np.ndarray) -> np.ndarray:
     """Index of the recorded sample nearest to each display time (held after the end)."""
     idx = np.rint((times - result.t[0]) / result.dt).astype(int)
     return np.clip(idx, 0, result.steps - 1)
 
 
-def _positions(arm: Arm, q: np.ndarray, task_x: np.ndarray) -> np.ndarray:
-    """End-effector positions, shape (N, 3): task coordinates where the task has them,
-    the frame's placement (forward kinematics of ``q``) for the other axes."""
+def _positions(arm: Arm, q: np.ndarray, task_x: np.ndarray, rows: tuple[int, ...]) -> np.ndarray:
+    """End-effector positions, shape (N, 3): task coordinates where the task has them
+    (column ``k`` of ``task_x`` is the world axis ``rows[k]``, those >= 3 are not
+    positions), the frame's placement (forward kinematics of ``q``) for the other axes."""
     out = np.empty((len(q), 3))
     for k, qk in enumerate(q):
         out[k] = arm.placement(qk).translation
-    for col, row in enumerate(arm.task.rows):
+    for col, row in enumerate(rows):
         if row < 3:
             out[:, row] = task_x[:, col]
     return out
 
 
+def has_path(result: Played) -> bool:
+    """Whether the result has an end-effector path to draw (a multi-task run may not)."""
+    return not isinstance(result, TaskRunView) or result.has_path
+
+
 def paths(entry: Entry, max_points: int = 1500) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Desired and traced positions, each shape (n, 3), and their sample indices."""
+    """Desired and traced positions, each shape (n, 3) (n = 0 without a path), and their
+    sample indices."""
     res = entry.result
     idx = np.unique(np.rint(np.linspace(0, res.steps - 1, min(res.steps, max_points))))
     idx = idx.astype(int)
+    if not has_path(res):
+        return np.zeros((0, 3)), np.zeros((0, 3)), idx[:0]
+    rows = res.rows if isinstance(res, TaskRunView) else tuple(entry.arm.task.rows)
     q = np.asarray(res.q)[idx]
-    return _positions(entry.arm, q, res.x_d[idx]), _positions(entry.arm, q, res.x[idx]), idx
+    desired = _positions(entry.arm, q, res.x_d[idx], rows)
+    return desired, _positions(entry.arm, q, res.x[idx], rows), idx
 
 
-def onset_time(result: TrackingResult) -> float | None:
+def onset_time(result: Played) -> float | None:
     """Earliest start ``at`` [s] of the result's uncertainty inside the run, if any."""
     starts = [float(u.get("at", 0.0)) for u in result.uncertainty]
     inside = [a for a in starts if result.t[0] < a <= result.t[-1]]
@@ -149,6 +168,8 @@ def build(
     drawn: list[np.ndarray] = []
     for entry, (desired, traced, idx) in zip(entries, drawn_paths, strict=True):
         points += [desired, traced]
+        if not len(traced):
+            continue  # a multi-task run without a frame task with position rows
         if not any(d.shape == desired.shape and np.allclose(d, desired) for d in drawn):
             vis[f"aik/desired/{len(drawn)}"].set_object(
                 shapes.tube(desired, 0.005 * size), shapes.flat(shapes.DESIRED_COLOR, 0.45)
@@ -217,8 +238,10 @@ def _animate(
             obstacle_scene.draw_contact(vis, entry.slug, 0.002 * size)
         opaque = not several or focus in (entry.label, entry.slug)
         viz = _load_arm(vis, entry, 1.0 if opaque else 0.4, tint=several)
-        marker = vis[f"aik/markers/{entry.slug}"]
-        marker.set_object(mg.Sphere(0.012 * size), mg.MeshPhongMaterial(color=entry.color))
+        marked = has_path(entry.result)
+        if marked:
+            marker = vis[f"aik/markers/{entry.slug}"]
+            marker.set_object(mg.Sphere(0.012 * size), mg.MeshPhongMaterial(color=entry.color))
         model, data = entry.arm.model, entry.arm.model.createData()
         gdata = viz.visual_model.createData()
         q_all = np.asarray(entry.result.q)
@@ -235,8 +258,9 @@ def _animate(
                         T = gdata.oMg[g_id].homogeneous.copy()
                         T[:3, :3] = T[:3, :3] @ np.diag(obj.meshScale)
                         node[viz.getViewerNodeName(obj, pin.GeometryType.VISUAL)].set_transform(T)
-                    ee = data.oMf[entry.arm.frame_id].translation
-                    node[f"aik/markers/{entry.slug}"].set_transform(_translation(ee))
+                    if marked:
+                        ee = data.oMf[entry.arm.frame_id].translation
+                        node[f"aik/markers/{entry.slug}"].set_transform(_translation(ee))
                     for path, joint, column in held:
                         shown = bool(entry.result.at_bound[i, column])  # type: ignore[index]
                         scale = 1.0 if shown else 1e-6  # hidden: shrunk to a point
