@@ -85,7 +85,7 @@ def _arms(results: list[scene.Played], arm: Arm | Sequence[Arm] | None) -> list[
                 f"expected results with nq = {a.nq} for arm {a.name!r}, "
                 f"got q of shape {res.q.shape}"
             )
-        if res.task and res.task != a.task.name:
+        if isinstance(res, TrackingResult) and res.task and res.task != a.task.name:
             raise InvalidInput(f"expected a result of task {a.task.name!r}, got {res.task!r}")
     return arms
 

@@ -9,6 +9,7 @@ the desired and traced end-effector positions, the joints at a bound, the law an
 
 from __future__ import annotations
 
+import dataclasses
 from dataclasses import dataclass
 from typing import Any
 
@@ -16,7 +17,6 @@ import numpy as np
 
 from ..errors import InvalidInput
 from ..ik.loop import TaskRun, TaskSamples
-from ..model import robots
 from ..model.arm import Arm
 
 #: Position axes of a frame task, in world axes.
@@ -112,8 +112,8 @@ class TaskRunView:
         return np.asarray(samples, dtype=float)[:, columns]
 
     def fit(self, arm: Arm) -> Arm:
-        """``arm`` with the drawn task's frame as its end effector (``arm`` itself when
-        nothing is drawn).
+        """``arm`` with the drawn task's frame as its end effector and a position task
+        (``arm`` itself when nothing is drawn).
 
         Raises:
             InvalidInput: The run's joints do not fit the arm, or the frame is not the arm's.
@@ -132,16 +132,7 @@ class TaskRunView:
                 f"expected arm {arm.name!r} to have the frame {self.frame!r} of the run "
                 f"{self.label!r}; it has not"
             )
-        return robots.arm_from_model(
-            arm.model,
-            self.frame,
-            self.task,
-            name=arm.name,
-            visual_model=arm.visual_model,
-            collision_model=arm.collision_model,
-            source=arm.source,
-            urdf=arm.urdf,
-        )
+        return dataclasses.replace(arm, frame=self.frame, task=self.task)  # the whole model
 
 
 def drawn_task(run: TaskRun) -> TaskSamples | None:
