@@ -18,6 +18,7 @@ import numpy as np
 from ..errors import InvalidInput
 from ..ik.loop import TaskRun, TaskSamples
 from ..model.arm import Arm
+from ..model.tasks import get_task
 
 #: Position axes of a frame task, in world axes.
 POSITION_AXES = ("x", "y", "z")
@@ -132,7 +133,8 @@ class TaskRunView:
                 f"expected arm {arm.name!r} to have the frame {self.frame!r} of the run "
                 f"{self.label!r}; it has not"
             )
-        return dataclasses.replace(arm, frame=self.frame, task=self.task)  # the whole model
+        position = get_task(self.task)
+        return dataclasses.replace(arm, frame=self.frame, task=position)  # the whole model
 
 
 def drawn_task(run: TaskRun) -> TaskSamples | None:
