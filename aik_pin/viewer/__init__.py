@@ -2,7 +2,11 @@
 
 - :func:`play` loads results into a meshcat server bound to 127.0.0.1 and returns a
   :class:`Player`; :func:`to_html` writes a self-contained page; :func:`serve` plays until
-  Ctrl-C; :func:`view_command` is ``aik-pin view``.
+  Ctrl-C; :func:`view_command` is ``aik-pin view`` (a file with ``[[task]]`` tables plays
+  its runs with its ``[[obstacle]]`` tables).
+- Each takes :class:`~aik_pin.TrackingResult` objects or multi-task runs
+  (:class:`~aik_pin.TaskRun`, shown through :mod:`aik_pin.viewer.task_runs`: the path of
+  the first frame task with position rows).
 - The scene: each result's arm (URDF meshes or primitive shapes), the desired path, the
   traced end-effector path (light before the uncertainty onset, full colour after, a
   sphere at the onset) and a legend; several results play in sync, one translucent arm
