@@ -82,6 +82,11 @@ def test_the_drawn_task_is_the_first_frame_task_with_position_rows(link3_run):
     assert shown.frame == "link3" and shown.rows == (0, 1)
     np.testing.assert_array_equal(shown.x, link3_run.task("elbow").x)
     assert shown.steps == link3_run.t.size and shown.uncertainty == ()
+    # a task relative to another frame has no world positions to draw
+    elbow = link3_run.task("elbow")
+    relative = dataclasses.replace(elbow, record={**elbow.record, "relative_to": "link1"})
+    tasks = tuple(relative if t is elbow else t for t in link3_run.tasks)
+    assert task_runs.drawn_task(dataclasses.replace(link3_run, tasks=tasks)) is None
 
 
 def test_a_run_plays_with_its_task_frame_as_the_marker(link3_run, three, tmp_path):
