@@ -165,12 +165,13 @@ def _run_tasks(args: argparse.Namespace, exp: Any) -> int:
     from .experiment import build_arm, initial_configuration, run_task_experiment
     from .experiment.record import task_experiment_record
 
-    for flag, given in (("--out", args.out is not None), ("--view", args.view)):
-        if given:
-            raise InvalidExperiment(
-                f"{args.file}: {flag} takes single-task results; a file with [[task]] tables "
-                "prints its runs (--json for every metric)"
-            )
+    if args.out is not None:
+        raise InvalidExperiment(
+            f"{args.file}: --out takes single-task results; a file with [[task]] tables "
+            "prints its runs (--json for every metric)"
+        )
+    # the viewer (its extra) is found before the runs, not after them
+    serve = _lazy("aik_pin.viewer", "serve") if args.view else None
 
     def progress(line: str) -> None:
         if not args.quiet:
@@ -191,6 +192,8 @@ def _run_tasks(args: argparse.Namespace, exp: Any) -> int:
     else:
         print(f"{exp.name}" + (f": {exp.description}" if exp.description else ""))
         print(task_metrics_table(runs))
+    if serve is not None:
+        serve(runs, build_arm(exp), obstacles=list(exp.obstacles))
     return RUN_FAILED if any(not r.success for r in runs) else 0
 
 
@@ -198,7 +201,8 @@ def run_command(args: argparse.Namespace) -> int:
     """``aik-pin run FILE``: run every controller of an experiment file.
 
     A file with ``[[task]]`` tables prints one row per controller and task (or, with
-    ``--json``, each controller's ``tasks``); ``--out`` and ``--view`` are refused for it.
+    ``--json``, each controller's ``tasks``; ``--view`` plays them with the file's
+    obstacles); ``--out`` is refused for it.
 
     Returns:
         0 when every run succeeded within the arm's reach; 3 when any run failed

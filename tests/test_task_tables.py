@@ -237,14 +237,34 @@ def test_tables_that_do_not_fit_the_arm(
     assert len(err) == 1 and message in err[0], err
 
 
-def test_out_and_view_are_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
+def test_out_is_refused(tmp_path: Path, capsys: pytest.CaptureFixture[str]) -> None:
     path = tmp_path / "two.toml"
     path.write_text(two_tasks_text())
-    for flag in (["--out", str(tmp_path / "out")], ["--view"]):
-        assert cli.main(["run", str(path), *flag]) == 2
-        err = capsys.readouterr().err.strip().splitlines()
-        assert len(err) == 1 and "takes single-task results" in err[0]
+    assert cli.main(["run", str(path), "--out", str(tmp_path / "out")]) == 2
+    err = capsys.readouterr().err.strip().splitlines()
+    assert len(err) == 1 and "takes single-task results" in err[0]
     assert not (tmp_path / "out").exists()
+
+
+def test_view_serves_the_task_runs_after_the_table(
+    tmp_path: Path, capsys: pytest.CaptureFixture[str], monkeypatch: pytest.MonkeyPatch
+) -> None:
+    """``aik-pin run FILE --view`` hands every controller's TaskRun, the file's arm and its
+    obstacles to the viewer's server (replaced here by a recorder: the server itself is
+    tested in test_viewer_process.py)."""
+    import aik_pin.viewer
+
+    served: list[tuple] = []
+    monkeypatch.setattr(
+        aik_pin.viewer, "serve", lambda runs, arm, **kw: served.append((runs, arm, kw))
+    )
+    path = tmp_path / "two.toml"
+    path.write_text(two_tasks_text())
+    assert cli.main(["run", str(path), "--view", "--quiet"]) == 0
+    assert "two" in capsys.readouterr().out  # the table came first
+    [(runs, arm, kw)] = served
+    assert all(isinstance(r, aik_pin.TaskRun) for r in runs) and len(runs) >= 1
+    assert arm.nq == runs[0].q.shape[1] and kw == {"obstacles": []}
 
 
 def test_run_experiment_refuses_a_multi_task_file() -> None:
