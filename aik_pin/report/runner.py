@@ -1,7 +1,7 @@
 """``aik-pin reproduce``: run every study and write ``REPORT.md`` and its figures.
 
 ``aik-pin reproduce all --out DIR`` writes ``DIR/REPORT.md`` and ``DIR/figures/*.png``
-(about 3.4 MB); the raw results go to a temporary folder that is removed at the end,
+(about 3.9 MB); the raw results go to a temporary folder that is removed at the end,
 unless ``--keep-results`` keeps them in ``DIR/results/*.npz|json`` (about 190 MB). With
 ``--update-docs`` it also copies the report to ``docs/REPRODUCTION.md`` and the figures
 to ``docs/figures/`` of the source checkout (refused, before any run, from a wheel); a test

@@ -359,10 +359,10 @@ def convergence_section(runs: Runs) -> str:
         [
             "## Integration step: convergence check",
             f"Each paper experiment ran again with {COARSEN} times the step. Largest relative "
-            "change of any reported metric (ISE, IAE, ITAE, max |e|, any axis). The run as "
-            "written is closer to the exact one than that: halving the step cuts RK4's error "
-            "about 16-fold and the metrics' trapezoidal sums about 4-fold, so its error is "
-            "at most about a third of the change listed.",
+            "change of any reported metric (ISE, IAE, ITAE, max |e|, any axis). The metrics "
+            "converge at first to second order in the step (a check at dt/2 gave changes 2 "
+            "to 4 times smaller than these), so the run as written is off by at most about "
+            "the change listed.",
             table(("experiment", "law", "dt [s]", f"largest change at {COARSEN} dt"), rows),
             "SOSMIK's `Kr sign(sdot)` switches at the step rate: its chattering index grows like "
             "1/dt and its error metrics move with dt; that is the switching term, not the "
