@@ -5,10 +5,11 @@ from __future__ import annotations
 
 import csv
 from pathlib import Path
+from typing import Any
 
 from cli_helpers import aik_pin, console_script
 
-__all__ = ["ROOT", "SMALL", "aik_pin", "console_script", "rows", "small_file"]
+__all__ = ["ROOT", "SMALL", "aik_pin", "console_script", "local_cluster", "rows", "small_file"]
 
 ROOT = Path(__file__).resolve().parents[1]
 
@@ -65,3 +66,17 @@ def rows(path: Path) -> list[dict[str, str]]:
     """The rows of a ``runs.csv`` without the wall-time column (the one that varies)."""
     with open(path, newline="") as handle:
         return [{k: v for k, v in r.items() if k != "wall_s"} for r in csv.DictReader(handle)]
+
+
+def local_cluster() -> Any:
+    """A real Dask ``LocalCluster``: 2 worker processes of one thread each, on 127.0.0.1,
+    no dashboard (use it as a context manager)."""
+    from distributed import LocalCluster
+
+    return LocalCluster(
+        n_workers=2,
+        threads_per_worker=1,
+        processes=True,
+        host="127.0.0.1",
+        dashboard_address=None,
+    )

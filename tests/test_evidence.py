@@ -12,6 +12,7 @@ import math
 
 import numpy as np
 import pytest
+from sweep_helpers import local_cluster
 
 from aik_pin.cli import main
 from aik_pin.experiment.loader import experiment_from_data, run_experiment
@@ -176,20 +177,12 @@ def _comparable(rows):
 def test_a_dask_local_cluster_gives_the_rows_of_local_processes():
     """``--scheduler``: a real LocalCluster (2 worker processes on 127.0.0.1) runs a part of
     the study and returns exactly the rows one local process gives (seeded per unit)."""
-    from distributed import LocalCluster
-
     part = {
         "arms": ["three-link"],
         "errors": ["none", "Jacobian offset", "measurement noise", "delay 2"],
     }
     local, local_info = evidence.run_study(2, duration=0.6, workers=1, **part)
-    with LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
+    with local_cluster() as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
         remote, remote_info = evidence.run_study(2, duration=0.6, scheduler=address, **part)

@@ -21,6 +21,7 @@ from typing import Any
 
 import numpy as np
 import pytest
+from sweep_helpers import local_cluster
 
 import aik_pin
 from aik_pin import CLIK, InvalidExperiment, InvalidInput, LawDescription, Term, trajectories
@@ -306,18 +307,12 @@ def test_the_command_names_a_missing_module_in_one_line(tmp_path: Path) -> None:
 @pytest.mark.slow
 def test_dask_workers_import_the_files_modules(tmp_path: Path) -> None:
     """Workers that never saw the law (processes spawned before it existed) import it."""
-    from distributed import Client, LocalCluster
+    from distributed import Client
 
     path = _files(tmp_path / "study", "mylaw", "scaled-p", sweep=True)
     elsewhere = tmp_path / "elsewhere"
     elsewhere.mkdir()
-    with LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
+    with local_cluster() as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
         with Client(cluster) as client:

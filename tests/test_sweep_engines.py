@@ -13,7 +13,7 @@ from pathlib import Path
 
 import psutil
 import pytest
-from sweep_helpers import ROOT, aik_pin, console_script, rows, small_file
+from sweep_helpers import ROOT, aik_pin, console_script, local_cluster, rows, small_file
 
 import aik_pin as ap
 from aik_pin.errors import InvalidInput
@@ -62,16 +62,8 @@ def test_a_dask_local_cluster_gives_the_same_rows(
     reference: tuple[Path, list[dict[str, str]]], tmp_path: Path
 ) -> None:
     """A real LocalCluster (2 worker processes on 127.0.0.1): from Python and from the CLI."""
-    from distributed import LocalCluster
-
     path, table = reference
-    with LocalCluster(
-        n_workers=2,
-        threads_per_worker=1,
-        processes=True,
-        host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:
+    with local_cluster() as cluster:
         address = cluster.scheduler_address
         assert address.startswith("tcp://127.0.0.1:")
         outcome = ap.run_sweep(path, tmp_path / "python", scheduler=address, progress=None)
@@ -119,15 +111,10 @@ def test_a_dead_dask_worker_has_its_runs_rerun(
     reference: tuple[Path, list[dict[str, str]]],
 ) -> None:
     """SIGKILL a Dask worker process after the first batch; its tasks run elsewhere."""
-    from distributed import LocalCluster
-
     path, _ = reference
     plan = load_plan(path)
     got: dict[int, list[dict[str, object]]] = {}
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:  # fmt: skip
+    with local_cluster() as cluster:
         engine = DaskEngine(cluster.scheduler_address)
         pids = list(engine.client.run(os.getpid).values())
         killed: list[int] = []
@@ -269,8 +256,6 @@ def test_sigkill_midway_then_rerun_equals_a_clean_run(
 def test_a_local_sweep_resumed_on_a_dask_cluster_gives_the_same_table(tmp_path: Path) -> None:
     """``aik-pin sweep`` on two local workers, then on a Dask cluster after half of its
     table was cut: the second resumes the first and gives the same rows and summary."""
-    from distributed import LocalCluster
-
     example = "examples/sweep_three_link.toml"
     done = aik_pin("sweep", str(ROOT / example), "--out", "sweep", "--workers", "2", cwd=tmp_path)
     assert done.returncode == 0, done.stderr
@@ -282,10 +267,7 @@ def test_a_local_sweep_resumed_on_a_dask_cluster_gives_the_same_table(tmp_path: 
     csv_path = tmp_path / "sweep" / "runs.csv"
     lines = csv_path.read_text().splitlines(keepends=True)
     csv_path.write_text("".join(lines[: 1 + 300]))  # the first 100 runs of 200
-    with LocalCluster(
-        n_workers=2, threads_per_worker=1, processes=True, host="127.0.0.1",
-        dashboard_address=None,
-    ) as cluster:  # fmt: skip
+    with local_cluster() as cluster:
         address = cluster.scheduler_address
         done = aik_pin(
             "sweep", str(ROOT / example), "--out", "sweep", "--scheduler", address, "--json",
