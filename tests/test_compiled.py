@@ -307,3 +307,24 @@ def test_loop_switches_path_between_calls(monkeypatch: pytest.MonkeyPatch, law: 
     reference, mixed = run(None), run(50)
     scale = tick_scale(reference, arm.nv)
     assert np.all(np.abs(reference - mixed) <= TOL * scale)
+
+
+def test_the_reports_switch_sets_the_compiled_path_for_its_workers_and_restores(
+    monkeypatch: pytest.MonkeyPatch,
+) -> None:
+    """``batch_switch`` (the report's Monte Carlo sweep): inside, processes it starts see
+    ``AIK_PIN_COMPILED=1``; after, the environment is as before; a user's ``0`` is kept."""
+    import os
+
+    monkeypatch.delenv(compiled.SWITCH, raising=False)
+    with compiled.batch_switch():
+        assert os.environ[compiled.SWITCH] == "1"
+        assert compiled.wanted(10)  # a short run goes compiled inside
+    assert compiled.SWITCH not in os.environ and not compiled.wanted(10)
+    monkeypatch.setenv(compiled.SWITCH, "0")
+    with compiled.batch_switch():
+        assert os.environ[compiled.SWITCH] == "0" and not compiled.batch_wants()
+    monkeypatch.setenv(compiled.SWITCH, "auto")
+    with compiled.batch_switch():
+        assert os.environ[compiled.SWITCH] == "1"
+    assert os.environ[compiled.SWITCH] == "auto"

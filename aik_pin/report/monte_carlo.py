@@ -14,6 +14,7 @@ import numpy as np
 
 from ..errors import InvalidExperiment
 from ..experiment.loader import load_experiment
+from ..sim.compiled import batch_switch
 from ..sim.metrics import AFTER_T
 from ..style import LAW_NAMES
 from ..sweep import run_sweep
@@ -30,7 +31,8 @@ Rows = list[dict[str, str]]
 
 def run_monte_carlo(directory: Path, *, workers: int | None = None) -> Rows:
     """Run the study into ``directory`` (replacing an older one); return its rows."""
-    run_sweep(FILE, directory, workers=workers or 2, force=True, progress=None)
+    with batch_switch():  # 600 short runs: one kernel load per worker serves them all
+        run_sweep(FILE, directory, workers=workers or 2, force=True, progress=None)
     with open(directory / "runs.csv", newline="") as handle:
         return list(csv.DictReader(handle))
 

@@ -22,8 +22,10 @@ damps near singular configurations itself).
 
 from __future__ import annotations
 
+import contextlib
 import os
 import sys
+from collections.abc import Iterator
 from typing import TYPE_CHECKING, Any
 
 import numpy as np
@@ -89,11 +91,32 @@ def wanted(evaluations: float) -> bool:
 
 
 def batch_wants() -> bool:
-    """Whether a process that runs many runs (a sweep's worker, ``aik-pin reproduce``) has
-    each take the compiled path, whatever its length: yes unless ``AIK_PIN_COMPILED=0`` or
-    numba is missing. The kernels load once per process, so short runs gain too (a 4000-step
-    three-link run: about 7 times less CPU); the numbers are those of the readable path."""
+    """Whether the runs of ``aik-pin reproduce`` take the compiled path, whatever their
+    length: yes unless ``AIK_PIN_COMPILED=0`` or numba is missing. The kernels load once per
+    process, so its many short runs gain too (a 4000-step three-link run: about 7 times less
+    CPU); the numbers are those of the readable path. A user's sweep keeps the choice by run
+    length: on a cold cache its workers would compile first, and Ctrl-C cannot stop a worker
+    inside a compile."""
     return mode() != "0" and available()
+
+
+@contextlib.contextmanager
+def batch_switch() -> Iterator[None]:
+    """Within the block, processes started from this one (a sweep's workers) take the
+    compiled path for every run when :func:`batch_wants` (``AIK_PIN_COMPILED=1`` in the
+    environment, restored after)."""
+    if mode() != "auto" or not batch_wants():
+        yield
+        return
+    previous = os.environ.get(SWITCH)
+    os.environ[SWITCH] = "1"
+    try:
+        yield
+    finally:
+        if previous is None:
+            os.environ.pop(SWITCH, None)
+        else:
+            os.environ[SWITCH] = previous
 
 
 def tracker_wants(choice: bool | None) -> bool:

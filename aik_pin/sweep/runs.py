@@ -14,7 +14,6 @@ from typing import Any
 
 from ..errors import AikPinError
 from ..experiment import run_experiment
-from ..sim.compiled import batch_wants
 from ..sim.metrics import SWEEP_METRICS
 from .sampling import SweepPlan
 
@@ -42,7 +41,6 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
         AikPinError: A run the experiment refuses at run time, named by its index.
     """
     plan.import_modules()  # the laws the file's imports register, before any run
-    fast = batch_wants()  # one kernel load per worker serves all its runs
     rows: list[Row] = []
     for index in indices:
         sample = plan.sample(index)
@@ -51,7 +49,7 @@ def run_batch(plan: SweepPlan, indices: Sequence[int]) -> list[Row]:
             done: list[float] = [time.perf_counter()]
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", RuntimeWarning)  # the row reports the outcome
-                results = run_experiment(exp, progress=_clock(done), compiled=fast)
+                results = run_experiment(exp, progress=_clock(done))
         except AikPinError as exc:
             raise type(exc)(f"run {index}: {exc}") from None
         for i, result in enumerate(results):
