@@ -31,13 +31,20 @@ def sweep_file(tmp_path: Path) -> Path:
     return path
 
 
+def _as_from_a_terminal() -> None:
+    """In the child before exec: SIGINT acts by default, as in a terminal. A test run
+    started in the background of a non-interactive shell inherits SIGINT ignored, and a
+    Python started so never sees Ctrl-C (the sweep would run on to its end)."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(sweep_file: Path, cwd: Path) -> subprocess.Popen[str]:
     env = {**os.environ, "PYTHONPATH": str(ROOT)}
     return subprocess.Popen(
         [sys.executable, "-m", "aik_pin.cli", "sweep", str(sweep_file), "--out", "out",
          "--workers", "2"],
         cwd=cwd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True,
-        start_new_session=True,
+        start_new_session=True, preexec_fn=_as_from_a_terminal,
     )  # fmt: skip
 
 
